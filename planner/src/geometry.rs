@@ -16,7 +16,11 @@ pub enum Shape {
     /// A disc.
     Circle { center: DVec2, radius: f64 },
     /// A rectangle rotated counter-clockwise by `angle` radians about its center.
-    Rect { center: DVec2, half_extents: DVec2, angle: f64 },
+    Rect {
+        center: DVec2,
+        half_extents: DVec2,
+        angle: f64,
+    },
     /// A convex polygon, counter-clockwise, in world coordinates.
     Polygon { points: Vec<DVec2> },
 }
@@ -123,7 +127,10 @@ impl Aabb {
 
     /// Whether two boxes overlap (touching counts).
     pub fn overlaps(&self, o: &Aabb) -> bool {
-        self.min.x <= o.max.x && o.min.x <= self.max.x && self.min.y <= o.max.y && o.min.y <= self.max.y
+        self.min.x <= o.max.x
+            && o.min.x <= self.max.x
+            && self.min.y <= o.max.y
+            && o.min.y <= self.max.y
     }
 
     /// The half extents.
@@ -170,9 +177,10 @@ impl Geom {
     pub fn new(shape: &Shape) -> Option<Geom> {
         let aabb = shape.aabb();
         let (kind, pose) = match shape {
-            Shape::Circle { center, radius } => {
-                (GeomKind::Ball(Ball::new(*radius)), Pose::from_translation(*center))
-            }
+            Shape::Circle { center, radius } => (
+                GeomKind::Ball(Ball::new(*radius)),
+                Pose::from_translation(*center),
+            ),
             Shape::Rect {
                 center,
                 half_extents,
@@ -238,6 +246,13 @@ impl Geom {
             normal,
             closest: proj.point,
         }
+    }
+
+    /// The distance between two shapes (0 when they touch or overlap).
+    pub fn gap(&self, other: &Geom) -> f64 {
+        parry2d::query::distance(&self.pose, self.shape(), &other.pose, other.shape())
+            .map(|d| d.distance)
+            .unwrap_or(0.0)
     }
 
     /// Whether a disc of radius `r` swept from `a` to `b` stays at least `margin` away from
@@ -495,7 +510,11 @@ mod tests {
     #[test]
     fn polygon_separation_and_sweep() {
         let g = Geom::new(&Shape::Polygon {
-            points: vec![DVec2::new(0.0, 0.0), DVec2::new(2.0, 0.0), DVec2::new(1.0, 2.0)],
+            points: vec![
+                DVec2::new(0.0, 0.0),
+                DVec2::new(2.0, 0.0),
+                DVec2::new(1.0, 2.0),
+            ],
         })
         .expect("triangle");
         let s = g.separation(DVec2::new(1.0, -1.0));

@@ -3,6 +3,17 @@
 //! No I/O happens below the scenario loader: given the same inputs every function returns the
 //! same outputs, so a run in one process and a run split over several give the same trajectory.
 
+pub mod algorithm;
+pub mod apf;
+pub mod bapf;
+pub mod contour;
+pub mod env;
 pub mod geometry;
+pub mod imapf;
+pub mod li_vtp;
+pub mod minimum;
 pub mod movingai;
+pub mod params;
+pub mod risk;
 pub mod scenario;
+pub mod sim;

@@ -1,1 +1,327 @@
-fn main(){}
+//! `planner`: run the APF planners on scenario files.
+//!
+//! Exit codes: 0 the goal was reached (or, for `check` and `compare`, the work was done),
+//! 1 any other outcome, 2 bad input (a file, a flag, a parameter).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use planner::algorithm::Algorithm;
+use planner::params::Params;
+use planner::scenario::Scenario;
+use planner::sim::{self, Outcome, RunReport};
+
+const ALGORITHMS_HELP: &str = "\
+Algorithms:
+  apf      T-APF: attractive field (eqs. 1, 3) plus repulsion from every obstacle and wall
+           within rho0 (eqs. 2, 4). A detected local minimum ends the run (local_minimum).
+  b-apf    B-APF: on a local minimum, a virtual target beside the robot pulls together with
+           the goal; repeated minima push it farther and further back.
+  im-apf   IM-APF (Hao 2023): collision-risk judgement (clear direct line: ignore repulsion),
+           virtual targets at the obstacle boundary angles chosen by evaluation, chained while
+           the line stays blocked, and an adaptive step (slower near obstacles).
+  li-vtp   Li et al.: virtual target at L1 = lambda a, L2 = mu b from the obstacle (eqs. 7-9),
+           lambda and mu growing with the risk; the goal's pull is suspended until the target
+           is reached, which pulls with U = k_vir |x - x_vt| (eq. 10).
+  contour  The survey's contour tracing mode: on a minimum, ignore repulsion if the direct line
+           is clear and wide enough; otherwise switch both fields off and follow the obstacle's
+           influence contour in the direction an A*-style estimate prefers, until the direct
+           line is clear.
+
+Local minima are detected by eq. 5 (|F| < eps) or eq. 6 (|x - x_a| < alpha s_a over a window).
+Outcomes: reached, collision, local_minimum, timeout, unreachable.
+Exit codes: 0 reached, 1 any other outcome, 2 bad input.";
+
+#[derive(Debug, Parser)]
+#[command(name = "planner", version, about = "Artificial Potential Field path planners", after_help = ALGORITHMS_HELP)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, clap::Args)]
+struct ParamArgs {
+    /// A TOML file of parameter overrides (keys as in `planner params`).
+    #[arg(long, value_name = "FILE")]
+    params: Option<PathBuf>,
+    /// One parameter override, KEY=VALUE (repeatable; applied after --params).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one closed-loop run in-process and print its metrics.
+    Plan {
+        /// The scenario file.
+        #[arg(long, value_name = "FILE")]
+        scenario: PathBuf,
+        /// The algorithm (see the list below).
+        #[arg(long, value_name = "NAME")]
+        algorithm: String,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Print every planner event (minima, virtual targets, mode changes) to stderr.
+        #[arg(long)]
+        events: bool,
+        /// Write the trajectory as CSV (step, time, x, y, vx, vy, mode).
+        #[arg(long, value_name = "FILE")]
+        trajectory: Option<PathBuf>,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Check scenario files and report the first error of each.
+    Check {
+        /// Scenario files.
+        #[arg(required = true, value_name = "FILE")]
+        files: Vec<PathBuf>,
+    },
+    /// Run algorithms on every scenario of a folder and print a Markdown table.
+    Compare {
+        /// A folder of scenario files (searched recursively for *.toml).
+        #[arg(long, value_name = "DIR")]
+        suite: PathBuf,
+        /// Comma-separated algorithm names (default: all).
+        #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
+        algorithms: Vec<String>,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Print the default parameters as TOML (the keys --params and --set accept).
+    Params,
+}
+
+/// Bad input: reported once, exit code 2.
+#[derive(Debug)]
+struct BadInput(String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+fn bad(msg: impl Into<String>) -> anyhow::Error {
+    BadInput(msg.into()).into()
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.is::<BadInput>() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(3)
+            }
+        }
+    }
+}
+
+fn load_params(args: &ParamArgs) -> Result<Params> {
+    let mut p = Params::default();
+    if let Some(path) = &args.params {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            bad(format!(
+                "{}: cannot read the parameter file: {e}",
+                path.display()
+            ))
+        })?;
+        p = p
+            .with_toml(&text, &path.display().to_string())
+            .map_err(|e| bad(e.to_string()))?;
+    }
+    for s in &args.set {
+        p = p.with_assignment(s).map_err(|e| bad(e.to_string()))?;
+    }
+    Ok(p)
+}
+
+fn parse_algorithm(name: &str) -> Result<Algorithm> {
+    Algorithm::parse(name).ok_or_else(|| {
+        let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
+        bad(format!(
+            "--algorithm: unknown algorithm `{name}`; expected one of {}",
+            names.join(", ")
+        ))
+    })
+}
+
+fn load_scenario(path: &Path) -> Result<Scenario> {
+    Scenario::load(path).map_err(|e| bad(e.to_string()))
+}
+
+fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Plan {
+            scenario,
+            algorithm,
+            json,
+            events,
+            trajectory,
+            params,
+        } => {
+            let algorithm = parse_algorithm(&algorithm)?;
+            let params = load_params(&params)?;
+            let scenario = load_scenario(&scenario)?;
+            let mut rows = String::from("step,time,x,y,vx,vy,mode\n");
+            let report = sim::run(&scenario, algorithm, &params, |s| {
+                if events {
+                    for e in &s.output.events {
+                        eprintln!(
+                            "step {} t={:.2}: {}",
+                            s.step,
+                            s.time,
+                            serde_json::to_string(e).unwrap_or_default()
+                        );
+                    }
+                }
+                if trajectory.is_some() {
+                    rows.push_str(&format!(
+                        "{},{},{},{},{},{},{}\n",
+                        s.step,
+                        s.time,
+                        s.position.x,
+                        s.position.y,
+                        s.output.velocity.x,
+                        s.output.velocity.y,
+                        s.output.mode.map(|m| m.label()).unwrap_or("")
+                    ));
+                }
+            });
+            if let Some(path) = &trajectory {
+                std::fs::write(path, rows)
+                    .with_context(|| format!("{}: cannot write the trajectory", path.display()))?;
+            }
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print_report(&report);
+            }
+            Ok(if report.outcome == Outcome::Reached {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+        Command::Check { files } => {
+            let mut bad_files = 0;
+            for f in &files {
+                match Scenario::load(f) {
+                    Ok(s) => println!(
+                        "{}: ok ({}, {} obstacles{})",
+                        f.display(),
+                        s.name,
+                        s.obstacles.len(),
+                        if s.grid.is_some() { ", grid" } else { "" }
+                    ),
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        bad_files += 1;
+                    }
+                }
+            }
+            Ok(if bad_files == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(2)
+            })
+        }
+        Command::Compare {
+            suite,
+            algorithms,
+            params,
+        } => {
+            let params = load_params(&params)?;
+            let algorithms: Vec<Algorithm> = if algorithms.is_empty() {
+                Algorithm::ALL.to_vec()
+            } else {
+                algorithms
+                    .iter()
+                    .map(|a| parse_algorithm(a))
+                    .collect::<Result<_>>()?
+            };
+            let files = scenario_files(&suite)?;
+            if files.is_empty() {
+                return Err(bad(format!(
+                    "{}: no scenario files (*.toml) in the suite",
+                    suite.display()
+                )));
+            }
+            let scenarios: Vec<Scenario> = files
+                .iter()
+                .map(|f| load_scenario(f))
+                .collect::<Result<_>>()?;
+            println!(
+                "| scenario | algorithm | outcome | path length (m) | iterations | energy (J) | min clearance (m) | local minima |"
+            );
+            println!("|---|---|---|---:|---:|---:|---:|---:|");
+            for s in &scenarios {
+                for a in &algorithms {
+                    let r = sim::run(s, *a, &params, |_| {});
+                    println!(
+                        "| {} | {} | {} | {:.2} | {} | {:.0} | {:.3} | {} |",
+                        r.scenario,
+                        r.algorithm,
+                        r.outcome.label(),
+                        r.path_length,
+                        r.iterations,
+                        r.energy_j,
+                        r.min_clearance,
+                        r.local_minima
+                    );
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Params => {
+            print!("{}", toml::to_string(&Params::default())?);
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Every `*.toml` under `dir`, sorted.
+fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let entries = std::fs::read_dir(&d)
+            .map_err(|e| bad(format!("{}: cannot read the folder: {e}", d.display())))?;
+        for entry in entries {
+            let path = entry?.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e == "toml") {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+fn print_report(r: &RunReport) {
+    println!("scenario       {}", r.scenario);
+    println!("algorithm      {}", r.algorithm);
+    println!("outcome        {} ({})", r.outcome.label(), r.reason);
+    println!("path length    {:.3} m", r.path_length);
+    println!("iterations     {}", r.iterations);
+    println!("sim time       {:.2} s", r.sim_time);
+    println!("energy         {:.1} J", r.energy_j);
+    println!("min clearance  {:.3} m", r.min_clearance);
+    println!("compute        {:.4} s", r.compute_s);
+    println!("local minima   {}", r.local_minima);
+    println!("virtual targets {}", r.virtual_targets);
+    println!("mode switches  {}", r.mode_switches);
+    println!("replans        {}", r.replans);
+    println!("final distance {:.3} m", r.final_distance);
+}

@@ -90,7 +90,11 @@ impl GridMap {
         let width = parse_dim(header("width")?, "width", 3)?;
         header("map")?;
         if width.saturating_mul(height) > 50_000_000 {
-            return Err(GridFileError::new(path, Some(3), "map larger than 50 million cells"));
+            return Err(GridFileError::new(
+                path,
+                Some(3),
+                "map larger than 50 million cells",
+            ));
         }
         let mut blocked = Vec::with_capacity(width * height);
         let mut rows = 0;
@@ -203,8 +207,9 @@ pub fn load_scen(
     map: &GridMap,
     map_path: &Path,
 ) -> Result<Vec<ScenProblem>, GridFileError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| GridFileError::new(path, None, format!("cannot read the scenario file: {e}")))?;
+    let bytes = std::fs::read(path).map_err(|e| {
+        GridFileError::new(path, None, format!("cannot read the scenario file: {e}"))
+    })?;
     let text = String::from_utf8(bytes)
         .map_err(|_| GridFileError::new(path, None, "the scenario file is not valid UTF-8 text"))?;
     let map_name = map_path
@@ -216,7 +221,11 @@ pub fn load_scen(
     match lines.next() {
         Some((_, l)) if l.trim().starts_with("version") => {}
         _ => {
-            return Err(GridFileError::new(path, Some(1), "the first line must be `version 1`"));
+            return Err(GridFileError::new(
+                path,
+                Some(1),
+                "the first line must be `version 1`",
+            ));
         }
     }
     for (n, line) in lines {
@@ -307,14 +316,20 @@ mod tests {
         assert!(!m.passable(2, 0));
         assert!(!m.passable(4, 0));
         let rects = m.blocked_rects();
-        let cells: usize = rects.iter().map(|r| (r.2 - r.0 + 1) * (r.3 - r.1 + 1)).sum();
+        let cells: usize = rects
+            .iter()
+            .map(|r| (r.2 - r.0 + 1) * (r.3 - r.1 + 1))
+            .sum();
         assert_eq!(cells, 3);
     }
 
     #[test]
     fn rejects_bad_maps() {
         let cases = [
-            ("type octile\nheight 3\nwidth 4\nmap\n....\n", "declares height 3"),
+            (
+                "type octile\nheight 3\nwidth 4\nmap\n....\n",
+                "declares height 3",
+            ),
             ("type octile\nheight 1\nwidth 4\nmap\n..x.\n", "cell (2, 0)"),
             ("type octile\nheight 1\nwidth 4\nmap\n...\n", "width 4"),
             ("type grid\nheight 1\nwidth 1\nmap\n.\n", "octile"),

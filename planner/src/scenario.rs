@@ -131,7 +131,11 @@ impl ObstacleSpec {
                 let travelled = speed * t;
                 let (s, dir) = if *looped {
                     let m = travelled.rem_euclid(2.0 * total);
-                    if m <= total { (m, 1.0) } else { (2.0 * total - m, -1.0) }
+                    if m <= total {
+                        (m, 1.0)
+                    } else {
+                        (2.0 * total - m, -1.0)
+                    }
                 } else if travelled >= total {
                     return (points[points.len() - 1] - c0, DVec2::ZERO);
                 } else {
@@ -161,10 +165,17 @@ impl ObstacleSpec {
 fn fold(x0: f64, v: f64, t: f64, lo: f64, hi: f64) -> (f64, f64) {
     let w = hi - lo;
     if w <= 0.0 || v == 0.0 {
-        return (x0.clamp(lo.min(hi), hi.max(lo)), if w <= 0.0 { 0.0 } else { v });
+        return (
+            x0.clamp(lo.min(hi), hi.max(lo)),
+            if w <= 0.0 { 0.0 } else { v },
+        );
     }
     let u = (x0 - lo + v * t).rem_euclid(2.0 * w);
-    if u <= w { (lo + u, v) } else { (lo + 2.0 * w - u, -v) }
+    if u <= w {
+        (lo + u, v)
+    } else {
+        (lo + 2.0 * w - u, -v)
+    }
 }
 
 /// A `[grid]`: static obstacles from a MovingAI map.
@@ -179,7 +190,10 @@ impl GridSpec {
     /// The world point at the center of map cell (column `x`, row `y`).
     pub fn cell_center(&self, x: usize, y: usize) -> DVec2 {
         let s = self.cell_size;
-        DVec2::new((x as f64 + 0.5) * s, (self.map.height as f64 - 1.0 - y as f64 + 0.5) * s)
+        DVec2::new(
+            (x as f64 + 0.5) * s,
+            (self.map.height as f64 - 1.0 - y as f64 + 0.5) * s,
+        )
     }
 
     /// The blocked cells as axis-aligned rectangles in world coordinates.
@@ -249,14 +263,22 @@ impl Scenario {
     /// `[[obstacle]]` entries, which the planner only knows through its sensor, the map is
     /// known from the start.
     pub fn static_map(&self) -> Vec<Shape> {
-        self.grid.as_ref().map(GridSpec::blocked_shapes).unwrap_or_default()
+        self.grid
+            .as_ref()
+            .map(GridSpec::blocked_shapes)
+            .unwrap_or_default()
     }
 }
 
 fn location_of(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|s| s.chars().count()).unwrap_or(0) + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|s| s.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, col)
 }
 
@@ -375,7 +397,9 @@ impl Checker<'_> {
             if c.abs() > MAX_WORLD_EXTENT {
                 return Err(self.err(
                     field,
-                    format!("component {i} is {c}; coordinates must lie within +/-{MAX_WORLD_EXTENT} m"),
+                    format!(
+                        "component {i} is {c}; coordinates must lie within +/-{MAX_WORLD_EXTENT} m"
+                    ),
                 ));
             }
         }
@@ -387,7 +411,10 @@ impl Checker<'_> {
         if v > 0.0 && v <= MAX_WORLD_EXTENT {
             Ok(v)
         } else {
-            Err(self.err(field, format!("must be > 0 and <= {MAX_WORLD_EXTENT}, found {v}")))
+            Err(self.err(
+                field,
+                format!("must be > 0 and <= {MAX_WORLD_EXTENT}, found {v}"),
+            ))
         }
     }
 
@@ -396,7 +423,10 @@ impl Checker<'_> {
         if v >= 0.0 && v <= MAX_WORLD_EXTENT {
             Ok(v)
         } else {
-            Err(self.err(field, format!("must be >= 0 and <= {MAX_WORLD_EXTENT}, found {v}")))
+            Err(self.err(
+                field,
+                format!("must be >= 0 and <= {MAX_WORLD_EXTENT}, found {v}"),
+            ))
         }
     }
 }
@@ -411,7 +441,10 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
     {
         return Err(ck.err(
             "name",
-            format!("must match [a-z0-9-]+ (lower-case letters, digits, '-'), found {:?}", raw.name),
+            format!(
+                "must match [a-z0-9-]+ (lower-case letters, digits, '-'), found {:?}",
+                raw.name
+            ),
         ));
     }
 
@@ -420,9 +453,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         Some(g) => {
             let cell_size = ck.positive("grid.cell_size", g.cell_size.unwrap_or(1.0))?;
             let map_path = file.parent().unwrap_or(Path::new(".")).join(&g.map);
-            let map = GridMap::load(&map_path).map_err(|e| {
-                ck.err("grid.map", format!("{e}"))
-            })?;
+            let map = GridMap::load(&map_path).map_err(|e| ck.err("grid.map", format!("{e}")))?;
             if !map.blocked.iter().any(|b| !b) {
                 return Err(ck.err("grid.map", "the map has no passable cell"));
             }
@@ -441,7 +472,10 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
             if !(max.x > min.x && max.y > min.y) {
                 return Err(ck.err(
                     "world.max",
-                    format!("must exceed world.min in x and y; min = {:?}, max = {:?}", w.min, w.max),
+                    format!(
+                        "must exceed world.min in x and y; min = {:?}, max = {:?}",
+                        w.min, w.max
+                    ),
                 ));
             }
             Bounds { min, max }
@@ -451,7 +485,10 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
             max: DVec2::new(g.map.width as f64, g.map.height as f64) * g.cell_size,
         },
         (None, None) => {
-            return Err(ck.err("world", "is required unless a [grid] gives the world's extent"));
+            return Err(ck.err(
+                "world",
+                "is required unless a [grid] gives the world's extent",
+            ));
         }
     };
     if bounds.size().max_element() > MAX_WORLD_EXTENT {
@@ -494,7 +531,10 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
     if sim.max_time / sim.dt > 10_000_000.0 {
         return Err(ck.err(
             "sim.max_time",
-            format!("{} s at dt {} s is more than 10 million steps", sim.max_time, sim.dt),
+            format!(
+                "{} s at dt {} s is more than 10 million steps",
+                sim.max_time, sim.dt
+            ),
         ));
     }
 
@@ -535,7 +575,11 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
     Ok(scenario)
 }
 
-fn validate_obstacle(ck: &Checker, i: usize, o: &RawObstacle) -> Result<ObstacleSpec, ScenarioError> {
+fn validate_obstacle(
+    ck: &Checker,
+    i: usize,
+    o: &RawObstacle,
+) -> Result<ObstacleSpec, ScenarioError> {
     let f = |name: &str| format!("obstacle[{i}].{name}");
     let allowed: &[&str] = match o.shape.as_str() {
         "circle" => &["center", "radius"],
@@ -559,7 +603,11 @@ fn validate_obstacle(ck: &Checker, i: usize, o: &RawObstacle) -> Result<Obstacle
         if is && !allowed.contains(&name) {
             return Err(ck.err(
                 f(name),
-                format!("is not a field of shape {:?} (its fields: {})", o.shape, allowed.join(", ")),
+                format!(
+                    "is not a field of shape {:?} (its fields: {})",
+                    o.shape,
+                    allowed.join(", ")
+                ),
             ));
         }
     }
@@ -570,7 +618,10 @@ fn validate_obstacle(ck: &Checker, i: usize, o: &RawObstacle) -> Result<Obstacle
             radius: ck.positive(&f("radius"), o.radius.ok_or_else(|| need("radius"))?)?,
         },
         "rect" => {
-            let he = ck.vec(&f("half_extents"), o.half_extents.ok_or_else(|| need("half_extents"))?)?;
+            let he = ck.vec(
+                &f("half_extents"),
+                o.half_extents.ok_or_else(|| need("half_extents"))?,
+            )?;
             if !(he.x > 0.0 && he.y > 0.0) {
                 return Err(ck.err(f("half_extents"), format!("both must be > 0, found {he:?}")));
             }
@@ -597,11 +648,18 @@ fn validate_obstacle(ck: &Checker, i: usize, o: &RawObstacle) -> Result<Obstacle
     };
     let motion = match (o.velocity, &o.path) {
         (Some(_), Some(_)) => {
-            return Err(ck.err(f("path"), "an obstacle moves by `velocity` or by `path`, not both"));
+            return Err(ck.err(
+                f("path"),
+                "an obstacle moves by `velocity` or by `path`, not both",
+            ));
         }
         (Some(v), None) => {
             for name in ["speed", "loop"] {
-                let set = if name == "speed" { o.speed.is_some() } else { o.looped.is_some() };
+                let set = if name == "speed" {
+                    o.speed.is_some()
+                } else {
+                    o.looped.is_some()
+                };
                 if set {
                     return Err(ck.err(f(name), "goes with `path`, not with `velocity`"));
                 }
@@ -620,7 +678,11 @@ fn validate_obstacle(ck: &Checker, i: usize, o: &RawObstacle) -> Result<Obstacle
             for (j, p) in path.iter().enumerate() {
                 points.push(ck.vec(&format!("obstacle[{i}].path[{j}]"), *p)?);
             }
-            let speed = ck.positive(&f("speed"), o.speed.ok_or_else(|| ck.err(f("speed"), "is required with `path`"))?)?;
+            let speed = ck.positive(
+                &f("speed"),
+                o.speed
+                    .ok_or_else(|| ck.err(f("speed"), "is required with `path`"))?,
+            )?;
             if speed > 1000.0 {
                 return Err(ck.err(f("speed"), "must be at most 1000 m/s"));
             }
@@ -650,7 +712,10 @@ fn validate_obstacle(ck: &Checker, i: usize, o: &RawObstacle) -> Result<Obstacle
 /// Checks that the points form a strictly convex polygon; returns them counter-clockwise.
 pub fn convex_ccw(pts: &[DVec2]) -> Result<Vec<DVec2>, String> {
     if pts.len() < 3 {
-        return Err(format!("a polygon needs at least 3 points, found {}", pts.len()));
+        return Err(format!(
+            "a polygon needs at least 3 points, found {}",
+            pts.len()
+        ));
     }
     if pts.len() > MAX_POLYGON_VERTICES {
         return Err(format!(
@@ -712,7 +777,8 @@ fn check_free(ck: &Checker, s: &Scenario) -> Result<(), ScenarioError> {
             if name == "robot.goal" && o.is_moving() {
                 continue;
             }
-            let g = Geom::new(&o.shape).ok_or_else(|| ck.err(format!("obstacle[{i}]"), "degenerate shape"))?;
+            let g = Geom::new(&o.shape)
+                .ok_or_else(|| ck.err(format!("obstacle[{i}]"), "degenerate shape"))?;
             let d = g.separation(p).distance;
             if d < r {
                 return Err(ck.err(
@@ -796,7 +862,9 @@ loop = true
         match &s.obstacles[1].shape {
             Shape::Polygon { points } => {
                 let n = points.len();
-                let a: f64 = (0..n).map(|i| points[i].perp_dot(points[(i + 1) % n])).sum();
+                let a: f64 = (0..n)
+                    .map(|i| points[i].perp_dot(points[(i + 1) % n]))
+                    .sum();
                 assert!(a > 0.0, "counter-clockwise");
             }
             other => panic!("{other:?}"),
@@ -837,19 +905,80 @@ loop = true
     #[test]
     fn errors_name_file_field_and_rule() {
         let cases: &[(&str, &str, &str)] = &[
-            (&GOOD.replace("radius = 0.25", "radius = 0.0"), "robot.radius", "> 0"),
-            (&GOOD.replace("radius = 0.25", "radius = -1.0"), "robot.radius", "> 0"),
-            (&GOOD.replace("radius = 0.25", "radius = nan"), "robot.radius", "finite"),
-            (&GOOD.replace("start = [2.0, 10.0]", "start = [10.0, 10.0]"), "robot.start", "collision-free"),
-            (&GOOD.replace("goal = [18.0, 10.0]", "goal = [13.0, 2.5]"), "robot.goal", "collision-free"),
-            (&GOOD.replace("shape = \"circle\"", "shape = \"star\""), "obstacle[0].shape", "unknown shape"),
-            (&GOOD.replace("name = \"t\"", "name = \"T t\""), "name", "[a-z0-9-]+"),
-            (&GOOD.replace("[[12.0, 2.0], [13.0, 4.0], [14.0, 2.0]]", "[[0.0, 0.0], [4.0, 0.0], [1.0, 1.0], [0.0, 4.0]]"), "obstacle[1].points", "convex"),
-            (&GOOD.replace("[[12.0, 2.0], [13.0, 4.0], [14.0, 2.0]]", "[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]"), "obstacle[1].points", "degenerate"),
-            (&GOOD.replace("radius = 1.5", "radius = 1.5\nfoo = 1"), "obstacle[0].foo", "unknown field `foo`"),
-            (&GOOD.replace("[robot]", "[robot]\ncolour = \"red\""), "robot.colour", "unknown field `colour`"),
-            (&GOOD.replace("speed = 0.5", "speed = \"fast\""), "obstacle[2].speed", "invalid type"),
-            (&GOOD.replace("center = [10.0, 10.0]", "center = [10.0, 10.0]\nhalf_extents = [1.0, 1.0]"), "obstacle[0].half_extents", "not a field"),
+            (
+                &GOOD.replace("radius = 0.25", "radius = 0.0"),
+                "robot.radius",
+                "> 0",
+            ),
+            (
+                &GOOD.replace("radius = 0.25", "radius = -1.0"),
+                "robot.radius",
+                "> 0",
+            ),
+            (
+                &GOOD.replace("radius = 0.25", "radius = nan"),
+                "robot.radius",
+                "finite",
+            ),
+            (
+                &GOOD.replace("start = [2.0, 10.0]", "start = [10.0, 10.0]"),
+                "robot.start",
+                "collision-free",
+            ),
+            (
+                &GOOD.replace("goal = [18.0, 10.0]", "goal = [13.0, 2.5]"),
+                "robot.goal",
+                "collision-free",
+            ),
+            (
+                &GOOD.replace("shape = \"circle\"", "shape = \"star\""),
+                "obstacle[0].shape",
+                "unknown shape",
+            ),
+            (
+                &GOOD.replace("name = \"t\"", "name = \"T t\""),
+                "name",
+                "[a-z0-9-]+",
+            ),
+            (
+                &GOOD.replace(
+                    "[[12.0, 2.0], [13.0, 4.0], [14.0, 2.0]]",
+                    "[[0.0, 0.0], [4.0, 0.0], [1.0, 1.0], [0.0, 4.0]]",
+                ),
+                "obstacle[1].points",
+                "convex",
+            ),
+            (
+                &GOOD.replace(
+                    "[[12.0, 2.0], [13.0, 4.0], [14.0, 2.0]]",
+                    "[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]",
+                ),
+                "obstacle[1].points",
+                "degenerate",
+            ),
+            (
+                &GOOD.replace("radius = 1.5", "radius = 1.5\nfoo = 1"),
+                "obstacle[0].foo",
+                "unknown field `foo`",
+            ),
+            (
+                &GOOD.replace("[robot]", "[robot]\ncolour = \"red\""),
+                "robot.colour",
+                "unknown field `colour`",
+            ),
+            (
+                &GOOD.replace("speed = 0.5", "speed = \"fast\""),
+                "obstacle[2].speed",
+                "invalid type",
+            ),
+            (
+                &GOOD.replace(
+                    "center = [10.0, 10.0]",
+                    "center = [10.0, 10.0]\nhalf_extents = [1.0, 1.0]",
+                ),
+                "obstacle[0].half_extents",
+                "not a field",
+            ),
         ];
         for (text, field, rule) in cases {
             let e = parse(text).expect_err(field);
@@ -870,9 +999,11 @@ loop = true
 
     #[test]
     fn missing_required_fields() {
-        let e = parse("name = \"x\"\n[world]\nmin=[0.0,0.0]\nmax=[1.0,1.0]\n").expect_err("no robot");
+        let e =
+            parse("name = \"x\"\n[world]\nmin=[0.0,0.0]\nmax=[1.0,1.0]\n").expect_err("no robot");
         assert!(e.rule.contains("missing field `robot`"), "{e}");
-        let e = parse(&GOOD.replace("[world]\nmin = [0.0, 0.0]\nmax = [20.0, 20.0]\n", "")).expect_err("no world");
+        let e = parse(&GOOD.replace("[world]\nmin = [0.0, 0.0]\nmax = [20.0, 20.0]\n", ""))
+            .expect_err("no world");
         assert_eq!(e.field, "world");
     }
 }

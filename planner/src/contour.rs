@@ -1,0 +1,153 @@
+//! The survey's contour tracing mode (section 4.1). On a local minimum with an obstacle on the
+//! direct line, both fields are switched off and the robot follows the obstacle's "influence
+//! contour": the level set at clearance `contour_offset` of the distance field of everything
+//! near it (obstacles closer together than that merge into one contour). The direction is
+//! chosen A*-style: each way is traced ahead and scored `f = g + h`, the contour length to the
+//! first point from which the direct line is clear plus the straight distance from there to the
+//! goal. The mode ends when the direct line is clear and wide enough (the planner checks it
+//! every step). A trace that closes on itself twice, or runs past `contour_max_length`, means
+//! the goal cannot be reached.
+
+use glam::DVec2;
+
+use crate::algorithm::GiveUp;
+use crate::env::Environment;
+use crate::params::Params;
+use crate::risk::{self, Risk};
+
+/// An ongoing trace.
+#[derive(Debug, Clone)]
+pub struct Tracing {
+    /// +1 counter-clockwise around the obstacle, -1 clockwise.
+    pub direction: f64,
+    /// `f = g + h` of the chosen and the other direction at the start.
+    pub chosen_cost: f64,
+    pub other_cost: f64,
+    /// The influence contour ahead, as traced at the start.
+    pub preview: Vec<DVec2>,
+    goal: DVec2,
+    entry: DVec2,
+    traced: f64,
+    left_entry: bool,
+    flips: u32,
+}
+
+/// The unit direction that follows the influence contour from `x`, or `None` with nothing near.
+pub fn contour_direction(
+    env: &Environment,
+    x: DVec2,
+    radius: f64,
+    p: &Params,
+    direction: f64,
+) -> Option<DVec2> {
+    let (_, sep) = env.nearest(x, radius + p.rho0.max(3.0 * p.contour_offset))?;
+    let clearance = sep.distance - radius;
+    let tangent = sep.normal.perp() * direction;
+    let correction = p.contour_gain * (p.contour_offset - clearance);
+    Some((tangent + correction.clamp(-2.0, 2.0) * sep.normal).normalize_or(tangent))
+}
+
+/// Traces ahead from `x`: `f = g + h` and the points (a way with no exit costs 1 km more).
+fn trace_ahead(
+    env: &Environment,
+    x0: DVec2,
+    goal: DVec2,
+    radius: f64,
+    p: &Params,
+    direction: f64,
+    step: f64,
+) -> (f64, Vec<DVec2>) {
+    let mut x = x0;
+    let mut len = 0.0;
+    let mut points = vec![x0];
+    let mut k = 0usize;
+    while len < p.contour_lookahead {
+        let Some(d) = contour_direction(env, x, radius, p, direction) else {
+            return (len + (goal - x).length(), points);
+        };
+        x += d * step;
+        len += step;
+        k += 1;
+        if k % 4 == 0 {
+            points.push(x);
+            if risk::judge(env, x, goal, radius, p.risk_margin) == Risk::Clear {
+                return (len + (goal - x).length(), points);
+            }
+        }
+    }
+    (len + (goal - x).length() + 1.0e3, points)
+}
+
+impl Tracing {
+    /// Enters the mode at `x`, choosing the direction.
+    pub fn start(
+        env: &Environment,
+        x: DVec2,
+        goal: DVec2,
+        radius: f64,
+        p: &Params,
+        speed: f64,
+        dt: f64,
+    ) -> Result<Tracing, GiveUp> {
+        let step = (speed * dt).max(1e-3);
+        let (ccw, ccw_pts) = trace_ahead(env, x, goal, radius, p, 1.0, step);
+        let (cw, cw_pts) = trace_ahead(env, x, goal, radius, p, -1.0, step);
+        if ccw_pts.len() < 2 && cw_pts.len() < 2 {
+            return Err(GiveUp::LocalMinimum("no influence contour to trace".into()));
+        }
+        let (direction, chosen_cost, other_cost, preview) = if ccw <= cw {
+            (1.0, ccw, cw, ccw_pts)
+        } else {
+            (-1.0, cw, ccw, cw_pts)
+        };
+        Ok(Tracing {
+            direction,
+            chosen_cost,
+            other_cost,
+            preview,
+            goal,
+            entry: x,
+            traced: 0.0,
+            left_entry: false,
+            flips: 0,
+        })
+    }
+
+    /// The velocity of one step along the contour.
+    pub fn advance(
+        &mut self,
+        env: &Environment,
+        x: DVec2,
+        radius: f64,
+        p: &Params,
+        speed: f64,
+        dt: f64,
+    ) -> Result<DVec2, GiveUp> {
+        let Some(d) = contour_direction(env, x, radius, p, self.direction) else {
+            // Nothing left to trace around: head for the goal.
+            return Ok((self.goal - x).normalize_or_zero() * speed);
+        };
+        self.traced += speed * dt;
+        if self.traced > p.contour_max_length {
+            return Err(GiveUp::Unreachable(format!(
+                "traced {:.1} m of influence contour without finding a clear line to the goal",
+                self.traced
+            )));
+        }
+        let from_entry = (x - self.entry).length();
+        if !self.left_entry && from_entry > 4.0 * p.contour_offset.max(speed * dt * 10.0) {
+            self.left_entry = true;
+        } else if self.left_entry && from_entry < 2.0 * speed * dt {
+            self.flips += 1;
+            if self.flips >= 2 {
+                return Err(GiveUp::Unreachable(
+                    "the influence contour closed on itself in both directions without a clear line to the goal".into(),
+                ));
+            }
+            self.direction = -self.direction;
+            self.left_entry = false;
+            self.entry = x;
+        }
+        Ok(d * speed)
+    }
+}

@@ -1,0 +1,287 @@
+//! Planner parameters: every tunable with its documented default, overridable per run from a
+//! TOML file (`--params FILE`) or `--set key=value` on the command line.
+
+use serde::{Deserialize, Serialize};
+
+/// All planner parameters. Units: metres, seconds, newtons of "virtual force" (the fields are
+/// dimensionless potentials; the commanded speed is `force_to_speed * |F|`, capped).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// `k`, attractive gain of eqs. 1 and 3.
+    pub k_att: f64,
+    /// `eta`, repulsive gain of eqs. 2 and 4.
+    pub eta: f64,
+    /// `rho0`, the influence range of the repulsive field (m of clearance).
+    pub rho0: f64,
+    /// Clearances below this are treated as this when computing the 1/rho terms (m).
+    pub rho_min: f64,
+    /// Commanded speed per unit of resultant force (m/s per unit), capped by `max_speed`.
+    pub force_to_speed: f64,
+    /// `eps` of eq. 5: a resultant force below this is a local minimum.
+    pub eps: f64,
+    /// `alpha` of eq. 6: displacement below `alpha * s_a` over the window is a local minimum.
+    pub alpha: f64,
+    /// Length of the eq. 6 window (s of travel history).
+    pub window_s: f64,
+    /// Eq. 6 is judged only once the robot travelled at least this far in the window (m).
+    pub min_window_travel: f64,
+    /// Minimum detection is off within this distance of the goal (m).
+    pub goal_guard: f64,
+    /// Local-minimum escapes allowed per run before the planner gives up (`local_minimum`).
+    pub max_escapes: u32,
+    /// Extra clearance demanded by the collision-risk judgement's corridor test (m).
+    pub risk_margin: f64,
+    /// Distance of a B-APF virtual target from the robot (m), doubled on each repeated minimum.
+    pub vt_distance: f64,
+    /// Pull of a B-APF / IM-APF virtual target, as a multiple of the goal's pull (> 1 dominates).
+    pub vt_gain: f64,
+    /// A virtual target counts as reached within this distance (m).
+    pub vt_reach: f64,
+    /// A virtual target is released after this long even if not reached (s).
+    pub vt_timeout_s: f64,
+    /// IM-APF: angle beyond an obstacle boundary angle at which candidates are placed (deg).
+    pub boundary_margin_deg: f64,
+    /// IM-APF: weight of the turn angle (rad) in the virtual-target evaluation (m per rad).
+    pub turn_weight: f64,
+    /// IM-APF adaptive step: the speed cap scales with clearance / rho0, never below this share.
+    pub adaptive_min: f64,
+    /// Li: `lambda` at zero risk (eq. 7, along the travel direction).
+    pub lambda0: f64,
+    /// Li: `mu` at zero risk (eq. 8, across the travel direction).
+    pub mu0: f64,
+    /// Li: how much full collision risk adds to `lambda` and `mu` (relative).
+    pub risk_gain: f64,
+    /// Li: `k_vir` of eq. 10, the pull of the (conical) virtual-target potential.
+    pub k_vir: f64,
+    /// Contour tracing: clearance of the obstacle influence contour (m beyond the robot's disc).
+    pub contour_offset: f64,
+    /// Contour tracing: gain pulling the robot back onto the contour (1/m).
+    pub contour_gain: f64,
+    /// Contour tracing: how far each direction is traced ahead to choose one (m).
+    pub contour_lookahead: f64,
+    /// Contour tracing: longest trace before the goal is declared unreachable (m).
+    pub contour_max_length: f64,
+    /// Obstacles farther than this are never considered by the local planner (m of clearance).
+    pub sense_limit: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            k_att: 1.0,
+            eta: 1.0,
+            rho0: 1.5,
+            rho_min: 0.01,
+            force_to_speed: 1.0,
+            eps: 0.05,
+            alpha: 0.25,
+            window_s: 3.0,
+            min_window_travel: 0.3,
+            goal_guard: 0.3,
+            max_escapes: 25,
+            risk_margin: 0.15,
+            vt_distance: 2.0,
+            vt_gain: 3.0,
+            vt_reach: 0.3,
+            vt_timeout_s: 15.0,
+            boundary_margin_deg: 8.0,
+            turn_weight: 0.5,
+            adaptive_min: 0.35,
+            lambda0: 0.75,
+            mu0: 0.75,
+            risk_gain: 0.5,
+            k_vir: 1.5,
+            contour_offset: 0.35,
+            contour_gain: 4.0,
+            contour_lookahead: 60.0,
+            contour_max_length: 400.0,
+            sense_limit: 8.0,
+        }
+    }
+}
+
+/// A parameter override that cannot be applied.
+#[derive(Debug, thiserror::Error)]
+#[error("{source_name}: `{key}`: {rule}")]
+pub struct ParamsError {
+    /// Where the override came from: a file path or `--set`.
+    pub source_name: String,
+    pub key: String,
+    pub rule: String,
+}
+
+impl Params {
+    /// Applies overrides from a TOML table (a params file).
+    pub fn with_toml(&self, text: &str, source_name: &str) -> Result<Params, ParamsError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| ParamsError {
+            source_name: source_name.to_string(),
+            key: String::new(),
+            rule: e.message().to_string(),
+        })?;
+        let mut p = self.clone();
+        for (k, v) in table {
+            p = p.with_value(&k, v, source_name)?;
+        }
+        Ok(p)
+    }
+
+    /// Applies one `key=value` override.
+    pub fn with_assignment(&self, assignment: &str) -> Result<Params, ParamsError> {
+        let (k, v) = assignment.split_once('=').ok_or_else(|| ParamsError {
+            source_name: "--set".into(),
+            key: assignment.to_string(),
+            rule: "expected key=value".into(),
+        })?;
+        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {}", v.trim()))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .ok_or_else(|| ParamsError {
+                source_name: "--set".into(),
+                key: k.trim().to_string(),
+                rule: format!("`{}` is not a number or boolean", v.trim()),
+            })?;
+        self.with_value(k.trim(), value, "--set")
+    }
+
+    fn with_value(
+        &self,
+        key: &str,
+        value: toml::Value,
+        source_name: &str,
+    ) -> Result<Params, ParamsError> {
+        let err = |rule: String| ParamsError {
+            source_name: source_name.to_string(),
+            key: key.to_string(),
+            rule,
+        };
+        let mut table = toml::Table::try_from(self).map_err(|e| err(e.to_string()))?;
+        let Some(slot) = table.get_mut(key) else {
+            let known: Vec<String> = table.keys().cloned().collect();
+            return Err(err(format!(
+                "unknown parameter; known: {}",
+                known.join(", ")
+            )));
+        };
+        // Integers are accepted where a float is expected.
+        let value = match (&*slot, value) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+            (_, v) => v,
+        };
+        *slot = value;
+        let p: Params = table
+            .try_into()
+            .map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        p.validate().map_err(|(k, rule)| ParamsError {
+            source_name: source_name.to_string(),
+            key: k.to_string(),
+            rule,
+        })?;
+        Ok(p)
+    }
+
+    /// Checks every parameter's range; the error names the parameter and the rule.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let positive = [
+            ("k_att", self.k_att),
+            ("eta", self.eta),
+            ("rho0", self.rho0),
+            ("rho_min", self.rho_min),
+            ("force_to_speed", self.force_to_speed),
+            ("eps", self.eps),
+            ("alpha", self.alpha),
+            ("window_s", self.window_s),
+            ("vt_distance", self.vt_distance),
+            ("vt_gain", self.vt_gain),
+            ("vt_reach", self.vt_reach),
+            ("vt_timeout_s", self.vt_timeout_s),
+            ("adaptive_min", self.adaptive_min),
+            ("lambda0", self.lambda0),
+            ("mu0", self.mu0),
+            ("k_vir", self.k_vir),
+            ("contour_offset", self.contour_offset),
+            ("contour_gain", self.contour_gain),
+            ("contour_lookahead", self.contour_lookahead),
+            ("contour_max_length", self.contour_max_length),
+            ("sense_limit", self.sense_limit),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((k, format!("must be a finite number > 0, found {v}")));
+            }
+        }
+        let non_negative = [
+            ("min_window_travel", self.min_window_travel),
+            ("goal_guard", self.goal_guard),
+            ("risk_margin", self.risk_margin),
+            ("boundary_margin_deg", self.boundary_margin_deg),
+            ("turn_weight", self.turn_weight),
+            ("risk_gain", self.risk_gain),
+        ];
+        for (k, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((k, format!("must be a finite number >= 0, found {v}")));
+            }
+        }
+        if self.alpha >= 1.0 {
+            return Err((
+                "alpha",
+                format!(
+                    "must be < 1 (displacement never exceeds travel), found {}",
+                    self.alpha
+                ),
+            ));
+        }
+        if self.adaptive_min > 1.0 {
+            return Err((
+                "adaptive_min",
+                format!("must be at most 1, found {}", self.adaptive_min),
+            ));
+        }
+        if self.rho_min >= self.rho0 {
+            return Err(("rho_min", "must be smaller than rho0".to_string()));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        Params::default().validate().expect("defaults");
+    }
+
+    #[test]
+    fn overrides_apply_and_bad_ones_are_named() {
+        let p = Params::default()
+            .with_assignment("rho0=2")
+            .expect("int as float");
+        assert_eq!(p.rho0, 2.0);
+        let p = p
+            .with_toml("eta = 0.5\nmax_escapes = 3\n", "p.toml")
+            .expect("file");
+        assert_eq!((p.eta, p.max_escapes), (0.5, 3));
+        let e = Params::default()
+            .with_assignment("rho=2")
+            .expect_err("unknown");
+        assert!(e.to_string().contains("`rho`: unknown parameter"), "{e}");
+        let e = Params::default()
+            .with_assignment("eta=-1")
+            .expect_err("range");
+        assert!(
+            e.to_string().contains("`eta`: must be a finite number > 0"),
+            "{e}"
+        );
+        let e = Params::default()
+            .with_assignment("eta=abc")
+            .expect_err("type");
+        assert!(e.to_string().contains("not a number"), "{e}");
+        let e = Params::default()
+            .with_toml("alpha = 1.5", "p.toml")
+            .expect_err("alpha");
+        assert!(e.to_string().starts_with("p.toml: `alpha`"), "{e}");
+    }
+}

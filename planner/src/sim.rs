@@ -1,0 +1,373 @@
+//! The closed loop: the world (true obstacles, moving on their own), the sensor (range limit,
+//! seeded noise), the robot (a disc moving at the commanded velocity, at most `max_speed`) and
+//! a planner, stepped every `dt` until an outcome. Deterministic given the scenario, the
+//! algorithm and the parameters; only `compute_s` depends on the machine.
+
+use std::time::Instant;
+
+use glam::DVec2;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::Serialize;
+
+use crate::algorithm::{Algorithm, Event, GiveUp, Observation, Planner, PlannerSetup, StepOutput};
+use crate::env::SensedObstacle;
+use crate::geometry::{Aabb, Geom, GridIndex};
+use crate::params::Params;
+use crate::scenario::Scenario;
+
+/// Standard gravity (m/s^2), for the energy model.
+pub const GRAVITY: f64 = 9.81;
+/// Rolling-resistance coefficient of the energy model.
+pub const ROLLING_RESISTANCE: f64 = 0.05;
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Reached,
+    Collision,
+    LocalMinimum,
+    Timeout,
+    Unreachable,
+}
+
+impl Outcome {
+    /// The name used in reports.
+    pub fn label(self) -> &'static str {
+        match self {
+            Outcome::Reached => "reached",
+            Outcome::Collision => "collision",
+            Outcome::LocalMinimum => "local_minimum",
+            Outcome::Timeout => "timeout",
+            Outcome::Unreachable => "unreachable",
+        }
+    }
+}
+
+/// The metrics of one run (the keys of `planner plan --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    pub scenario: String,
+    pub algorithm: String,
+    pub outcome: Outcome,
+    /// Why the run ended, in words.
+    pub reason: String,
+    /// Length of the robot's actual trajectory (m).
+    pub path_length: f64,
+    /// Control steps taken.
+    pub iterations: u64,
+    /// Simulated time (s).
+    pub sim_time: f64,
+    /// Energy of the documented model (J): rolling resistance plus acceleration work.
+    pub energy_j: f64,
+    /// Smallest clearance between the robot's disc and any obstacle or wall (m).
+    pub min_clearance: f64,
+    /// Wall-clock time spent in the planner (s).
+    pub compute_s: f64,
+    /// Local-minimum detections.
+    pub local_minima: u32,
+    /// Global replans (A*-based planners; 0 for purely local ones).
+    pub replans: u32,
+    /// Mode changes.
+    pub mode_switches: u32,
+    /// Virtual targets placed.
+    pub virtual_targets: u32,
+    /// Final distance from the robot's centre to the goal (m).
+    pub final_distance: f64,
+    pub seed: u64,
+}
+
+/// One step of a run, as an observer (a recorder, a test) sees it.
+#[derive(Debug)]
+pub struct StepRecord<'a> {
+    pub step: u64,
+    pub time: f64,
+    /// Position before the step's motion.
+    pub position: DVec2,
+    pub obstacles_true: &'a [SensedObstacle],
+    pub sensed: &'a [SensedObstacle],
+    pub output: &'a StepOutput,
+}
+
+/// The true world of a scenario: the static map and the obstacles' motion.
+#[derive(Debug)]
+pub struct World<'a> {
+    pub scenario: &'a Scenario,
+    statics: Vec<Geom>,
+    index: GridIndex,
+}
+
+impl<'a> World<'a> {
+    /// The world of a scenario.
+    pub fn new(scenario: &'a Scenario) -> World<'a> {
+        let statics: Vec<Geom> = scenario.static_map().iter().filter_map(Geom::new).collect();
+        let index = GridIndex::new(statics.iter().map(Geom::aabb).collect(), 2.0);
+        World {
+            scenario,
+            statics,
+            index,
+        }
+    }
+
+    /// Every `[[obstacle]]` at time `t`, with its velocity.
+    pub fn obstacles_at(&self, t: f64, out: &mut Vec<SensedObstacle>) {
+        out.clear();
+        let b = &self.scenario.bounds;
+        for (i, o) in self.scenario.obstacles.iter().enumerate() {
+            let (d, v) = o.motion_at(t, b);
+            out.push(SensedObstacle {
+                id: i as u32,
+                shape: o.shape.translated(d),
+                velocity: v,
+            });
+        }
+    }
+
+    /// The clearance between the robot's disc at `x` and everything (negative: overlap).
+    pub fn clearance(&self, x: DVec2, obstacles: &[SensedObstacle]) -> f64 {
+        let r = self.scenario.robot.radius;
+        let mut best = self.scenario.bounds.separation(x).distance - r;
+        let q = Aabb { min: x, max: x }.inflated(best.max(0.0) + r);
+        self.index.for_each_overlapping(&q, |i| {
+            best = best.min(self.statics[i].separation(x).distance - r);
+        });
+        for o in obstacles {
+            if let Some(g) = Geom::new(&o.shape) {
+                if g.aabb().distance_to(x) - r < best {
+                    best = best.min(g.separation(x).distance - r);
+                }
+            }
+        }
+        best
+    }
+}
+
+/// The sensor: what the planner is told of the obstacles.
+#[derive(Debug)]
+pub struct Sensor {
+    range: Option<f64>,
+    noise: Option<Normal<f64>>,
+    rng: ChaCha8Rng,
+}
+
+impl Sensor {
+    /// The sensor of a scenario (its `[sensor]` table).
+    pub fn new(scenario: &Scenario) -> Sensor {
+        let s = &scenario.sensor;
+        Sensor {
+            range: s.range,
+            noise: (s.noise_std > 0.0)
+                .then(|| Normal::new(0.0, s.noise_std))
+                .and_then(Result::ok),
+            rng: ChaCha8Rng::seed_from_u64(s.seed),
+        }
+    }
+
+    /// Reports the obstacles within range of the robot's disc at `x`, with noise on positions.
+    pub fn sense(
+        &mut self,
+        x: DVec2,
+        radius: f64,
+        truth: &[SensedObstacle],
+        out: &mut Vec<SensedObstacle>,
+    ) {
+        out.clear();
+        for o in truth {
+            if let Some(range) = self.range {
+                let Some(g) = Geom::new(&o.shape) else {
+                    continue;
+                };
+                if g.aabb().distance_to(x) - radius > range
+                    || g.separation(x).distance - radius > range
+                {
+                    continue;
+                }
+            }
+            let shape = match &self.noise {
+                Some(n) => {
+                    let d = DVec2::new(n.sample(&mut self.rng), n.sample(&mut self.rng));
+                    o.shape.translated(d)
+                }
+                None => o.shape.clone(),
+            };
+            out.push(SensedObstacle {
+                id: o.id,
+                shape,
+                velocity: o.velocity,
+            });
+        }
+    }
+}
+
+/// The planner set-up of a scenario.
+pub fn planner_setup(scenario: &Scenario, params: &Params) -> PlannerSetup {
+    PlannerSetup {
+        bounds: scenario.bounds,
+        static_map: scenario.static_map(),
+        goal: scenario.robot.goal,
+        radius: scenario.robot.radius,
+        max_speed: scenario.robot.max_speed,
+        goal_tolerance: scenario.robot.goal_tolerance,
+        dt: scenario.sim.dt,
+        params: params.clone(),
+    }
+}
+
+/// Accumulates the metrics of a run; shared by the in-process loop and the process stack.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    pub path_length: f64,
+    pub energy_j: f64,
+    pub min_clearance: f64,
+    pub compute_s: f64,
+    pub local_minima: u32,
+    pub mode_switches: u32,
+    pub virtual_targets: u32,
+    pub replans: u32,
+    last_velocity: DVec2,
+    mass: f64,
+}
+
+impl Metrics {
+    /// Empty metrics for a robot of `mass` kg.
+    pub fn new(mass: f64) -> Metrics {
+        Metrics {
+            path_length: 0.0,
+            energy_j: 0.0,
+            min_clearance: f64::INFINITY,
+            compute_s: 0.0,
+            local_minima: 0,
+            mode_switches: 0,
+            virtual_targets: 0,
+            replans: 0,
+            last_velocity: DVec2::ZERO,
+            mass,
+        }
+    }
+
+    /// Counts a planner step's events.
+    pub fn count_events(&mut self, events: &[Event]) {
+        for e in events {
+            match e {
+                Event::LocalMinimum { .. } => self.local_minima += 1,
+                Event::ModeChanged { .. } => self.mode_switches += 1,
+                Event::VirtualTargetPlaced { .. } => self.virtual_targets += 1,
+                Event::VirtualTargetReleased { .. } => {}
+            }
+        }
+    }
+
+    /// Adds one motion step: the distance moved at velocity `v`. Energy: rolling resistance
+    /// `c_rr m g |dx|` plus the kinetic energy gained, `max(0, m/2 (|v|^2 - |v_prev|^2))`
+    /// (braking is not recovered).
+    pub fn add_motion(&mut self, dx: DVec2, v: DVec2) {
+        let d = dx.length();
+        self.path_length += d;
+        let gained = 0.5 * self.mass * (v.length_squared() - self.last_velocity.length_squared());
+        self.energy_j += ROLLING_RESISTANCE * self.mass * GRAVITY * d + gained.max(0.0);
+        self.last_velocity = v;
+    }
+}
+
+/// Runs a scenario in-process with `algorithm`, calling `observe` after every step.
+pub fn run(
+    scenario: &Scenario,
+    algorithm: Algorithm,
+    params: &Params,
+    mut observe: impl FnMut(&StepRecord),
+) -> RunReport {
+    let world = World::new(scenario);
+    let mut sensor = Sensor::new(scenario);
+    let mut planner = Planner::new(algorithm, planner_setup(scenario, params));
+    let robot = &scenario.robot;
+    let dt = scenario.sim.dt;
+    let max_steps = (scenario.sim.max_time / dt).ceil() as u64;
+    let mut x = robot.start;
+    let mut v = DVec2::ZERO;
+    let mut truth = Vec::new();
+    let mut sensed = Vec::new();
+    let mut out = StepOutput::default();
+    let mut m = Metrics::new(robot.mass);
+    world.obstacles_at(0.0, &mut truth);
+    m.min_clearance = world.clearance(x, &truth);
+    let mut step = 0u64;
+    let (outcome, reason) = loop {
+        if (x - robot.goal).length() <= robot.goal_tolerance {
+            break (
+                Outcome::Reached,
+                "within goal_tolerance of the goal".to_string(),
+            );
+        }
+        if step >= max_steps {
+            break (
+                Outcome::Timeout,
+                format!("max_time {} s passed", scenario.sim.max_time),
+            );
+        }
+        let t = step as f64 * dt;
+        world.obstacles_at(t, &mut truth);
+        sensor.sense(x, robot.radius, &truth, &mut sensed);
+        let obs = Observation {
+            step,
+            time: t,
+            position: x,
+            velocity: v,
+            obstacles: &sensed,
+        };
+        let started = Instant::now();
+        planner.step_into(&obs, &mut out);
+        m.compute_s += started.elapsed().as_secs_f64();
+        m.count_events(&out.events);
+        observe(&StepRecord {
+            step,
+            time: t,
+            position: x,
+            obstacles_true: &truth,
+            sensed: &sensed,
+            output: &out,
+        });
+        step += 1;
+        if let Some(g) = &out.give_up {
+            break match g {
+                GiveUp::LocalMinimum(r) => (Outcome::LocalMinimum, r.clone()),
+                GiveUp::Unreachable(r) => (Outcome::Unreachable, r.clone()),
+            };
+        }
+        v = out.velocity.clamp_length_max(robot.max_speed);
+        let dx = v * dt;
+        x += dx;
+        m.add_motion(dx, v);
+        world.obstacles_at(step as f64 * dt, &mut truth);
+        let c = world.clearance(x, &truth);
+        m.min_clearance = m.min_clearance.min(c);
+        if c < 0.0 {
+            break (
+                Outcome::Collision,
+                format!(
+                    "the robot's disc overlaps an obstacle by {:.3} m at ({:.3}, {:.3})",
+                    -c, x.x, x.y
+                ),
+            );
+        }
+    };
+    RunReport {
+        scenario: scenario.name.clone(),
+        algorithm: algorithm.name().to_string(),
+        outcome,
+        reason,
+        path_length: m.path_length,
+        iterations: step,
+        sim_time: step as f64 * dt,
+        energy_j: m.energy_j,
+        min_clearance: m.min_clearance,
+        compute_s: m.compute_s,
+        local_minima: m.local_minima,
+        replans: m.replans,
+        mode_switches: m.mode_switches,
+        virtual_targets: m.virtual_targets,
+        final_distance: (x - robot.goal).length(),
+        seed: scenario.sensor.seed,
+    }
+}
