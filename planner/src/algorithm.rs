@@ -190,6 +190,8 @@ pub(crate) enum State {
         conical: bool,
         /// On reaching it, judge the risk again and chain another target if still blocked.
         chain: bool,
+        /// A way out of a trap: on reaching it, place the next target by this group at once.
+        then_group: Option<Vec<ObstacleRef>>,
     },
     Contour(contour::Tracing),
 }
@@ -206,6 +208,9 @@ pub struct Planner {
     /// Where minima were detected (escapes avoid leading back to them).
     pub(crate) minima: Vec<DVec2>,
     pub(crate) bapf_level: u32,
+    /// Obstacles bypassed in contour tracing mode, whose repulsion is disregarded while they
+    /// stay off the direct line.
+    ignored: Vec<ObstacleRef>,
 }
 
 /// The context an escape decides in.
@@ -234,6 +239,7 @@ impl Planner {
             escapes: 0,
             minima: Vec::new(),
             bapf_level: 0,
+            ignored: Vec::new(),
         }
     }
 
@@ -271,7 +277,14 @@ impl Planner {
         let p = self.setup.params.clone();
         let goal = self.setup.goal;
         let r = self.setup.radius;
-        let rep = apf::repulsion(&self.env, x, r, &p, |_| true);
+        if !self.ignored.is_empty() {
+            // A bypassed obstacle that comes back onto the direct line repels again.
+            if let Risk::Blocked(b) = risk::judge(&self.env, x, goal, r, p.risk_margin) {
+                self.ignored.retain(|i| !b.contains(i));
+            }
+        }
+        let ignored = &self.ignored;
+        let rep = apf::repulsion(&self.env, x, r, &p, |o| !ignored.contains(&o));
         out.f_att = apf::attractive_force(p.k_att, x, goal);
         out.clearance = rep.min_clearance;
 
@@ -386,6 +399,7 @@ impl Planner {
                 placed_at,
                 conical,
                 chain,
+                then_group,
             } => {
                 let d = (vt.point - x).length();
                 if d <= p.vt_reach || obs.time - placed_at > p.vt_timeout_s {
@@ -399,7 +413,12 @@ impl Planner {
                         reason: reason.to_string(),
                     });
                     self.detector.reset();
-                    self.after_target(obs, rep, chain, out)?;
+                    match then_group {
+                        Some(group) if d <= p.vt_reach => {
+                            self.place_target(obs, rep, &group, "chained after the way out", out)?
+                        }
+                        _ => self.after_target(obs, rep, chain, out)?,
+                    }
                     return self.steer(obs, rep, out);
                 }
                 let toward = (vt.point - x) / d;
@@ -413,13 +432,28 @@ impl Planner {
                 Ok(self.follow(out.f_total, rep.min_clearance))
             }
             State::Contour(mut tracing) => {
-                if risk::judge(&self.env, x, goal, r, p.risk_margin) == Risk::Clear {
-                    self.set_state(
-                        State::Direct,
-                        "the direct line is clear and wide enough",
-                        out,
-                    );
-                    return self.steer(obs, rep, out);
+                match risk::judge(&self.env, x, goal, r, p.risk_margin) {
+                    Risk::Clear => {
+                        self.set_state(
+                            State::Direct,
+                            "the direct line is clear and wide enough",
+                            out,
+                        );
+                        return self.steer(obs, rep, out);
+                    }
+                    Risk::Blocked(b) if !b.iter().any(|o| tracing.group.contains(o)) => {
+                        // The traced obstacle is off the direct line, which is wide enough past
+                        // it: leave the mode, disregard its repulsion, restore the goal's pull.
+                        self.ignored = tracing.group.clone();
+                        self.set_state(
+                            State::Apf,
+                            "the traced obstacle is off the direct line: bypassed",
+                            out,
+                        );
+                        out.f_total = out.f_att + rep.total;
+                        return Ok(self.follow(out.f_total, rep.min_clearance));
+                    }
+                    Risk::Blocked(_) => {}
                 }
                 out.f_total = DVec2::ZERO;
                 let speed = self.setup.max_speed;
@@ -499,11 +533,14 @@ impl Planner {
         self.spend_escape()?;
         let ctx = self.ctx(obs, rep);
         let (placed, conical) = match self.algorithm {
-            Algorithm::ImApf => (imapf::evaluate_targets(&ctx, blockers, &self.minima), false),
+            Algorithm::ImApf => (
+                imapf::evaluate_targets(&ctx, blockers, &self.minima).map(|(p, r)| (p, r, None)),
+                false,
+            ),
             Algorithm::LiVtp => (li_vtp::place(&ctx, blockers, &self.minima), true),
             _ => (None, false),
         };
-        let Some((point, reason)) = placed else {
+        let Some((point, reason, then_group)) = placed else {
             return Err(GiveUp::LocalMinimum(format!(
                 "{}: no feasible virtual target ({why})",
                 self.algorithm
@@ -524,6 +561,7 @@ impl Planner {
                 placed_at: obs.time,
                 conical,
                 chain: true,
+                then_group,
             },
             "virtual target placed",
             out,
@@ -567,6 +605,7 @@ impl Planner {
                         placed_at: obs.time,
                         conical: false,
                         chain: false,
+                        then_group: None,
                     },
                     "local minimum: virtual target placed",
                     out,
@@ -582,14 +621,16 @@ impl Planner {
                         Ok(())
                     }
                     (_, Risk::Clear) => {
-                        // Li: blame the obstacle that repels most.
-                        let blame: Vec<ObstacleRef> = rep
+                        // Li: the direct line is clear, yet the fields balance: blame every
+                        // obstacle that repels here (the group that holds the robot back).
+                        let mut blame: Vec<ObstacleRef> = rep
                             .terms
                             .iter()
-                            .filter(|(r, _)| !matches!(r, ObstacleRef::Wall(_)))
-                            .max_by(|a, b| a.1.length().total_cmp(&b.1.length()))
-                            .map(|(r, _)| vec![*r])
-                            .unwrap_or_default();
+                            .map(|(r, _)| *r)
+                            .filter(|r| !matches!(r, ObstacleRef::Wall(_)))
+                            .collect();
+                        blame.sort_unstable();
+                        blame.dedup();
                         if blame.is_empty() {
                             return Err(GiveUp::LocalMinimum(
                                 "stuck with no obstacle to place a virtual target by".into(),
@@ -617,7 +658,17 @@ impl Planner {
                         );
                         Ok(())
                     }
-                    Risk::Blocked(_) => {
+                    Risk::Blocked(blockers) => {
+                        self.ignored.clear();
+                        // Trace the first obstacle on the direct line (with what touches it),
+                        // not everything the line meets farther on.
+                        let first = self.env.first_along(&blockers, x);
+                        let group = self.env.cluster(
+                            &first,
+                            2.0 * r + p.risk_margin,
+                            x,
+                            (goal - x).length() + p.rho0,
+                        );
                         let tracing = contour::Tracing::start(
                             &self.env,
                             x,
@@ -626,6 +677,7 @@ impl Planner {
                             &p,
                             self.setup.max_speed,
                             self.setup.dt,
+                            group,
                         )?;
                         let why = format!(
                             "local minimum with an obstacle on the direct line: tracing the influence contour {} (A*-style estimate {:.2} m vs {:.2} m)",

@@ -11,7 +11,7 @@
 use glam::DVec2;
 
 use crate::algorithm::GiveUp;
-use crate::env::Environment;
+use crate::env::{Environment, ObstacleRef};
 use crate::params::Params;
 use crate::risk::{self, Risk};
 
@@ -25,6 +25,8 @@ pub struct Tracing {
     pub other_cost: f64,
     /// The influence contour ahead, as traced at the start.
     pub preview: Vec<DVec2>,
+    /// The obstacle group being traced (grows with what the contour meets).
+    pub group: Vec<ObstacleRef>,
     goal: DVec2,
     entry: DVec2,
     traced: f64,
@@ -40,14 +42,29 @@ pub fn contour_direction(
     p: &Params,
     direction: f64,
 ) -> Option<DVec2> {
-    let (_, sep) = env.nearest(x, radius + p.rho0.max(3.0 * p.contour_offset))?;
+    contour_step(env, x, radius, p, direction).map(|(d, _)| d)
+}
+
+/// The contour direction and the obstacle it follows.
+fn contour_step(
+    env: &Environment,
+    x: DVec2,
+    radius: f64,
+    p: &Params,
+    direction: f64,
+) -> Option<(DVec2, ObstacleRef)> {
+    let (nearest, sep) = env.nearest(x, radius + p.rho0.max(3.0 * p.contour_offset))?;
     let clearance = sep.distance - radius;
     let tangent = sep.normal.perp() * direction;
     let correction = p.contour_gain * (p.contour_offset - clearance);
-    Some((tangent + correction.clamp(-2.0, 2.0) * sep.normal).normalize_or(tangent))
+    Some((
+        (tangent + correction.clamp(-2.0, 2.0) * sep.normal).normalize_or(tangent),
+        nearest,
+    ))
 }
 
 /// Traces ahead from `x`: `f = g + h` and the points (a way with no exit costs 1 km more).
+#[allow(clippy::too_many_arguments)]
 fn trace_ahead(
     env: &Environment,
     x0: DVec2,
@@ -56,6 +73,7 @@ fn trace_ahead(
     p: &Params,
     direction: f64,
     step: f64,
+    group: &[ObstacleRef],
 ) -> (f64, Vec<DVec2>) {
     let mut x = x0;
     let mut len = 0.0;
@@ -70,7 +88,11 @@ fn trace_ahead(
         k += 1;
         if k % 4 == 0 {
             points.push(x);
-            if risk::judge(env, x, goal, radius, p.risk_margin) == Risk::Clear {
+            let off_line = match risk::judge(env, x, goal, radius, p.risk_margin) {
+                Risk::Clear => true,
+                Risk::Blocked(b) => !b.iter().any(|o| group.contains(o)),
+            };
+            if off_line {
                 return (len + (goal - x).length(), points);
             }
         }
@@ -80,6 +102,7 @@ fn trace_ahead(
 
 impl Tracing {
     /// Enters the mode at `x`, choosing the direction.
+    #[allow(clippy::too_many_arguments)]
     pub fn start(
         env: &Environment,
         x: DVec2,
@@ -88,10 +111,11 @@ impl Tracing {
         p: &Params,
         speed: f64,
         dt: f64,
+        group: Vec<ObstacleRef>,
     ) -> Result<Tracing, GiveUp> {
         let step = (speed * dt).max(1e-3);
-        let (ccw, ccw_pts) = trace_ahead(env, x, goal, radius, p, 1.0, step);
-        let (cw, cw_pts) = trace_ahead(env, x, goal, radius, p, -1.0, step);
+        let (ccw, ccw_pts) = trace_ahead(env, x, goal, radius, p, 1.0, step, &group);
+        let (cw, cw_pts) = trace_ahead(env, x, goal, radius, p, -1.0, step, &group);
         if ccw_pts.len() < 2 && cw_pts.len() < 2 {
             return Err(GiveUp::LocalMinimum("no influence contour to trace".into()));
         }
@@ -105,6 +129,7 @@ impl Tracing {
             chosen_cost,
             other_cost,
             preview,
+            group,
             goal,
             entry: x,
             traced: 0.0,
@@ -123,10 +148,13 @@ impl Tracing {
         speed: f64,
         dt: f64,
     ) -> Result<DVec2, GiveUp> {
-        let Some(d) = contour_direction(env, x, radius, p, self.direction) else {
+        let Some((d, nearest)) = contour_step(env, x, radius, p, self.direction) else {
             // Nothing left to trace around: head for the goal.
             return Ok((self.goal - x).normalize_or_zero() * speed);
         };
+        if !matches!(nearest, ObstacleRef::Wall(_)) && !self.group.contains(&nearest) {
+            self.group.push(nearest);
+        }
         self.traced += speed * dt;
         if self.traced > p.contour_max_length {
             return Err(GiveUp::Unreachable(format!(

@@ -209,6 +209,16 @@ impl Environment {
             .is_none_or(|(_, s)| s.distance >= r + margin)
     }
 
+    /// Of `candidates`, the one nearest to `x` (as a one-element list; empty if none).
+    pub fn first_along(&self, candidates: &[ObstacleRef], x: DVec2) -> Vec<ObstacleRef> {
+        candidates
+            .iter()
+            .filter_map(|c| self.geom(*c).map(|g| (*c, g.separation(x).distance)))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .map(|(c, _)| vec![c])
+            .unwrap_or_default()
+    }
+
     /// The obstacles connected to `seeds` by gaps narrower than `gap` (the robot cannot pass
     /// between them), searched within `reach` of `around`. Walls are not included.
     pub fn cluster(

@@ -27,8 +27,14 @@ pub fn offsets(a: f64, b: f64, lambda: f64, mu: f64) -> (f64, f64, f64) {
     (l1, l2, (l1 * l1 + l2 * l2).sqrt())
 }
 
-/// Places the target; `None` if no placement is feasible.
-pub(crate) fn place(ctx: &Ctx, blame: &[ObstacleRef], minima: &[DVec2]) -> Option<(DVec2, String)> {
+/// Places the target: the point, the reason, and for a way out of a trap the group to place
+/// the next target by; `None` if no placement is feasible.
+#[allow(clippy::type_complexity)]
+pub(crate) fn place(
+    ctx: &Ctx,
+    blame: &[ObstacleRef],
+    minima: &[DVec2],
+) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
     let p = ctx.p;
     let r = ctx.radius;
     let along = (ctx.goal - ctx.x).normalize_or(DVec2::X);
@@ -69,7 +75,7 @@ pub(crate) fn place(ctx: &Ctx, blame: &[ObstacleRef], minima: &[DVec2]) -> Optio
     let mu = (p.mu0 * (1.0 + p.risk_gain * risk)).max(mu_min);
     let (l1, l2, l) = offsets(a, b, lambda, mu);
 
-    let mut best: Option<(DVec2, f64, String)> = None;
+    let mut best: Option<(DVec2, f64, String, bool)> = None;
     // The placements beside the group first; the centred one behind it only as a way out.
     let beside = [
         (1.0, 1.0),
@@ -114,14 +120,14 @@ pub(crate) fn place(ctx: &Ctx, blame: &[ObstacleRef], minima: &[DVec2]) -> Optio
                         "centred"
                     }
                 );
-                best = Some((vt, cost, label));
+                best = Some((vt, cost, label, s2 == 0.0));
             }
         }
         if best.is_some() {
             break;
         }
     }
-    best.map(|(vt, _, label)| (vt, label))
+    best.map(|(vt, _, label, way_out)| (vt, label, way_out.then(|| group.clone())))
 }
 
 #[cfg(test)]
