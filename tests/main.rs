@@ -1,1 +1,5 @@
+//! Integration tests: the real `planner` binary driven as a user drives it.
 
+mod bad_input;
+mod outcomes;
+mod suite;

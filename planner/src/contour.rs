@@ -28,7 +28,9 @@ pub struct Tracing {
     /// The obstacle group being traced (grows with what the contour meets).
     pub group: Vec<ObstacleRef>,
     goal: DVec2,
-    entry: DVec2,
+    /// The first point on the contour and the length traced when it was reached: coming
+    /// back to it means the contour closed on itself.
+    entry: Option<(DVec2, f64)>,
     traced: f64,
     left_entry: bool,
     flips: u32,
@@ -42,7 +44,7 @@ pub fn contour_direction(
     p: &Params,
     direction: f64,
 ) -> Option<DVec2> {
-    contour_step(env, x, radius, p, direction).map(|(d, _)| d)
+    contour_step(env, x, radius, p, direction).map(|(d, _, _)| d)
 }
 
 /// The contour direction and the obstacle it follows.
@@ -52,7 +54,7 @@ fn contour_step(
     radius: f64,
     p: &Params,
     direction: f64,
-) -> Option<(DVec2, ObstacleRef)> {
+) -> Option<(DVec2, ObstacleRef, f64)> {
     let (nearest, sep) = env.nearest(x, radius + p.rho0.max(3.0 * p.contour_offset))?;
     let clearance = sep.distance - radius;
     let tangent = sep.normal.perp() * direction;
@@ -60,6 +62,7 @@ fn contour_step(
     Some((
         (tangent + correction.clamp(-2.0, 2.0) * sep.normal).normalize_or(tangent),
         nearest,
+        clearance,
     ))
 }
 
@@ -86,7 +89,7 @@ fn trace_ahead(
         x += d * step;
         len += step;
         k += 1;
-        if k % 4 == 0 {
+        if k.is_multiple_of(4) {
             points.push(x);
             let off_line = match risk::judge(env, x, goal, radius, p.risk_margin) {
                 Risk::Clear => true,
@@ -131,7 +134,7 @@ impl Tracing {
             preview,
             group,
             goal,
-            entry: x,
+            entry: None,
             traced: 0.0,
             left_entry: false,
             flips: 0,
@@ -148,33 +151,46 @@ impl Tracing {
         speed: f64,
         dt: f64,
     ) -> Result<DVec2, GiveUp> {
-        let Some((d, nearest)) = contour_step(env, x, radius, p, self.direction) else {
+        let Some((d, nearest, clearance)) = contour_step(env, x, radius, p, self.direction) else {
             // Nothing left to trace around: head for the goal.
             return Ok((self.goal - x).normalize_or_zero() * speed);
         };
         if !matches!(nearest, ObstacleRef::Wall(_)) && !self.group.contains(&nearest) {
             self.group.push(nearest);
         }
-        self.traced += speed * dt;
+        let step = speed * dt;
+        self.traced += step;
         if self.traced > p.contour_max_length {
             return Err(GiveUp::Unreachable(format!(
                 "traced {:.1} m of influence contour without finding a clear line to the goal",
                 self.traced
             )));
         }
-        let from_entry = (x - self.entry).length();
-        if !self.left_entry && from_entry > 4.0 * p.contour_offset.max(speed * dt * 10.0) {
-            self.left_entry = true;
-        } else if self.left_entry && from_entry < 2.0 * speed * dt {
-            self.flips += 1;
-            if self.flips >= 2 {
-                return Err(GiveUp::Unreachable(
-                    "the influence contour closed on itself in both directions without a clear line to the goal".into(),
-                ));
+        match self.entry {
+            None if (clearance - p.contour_offset).abs() < 0.1 * p.contour_offset + 0.02 => {
+                self.entry = Some((x, self.traced));
             }
-            self.direction = -self.direction;
-            self.left_entry = false;
-            self.entry = x;
+            None => {}
+            Some((at, since)) => {
+                let near = (x - at).length() < (2.0 * step).max(0.5 * p.contour_offset);
+                if !self.left_entry && !near {
+                    self.left_entry = true;
+                } else if self.left_entry
+                    && near
+                    && self.traced - since > 4.0 * p.contour_offset + 1.0
+                {
+                    self.flips += 1;
+                    if self.flips >= 2 {
+                        return Err(GiveUp::Unreachable(
+                            "the influence contour closed on itself in both directions without a clear line to the goal".into(),
+                        ));
+                    }
+                    // Closed one way: try the other before giving up.
+                    self.direction = -self.direction;
+                    self.left_entry = false;
+                    self.entry = Some((x, self.traced));
+                }
+            }
         }
         Ok(d * speed)
     }

@@ -31,7 +31,7 @@ pub fn boundary_angles(x: DVec2, axis: DVec2, points: &[DVec2]) -> Option<(f64, 
             at = i;
         }
     }
-    if widest < 10f64.to_radians() {
+    if widest < 15f64.to_radians() {
         return None;
     }
     if at == angles.len() - 1 {

@@ -398,7 +398,7 @@ impl Checker<'_> {
                 return Err(self.err(
                     field,
                     format!(
-                        "component {i} is {c}; coordinates must lie within +/-{MAX_WORLD_EXTENT} m"
+                        "component {i} is {c:e}; coordinates must lie within +/-{MAX_WORLD_EXTENT} m"
                     ),
                 ));
             }
@@ -420,7 +420,7 @@ impl Checker<'_> {
 
     fn non_negative(&self, field: &str, v: f64) -> Result<f64, ScenarioError> {
         let v = self.finite(field, v)?;
-        if v >= 0.0 && v <= MAX_WORLD_EXTENT {
+        if (0.0..=MAX_WORLD_EXTENT).contains(&v) {
             Ok(v)
         } else {
             Err(self.err(

@@ -134,10 +134,10 @@ impl<'a> World<'a> {
             best = best.min(self.statics[i].separation(x).distance - r);
         });
         for o in obstacles {
-            if let Some(g) = Geom::new(&o.shape) {
-                if g.aabb().distance_to(x) - r < best {
-                    best = best.min(g.separation(x).distance - r);
-                }
+            if let Some(g) = Geom::new(&o.shape)
+                && g.aabb().distance_to(x) - r < best
+            {
+                best = best.min(g.separation(x).distance - r);
             }
         }
         best

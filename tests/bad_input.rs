@@ -1,0 +1,102 @@
+//! The malformed-file corpus: every file gets exit code 2 and one message naming the file, the
+//! field and the rule, from every command that reads it; nothing panics.
+
+use stack_tests::{planner, root};
+
+/// (file, field named in the message, words of the rule)
+const CORPUS: &[(&str, &str, &str)] = &[
+    ("truncated.toml", "", "expected"),
+    ("wrong-type.toml", "`robot.radius`", "invalid type"),
+    ("unknown-field.toml", "`robot.colour`", "unknown field"),
+    ("nan-radius.toml", "`robot.radius`", "finite"),
+    ("inf-bound.toml", "`world.max`", "finite"),
+    ("huge-number.toml", "`world.max`", "within"),
+    ("zero-radius.toml", "`robot.radius`", "> 0"),
+    ("start-in-collision.toml", "`robot.start`", "collision-free"),
+    ("goal-in-collision.toml", "`robot.goal`", "collision-free"),
+    ("non-convex.toml", "`obstacle[0].points`", "convex"),
+    (
+        "degenerate-polygon.toml",
+        "`obstacle[0].points`",
+        "degenerate",
+    ),
+    ("unknown-shape.toml", "`obstacle[0].shape`", "unknown shape"),
+    ("empty-grid.toml", "`grid.map`", "0 rows"),
+    ("map-size-mismatch.toml", "`grid.map`", "width 4"),
+    ("missing-map.toml", "`grid.map`", "cannot read"),
+    ("non-utf8.toml", "", "UTF-8"),
+    ("bad-name.toml", "`name`", "[a-z0-9-]+"),
+];
+
+#[test]
+fn every_corpus_file_is_rejected_with_file_field_and_rule() {
+    let dir = root().join("tests/corpus/scenarios");
+    let listed: Vec<&str> = CORPUS.iter().map(|c| c.0).collect();
+    for entry in std::fs::read_dir(&dir).expect("corpus") {
+        let name = entry
+            .expect("entry")
+            .file_name()
+            .to_string_lossy()
+            .into_owned();
+        assert!(
+            listed.contains(&name.as_str()),
+            "{name} is in the corpus but not in this test"
+        );
+    }
+    for (file, field, rule) in CORPUS {
+        let path = format!("tests/corpus/scenarios/{file}");
+        let runs = [
+            planner(&["check", &path]),
+            planner(&["plan", "--scenario", &path, "--algorithm", "apf", "--json"]),
+            planner(&["plan", "--scenario", &path, "--algorithm", "contour"]),
+        ];
+        for out in runs {
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{file}: {err}");
+            assert!(!err.contains("panicked"), "{file} panicked: {err}");
+            assert!(
+                err.contains(&path),
+                "{file}: the message names the file: {err}"
+            );
+            assert!(
+                err.contains(field),
+                "{file}: the message names {field}: {err}"
+            );
+            assert!(err.contains(rule), "{file}: the message says {rule}: {err}");
+            assert_eq!(err.trim().lines().count(), 1, "{file}: one message: {err}");
+            assert!(out.stdout.is_empty(), "{file}: nothing on stdout");
+        }
+    }
+}
+
+#[test]
+fn a_missing_scenario_file_is_bad_input() {
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        "no/such/file.toml",
+        "--algorithm",
+        "apf",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no/such/file.toml") && err.contains("cannot read"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_flags_are_bad_input() {
+    assert_eq!(
+        planner(&["plan", "--algorithm", "apf"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(planner(&["frobnicate"]).status.code(), Some(2));
+    let help = planner(&["--help"]);
+    assert_eq!(help.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&help.stdout);
+    for a in ["apf", "b-apf", "im-apf", "li-vtp", "contour"] {
+        assert!(text.contains(a), "--help explains {a}");
+    }
+}
