@@ -547,6 +547,21 @@ impl Planner {
             )));
         };
         let reason = format!("{why}; {reason}");
+        self.activate_target(point, reason, obs.time, conical, then_group, out);
+        Ok(())
+    }
+
+    /// Makes `point` the active virtual target. `conical`: Li's target (eq. 10, goal pull
+    /// suspended); B-APF's targets are not chained, IM-APF's and Li's are.
+    fn activate_target(
+        &mut self,
+        point: DVec2,
+        reason: String,
+        time: f64,
+        conical: bool,
+        then_group: Option<Vec<ObstacleRef>>,
+        out: &mut StepOutput,
+    ) {
         out.events.push(Event::VirtualTargetPlaced {
             point,
             reason: reason.clone(),
@@ -558,15 +573,14 @@ impl Planner {
                     reason,
                     goal_pulls: !conical,
                 },
-                placed_at: obs.time,
+                placed_at: time,
                 conical,
-                chain: true,
+                chain: self.algorithm != Algorithm::BApf,
                 then_group,
             },
             "virtual target placed",
             out,
         );
-        Ok(())
     }
 
     /// A local minimum was detected: the algorithm's escape.
@@ -591,25 +605,7 @@ impl Planner {
                 self.bapf_level = if repeated { self.bapf_level + 1 } else { 0 };
                 let ctx = self.ctx(obs, rep);
                 let (point, reason) = bapf::place(&ctx, self.bapf_level);
-                out.events.push(Event::VirtualTargetPlaced {
-                    point,
-                    reason: reason.clone(),
-                });
-                self.set_state(
-                    State::Target {
-                        vt: VirtualTarget {
-                            point,
-                            reason,
-                            goal_pulls: true,
-                        },
-                        placed_at: obs.time,
-                        conical: false,
-                        chain: false,
-                        then_group: None,
-                    },
-                    "local minimum: virtual target placed",
-                    out,
-                );
+                self.activate_target(point, reason, obs.time, false, None, out);
                 Ok(())
             }
             Algorithm::ImApf | Algorithm::LiVtp => {

@@ -3,6 +3,8 @@
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    eprintln!("sensor-sim: the multi-process stack is not built yet; use `planner plan` for in-process runs");
+    eprintln!(
+        "sensor-sim: the multi-process stack is not built yet; use `planner plan` for in-process runs"
+    );
     ExitCode::from(1)
 }
