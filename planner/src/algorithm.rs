@@ -274,7 +274,7 @@ impl Planner {
         out.virtual_target = None;
         self.env.set_sensed(obs.obstacles);
         let x = obs.position;
-        let p = self.setup.params.clone();
+        let p = self.setup.params;
         let goal = self.setup.goal;
         let r = self.setup.radius;
         if !self.ignored.is_empty() {
@@ -376,23 +376,24 @@ impl Planner {
         out: &mut StepOutput,
     ) -> Result<DVec2, GiveUp> {
         let x = obs.position;
-        let p = self.setup.params.clone();
+        let p = self.setup.params;
         let goal = self.setup.goal;
         let r = self.setup.radius;
-        match self.state.clone() {
+        // Match on a borrow and copy out only what each arm needs: this runs every control
+        // step, and a contour state holds the whole traced polyline.
+        match &self.state {
             State::Apf => {
                 out.f_total = out.f_att + rep.total;
                 Ok(self.follow(out.f_total, rep.min_clearance))
             }
             State::Direct => {
-                if self.env.sweep_free(x, goal, r, p.risk_margin) {
-                    out.f_total = out.f_att;
-                    Ok(self.follow(out.f_total, rep.min_clearance))
-                } else {
+                if !self.env.sweep_free(x, goal, r, p.risk_margin) {
                     self.set_state(State::Apf, "the direct line is blocked again", out);
                     out.f_total = out.f_att + rep.total;
-                    Ok(self.follow(out.f_total, rep.min_clearance))
+                } else {
+                    out.f_total = out.f_att;
                 }
+                Ok(self.follow(out.f_total, rep.min_clearance))
             }
             State::Target {
                 vt,
@@ -401,27 +402,25 @@ impl Planner {
                 chain,
                 then_group,
             } => {
-                let d = (vt.point - x).length();
-                if d <= p.vt_reach || obs.time - placed_at > p.vt_timeout_s {
-                    let reason = if d <= p.vt_reach {
-                        "reached"
-                    } else {
-                        "timed out"
-                    };
+                let (point, conical, chain) = (vt.point, *conical, *chain);
+                let d = (point - x).length();
+                let reached = d <= p.vt_reach;
+                if reached || obs.time - placed_at > p.vt_timeout_s {
+                    let way_out = then_group.clone().filter(|_| reached);
                     out.events.push(Event::VirtualTargetReleased {
-                        point: vt.point,
-                        reason: reason.to_string(),
+                        point,
+                        reason: if reached { "reached" } else { "timed out" }.to_string(),
                     });
                     self.detector.reset();
-                    match then_group {
-                        Some(group) if d <= p.vt_reach => {
+                    match way_out {
+                        Some(group) => {
                             self.place_target(obs, rep, &group, "chained after the way out", out)?
                         }
-                        _ => self.after_target(obs, rep, chain, out)?,
+                        None => self.after_target(obs, rep, chain, out)?,
                     }
                     return self.steer(obs, rep, out);
                 }
-                let toward = (vt.point - x) / d;
+                let toward = (point - x) / d;
                 out.f_total = if conical {
                     // Eq. 10: U = k_vir |x - x_vt|, a pull of constant magnitude k_vir; the
                     // goal's pull is suspended until the target is reached.
@@ -431,7 +430,7 @@ impl Planner {
                 };
                 Ok(self.follow(out.f_total, rep.min_clearance))
             }
-            State::Contour(mut tracing) => {
+            State::Contour(tracing) => {
                 match risk::judge(&self.env, x, goal, r, p.risk_margin) {
                     Risk::Clear => {
                         self.set_state(
@@ -456,10 +455,12 @@ impl Planner {
                     Risk::Blocked(_) => {}
                 }
                 out.f_total = DVec2::ZERO;
-                let speed = self.setup.max_speed;
-                let v = tracing.advance(&self.env, x, r, &p, speed, self.setup.dt)?;
+                let (speed, dt) = (self.setup.max_speed, self.setup.dt);
+                let State::Contour(tracing) = &mut self.state else {
+                    return Ok(DVec2::ZERO);
+                };
+                let v = tracing.advance(&self.env, x, r, &p, speed, dt)?;
                 out.contour.extend_from_slice(&tracing.preview);
-                self.state = State::Contour(tracing);
                 Ok(v)
             }
         }
@@ -590,7 +591,7 @@ impl Planner {
         rep: &Repulsion,
         out: &mut StepOutput,
     ) -> Result<(), GiveUp> {
-        let p = self.setup.params.clone();
+        let p = self.setup.params;
         let x = obs.position;
         let goal = self.setup.goal;
         let r = self.setup.radius;

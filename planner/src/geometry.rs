@@ -373,9 +373,11 @@ impl GridIndex {
             };
         }
         let origin = all.min;
-        let nx = (((all.max.x - origin.x) / cell).floor() as usize + 1).min(1 << 14);
-        let ny = (((all.max.y - origin.y) / cell).floor() as usize + 1).min(1 << 14);
-        let cell = cell.max(((all.max - origin) / (1 << 14) as f64).max_element());
+        // At most 2^14 cells a side: a larger extent gets larger cells.
+        const MAX_CELLS: usize = 1 << 14;
+        let cell = cell.max(((all.max - origin) / (MAX_CELLS - 1) as f64).max_element());
+        let nx = (((all.max.x - origin.x) / cell).floor() as usize + 1).min(MAX_CELLS);
+        let ny = (((all.max.y - origin.y) / cell).floor() as usize + 1).min(MAX_CELLS);
         let mut counts = vec![0u32; nx * ny + 1];
         let range = |b: &Aabb| -> (usize, usize, usize, usize) {
             let lo = ((b.min - origin) / cell).floor();

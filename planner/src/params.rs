@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// All planner parameters. Units: metres, seconds, newtons of "virtual force" (the fields are
 /// dimensionless potentials; the commanded speed is `force_to_speed * |F|`, capped).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
     /// `k`, attractive gain of eqs. 1 and 3.
@@ -119,7 +119,7 @@ impl Params {
             key: String::new(),
             rule: e.message().to_string(),
         })?;
-        let mut p = self.clone();
+        let mut p = *self;
         for (k, v) in table {
             p = p.with_value(&k, v, source_name)?;
         }

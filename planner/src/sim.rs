@@ -211,7 +211,7 @@ pub fn planner_setup(scenario: &Scenario, params: &Params) -> PlannerSetup {
         max_speed: scenario.robot.max_speed,
         goal_tolerance: scenario.robot.goal_tolerance,
         dt: scenario.sim.dt,
-        params: params.clone(),
+        params: *params,
     }
 }
 
