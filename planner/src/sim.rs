@@ -97,6 +97,15 @@ pub struct World<'a> {
     pub scenario: &'a Scenario,
     statics: Vec<Geom>,
     index: GridIndex,
+    /// Each `[[obstacle]]`'s parry shape at t = 0, built once and moved by translation.
+    obstacles_t0: Vec<Option<Geom>>,
+}
+
+/// The `[[obstacle]]` entries at one instant: as reported shapes and as parry shapes.
+#[derive(Debug, Clone, Default)]
+pub struct Truth {
+    pub obstacles: Vec<SensedObstacle>,
+    geoms: Vec<Option<Geom>>,
 }
 
 impl<'a> World<'a> {
@@ -104,39 +113,51 @@ impl<'a> World<'a> {
     pub fn new(scenario: &'a Scenario) -> World<'a> {
         let statics: Vec<Geom> = scenario.static_map().iter().filter_map(Geom::new).collect();
         let index = GridIndex::new(statics.iter().map(Geom::aabb).collect(), 2.0);
+        let obstacles_t0 = scenario
+            .obstacles
+            .iter()
+            .map(|o| Geom::new(&o.shape))
+            .collect();
         World {
             scenario,
             statics,
             index,
+            obstacles_t0,
         }
     }
 
     /// Every `[[obstacle]]` at time `t`, with its velocity.
-    pub fn obstacles_at(&self, t: f64, out: &mut Vec<SensedObstacle>) {
-        out.clear();
+    pub fn obstacles_at(&self, t: f64, out: &mut Truth) {
+        out.obstacles.clear();
+        out.geoms.clear();
         let b = &self.scenario.bounds;
-        for (i, o) in self.scenario.obstacles.iter().enumerate() {
+        for (i, (o, g)) in self
+            .scenario
+            .obstacles
+            .iter()
+            .zip(&self.obstacles_t0)
+            .enumerate()
+        {
             let (d, v) = o.motion_at(t, b);
-            out.push(SensedObstacle {
+            out.obstacles.push(SensedObstacle {
                 id: i as u32,
                 shape: o.shape.translated(d),
                 velocity: v,
             });
+            out.geoms.push(g.as_ref().map(|g| g.translated(d)));
         }
     }
 
     /// The clearance between the robot's disc at `x` and everything (negative: overlap).
-    pub fn clearance(&self, x: DVec2, obstacles: &[SensedObstacle]) -> f64 {
+    pub fn clearance(&self, x: DVec2, truth: &Truth) -> f64 {
         let r = self.scenario.robot.radius;
         let mut best = self.scenario.bounds.separation(x).distance - r;
         let q = Aabb { min: x, max: x }.inflated(best.max(0.0) + r);
         self.index.for_each_overlapping(&q, |i| {
             best = best.min(self.statics[i].separation(x).distance - r);
         });
-        for o in obstacles {
-            if let Some(g) = Geom::new(&o.shape)
-                && g.aabb().distance_to(x) - r < best
-            {
+        for g in truth.geoms.iter().flatten() {
+            if g.aabb().distance_to(x) - r < best {
                 best = best.min(g.separation(x).distance - r);
             }
         }
@@ -166,17 +187,11 @@ impl Sensor {
     }
 
     /// Reports the obstacles within range of the robot's disc at `x`, with noise on positions.
-    pub fn sense(
-        &mut self,
-        x: DVec2,
-        radius: f64,
-        truth: &[SensedObstacle],
-        out: &mut Vec<SensedObstacle>,
-    ) {
+    pub fn sense(&mut self, x: DVec2, radius: f64, truth: &Truth, out: &mut Vec<SensedObstacle>) {
         out.clear();
-        for o in truth {
+        for (o, g) in truth.obstacles.iter().zip(&truth.geoms) {
             if let Some(range) = self.range {
-                let Some(g) = Geom::new(&o.shape) else {
+                let Some(g) = g else {
                     continue;
                 };
                 if g.aabb().distance_to(x) - radius > range
@@ -286,7 +301,7 @@ pub fn run(
     let max_steps = (scenario.sim.max_time / dt).ceil() as u64;
     let mut x = robot.start;
     let mut v = DVec2::ZERO;
-    let mut truth = Vec::new();
+    let mut truth = Truth::default();
     let mut sensed = Vec::new();
     let mut out = StepOutput::default();
     let mut m = Metrics::new(robot.mass);
@@ -324,7 +339,7 @@ pub fn run(
             step,
             time: t,
             position: x,
-            obstacles_true: &truth,
+            obstacles_true: &truth.obstacles,
             sensed: &sensed,
             output: &out,
         });
