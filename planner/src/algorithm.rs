@@ -694,3 +694,92 @@ impl Planner {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn planner(algorithm: Algorithm) -> Planner {
+        Planner::new(
+            algorithm,
+            PlannerSetup {
+                bounds: Bounds {
+                    min: DVec2::ZERO,
+                    max: DVec2::new(100.0, 100.0),
+                },
+                static_map: Vec::new(),
+                goal: DVec2::new(90.0, 50.0),
+                radius: 0.25,
+                max_speed: 1.0,
+                goal_tolerance: 0.1,
+                dt: 0.05,
+                params: Params::default(),
+            },
+        )
+    }
+
+    fn target(point: DVec2, conical: bool) -> State {
+        State::Target {
+            vt: VirtualTarget {
+                point,
+                reason: "test".into(),
+                goal_pulls: !conical,
+            },
+            placed_at: 0.0,
+            conical,
+            chain: true,
+            then_group: None,
+        }
+    }
+
+    fn step(p: &mut Planner, x: DVec2) -> StepOutput {
+        p.step(&Observation {
+            step: 0,
+            time: 0.0,
+            position: x,
+            velocity: DVec2::ZERO,
+            obstacles: &[],
+        })
+    }
+
+    #[test]
+    fn li_target_pulls_with_eq10_and_suspends_the_goal() {
+        // Far from everything: no repulsion, so the resultant is the target's pull alone.
+        let mut p = planner(Algorithm::LiVtp);
+        let x = DVec2::new(50.0, 50.0);
+        let vt = DVec2::new(50.0, 60.0);
+        p.state = target(vt, true);
+        let out = step(&mut p, x);
+        // Eq. 10: U = k_vir |x - x_vt| pulls with magnitude k_vir toward the target; the goal
+        // (at +x) adds nothing while the target is active.
+        let expected = Params::default().k_vir * DVec2::Y;
+        assert!((out.f_total - expected).length() < 1e-12, "{}", out.f_total);
+        assert_eq!(out.mode, Some(Mode::VirtualTarget));
+        assert_eq!(out.virtual_target.map(|v| v.goal_pulls), Some(false));
+    }
+
+    #[test]
+    fn virtual_target_of_hao_pulls_together_with_the_goal() {
+        let mut p = planner(Algorithm::ImApf);
+        let x = DVec2::new(50.0, 50.0);
+        p.state = target(DVec2::new(50.0, 60.0), false);
+        let out = step(&mut p, x);
+        let pr = Params::default();
+        let f_att = apf::attractive_force(pr.k_att, x, DVec2::new(90.0, 50.0));
+        let expected = f_att + pr.vt_gain * f_att.length() * DVec2::Y;
+        assert!((out.f_total - expected).length() < 1e-9, "{}", out.f_total);
+        assert!(out.f_total.x > 0.0 && out.f_total.y > 0.0, "both pulls act");
+    }
+
+    #[test]
+    fn a_reached_target_is_released() {
+        let mut p = planner(Algorithm::BApf);
+        let x = DVec2::new(50.0, 50.0);
+        p.state = target(x + DVec2::new(0.1, 0.0), false);
+        let out = step(&mut p, x);
+        assert!(out.events.iter().any(
+            |e| matches!(e, Event::VirtualTargetReleased { reason, .. } if reason == "reached")
+        ));
+        assert_eq!(out.mode, Some(Mode::Apf));
+    }
+}

@@ -17,7 +17,7 @@ pub(crate) fn place(ctx: &Ctx, level: u32) -> (DVec2, String) {
     let angle = ANGLES_DEG[(level as usize).min(ANGLES_DEG.len() - 1)].to_radians() * side;
     let dist = ctx.p.vt_distance * (1.0 + level as f64);
     let raw = ctx.x + DVec2::from_angle(angle).rotate(to_goal) * dist;
-    // Keep the target inside the world, a robot radius from the walls.
+    // Keep the target inside the world, two robot radii from the walls.
     let b = ctx.env.bounds;
     let m = DVec2::splat(ctx.radius * 2.0);
     let point = raw.clamp(b.min + m, b.max - m);
