@@ -243,20 +243,20 @@ impl Environment {
             let Some(g) = self.geom(m) else { continue };
             let q = g.aabb().inflated(gap);
             let mut near = Vec::new();
-            let close = |other: &Geom| g.gap(other) < gap;
+            // A candidate joins when it lies in the area and its gap to the member is too
+            // narrow for the robot.
+            let joins = |r: ObstacleRef, other: &Geom| {
+                other.aabb().overlaps(&area) && !members.contains(&r) && g.gap(other) < gap
+            };
             self.index.for_each_overlapping(&q, |i| {
                 let r = ObstacleRef::Static(i as u32);
-                if q.overlaps(&area) && !members.contains(&r) && close(&self.statics[i]) {
+                if joins(r, &self.statics[i]) {
                     near.push(r);
                 }
             });
             for (o, og) in &self.sensed {
                 let r = ObstacleRef::Sensed(o.id);
-                if og.aabb().overlaps(&q)
-                    && og.aabb().overlaps(&area)
-                    && !members.contains(&r)
-                    && close(og)
-                {
+                if og.aabb().overlaps(&q) && joins(r, og) {
                     near.push(r);
                 }
             }
