@@ -9,6 +9,7 @@ pub mod bapf;
 pub mod contour;
 pub mod env;
 pub mod geometry;
+pub mod grid;
 pub mod imapf;
 pub mod li_vtp;
 pub mod minimum;

@@ -10,6 +10,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 use planner::algorithm::Algorithm;
+use planner::movingai::{self, GridMap};
 use planner::params::Params;
 use planner::scenario::Scenario;
 use planner::sim::{self, Outcome, RunReport};
@@ -90,6 +91,19 @@ enum Command {
         algorithms: Vec<String>,
         #[command(flatten)]
         params: ParamArgs,
+    },
+    /// Run every problem of a MovingAI `.scen` file with the exact A* and compare each cost
+    /// with the file's `optimal_length` (exit 1 on any mismatch beyond 1e-4).
+    Movingai {
+        /// The `.map` file.
+        #[arg(long, value_name = "FILE.map")]
+        map: PathBuf,
+        /// The `.scen` file (its problems must name this map).
+        #[arg(long, value_name = "FILE.scen")]
+        scen: PathBuf,
+        /// Print one JSON object (keys problems, mismatches, max_abs_error, mean_us).
+        #[arg(long)]
+        json: bool,
     },
     /// Print the default parameters as TOML (the keys --params and --set accept).
     Params,
@@ -281,6 +295,34 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Movingai { map, scen, json } => {
+            let grid = GridMap::load(&map).map_err(|e| bad(e.to_string()))?;
+            let problems =
+                movingai::load_scen(&scen, &grid, &map).map_err(|e| bad(e.to_string()))?;
+            let check = movingai::check_scen(&grid, &problems);
+            if json {
+                println!("{}", serde_json::to_string(&check)?);
+            } else {
+                println!("map            {}", map.display());
+                println!("scen           {}", scen.display());
+                println!("problems       {}", check.problems);
+                println!("mismatches     {}", check.mismatches);
+                println!("max abs error  {:.3e}", check.max_abs_error);
+                println!("mean search    {:.1} us", check.mean_us);
+            }
+            for (i, expected, found) in &check.first_mismatches {
+                eprintln!(
+                    "mismatch: problem {} expects {expected:.8}, A* found {}",
+                    i + 1,
+                    found.map_or("no path".to_string(), |c| format!("{c:.8}"))
+                );
+            }
+            Ok(if check.mismatches == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
         Command::Params => {
             print!("{}", toml::to_string(&Params::default())?);

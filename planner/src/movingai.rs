@@ -302,6 +302,63 @@ pub fn load_scen(
     Ok(out)
 }
 
+/// The result of running every problem of a `.scen` file with the exact A*.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ScenCheck {
+    /// Problems run.
+    pub problems: usize,
+    /// Problems whose A* cost differs from `optimal_length` by more than [`SCEN_TOLERANCE`]
+    /// (or that A* found unsolvable).
+    pub mismatches: usize,
+    /// Largest `|cost - optimal_length|` over the solved problems.
+    pub max_abs_error: f64,
+    /// Mean wall-clock microseconds per search.
+    pub mean_us: f64,
+    /// The first few mismatches, for the report: (line index among problems, expected, found).
+    #[serde(skip)]
+    pub first_mismatches: Vec<(usize, f64, Option<f64>)>,
+}
+
+/// How far an A* cost may be from a `.scen` file's `optimal_length` (written to 8 decimals).
+pub const SCEN_TOLERANCE: f64 = 1e-4;
+
+/// Runs every problem with the exact A* of [`crate::grid`], timing each search.
+pub fn check_scen(map: &GridMap, problems: &[ScenProblem]) -> ScenCheck {
+    let grid = crate::grid::Grid::from_map(map);
+    let mut astar = crate::grid::AStar::new();
+    let mut out = ScenCheck {
+        problems: problems.len(),
+        mismatches: 0,
+        max_abs_error: 0.0,
+        mean_us: 0.0,
+        first_mismatches: Vec::new(),
+    };
+    let mut total = std::time::Duration::ZERO;
+    for (i, p) in problems.iter().enumerate() {
+        let started = std::time::Instant::now();
+        let cost = astar.search(&grid, p.start, p.goal);
+        total += started.elapsed();
+        let ok = match cost {
+            Some(c) => {
+                let e = (c - p.optimal_length).abs();
+                out.max_abs_error = out.max_abs_error.max(e);
+                e <= SCEN_TOLERANCE
+            }
+            None => false,
+        };
+        if !ok {
+            out.mismatches += 1;
+            if out.first_mismatches.len() < 10 {
+                out.first_mismatches.push((i, p.optimal_length, cost));
+            }
+        }
+    }
+    if !problems.is_empty() {
+        out.mean_us = total.as_secs_f64() * 1e6 / problems.len() as f64;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
