@@ -7,7 +7,9 @@ use serde::Serialize;
 
 use crate::apf::{self, Repulsion};
 use crate::env::{Environment, ObstacleRef, SensedObstacle};
+use crate::fusion::Global;
 use crate::geometry::{Bounds, Shape};
+use crate::global::{GlobalPath, GlobalPlanner, ReplanReason};
 use crate::minimum::{Criterion, MinimumDetector};
 use crate::params::Params;
 use crate::risk::{self, Risk};
@@ -33,16 +35,37 @@ pub enum Algorithm {
     /// The survey's contour tracing mode (section 4.1).
     #[serde(rename = "contour")]
     Contour,
+    /// The survey's A* baseline: the exact A* path, pruned to key points, followed straight.
+    #[serde(rename = "astar")]
+    AStar,
+    /// Ju et al.'s A*-APF fusion (section 3.2.2): waypoints in a detection circle attract.
+    #[serde(rename = "fusion")]
+    Fusion,
+    /// Fusion with the deviation detection formula (eq. 11) and blocked-path replans.
+    #[serde(rename = "fusion-dd")]
+    FusionDd,
+    /// Fusion by a look-ahead point on the A* path (the R1/R2 family).
+    #[serde(rename = "fusion-lookahead")]
+    FusionLookahead,
+    /// Ours: fusion-dd with look-ahead targets in sight, predicted moving obstacles and
+    /// replans as the escape from local minima.
+    #[serde(rename = "hybrid")]
+    Hybrid,
 }
 
 impl Algorithm {
     /// Every algorithm, in report order.
-    pub const ALL: [Algorithm; 5] = [
+    pub const ALL: [Algorithm; 10] = [
         Algorithm::Apf,
         Algorithm::BApf,
         Algorithm::ImApf,
         Algorithm::LiVtp,
         Algorithm::Contour,
+        Algorithm::AStar,
+        Algorithm::Fusion,
+        Algorithm::FusionDd,
+        Algorithm::FusionLookahead,
+        Algorithm::Hybrid,
     ];
 
     /// The command-line name.
@@ -53,6 +76,11 @@ impl Algorithm {
             Algorithm::ImApf => "im-apf",
             Algorithm::LiVtp => "li-vtp",
             Algorithm::Contour => "contour",
+            Algorithm::AStar => "astar",
+            Algorithm::Fusion => "fusion",
+            Algorithm::FusionDd => "fusion-dd",
+            Algorithm::FusionLookahead => "fusion-lookahead",
+            Algorithm::Hybrid => "hybrid",
         }
     }
 
@@ -80,6 +108,10 @@ pub enum Mode {
     Direct,
     /// Contour tracing mode: both fields off, following the influence contour.
     Contour,
+    /// Following the A* path's key points or a look-ahead target on it.
+    Path,
+    /// The fused field: goal, path (waypoints or look-ahead point) and obstacles.
+    Fusion,
 }
 
 impl Mode {
@@ -90,6 +122,8 @@ impl Mode {
             Mode::VirtualTarget => "virtual-target",
             Mode::Direct => "direct",
             Mode::Contour => "contour",
+            Mode::Path => "path",
+            Mode::Fusion => "fusion",
         }
     }
 }
@@ -134,6 +168,13 @@ pub enum Event {
         to: Mode,
         reason: String,
     },
+    /// A* planned (the first plan, or a replan, with its reason).
+    Replanned {
+        reason: ReplanReason,
+        position: DVec2,
+        key_points: usize,
+        length: f64,
+    },
 }
 
 /// The input of one control step.
@@ -163,6 +204,14 @@ pub struct StepOutput {
     pub events: Vec<Event>,
     /// Clearance from the robot's disc to the nearest obstacle within `rho0`.
     pub clearance: f64,
+    /// The new global plan, on the steps that planned.
+    pub path: Option<GlobalPath>,
+    /// Fusion: the waypoints inside the detection circle that attracted this step.
+    pub attracting: Vec<DVec2>,
+    /// Fusion-lookahead and hybrid: the look-ahead target of this step.
+    pub lookahead: Option<DVec2>,
+    /// The key-point segment of the plan the robot is on.
+    pub path_segment: Option<usize>,
 }
 
 /// What every planner is set up with before the first step.
@@ -194,6 +243,8 @@ pub(crate) enum State {
         then_group: Option<Vec<ObstacleRef>>,
     },
     Contour(contour::Tracing),
+    /// The A*-based planners (their state is in [`Planner::global`]).
+    Follow,
 }
 
 /// The planner of one run.
@@ -201,7 +252,7 @@ pub(crate) enum State {
 pub struct Planner {
     pub(crate) setup: PlannerSetup,
     pub(crate) env: Environment,
-    algorithm: Algorithm,
+    pub(crate) algorithm: Algorithm,
     detector: MinimumDetector,
     pub(crate) state: State,
     escapes: u32,
@@ -211,6 +262,8 @@ pub struct Planner {
     /// Obstacles bypassed in contour tracing mode, whose repulsion is disregarded while they
     /// stay off the direct line.
     ignored: Vec<ObstacleRef>,
+    /// The global plan of the A*-based planners.
+    pub(crate) global: Option<Box<Global>>,
 }
 
 /// The context an escape decides in.
@@ -230,16 +283,30 @@ impl Planner {
         let window = (p.window_s / setup.dt).round().max(2.0) as usize;
         let detector = MinimumDetector::new(p.eps, p.alpha, window, p.min_window_travel);
         let env = Environment::new(setup.bounds, setup.static_map.clone());
+        let global = algorithm.is_global().then(|| {
+            Box::new(Global::new(GlobalPlanner::new(
+                setup.bounds,
+                &setup.static_map,
+                setup.radius,
+                p,
+            )))
+        });
+        let state = if algorithm.is_global() {
+            State::Follow
+        } else {
+            State::Apf
+        };
         Planner {
             setup,
             env,
             algorithm,
             detector,
-            state: State::Apf,
+            state,
             escapes: 0,
             minima: Vec::new(),
             bapf_level: 0,
             ignored: Vec::new(),
+            global,
         }
     }
 
@@ -255,6 +322,12 @@ impl Planner {
             State::Direct => Mode::Direct,
             State::Target { .. } => Mode::VirtualTarget,
             State::Contour(_) => Mode::Contour,
+            State::Follow => match self.algorithm {
+                Algorithm::Fusion | Algorithm::FusionDd | Algorithm::FusionLookahead => {
+                    Mode::Fusion
+                }
+                _ => Mode::Path,
+            },
         }
     }
 
@@ -272,6 +345,10 @@ impl Planner {
         out.contour.clear();
         out.give_up = None;
         out.virtual_target = None;
+        out.path = None;
+        out.attracting.clear();
+        out.lookahead = None;
+        out.path_segment = None;
         self.env.set_sensed(obs.obstacles);
         let x = obs.position;
         let p = self.setup.params;
@@ -290,7 +367,80 @@ impl Planner {
 
         // A minimum changes the state, and the new state steers this very step.
         let near_goal = (x - goal).length() <= p.goal_guard.max(self.setup.goal_tolerance);
-        let result = self.steer(obs, &rep, out).and_then(|v| {
+        let result = if self.algorithm.is_global() {
+            self.step_global(obs, &rep, out)
+                .and_then(|v| self.global_minimum(obs, near_goal, v, out))
+        } else {
+            self.local_step(obs, &rep, near_goal, out)
+        };
+        let velocity = match result {
+            Ok(v) => v,
+            Err(g) => {
+                out.give_up = Some(g);
+                DVec2::ZERO
+            }
+        };
+        out.mode = Some(self.mode());
+        if !matches!(self.algorithm, Algorithm::AStar | Algorithm::Hybrid) {
+            // The A* follower and the hybrid use no repulsive field.
+            out.rep_terms.extend_from_slice(&rep.terms);
+            out.f_rep = rep.total;
+        } else {
+            out.f_rep = DVec2::ZERO;
+        }
+        if let State::Target { vt, .. } = &self.state {
+            out.virtual_target = Some(vt.clone());
+        }
+        // Never command a non-finite or over-speed velocity.
+        out.velocity = if velocity.is_finite() {
+            velocity.clamp_length_max(self.setup.max_speed)
+        } else {
+            DVec2::ZERO
+        };
+    }
+
+    /// Local-minimum detection for the A*-based planners: fusion has no escape (the survey's
+    /// baseline); the hybrid replans around what holds it.
+    fn global_minimum(
+        &mut self,
+        obs: &Observation,
+        near_goal: bool,
+        v: DVec2,
+        out: &mut StepOutput,
+    ) -> Result<DVec2, GiveUp> {
+        if near_goal || self.algorithm == Algorithm::AStar {
+            return Ok(v);
+        }
+        let Some(criterion) = self.detector.update(obs.position, out.f_total.length()) else {
+            return Ok(v);
+        };
+        self.detector.reset();
+        self.minima.push(obs.position);
+        out.events.push(Event::LocalMinimum {
+            criterion,
+            position: obs.position,
+        });
+        if self.algorithm != Algorithm::Hybrid {
+            return Err(GiveUp::LocalMinimum(format!(
+                "{} has no escape from a local minimum",
+                self.algorithm
+            )));
+        }
+        self.spend_escape()?;
+        self.replan(obs, ReplanReason::Stuck, out)?;
+        Ok(v)
+    }
+
+    /// One step of the purely local planners.
+    fn local_step(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        near_goal: bool,
+        out: &mut StepOutput,
+    ) -> Result<DVec2, GiveUp> {
+        let x = obs.position;
+        self.steer(obs, rep, out).and_then(|v| {
             if near_goal || matches!(self.state, State::Contour(_)) {
                 return Ok(v);
             }
@@ -303,28 +453,9 @@ impl Planner {
                 criterion,
                 position: x,
             });
-            self.on_minimum(obs, &rep, out)?;
-            self.steer(obs, &rep, out)
-        });
-        let velocity = match result {
-            Ok(v) => v,
-            Err(g) => {
-                out.give_up = Some(g);
-                DVec2::ZERO
-            }
-        };
-        out.mode = Some(self.mode());
-        out.rep_terms.extend_from_slice(&rep.terms);
-        out.f_rep = rep.total;
-        if let State::Target { vt, .. } = &self.state {
-            out.virtual_target = Some(vt.clone());
-        }
-        // Never command a non-finite or over-speed velocity.
-        out.velocity = if velocity.is_finite() {
-            velocity.clamp_length_max(self.setup.max_speed)
-        } else {
-            DVec2::ZERO
-        };
+            self.on_minimum(obs, rep, out)?;
+            self.steer(obs, rep, out)
+        })
     }
 
     fn ctx<'a>(&'a self, obs: &Observation, rep: &'a Repulsion) -> Ctx<'a> {
@@ -382,7 +513,7 @@ impl Planner {
         // Match on a borrow and copy out only what each arm needs: this runs every control
         // step, and a contour state holds the whole traced polyline.
         match &self.state {
-            State::Apf => {
+            State::Apf | State::Follow => {
                 out.f_total = out.f_att + rep.total;
                 Ok(self.follow(out.f_total, rep.min_clearance))
             }
@@ -599,6 +730,15 @@ impl Planner {
             Algorithm::Apf => Err(GiveUp::LocalMinimum(
                 "T-APF has no escape from a local minimum".into(),
             )),
+            // Handled in `global_minimum`; never reached.
+            Algorithm::AStar
+            | Algorithm::Fusion
+            | Algorithm::FusionDd
+            | Algorithm::FusionLookahead
+            | Algorithm::Hybrid => Err(GiveUp::LocalMinimum(format!(
+                "{} has no local escape",
+                self.algorithm
+            ))),
             Algorithm::BApf => {
                 self.spend_escape()?;
                 let repeated = self.minima.len() >= 2

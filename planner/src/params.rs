@@ -64,6 +64,30 @@ pub struct Params {
     pub contour_max_length: f64,
     /// Obstacles farther than this are never considered by the local planner (m of clearance).
     pub sense_limit: f64,
+    /// A* planners: side of an occupancy-grid cell (m).
+    pub grid_resolution: f64,
+    /// A* planners: clearance demanded beyond the robot's radius when inflating obstacles (m).
+    pub inflation_margin: f64,
+    /// Fusion: spacing of the waypoints along the pruned A* path (m).
+    pub waypoint_spacing: f64,
+    /// Fusion: radius `r` of the detection circle; waypoints inside it attract (m).
+    pub detection_radius: f64,
+    /// Fusion: attractive gain of each waypoint in the detection circle (eq. 1 form).
+    pub k_wp: f64,
+    /// Eq. 11: the robot has deviated when its nearest waypoint is farther than this (m).
+    pub deviation_alpha: f64,
+    /// Fusion-lookahead and hybrid: distance of the look-ahead point along the path (m).
+    pub lookahead: f64,
+    /// Section 4.3: within this clearance of a moving obstacle the speed cap shrinks (m).
+    pub slow_radius: f64,
+    /// Section 4.3: the speed cap never shrinks below this share of `max_speed`.
+    pub slow_min: f64,
+    /// Hybrid: how far ahead moving obstacles are predicted from their velocities (s).
+    pub prediction_horizon: f64,
+    /// Fewest seconds between two replans triggered by deviation or a blocked path.
+    pub replan_interval_s: f64,
+    /// How far along the path ahead a blocking obstacle triggers a replan (m).
+    pub path_check_distance: f64,
 }
 
 impl Default for Params {
@@ -97,6 +121,18 @@ impl Default for Params {
             contour_lookahead: 60.0,
             contour_max_length: 400.0,
             sense_limit: 8.0,
+            grid_resolution: 0.25,
+            inflation_margin: 0.1,
+            waypoint_spacing: 0.5,
+            detection_radius: 2.0,
+            k_wp: 6.0,
+            deviation_alpha: 1.0,
+            lookahead: 1.5,
+            slow_radius: 2.0,
+            slow_min: 0.3,
+            prediction_horizon: 2.0,
+            replan_interval_s: 1.0,
+            path_check_distance: 4.0,
         }
     }
 }
@@ -204,6 +240,16 @@ impl Params {
             ("contour_lookahead", self.contour_lookahead),
             ("contour_max_length", self.contour_max_length),
             ("sense_limit", self.sense_limit),
+            ("grid_resolution", self.grid_resolution),
+            ("waypoint_spacing", self.waypoint_spacing),
+            ("detection_radius", self.detection_radius),
+            ("k_wp", self.k_wp),
+            ("deviation_alpha", self.deviation_alpha),
+            ("lookahead", self.lookahead),
+            ("slow_radius", self.slow_radius),
+            ("slow_min", self.slow_min),
+            ("prediction_horizon", self.prediction_horizon),
+            ("path_check_distance", self.path_check_distance),
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -217,6 +263,8 @@ impl Params {
             ("boundary_margin_deg", self.boundary_margin_deg),
             ("turn_weight", self.turn_weight),
             ("risk_gain", self.risk_gain),
+            ("inflation_margin", self.inflation_margin),
+            ("replan_interval_s", self.replan_interval_s),
         ];
         for (k, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -236,6 +284,21 @@ impl Params {
             return Err((
                 "adaptive_min",
                 format!("must be at most 1, found {}", self.adaptive_min),
+            ));
+        }
+        if self.slow_min > 1.0 {
+            return Err((
+                "slow_min",
+                format!("must be at most 1, found {}", self.slow_min),
+            ));
+        }
+        if self.grid_resolution < 1e-3 {
+            return Err((
+                "grid_resolution",
+                format!(
+                    "must be at least 0.001 m (grids grow with 1/resolution^2), found {}",
+                    self.grid_resolution
+                ),
             ));
         }
         if self.rho_min >= self.rho0 {

@@ -14,6 +14,7 @@ use serde::Serialize;
 use crate::algorithm::{Algorithm, Event, GiveUp, Observation, Planner, PlannerSetup, StepOutput};
 use crate::env::SensedObstacle;
 use crate::geometry::{Aabb, Geom, GridIndex};
+use crate::global::ReplanReason;
 use crate::params::Params;
 use crate::scenario::Scenario;
 
@@ -270,6 +271,11 @@ impl Metrics {
                 Event::ModeChanged { .. } => self.mode_switches += 1,
                 Event::VirtualTargetPlaced { .. } => self.virtual_targets += 1,
                 Event::VirtualTargetReleased { .. } => {}
+                Event::Replanned { reason, .. } => {
+                    if *reason != ReplanReason::Start {
+                        self.replans += 1;
+                    }
+                }
             }
         }
     }

@@ -1,0 +1,432 @@
+//! The A*-based planners (section 3.2.2 and 4.2 of the survey, and our hybrid): one global
+//! plan (exact A* on the inflated grid, pruned to key points, resampled into waypoints) and a
+//! local controller per algorithm:
+//! - `astar`: follows the key points straight, at full speed; nothing else.
+//! - `fusion` (Ju et al., steps 1-3): the goal and every waypoint ahead inside the detection
+//!   circle attract (eq. 1 form), obstacles repel as in T-APF (eq. 4).
+//! - `fusion-dd`: fusion plus the deviation detection formula (eq. 11) and blocked-path
+//!   replans.
+//! - `fusion-lookahead`: the goal's pull replaced by the pull of a look-ahead point on the
+//!   path (the R1/R2 family of the survey), obstacles repelling as in T-APF.
+//! - `hybrid`: a look-ahead target kept in sight of the robot, moving obstacles predicted from
+//!   their velocities and avoided by choosing the nearest velocity with no predicted conflict,
+//!   eq. 11 and blocked-path replans, and a replan around whatever holds it as the escape
+//!   from a local minimum.
+//!
+//! Every one of them slows near moving obstacles and keeps `max_speed` (section 4.3) except
+//! `astar`, the survey's baseline.
+
+use glam::DVec2;
+
+use crate::algorithm::{Algorithm, Event, GiveUp, Observation, Planner, StepOutput};
+use crate::apf::Repulsion;
+use crate::env::SensedObstacle;
+use crate::geometry::Geom;
+use crate::global::{GlobalPath, GlobalPlanner, ReplanReason};
+
+/// Time step of the conflict prediction (s).
+const PREDICTION_STEP: f64 = 0.1;
+/// Clearance the hybrid keeps from a predicted obstacle (m, beyond its disc).
+const PREDICTION_MARGIN: f64 = 0.05;
+
+/// The global-planning state of a run.
+#[derive(Debug, Clone)]
+pub(crate) struct Global {
+    pub planner: GlobalPlanner,
+    pub path: Option<GlobalPath>,
+    /// First waypoint not yet passed (fusion).
+    pub next_waypoint: usize,
+    /// Key-point segment the robot was last projected onto.
+    pub segment: usize,
+    /// Next key point to reach (astar).
+    pub next_key: usize,
+    pub last_plan_time: f64,
+    /// Static obstacles remembered since the last plan (they are not in it).
+    pub unplanned: Vec<u32>,
+}
+
+impl Global {
+    pub fn new(planner: GlobalPlanner) -> Global {
+        Global {
+            planner,
+            path: None,
+            next_waypoint: 0,
+            segment: 0,
+            next_key: 1,
+            last_plan_time: f64::NEG_INFINITY,
+            unplanned: Vec::new(),
+        }
+    }
+}
+
+impl Algorithm {
+    /// Whether the algorithm plans globally with A*.
+    pub fn is_global(self) -> bool {
+        matches!(
+            self,
+            Algorithm::AStar
+                | Algorithm::Fusion
+                | Algorithm::FusionDd
+                | Algorithm::FusionLookahead
+                | Algorithm::Hybrid
+        )
+    }
+
+    /// Whether it replans on deviation (eq. 11) and on a blocked path.
+    pub fn replans(self) -> bool {
+        matches!(self, Algorithm::FusionDd | Algorithm::Hybrid)
+    }
+}
+
+fn is_moving(o: &SensedObstacle) -> bool {
+    o.velocity.length_squared() >= 1e-18
+}
+
+impl Planner {
+    /// One control step of an A*-based planner: (re)plan if needed, then the local control.
+    pub(crate) fn step_global(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        out: &mut StepOutput,
+    ) -> Result<DVec2, GiveUp> {
+        let x = obs.position;
+        let p = self.setup.params;
+        let Some(g) = self.global.as_mut() else {
+            return Err(GiveUp::Unreachable("internal: no global planner".into()));
+        };
+        let new = g.planner.remember(obs.obstacles);
+        if g.path.is_some() {
+            g.unplanned.extend(new);
+        }
+        let reason = if g.path.is_none() {
+            Some(ReplanReason::Start)
+        } else if self.algorithm.replans() && obs.time - g.last_plan_time >= p.replan_interval_s {
+            self.replan_reason(obs)
+        } else {
+            None
+        };
+        if let Some(reason) = reason {
+            self.replan(obs, reason, out)?;
+        }
+        let v = match self.algorithm {
+            Algorithm::AStar => self.follow_key_points(x),
+            Algorithm::Fusion | Algorithm::FusionDd => self.fusion_field(x, rep, out),
+            Algorithm::FusionLookahead => self.lookahead_field(x, rep, out),
+            _ => self.hybrid_velocity(obs, out),
+        };
+        out.path_segment = self.global.as_ref().map(|g| g.segment);
+        Ok(v)
+    }
+
+    /// Why the current plan must be replaced, if it must (fusion-dd and hybrid).
+    fn replan_reason(&self, obs: &Observation) -> Option<ReplanReason> {
+        let g = self.global.as_ref()?;
+        let path = g.path.as_ref()?;
+        let p = &self.setup.params;
+        let x = obs.position;
+        // A blocked path: a newly remembered static obstacle or a moving one on the path
+        // within `path_check_distance` ahead.
+        let (seg, s, _) = path.project(x, g.segment);
+        let ahead = polyline_ahead(path, seg, s, p.path_check_distance);
+        let blocks = |o: &SensedObstacle| {
+            Geom::new(&o.shape).is_some_and(|geom| {
+                ahead
+                    .windows(2)
+                    .any(|w| !geom.sweep_clear(w[0], w[1], self.setup.radius, 0.0))
+            })
+        };
+        for o in obs.obstacles {
+            let candidate = if is_moving(o) {
+                // The hybrid predicts movers and avoids them locally; only slow ones (which
+                // will not clear the path soon) make it replan.
+                self.algorithm != Algorithm::Hybrid || o.velocity.length() < 0.1
+            } else {
+                g.unplanned.contains(&o.id)
+            };
+            if candidate && blocks(o) {
+                return Some(ReplanReason::Blocked { obstacle: o.id });
+            }
+        }
+        // Eq. 11: |x - x_i| > alpha for the nearest waypoint x_i.
+        let nearest = path
+            .waypoints
+            .iter()
+            .map(|w| (*w - x).length())
+            .fold(f64::INFINITY, f64::min);
+        (nearest > p.deviation_alpha).then_some(ReplanReason::Deviation { distance: nearest })
+    }
+
+    /// Runs A* from the robot's position and makes the result the plan.
+    pub(crate) fn replan(
+        &mut self,
+        obs: &Observation,
+        reason: ReplanReason,
+        out: &mut StepOutput,
+    ) -> Result<(), GiveUp> {
+        let p = self.setup.params;
+        let x = obs.position;
+        let goal = self.setup.goal;
+        let near = p.detection_radius + p.path_check_distance;
+        // Moving obstacles near the robot are blocked where they are now, except in the
+        // first plan (they will have moved by the time the robot gets there).
+        let moving: Vec<SensedObstacle> = if reason == ReplanReason::Start {
+            Vec::new()
+        } else {
+            obs.obstacles
+                .iter()
+                .filter(|o| is_moving(o) && o.shape.aabb().distance_to(x) < near)
+                .cloned()
+                .collect()
+        };
+        let Some(g) = self.global.as_mut() else {
+            return Err(GiveUp::Unreachable("internal: no global planner".into()));
+        };
+        let planned = match g.planner.plan(x, goal, &moving, &p) {
+            Ok(path) => Ok(path),
+            // Blocking the movers may close every way for now; they move on, so plan
+            // around the static knowledge alone.
+            Err(_) if !moving.is_empty() => g.planner.plan(x, goal, &[], &p),
+            Err(e) => Err(e),
+        };
+        let path = planned.map_err(|e| GiveUp::Unreachable(e.to_string()))?;
+        out.events.push(Event::Replanned {
+            reason,
+            position: x,
+            key_points: path.key_points.len(),
+            length: path.length,
+        });
+        out.path = Some(path.clone());
+        g.path = Some(path);
+        g.next_waypoint = 0;
+        g.segment = 0;
+        g.next_key = 1;
+        g.last_plan_time = obs.time;
+        g.unplanned.clear();
+        Ok(())
+    }
+
+    /// `astar`: straight to the next key point at full speed.
+    fn follow_key_points(&mut self, x: DVec2) -> DVec2 {
+        let (dt, vmax) = (self.setup.dt, self.setup.max_speed);
+        let Some(g) = self.global.as_mut() else {
+            return DVec2::ZERO;
+        };
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let keys = &path.key_points;
+        while g.next_key + 1 < keys.len() && (keys[g.next_key] - x).length() < 1e-6 {
+            g.next_key += 1;
+        }
+        g.segment = g.next_key.saturating_sub(1);
+        let target = keys[g.next_key.min(keys.len() - 1)];
+        let d = target - x;
+        d.normalize_or_zero() * vmax.min(d.length() / dt)
+    }
+
+    /// Section 4.3: the speed cap near moving obstacles.
+    pub(crate) fn moving_speed_cap(&self, x: DVec2) -> f64 {
+        let p = &self.setup.params;
+        let r = self.setup.radius;
+        let mut factor: f64 = 1.0;
+        for o in self.env.sensed().filter(|o| is_moving(o)) {
+            if let Some(g) = Geom::new(&o.shape) {
+                let c = g.separation(x).distance - r;
+                factor = factor.min((c / p.slow_radius).clamp(p.slow_min, 1.0));
+            }
+        }
+        self.setup.max_speed * factor
+    }
+
+    fn field_velocity(&self, x: DVec2, f: DVec2) -> DVec2 {
+        let speed = (self.setup.params.force_to_speed * f.length()).min(self.moving_speed_cap(x));
+        f.normalize_or_zero() * speed
+    }
+
+    /// `fusion` and `fusion-dd` (Ju et al. step 2): the goal and the waypoints ahead inside
+    /// the detection circle attract; obstacles repel as in T-APF.
+    fn fusion_field(&mut self, x: DVec2, rep: &Repulsion, out: &mut StepOutput) -> DVec2 {
+        let p = self.setup.params;
+        let Some(g) = self.global.as_mut() else {
+            return DVec2::ZERO;
+        };
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let w = &path.waypoints;
+        // Waypoints before the nearest one ahead are passed; the nearest one is passed once
+        // the robot is within a spacing of it.
+        let window = (4.0 * p.detection_radius / p.waypoint_spacing).ceil() as usize + 2;
+        let end = (g.next_waypoint + window).min(w.len());
+        if let Some((i, d)) = (g.next_waypoint..end)
+            .map(|i| (i, (w[i] - x).length()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            g.next_waypoint = if d < p.waypoint_spacing { i + 1 } else { i };
+        }
+        let mut pull = DVec2::ZERO;
+        for wp in w[g.next_waypoint.min(w.len())..]
+            .iter()
+            .take_while(|wp| (**wp - x).length() <= 2.0 * p.detection_radius + p.waypoint_spacing)
+        {
+            if (*wp - x).length() <= p.detection_radius {
+                pull += p.k_wp * (*wp - x);
+                out.attracting.push(*wp);
+            }
+        }
+        g.segment = path.project(x, g.segment).0;
+        out.f_att += pull;
+        out.f_total = out.f_att + rep.total;
+        self.field_velocity(x, out.f_total)
+    }
+
+    /// `fusion-lookahead`: eq. 3 toward a point `lookahead` ahead along the path instead of
+    /// the goal; obstacles repel as in T-APF.
+    fn lookahead_field(&mut self, x: DVec2, rep: &Repulsion, out: &mut StepOutput) -> DVec2 {
+        let p = self.setup.params;
+        let Some(g) = self.global.as_mut() else {
+            return DVec2::ZERO;
+        };
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let (seg, s, _) = path.project(x, g.segment);
+        g.segment = seg;
+        let carrot = path.point_at(s + p.lookahead);
+        out.lookahead = Some(carrot);
+        out.f_att = crate::apf::attractive_force(p.k_att, x, carrot);
+        out.f_total = out.f_att + rep.total;
+        self.field_velocity(x, out.f_total)
+    }
+
+    /// `hybrid`: the velocity toward a look-ahead target in sight, or the nearest velocity
+    /// with no predicted conflict with a moving obstacle.
+    fn hybrid_velocity(&mut self, obs: &Observation, out: &mut StepOutput) -> DVec2 {
+        let x = obs.position;
+        let p = self.setup.params;
+        let (dt, r) = (self.setup.dt, self.setup.radius);
+        let goal = self.setup.goal;
+        let Some(g) = self.global.as_mut() else {
+            return DVec2::ZERO;
+        };
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let (seg, s, _) = path.project(x, g.segment);
+        g.segment = seg;
+        // The farthest point up to `lookahead` ahead that the robot can reach in a straight
+        // line (the path bends around corners; cutting one would graze it).
+        let mut carrot = path.key_points[(seg + 1).min(path.key_points.len() - 1)];
+        let mut ahead = p.lookahead;
+        for _ in 0..6 {
+            let c = path.point_at(s + ahead);
+            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
+                carrot = c;
+                break;
+            }
+            ahead *= 0.5;
+        }
+        out.lookahead = Some(carrot);
+        let cap = self.moving_speed_cap(x);
+        let to = carrot - x;
+        let d_goal = (goal - x).length();
+        let speed = cap
+            .min(d_goal / dt)
+            .min(if (carrot - goal).length() < 1e-9 {
+                f64::INFINITY
+            } else {
+                cap
+            });
+        let preferred = to.normalize_or_zero() * speed;
+        out.f_att = to;
+        out.f_total = preferred;
+        // The moving obstacles that can come near within the horizon, with their velocities.
+        let movers: Vec<(Geom, DVec2)> = obs
+            .obstacles
+            .iter()
+            .filter(|o| is_moving(o))
+            .filter_map(|o| Geom::new(&o.shape).map(|g| (g, o.velocity)))
+            .filter(|(g, v)| {
+                let reach = (v.length() + cap) * p.prediction_horizon + r + PREDICTION_MARGIN;
+                g.aabb().distance_to(x) <= reach
+            })
+            .collect();
+        if movers.is_empty() {
+            return preferred;
+        }
+        let conflict = |v: DVec2| -> Option<f64> {
+            let n = (p.prediction_horizon / PREDICTION_STEP).ceil() as usize;
+            for k in 0..=n {
+                let t = k as f64 * PREDICTION_STEP;
+                let at = x + v * t;
+                for (m, u) in &movers {
+                    if m.translated(*u * t).separation(at).distance < r + PREDICTION_MARGIN {
+                        return Some(t);
+                    }
+                }
+            }
+            None
+        };
+        let statically_ok = |v: DVec2| self.env.sweep_free(x, x + v * (4.0 * dt).max(0.3), r, 0.0);
+        if conflict(preferred).is_none() {
+            return preferred;
+        }
+        // The nearest safe velocity among headings around the preferred one and three
+        // speeds; if none is safe, the one whose first conflict is latest.
+        let heading = if preferred.length() > 1e-9 {
+            preferred.to_angle()
+        } else {
+            to.to_angle()
+        };
+        let mut best: Option<(DVec2, bool, f64, f64)> = None; // (v, safe, conflict time, cost)
+        let mut consider = |v: DVec2| {
+            if !statically_ok(v) {
+                return;
+            }
+            let c = conflict(v);
+            let cost = (v - preferred).length_squared();
+            let (safe, t) = (c.is_none(), c.unwrap_or(f64::INFINITY));
+            let better = match best {
+                None => true,
+                Some((_, bs, bt, bc)) => match (safe, bs) {
+                    (true, false) => true,
+                    (false, true) => false,
+                    (true, true) => cost < bc,
+                    (false, false) => t > bt + 1e-9 || ((t - bt).abs() <= 1e-9 && cost < bc),
+                },
+            };
+            if better {
+                best = Some((v, safe, t, cost));
+            }
+        };
+        for k in -8i32..=8 {
+            let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
+            for share in [1.0, 0.6, 0.3] {
+                consider(dir * cap * share);
+            }
+        }
+        consider(DVec2::ZERO);
+        let v = best.map_or(DVec2::ZERO, |b| b.0);
+        out.f_total = v;
+        v
+    }
+}
+
+/// The polyline of `path` from arc length `s` (on segment `seg`) to `distance` farther.
+fn polyline_ahead(path: &GlobalPath, seg: usize, s: f64, distance: f64) -> Vec<DVec2> {
+    let mut at = path.point_at(s);
+    let mut out = vec![at];
+    let mut left = distance;
+    for k in path.key_points.iter().skip(seg + 1) {
+        let d = (*k - at).length();
+        if d >= left {
+            out.push(at + (*k - at) * (left / d.max(1e-12)));
+            return out;
+        }
+        left -= d;
+        out.push(*k);
+        at = *k;
+    }
+    out
+}
