@@ -182,11 +182,12 @@ impl Planner {
         let Some(g) = self.global.as_mut() else {
             return Err(GiveUp::Unreachable("internal: no global planner".into()));
         };
-        let planned = match g.planner.plan(x, goal, &moving, &p) {
+        let any_angle = self.algorithm == Algorithm::Hybrid;
+        let planned = match g.planner.plan(x, goal, &moving, &p, any_angle) {
             Ok(path) => Ok(path),
             // Blocking the movers may close every way for now; they move on, so plan
             // around the static knowledge alone.
-            Err(_) if !moving.is_empty() => g.planner.plan(x, goal, &[], &p),
+            Err(_) if !moving.is_empty() => g.planner.plan(x, goal, &[], &p, any_angle),
             Err(e) => Err(e),
         };
         let path = planned.map_err(|e| GiveUp::Unreachable(e.to_string()))?;

@@ -54,7 +54,24 @@ pub struct GlobalPath {
     pub grid_cost: f64,
     /// Length of the key-point polyline (m).
     pub length: f64,
+    /// How it was found.
+    pub method: PlanMethod,
 }
+
+/// The global search that produced a plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlanMethod {
+    /// Exact A* on the inflated occupancy grid, pruned by line of sight.
+    GridAStar,
+    /// The exact tangent visibility graph over the obstacles inflated by radius plus margin
+    /// (any-angle, shortest); used by the hybrid when few obstacles are known.
+    VisibilityGraph,
+}
+
+/// Most obstacles for which the hybrid plans on the visibility graph (its cost grows with
+/// the square of the corner count); beyond, the grid A*.
+pub const VISIBILITY_GRAPH_LIMIT: usize = 300;
 
 impl GlobalPath {
     /// The point of the key-point polyline nearest to `x`, searched from segment `from` on:
@@ -165,14 +182,16 @@ impl GlobalPlanner {
 
     /// Plans from `start` to `goal` around the static map, every remembered static obstacle
     /// and `moving` (obstacles blocked where they are now).
+    /// With `any_angle`, the exact visibility graph is tried first when at most
+    /// [`VISIBILITY_GRAPH_LIMIT`] obstacles are known.
     pub fn plan(
         &mut self,
         start: DVec2,
         goal: DVec2,
         moving: &[SensedObstacle],
         p: &Params,
+        any_angle: bool,
     ) -> Result<GlobalPath, PlanError> {
-        let mut grid = self.base.clone();
         let mut extra: Vec<SensedObstacle> = self
             .known_static
             .iter()
@@ -188,12 +207,38 @@ impl GlobalPlanner {
                 .filter(|m| !self.known_static.contains_key(&m.id))
                 .cloned(),
         );
+        // Line-of-sight checks (pruning, and the hybrid's look-ahead) see all of it.
+        self.env.set_sensed(&extra);
+        if any_angle && self.env.static_shapes().len() + extra.len() <= VISIBILITY_GRAPH_LIMIT {
+            let mut shapes = self.env.static_shapes().to_vec();
+            shapes.extend(extra.iter().map(|o| o.shape.clone()));
+            // The full margin first; a robot already closer than that to an obstacle (it
+            // swerved) plans with a thinner one; failing both, the grid.
+            for margin in [p.inflation_margin, 0.1 * p.inflation_margin] {
+                if let Some(opt) = crate::optimal::shortest_path(
+                    &self.env.bounds,
+                    &shapes,
+                    self.radius + margin,
+                    start,
+                    goal,
+                ) {
+                    let waypoints = resample(&opt.points, p.waypoint_spacing);
+                    return Ok(GlobalPath {
+                        key_points: opt.points,
+                        waypoints,
+                        grid_cost: opt.length,
+                        length: opt.length,
+                        method: PlanMethod::VisibilityGraph,
+                    });
+                }
+            }
+        }
+        let mut grid = self.base.clone();
         for o in &extra {
             if let Some(g) = Geom::new(&o.shape) {
                 grid.block_inflated(&g, self.radius + p.inflation_margin);
             }
         }
-        self.env.set_sensed(&extra);
         let s = nearest_free(&grid, start).ok_or(PlanError::NoFreeCell {
             at: start,
             what: "the robot",
@@ -219,6 +264,7 @@ impl GlobalPlanner {
             waypoints,
             grid_cost: cost * grid.resolution,
             length,
+            method: PlanMethod::GridAStar,
         })
     }
 
@@ -330,7 +376,7 @@ mod tests {
         let p = Params::default();
         let mut g = GlobalPlanner::new(bounds(), std::slice::from_ref(&wall), 0.25, &p);
         let (a, b) = (DVec2::new(2.0, 2.0), DVec2::new(18.0, 2.0));
-        let path = g.plan(a, b, &[], &p).expect("path");
+        let path = g.plan(a, b, &[], &p, false).expect("path");
         assert_eq!(path.key_points.first(), Some(&a));
         assert_eq!(path.key_points.last(), Some(&b));
         // Over the wall's top (y = 8) and back: a few key points, not a staircase.
@@ -367,7 +413,10 @@ mod tests {
         let p = Params::default();
         let mut g = GlobalPlanner::new(bounds(), &[], 0.25, &p);
         let (a, b) = (DVec2::new(2.0, 5.0), DVec2::new(18.0, 5.0));
-        assert_eq!(g.plan(a, b, &[], &p).expect("open").key_points, vec![a, b]);
+        assert_eq!(
+            g.plan(a, b, &[], &p, false).expect("open").key_points,
+            vec![a, b]
+        );
         let disc = |id, x: f64, v| SensedObstacle {
             id,
             shape: Shape::Circle {
@@ -381,13 +430,13 @@ mod tests {
             g.remember(&[disc(3, 10.0, DVec2::ZERO)]).is_empty(),
             "known already"
         );
-        let around = g.plan(a, b, &[], &p).expect("around");
+        let around = g.plan(a, b, &[], &p, false).expect("around");
         assert!(around.key_points.len() >= 3 && around.length > 16.0);
         // A moving obstacle is not remembered but blocks the plan it is passed to.
         let mut h = GlobalPlanner::new(bounds(), &[], 0.25, &p);
         assert!(h.remember(&[disc(4, 10.0, DVec2::X)]).is_empty());
         let around = h
-            .plan(a, b, &[disc(4, 10.0, DVec2::X)], &p)
+            .plan(a, b, &[disc(4, 10.0, DVec2::X)], &p, false)
             .expect("around");
         assert!(around.length > 16.0);
     }
@@ -402,7 +451,7 @@ mod tests {
         };
         let mut g = GlobalPlanner::new(bounds(), &[split], 0.25, &p);
         let e = g
-            .plan(DVec2::new(2.0, 5.0), DVec2::new(18.0, 5.0), &[], &p)
+            .plan(DVec2::new(2.0, 5.0), DVec2::new(18.0, 5.0), &[], &p, false)
             .expect_err("walled off");
         assert!(matches!(e, PlanError::NoPath(_)), "{e}");
     }
@@ -414,6 +463,7 @@ mod tests {
             waypoints: vec![],
             grid_cost: 7.0,
             length: 7.0,
+            method: PlanMethod::GridAStar,
         };
         let (seg, s, q) = path.project(DVec2::new(5.0, 2.0), 0);
         assert_eq!((seg, s), (1, 6.0));

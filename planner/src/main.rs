@@ -89,6 +89,10 @@ enum Command {
         /// Comma-separated algorithm names (default: all).
         #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
         algorithms: Vec<String>,
+        /// One row per algorithm (success rate, means over the reached runs) instead of one
+        /// row per run.
+        #[arg(long)]
+        summary: bool,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -104,6 +108,28 @@ enum Command {
         /// Print one JSON object (keys problems, mismatches, max_abs_error, mean_us).
         #[arg(long)]
         json: bool,
+    },
+    /// Print the true shortest path length of each scenario's disc robot around its static
+    /// obstacles (exact tangent visibility graph), the bound every trajectory is held to.
+    Optimal {
+        /// Scenario files.
+        #[arg(required = true, value_name = "FILE")]
+        files: Vec<PathBuf>,
+    },
+    /// Write a generated benchmark suite (deterministic given --seed).
+    Generate {
+        /// The suite: `grid15` (the survey's Table 2 set-up).
+        #[arg(value_name = "SUITE")]
+        suite: String,
+        /// The folder to write into (created if missing).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Number of instances.
+        #[arg(long, default_value_t = 100)]
+        count: u32,
+        /// Seed of the suite.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
     /// Print the default parameters as TOML (the keys --params and --set accept).
     Params,
@@ -252,6 +278,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Compare {
             suite,
             algorithms,
+            summary,
             params,
         } => {
             let params = load_params(&params)?;
@@ -274,25 +301,45 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 .iter()
                 .map(|f| load_scenario(f))
                 .collect::<Result<_>>()?;
-            println!(
-                "| scenario | algorithm | outcome | path length (m) | iterations | energy (J) | min clearance (m) | local minima |"
-            );
-            println!("|---|---|---|---:|---:|---:|---:|---:|");
-            for s in &scenarios {
+            let optimal: Vec<Option<f64>> = scenarios.iter().map(optimal_bound).collect();
+            let mut runs: Vec<(usize, RunReport)> = Vec::new();
+            for (i, s) in scenarios.iter().enumerate() {
                 for a in &algorithms {
-                    let r = sim::run(s, *a, &params, |_| {});
-                    println!(
-                        "| {} | {} | {} | {:.2} | {} | {:.0} | {:.3} | {} |",
-                        r.scenario,
-                        r.algorithm,
-                        r.outcome.label(),
-                        r.path_length,
-                        r.iterations,
-                        r.energy_j,
-                        r.min_clearance,
-                        r.local_minima
-                    );
+                    runs.push((i, sim::run(s, *a, &params, |_| {})));
                 }
+            }
+            if summary {
+                print_summary(&algorithms, &runs, &optimal);
+                return Ok(ExitCode::SUCCESS);
+            }
+            println!(
+                "| scenario | algorithm | outcome | path length (m) | optimal (m) | ratio | iterations | energy (J) | min clearance (m) | local minima | replans |"
+            );
+            println!("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+            for (i, r) in &runs {
+                let (opt, ratio) = match optimal[*i] {
+                    Some(o) => (
+                        format!("{o:.2}"),
+                        if r.outcome == Outcome::Reached {
+                            format!("{:.3}", r.path_length / o)
+                        } else {
+                            "-".into()
+                        },
+                    ),
+                    None => ("-".into(), "-".into()),
+                };
+                println!(
+                    "| {} | {} | {} | {:.2} | {opt} | {ratio} | {} | {:.0} | {:.3} | {} | {} |",
+                    r.scenario,
+                    r.algorithm,
+                    r.outcome.label(),
+                    r.path_length,
+                    r.iterations,
+                    r.energy_j,
+                    r.min_clearance,
+                    r.local_minima,
+                    r.replans
+                );
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -324,6 +371,45 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 ExitCode::from(1)
             })
         }
+        Command::Optimal { files } => {
+            for f in &files {
+                let s = load_scenario(f)?;
+                let started = std::time::Instant::now();
+                match s.optimal_length() {
+                    Some(l) => println!(
+                        "{}: {l:.4} m ({:.3} s)",
+                        s.name,
+                        started.elapsed().as_secs_f64()
+                    ),
+                    None => println!("{}: unreachable", s.name),
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Generate {
+            suite,
+            out,
+            count,
+            seed,
+        } => {
+            if suite != "grid15" {
+                return Err(bad(format!(
+                    "generate: unknown suite `{suite}`; expected grid15"
+                )));
+            }
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("{}: cannot create the folder", out.display()))?;
+            for i in 0..count {
+                let path = out.join(format!("grid15-{i:03}.toml"));
+                std::fs::write(&path, planner::suites::grid15(seed, i))
+                    .with_context(|| format!("{}: cannot write", path.display()))?;
+            }
+            println!(
+                "wrote {count} grid15 scenarios (seed {seed}) to {}",
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Params => {
             print!("{}", toml::to_string(&Params::default())?);
             Ok(ExitCode::SUCCESS)
@@ -349,6 +435,72 @@ fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
     }
     out.sort();
     Ok(out)
+}
+
+/// The shortest length of any trajectory that reaches the goal region: the true shortest
+/// path to the goal (exact visibility graph) less `goal_tolerance`.
+fn optimal_bound(s: &Scenario) -> Option<f64> {
+    s.optimal_length()
+        .map(|l| (l - s.robot.goal_tolerance).max(0.0))
+}
+
+fn print_summary(algorithms: &[Algorithm], runs: &[(usize, RunReport)], optimal: &[Option<f64>]) {
+    println!(
+        "| algorithm | runs | reached | collisions | mean path length (m) | mean ratio to optimal | worst ratio | mean iterations | mean compute (ms) | mean energy (J) | mean replans |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for a in algorithms {
+        let mine: Vec<&(usize, RunReport)> = runs
+            .iter()
+            .filter(|(_, r)| r.algorithm == a.name())
+            .collect();
+        let reached: Vec<&(usize, RunReport)> = mine
+            .iter()
+            .copied()
+            .filter(|(_, r)| r.outcome == Outcome::Reached)
+            .collect();
+        let n = reached.len().max(1) as f64;
+        let mean =
+            |f: &dyn Fn(&RunReport) -> f64| reached.iter().map(|(_, r)| f(r)).sum::<f64>() / n;
+        let ratios: Vec<f64> = reached
+            .iter()
+            .filter_map(|(i, r)| optimal[*i].filter(|o| *o > 0.0).map(|o| r.path_length / o))
+            .collect();
+        let collisions = mine
+            .iter()
+            .filter(|(_, r)| r.outcome == Outcome::Collision)
+            .count();
+        let dash = |v: f64, digits: usize| {
+            if reached.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{v:.digits$}")
+            }
+        };
+        println!(
+            "| {} | {} | {} ({:.0} %) | {} | {} | {} | {} | {} | {} | {} | {} |",
+            a.name(),
+            mine.len(),
+            reached.len(),
+            100.0 * reached.len() as f64 / mine.len().max(1) as f64,
+            collisions,
+            dash(mean(&|r| r.path_length), 3),
+            if ratios.is_empty() {
+                "-".into()
+            } else {
+                format!("{:.4}", ratios.iter().sum::<f64>() / ratios.len() as f64)
+            },
+            if ratios.is_empty() {
+                "-".into()
+            } else {
+                format!("{:.4}", ratios.iter().copied().fold(0.0, f64::max))
+            },
+            dash(mean(&|r| r.iterations as f64), 0),
+            dash(mean(&|r| r.compute_s * 1e3), 2),
+            dash(mean(&|r| r.energy_j), 0),
+            dash(mean(&|r| f64::from(r.replans)), 2),
+        );
+    }
 }
 
 fn print_report(r: &RunReport) {

@@ -268,6 +268,32 @@ impl Scenario {
             .map(GridSpec::blocked_shapes)
             .unwrap_or_default()
     }
+
+    /// Every obstacle that never moves: the static map and the static `[[obstacle]]`s.
+    pub fn static_obstacles(&self) -> Vec<Shape> {
+        let mut out = self.static_map();
+        out.extend(
+            self.obstacles
+                .iter()
+                .filter(|o| !o.is_moving())
+                .map(|o| o.shape.clone()),
+        );
+        out
+    }
+
+    /// The true shortest path of the robot's disc from start to goal around the static
+    /// obstacles (moving ones ignored), by the exact tangent visibility graph; `None` when
+    /// the goal cannot be reached.
+    pub fn optimal_length(&self) -> Option<f64> {
+        crate::optimal::shortest_path(
+            &self.bounds,
+            &self.static_obstacles(),
+            self.robot.radius,
+            self.robot.start,
+            self.robot.goal,
+        )
+        .map(|p| p.length)
+    }
 }
 
 fn location_of(text: &str, offset: usize) -> (usize, usize) {
