@@ -226,14 +226,24 @@ impl Planner {
         d.normalize_or_zero() * vmax.min(d.length() / dt)
     }
 
-    /// Section 4.3: the speed cap near moving obstacles.
-    pub(crate) fn moving_speed_cap(&self, x: DVec2) -> f64 {
+    /// Section 4.3: the speed cap near moving obstacles, for a robot heading along `heading`:
+    /// within `slow_radius` of a mover that is ahead or closing in, the cap shrinks with the
+    /// clearance (never below `slow_min` of `max_speed`); movers left behind and moving away
+    /// do not slow the robot.
+    pub(crate) fn moving_speed_cap(&self, x: DVec2, heading: DVec2) -> f64 {
         let p = &self.setup.params;
         let r = self.setup.radius;
         let mut factor: f64 = 1.0;
         for o in self.env.sensed().filter(|o| is_moving(o)) {
-            if let Some(g) = Geom::new(&o.shape) {
-                let c = g.separation(x).distance - r;
+            let Some(g) = Geom::new(&o.shape) else {
+                continue;
+            };
+            let sep = g.separation(x);
+            let toward = -sep.normal; // from the robot toward the obstacle
+            let ahead = heading.dot(toward) > 0.0;
+            let closing = o.velocity.dot(-toward) > 0.0;
+            if ahead || closing {
+                let c = sep.distance - r;
                 factor = factor.min((c / p.slow_radius).clamp(p.slow_min, 1.0));
             }
         }
@@ -241,7 +251,8 @@ impl Planner {
     }
 
     fn field_velocity(&self, x: DVec2, f: DVec2) -> DVec2 {
-        let speed = (self.setup.params.force_to_speed * f.length()).min(self.moving_speed_cap(x));
+        let speed = (self.setup.params.force_to_speed * f.length())
+            .min(self.moving_speed_cap(x, f.normalize_or_zero()));
         f.normalize_or_zero() * speed
     }
 
@@ -329,8 +340,8 @@ impl Planner {
             ahead *= 0.5;
         }
         out.lookahead = Some(carrot);
-        let cap = self.moving_speed_cap(x);
         let to = carrot - x;
+        let cap = self.moving_speed_cap(x, to.normalize_or_zero());
         let d_goal = (goal - x).length();
         let speed = cap
             .min(d_goal / dt)
@@ -401,10 +412,13 @@ impl Planner {
                 best = Some((v, safe, t, cost));
             }
         };
+        // Evading may take the full speed: the slow-down near movers caps the preferred
+        // velocity only (a robot held at the cap could not outrun one that closes in).
+        let vmax = self.setup.max_speed;
         for k in -8i32..=8 {
             let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
             for share in [1.0, 0.6, 0.3] {
-                consider(dir * cap * share);
+                consider(dir * vmax * share);
             }
         }
         consider(DVec2::ZERO);
