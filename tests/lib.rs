@@ -24,9 +24,11 @@ pub fn bin(name: &str) -> PathBuf {
         .to_path_buf();
     let path = dir.join(name);
     BUILT.get_or_init(|| {
-        // `cargo test --workspace` builds every binary already; when only this crate is
-        // tested, build them once, in the same profile (nothing is compiled twice).
-        if !path.exists() {
+        // `cargo test` builds the binaries' unit tests, not the binaries a user runs: build
+        // those once per test process, in the same profile, so they are never missing or
+        // stale. The dependencies are the ones the tests were built with (the workspace's
+        // features resolve the same), so nothing is compiled twice; only the binaries link.
+        {
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let mut cmd = Command::new(cargo);
             cmd.current_dir(root())

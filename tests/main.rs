@@ -1,5 +1,6 @@
 //! Integration tests: the real `planner` binary driven as a user drives it.
 
 mod bad_input;
+mod global;
 mod outcomes;
 mod suite;

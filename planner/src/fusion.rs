@@ -445,3 +445,198 @@ fn polyline_ahead(path: &GlobalPath, seg: usize, s: f64, distance: f64) -> Vec<D
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithm::{Mode, PlannerSetup};
+    use crate::geometry::{Bounds, Shape};
+    use crate::params::Params;
+
+    fn setup(params: Params) -> PlannerSetup {
+        PlannerSetup {
+            bounds: Bounds {
+                min: DVec2::ZERO,
+                max: DVec2::new(40.0, 20.0),
+            },
+            static_map: Vec::new(),
+            goal: DVec2::new(30.0, 10.0),
+            radius: 0.25,
+            max_speed: 1.0,
+            goal_tolerance: 0.1,
+            dt: 0.05,
+            params,
+        }
+    }
+
+    fn observe(step: u64, x: DVec2, obstacles: &[SensedObstacle]) -> Observation<'_> {
+        Observation {
+            step,
+            time: step as f64 * 0.05,
+            position: x,
+            velocity: DVec2::ZERO,
+            obstacles,
+        }
+    }
+
+    fn disc(id: u32, c: DVec2, r: f64, v: DVec2) -> SensedObstacle {
+        SensedObstacle {
+            id,
+            shape: Shape::Circle { center: c, radius: r },
+            velocity: v,
+        }
+    }
+
+    fn replans(out: &StepOutput) -> Vec<ReplanReason> {
+        out.events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Replanned { reason, .. } => Some(*reason),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fusion_waypoints_in_the_detection_circle_pull_with_the_goal() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::Fusion, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        let out = planner.step(&observe(0, x, &[]));
+        assert_eq!(replans(&out), vec![ReplanReason::Start]);
+        assert_eq!(out.mode, Some(Mode::Fusion));
+        let path = out.path.as_ref().expect("first plan");
+        // On an empty world the plan is the straight line; waypoints every spacing.
+        assert_eq!(path.key_points, vec![x, DVec2::new(30.0, 10.0)]);
+        // The waypoints ahead within the detection radius pull (eq. 1 form, gain k_wp),
+        // together with the goal.
+        let inside: Vec<DVec2> = path
+            .waypoints
+            .iter()
+            .copied()
+            .filter(|w| (*w - x).length() <= p.detection_radius && (*w - x).length() >= p.waypoint_spacing - 1e-9)
+            .collect();
+        assert_eq!(out.attracting, inside, "passed waypoint (the start) excluded");
+        let expected = p.k_att * (DVec2::new(30.0, 10.0) - x)
+            + inside.iter().map(|w| p.k_wp * (*w - x)).sum::<DVec2>();
+        assert!((out.f_att - expected).length() < 1e-9, "{} vs {expected}", out.f_att);
+        assert!((out.velocity.length() - 1.0).abs() < 1e-12, "capped at max_speed");
+    }
+
+    #[test]
+    fn deviation_detection_replans_fusion_dd_but_not_fusion() {
+        let p = Params::default();
+        let far = DVec2::new(10.0, 10.0 + p.deviation_alpha + 0.5);
+        let near = DVec2::new(10.0, 10.0 + 0.5 * p.deviation_alpha);
+        for (algorithm, expect) in [(Algorithm::FusionDd, true), (Algorithm::Fusion, false)] {
+            let mut planner = Planner::new(algorithm, setup(p));
+            planner.step(&observe(0, DVec2::new(5.0, 10.0), &[]));
+            // Within alpha of the path: no replan (eq. 11 not satisfied).
+            let later = (p.replan_interval_s / 0.05) as u64 + 1;
+            let out = planner.step(&observe(later, near, &[]));
+            assert!(replans(&out).is_empty(), "{algorithm}: {:?}", out.events);
+            // Beyond alpha: fusion-dd replans from where it is; fusion keeps its plan.
+            let out = planner.step(&observe(later + 1, far, &[]));
+            let r = replans(&out);
+            if expect {
+                assert!(matches!(r.as_slice(), [ReplanReason::Deviation { distance }] if *distance > p.deviation_alpha), "{r:?}");
+                assert_eq!(out.path.as_ref().map(|p| p.key_points[0]), Some(far));
+            } else {
+                assert!(r.is_empty(), "{algorithm} never replans");
+            }
+        }
+    }
+
+    #[test]
+    fn a_newly_seen_obstacle_on_the_path_triggers_a_replan() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::FusionDd, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        planner.step(&observe(0, x, &[]));
+        let later = (p.replan_interval_s / 0.05) as u64 + 1;
+        // A static disc appears 2 m ahead on the path: blocked, replanned around it.
+        let seen = [disc(7, DVec2::new(7.5, 10.0), 0.5, DVec2::ZERO)];
+        let out = planner.step(&observe(later, x, &seen));
+        assert_eq!(replans(&out), vec![ReplanReason::Blocked { obstacle: 7 }]);
+        let path = out.path.expect("new plan");
+        let g = Geom::new(&seen[0].shape).expect("disc");
+        for w in path.key_points.windows(2) {
+            assert!(g.sweep_clear(w[0], w[1], 0.25, 0.0), "the new plan avoids it");
+        }
+        // Off the path (behind the robot): no replan.
+        let mut planner = Planner::new(Algorithm::FusionDd, setup(p));
+        planner.step(&observe(0, x, &[]));
+        let behind = [disc(8, DVec2::new(2.0, 10.0), 0.5, DVec2::ZERO)];
+        assert!(replans(&planner.step(&observe(later, x, &behind))).is_empty());
+    }
+
+    #[test]
+    fn the_speed_cap_shrinks_only_near_movers_ahead_or_closing_in() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::Fusion, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        let ahead = [disc(1, DVec2::new(6.25, 10.0), 0.5, DVec2::new(0.0, 0.3))];
+        planner.step(&observe(0, x, &ahead));
+        // Clearance 0.5 m of slow_radius 2 m: a quarter of max_speed, above slow_min.
+        let cap = planner.moving_speed_cap(x, DVec2::X);
+        assert!((cap - 0.25_f64.max(p.slow_min)).abs() < 1e-9, "{cap}");
+        // Behind the robot and moving away: no slow-down.
+        let behind = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(-0.5, 0.0))];
+        planner.step(&observe(1, x, &behind));
+        assert_eq!(planner.moving_speed_cap(x, DVec2::X), 1.0);
+        // Behind but closing in: slowed.
+        let chasing = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(0.5, 0.0))];
+        planner.step(&observe(2, x, &chasing));
+        assert!(planner.moving_speed_cap(x, DVec2::X) < 1.0);
+    }
+
+    #[test]
+    fn the_hybrid_leaves_the_way_of_a_mover_on_collision_course() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::Hybrid, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        planner.step(&observe(0, x, &[]));
+        // A disc 3 m ahead comes straight at the robot at 1 m/s.
+        let mover = [disc(1, DVec2::new(8.0, 10.0), 0.5, DVec2::new(-1.0, 0.0))];
+        let out = planner.step(&observe(1, x, &mover));
+        let v = out.velocity;
+        assert!(v.length() > 0.1, "it moves: {v}");
+        assert!(v.y.abs() > 0.3, "it steps aside, not straight on: {v}");
+        // The chosen velocity has no predicted conflict over the horizon.
+        let g = Geom::new(&mover[0].shape).expect("disc");
+        let n = (p.prediction_horizon / PREDICTION_STEP) as usize;
+        for k in 0..=n {
+            let t = k as f64 * PREDICTION_STEP;
+            let d = g.translated(DVec2::new(-t, 0.0)).separation(x + v * t).distance;
+            assert!(d >= 0.25, "conflict at t = {t}: {d}");
+        }
+    }
+
+    #[test]
+    fn astar_follows_the_key_points_exactly() {
+        let p = Params::default();
+        let mut s = setup(p);
+        s.static_map = vec![Shape::Rect {
+            center: DVec2::new(15.0, 10.0),
+            half_extents: DVec2::new(1.0, 6.0),
+            angle: 0.0,
+        }];
+        let mut planner = Planner::new(Algorithm::AStar, s);
+        let mut x = DVec2::new(5.0, 10.0);
+        let out = planner.step(&observe(0, x, &[]));
+        let keys = out.path.expect("plan").key_points;
+        assert!(keys.len() >= 3, "around the wall: {keys:?}");
+        let mut visited = vec![x];
+        for k in 1..2000 {
+            let out = planner.step(&observe(k, x, &[]));
+            x += out.velocity * 0.05;
+            visited.push(x);
+            if (x - DVec2::new(30.0, 10.0)).length() < 1e-9 {
+                break;
+            }
+        }
+        for key in &keys {
+            assert!(visited.iter().any(|v| (*v - *key).length() < 1e-9), "key point {key} visited");
+        }
+    }
+}
