@@ -48,9 +48,9 @@ fn successors(map: &GridMap, (x, y): (usize, usize)) -> Vec<((usize, usize), Ord
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     println!(
-        "| map | problems | ours (us/search) | pathfinding::astar (us/search) | speed-up | max cost difference |"
+        "| map | problems | ours: jump points (us/search) | ours: plain A* (us/search) | pathfinding::astar (us/search) | speed-up vs pathfinding | expanded: jump points / plain | max cost difference |"
     );
-    println!("|---|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     let (mut ours_all, mut theirs_all) = (0.0, 0.0);
     for map_path in maps() {
         let map = GridMap::load(&map_path).expect("shipped map");
@@ -72,6 +72,22 @@ fn main() {
             .map(|p| astar.search(&grid, p.start, p.goal))
             .collect();
         let ours_s = started.elapsed().as_secs_f64();
+        let mut expanded_jps = 0;
+        for p in &problems {
+            let _ = astar.search(&grid, p.start, p.goal);
+            expanded_jps += astar.expanded;
+        }
+        let started = Instant::now();
+        let mut expanded_plain = 0;
+        let plain: Vec<Option<f64>> = problems
+            .iter()
+            .map(|p| {
+                let c = astar.search_plain(&grid, p.start, p.goal);
+                expanded_plain += astar.expanded;
+                c
+            })
+            .collect();
+        let plain_s = started.elapsed().as_secs_f64();
         let started = Instant::now();
         let theirs: Vec<Option<f64>> = problems
             .iter()
@@ -87,8 +103,13 @@ fn main() {
             .collect();
         let theirs_s = started.elapsed().as_secs_f64();
         let mut max_diff: f64 = 0.0;
-        for ((a, b), p) in ours.iter().zip(&theirs).zip(&problems) {
-            let (a, b) = (a.expect("solvable"), b.expect("solvable"));
+        for (((a, b), c), p) in ours.iter().zip(&theirs).zip(&plain).zip(&problems) {
+            let (a, b, c) = (
+                a.expect("solvable"),
+                b.expect("solvable"),
+                c.expect("solvable"),
+            );
+            max_diff = max_diff.max((a - c).abs());
             max_diff = max_diff.max((a - b).abs());
             assert!(
                 (a - p.optimal_length).abs() < 1e-4,
@@ -105,17 +126,20 @@ fn main() {
         ours_all += ours_s;
         theirs_all += theirs_s;
         println!(
-            "| {} | {} | {:.1} | {:.1} | {:.1}x | {:.1e} |",
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
             map_path
                 .file_name()
                 .map(|f| f.to_string_lossy())
                 .unwrap_or_default(),
             problems.len(),
             ours_s * 1e6 / n,
+            plain_s * 1e6 / n,
             theirs_s * 1e6 / n,
             theirs_s / ours_s,
+            expanded_jps as f64 / n,
+            expanded_plain as f64 / n,
             max_diff
         );
     }
-    println!("| all | | | | {:.1}x | |", theirs_all / ours_all);
+    println!("| all | | | | | {:.1}x | | |", theirs_all / ours_all);
 }

@@ -482,7 +482,10 @@ mod tests {
     fn disc(id: u32, c: DVec2, r: f64, v: DVec2) -> SensedObstacle {
         SensedObstacle {
             id,
-            shape: Shape::Circle { center: c, radius: r },
+            shape: Shape::Circle {
+                center: c,
+                radius: r,
+            },
             velocity: v,
         }
     }
@@ -514,13 +517,26 @@ mod tests {
             .waypoints
             .iter()
             .copied()
-            .filter(|w| (*w - x).length() <= p.detection_radius && (*w - x).length() >= p.waypoint_spacing - 1e-9)
+            .filter(|w| {
+                (*w - x).length() <= p.detection_radius
+                    && (*w - x).length() >= p.waypoint_spacing - 1e-9
+            })
             .collect();
-        assert_eq!(out.attracting, inside, "passed waypoint (the start) excluded");
+        assert_eq!(
+            out.attracting, inside,
+            "passed waypoint (the start) excluded"
+        );
         let expected = p.k_att * (DVec2::new(30.0, 10.0) - x)
             + inside.iter().map(|w| p.k_wp * (*w - x)).sum::<DVec2>();
-        assert!((out.f_att - expected).length() < 1e-9, "{} vs {expected}", out.f_att);
-        assert!((out.velocity.length() - 1.0).abs() < 1e-12, "capped at max_speed");
+        assert!(
+            (out.f_att - expected).length() < 1e-9,
+            "{} vs {expected}",
+            out.f_att
+        );
+        assert!(
+            (out.velocity.length() - 1.0).abs() < 1e-12,
+            "capped at max_speed"
+        );
     }
 
     #[test]
@@ -539,7 +555,10 @@ mod tests {
             let out = planner.step(&observe(later + 1, far, &[]));
             let r = replans(&out);
             if expect {
-                assert!(matches!(r.as_slice(), [ReplanReason::Deviation { distance }] if *distance > p.deviation_alpha), "{r:?}");
+                assert!(
+                    matches!(r.as_slice(), [ReplanReason::Deviation { distance }] if *distance > p.deviation_alpha),
+                    "{r:?}"
+                );
                 assert_eq!(out.path.as_ref().map(|p| p.key_points[0]), Some(far));
             } else {
                 assert!(r.is_empty(), "{algorithm} never replans");
@@ -561,7 +580,10 @@ mod tests {
         let path = out.path.expect("new plan");
         let g = Geom::new(&seen[0].shape).expect("disc");
         for w in path.key_points.windows(2) {
-            assert!(g.sweep_clear(w[0], w[1], 0.25, 0.0), "the new plan avoids it");
+            assert!(
+                g.sweep_clear(w[0], w[1], 0.25, 0.0),
+                "the new plan avoids it"
+            );
         }
         // Off the path (behind the robot): no replan.
         let mut planner = Planner::new(Algorithm::FusionDd, setup(p));
@@ -607,7 +629,10 @@ mod tests {
         let n = (p.prediction_horizon / PREDICTION_STEP) as usize;
         for k in 0..=n {
             let t = k as f64 * PREDICTION_STEP;
-            let d = g.translated(DVec2::new(-t, 0.0)).separation(x + v * t).distance;
+            let d = g
+                .translated(DVec2::new(-t, 0.0))
+                .separation(x + v * t)
+                .distance;
             assert!(d >= 0.25, "conflict at t = {t}: {d}");
         }
     }
@@ -636,7 +661,10 @@ mod tests {
             }
         }
         for key in &keys {
-            assert!(visited.iter().any(|v| (*v - *key).length() < 1e-9), "key point {key} visited");
+            assert!(
+                visited.iter().any(|v| (*v - *key).length() < 1e-9),
+                "key point {key} visited"
+            );
         }
     }
 }

@@ -6,9 +6,6 @@
 //! counter instead of clearing), a binary heap of packed keys, and a blocked border around
 //! the grid so that neighbour tests need no bounds checks.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use glam::DVec2;
 
 use crate::geometry::{Bounds, Geom};
@@ -26,27 +23,39 @@ pub struct Grid {
     stride: usize,
     /// Padded row-major cells, `true` where blocked; the border is always blocked.
     blocked: Vec<bool>,
+    /// The same cells as bits, one line of `row_words` words per padded row ...
+    rows: Vec<u64>,
+    row_words: usize,
+    /// ... and per padded column (`col_words` words each), for scans 64 cells at a time.
+    cols: Vec<u64>,
+    col_words: usize,
 }
 
 impl Grid {
     /// A grid with every cell free.
     pub fn new(width: usize, height: usize) -> Grid {
         let stride = width + 2;
-        let mut blocked = vec![false; stride * (height + 2)];
-        for x in 0..stride {
-            blocked[x] = true;
-            blocked[(height + 1) * stride + x] = true;
-        }
-        for y in 0..height + 2 {
-            blocked[y * stride] = true;
-            blocked[y * stride + width + 1] = true;
-        }
-        Grid {
+        let row_words = stride.div_ceil(64);
+        let col_words = (height + 2).div_ceil(64);
+        let mut g = Grid {
             width,
             height,
             stride,
-            blocked,
+            blocked: vec![false; stride * (height + 2)],
+            rows: vec![0; row_words * (height + 2)],
+            row_words,
+            cols: vec![0; col_words * stride],
+            col_words,
+        };
+        for x in 0..stride {
+            g.mark(x, 0, true);
+            g.mark(x, height + 1, true);
         }
+        for y in 0..height + 2 {
+            g.mark(0, y, true);
+            g.mark(width + 1, y, true);
+        }
+        g
     }
 
     /// The grid of a MovingAI map, cell for cell.
@@ -86,9 +95,30 @@ impl Grid {
     /// Marks a cell; cells outside the grid are ignored.
     pub fn set_blocked(&mut self, x: usize, y: usize, blocked: bool) {
         if x < self.width && y < self.height {
-            let i = self.index(x, y);
-            self.blocked[i] = blocked;
+            self.mark(x + 1, y + 1, blocked);
         }
+    }
+
+    /// Sets padded cell `(px, py)` in all three layouts.
+    fn mark(&mut self, px: usize, py: usize, blocked: bool) {
+        self.blocked[py * self.stride + px] = blocked;
+        let (rw, rb) = (py * self.row_words + px / 64, px % 64);
+        let (cw, cb) = (px * self.col_words + py / 64, py % 64);
+        if blocked {
+            self.rows[rw] |= 1 << rb;
+            self.cols[cw] |= 1 << cb;
+        } else {
+            self.rows[rw] &= !(1 << rb);
+            self.cols[cw] &= !(1 << cb);
+        }
+    }
+
+    fn row(&self, py: usize) -> &[u64] {
+        &self.rows[py * self.row_words..(py + 1) * self.row_words]
+    }
+
+    fn col(&self, px: usize) -> &[u64] {
+        &self.cols[px * self.col_words..(px + 1) * self.col_words]
     }
 
     /// Number of blocked cells.
@@ -111,6 +141,66 @@ pub fn octile(a: (usize, usize), b: (usize, usize)) -> f64 {
     (hi - lo) + SQRT2 * lo
 }
 
+/// A 4-ary min-heap of packed keys: `f` (its bits: non-negative floats order as integers),
+/// then the complement of `g`'s upper bits (deeper first among equal `f`), then the cell.
+#[derive(Debug, Default, Clone)]
+struct OpenList {
+    keys: Vec<u128>,
+}
+
+impl OpenList {
+    fn clear(&mut self) {
+        self.keys.clear();
+    }
+
+    fn push(&mut self, f: f64, g: f64, cell: u32) {
+        let key = (u128::from(f.to_bits()) << 64)
+            | (u128::from(!((g.to_bits() >> 32) as u32)) << 32)
+            | u128::from(cell);
+        let keys = &mut self.keys;
+        keys.push(key);
+        let mut i = keys.len() - 1;
+        while i > 0 {
+            let parent = (i - 1) / 4;
+            if keys[parent] <= key {
+                break;
+            }
+            keys[i] = keys[parent];
+            i = parent;
+        }
+        keys[i] = key;
+    }
+
+    fn pop(&mut self) -> Option<u32> {
+        let keys = &mut self.keys;
+        let top = *keys.first()?;
+        let last = keys.pop()?;
+        let n = keys.len();
+        if n > 0 {
+            let mut i = 0;
+            loop {
+                let first = 4 * i + 1;
+                if first >= n {
+                    break;
+                }
+                let mut m = first;
+                for c in first + 1..(first + 4).min(n) {
+                    if keys[c] < keys[m] {
+                        m = c;
+                    }
+                }
+                if keys[m] >= last {
+                    break;
+                }
+                keys[i] = keys[m];
+                i = m;
+            }
+            keys[i] = last;
+        }
+        Some(top as u32)
+    }
+}
+
 /// A reusable A* search: buffers are sized on first use for a grid and kept.
 #[derive(Debug, Default, Clone)]
 pub struct AStar {
@@ -121,9 +211,11 @@ pub struct AStar {
     generation: u32,
     /// The direction code a cell was reached in (jump point search).
     dir: Vec<u8>,
-    /// Entries `(Reverse(f bits), g bits, cell)`: least `f` first, then greatest `g`
-    /// (deepest first among ties), then the greater index; deterministic.
-    heap: BinaryHeap<(Reverse<u64>, u64, u32)>,
+    /// The diagonal cell a jump point was reached through (`u32::MAX`: straight from its
+    /// parent).
+    via: Vec<u32>,
+    /// The open list: least `f` first, then greatest `g` (deepest first among ties).
+    heap: OpenList,
     /// Cells expanded by the last search.
     pub expanded: usize,
 }
@@ -138,6 +230,7 @@ impl AStar {
             self.g = vec![0.0; n];
             self.parent = vec![u32::MAX; n];
             self.state = vec![0; n];
+            self.via = vec![u32::MAX; n];
             self.generation = 0;
         }
         if self.generation >= u32::MAX - 3 {
@@ -182,11 +275,11 @@ impl AStar {
         self.g[s] = 0.0;
         self.parent[s] = u32::MAX;
         self.state[s] = open;
-        self.heap.push((Reverse(h(s).to_bits()), 0, s as u32));
+        self.heap.push(h(s), 0.0, s as u32);
         let straight = [1isize, -1, stride, -stride];
         let diagonal = [(1isize, stride), (1, -stride), (-1, stride), (-1, -stride)];
         let blocked = &grid.blocked;
-        while let Some((_, _, c)) = self.heap.pop() {
+        while let Some(c) = self.heap.pop() {
             let c = c as usize;
             if self.state[c] == closed {
                 continue;
@@ -206,9 +299,9 @@ impl AStar {
                 if st != open || gn < this.g[n] {
                     this.g[n] = gn;
                     this.parent[n] = c as u32;
+                    this.via[n] = u32::MAX;
                     this.state[n] = open;
-                    this.heap
-                        .push((Reverse((gn + h(n)).to_bits()), gn.to_bits(), n as u32));
+                    this.heap.push(gn + h(n), gn, n as u32);
                 }
             };
             for d in straight {
@@ -266,13 +359,10 @@ impl AStar {
         self.parent[s] = u32::MAX;
         self.dir[s] = NO_DIRECTION;
         self.state[s] = open;
-        self.heap.push((
-            Reverse(h(start.0 as isize + 1, start.1 as isize + 1).to_bits()),
-            0,
-            s as u32,
-        ));
+        self.heap
+            .push(h(start.0 as isize + 1, start.1 as isize + 1), 0.0, s as u32);
         let mut dirs = [0u8; 8];
-        while let Some((_, _, c)) = self.heap.pop() {
+        while let Some(c) = self.heap.pop() {
             let c = c as usize;
             if self.state[c] == closed {
                 continue;
@@ -285,29 +375,70 @@ impl AStar {
             let nd = pruned_directions(grid, c, self.dir[c], &mut dirs);
             let gc = self.g[c];
             let (cx, cy) = ((c % stride) as isize, (c / stride) as isize);
+            let tp = (t % stride, t / stride);
             for &d in &dirs[..nd] {
                 let (dx, dy) = DIRECTIONS[d as usize];
-                let Some((j, steps)) = jump(grid, c, dx, dy, t) else {
-                    continue;
-                };
-                let st = self.state[j];
-                if st == closed {
+                if dx == 0 || dy == 0 {
+                    if let Some((j, steps)) =
+                        jump_straight(grid, cx as usize, cy as usize, dx, dy, tp)
+                    {
+                        let hj = h(cx + steps as isize * dx, cy + steps as isize * dy);
+                        self.relax(j, gc + steps as f64, hj, c, u32::MAX, d);
+                    }
                     continue;
                 }
-                let step_cost = if dx != 0 && dy != 0 { SQRT2 } else { 1.0 };
-                let gj = gc + steps as f64 * step_cost;
-                if st != open || gj < self.g[j] {
-                    self.g[j] = gj;
-                    self.parent[j] = c as u32;
-                    self.dir[j] = d;
-                    self.state[j] = open;
-                    let hj = h(cx + steps * dx, cy + steps * dy);
-                    self.heap
-                        .push((Reverse((gj + hj).to_bits()), gj.to_bits(), j as u32));
+                // Diagonally, with intermediate pruning: every straight jump point found from
+                // a diagonal cell is pushed at once (through that cell), and the diagonal goes
+                // on, instead of pushing the diagonal cell and expanding it later.
+                let st = stride as isize;
+                let bl = &grid.blocked;
+                let (mut k, mut cc, mut x, mut y) = (0isize, c as isize, cx, cy);
+                let (h_code, v_code) = (direction_code(dx, 0), direction_code(0, dy));
+                loop {
+                    if bl[(cc + dx) as usize]
+                        || bl[(cc + dy * st) as usize]
+                        || bl[(cc + dx + dy * st) as usize]
+                    {
+                        break;
+                    }
+                    cc += dx + dy * st;
+                    x += dx;
+                    y += dy;
+                    k += 1;
+                    let gd = gc + k as f64 * SQRT2;
+                    if cc as usize == t {
+                        self.relax(t, gd, 0.0, c, u32::MAX, d);
+                        break;
+                    }
+                    let (xu, yu) = (x as usize, y as usize);
+                    if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
+                        let hj = h(x + m as isize * dx, y);
+                        self.relax(j, gd + m as f64, hj, c, cc as u32, h_code);
+                    }
+                    if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
+                        let hj = h(x, y + m as isize * dy);
+                        self.relax(j, gd + m as f64, hj, c, cc as u32, v_code);
+                    }
                 }
             }
         }
         None
+    }
+
+    /// Opens `j` at cost `gj` (heuristic `hj`) from `parent` (through the diagonal cell
+    /// `via`, or `u32::MAX`), arriving in direction `dir`, unless it is closed or already open
+    /// at a cost no higher.
+    fn relax(&mut self, j: usize, gj: f64, hj: f64, parent: usize, via: u32, dir: u8) {
+        let st = self.state[j];
+        if st == self.generation + 1 || (st == self.generation && gj >= self.g[j]) {
+            return;
+        }
+        self.g[j] = gj;
+        self.parent[j] = parent as u32;
+        self.via[j] = via;
+        self.dir[j] = dir;
+        self.state[j] = self.generation;
+        self.heap.push(gj + hj, gj, j as u32);
     }
 
     /// The cells of the path found by the last successful search, from start to `goal`.
@@ -323,13 +454,24 @@ impl AStar {
             if p == u32::MAX {
                 break;
             }
-            // Jump point search links jump points: fill in the straight or diagonal run.
-            let (a, b) = (grid.coords(i), grid.coords(p as usize));
-            let (sx, sy) = (b.0.cmp(&a.0) as isize, b.1.cmp(&a.1) as isize);
-            let mut c = a;
-            while c != b {
-                c = ((c.0 as isize + sx) as usize, (c.1 as isize + sy) as usize);
-                out.push(c);
+            // Jump point search links jump points (through a diagonal cell, with intermediate
+            // pruning): fill in the straight and diagonal runs.
+            let mut from = grid.coords(i);
+            let via = self.via[i];
+            let stops = if via == u32::MAX {
+                [grid.coords(p as usize), grid.coords(p as usize)]
+            } else {
+                [grid.coords(via as usize), grid.coords(p as usize)]
+            };
+            for b in stops {
+                let (sx, sy) = (b.0.cmp(&from.0) as isize, b.1.cmp(&from.1) as isize);
+                while from != b {
+                    from = (
+                        (from.0 as isize + sx) as usize,
+                        (from.1 as isize + sy) as usize,
+                    );
+                    out.push(from);
+                }
             }
             i = p as usize;
         }
@@ -418,61 +560,107 @@ fn pruned_directions(grid: &Grid, c: usize, arrived: u8, out: &mut [u8; 8]) -> u
     n
 }
 
-/// From `c`, moves in direction `(dx, dy)` until a jump point (the target, a cell with a
-/// forced neighbour, or, diagonally, a cell from which a straight jump finds one); returns it
-/// and the number of steps, or `None` when the way is blocked first.
-fn jump(grid: &Grid, c: usize, dx: isize, dy: isize, target: usize) -> Option<(usize, isize)> {
-    if dx == 0 || dy == 0 {
-        return jump_straight(grid, c, dx, dy, target);
-    }
-    let s = grid.stride as isize;
-    let bl = &grid.blocked;
-    let mut c = c as isize;
-    let mut steps = 0;
-    loop {
-        if bl[(c + dx) as usize] || bl[(c + dy * s) as usize] || bl[(c + dx + dy * s) as usize] {
-            return None;
-        }
-        c += dx + dy * s;
-        steps += 1;
-        let cu = c as usize;
-        if cu == target
-            || jump_straight(grid, cu, dx, 0, target).is_some()
-            || jump_straight(grid, cu, 0, dy, target).is_some()
-        {
-            return Some((cu, steps));
-        }
-    }
-}
-
-/// The straight part of [`jump`]: forced neighbours appear beside a blocked cell that ends.
+/// A straight jump from padded cell `(x, y)` to the next jump point (the target, or a cell
+/// with a forced neighbour), or `None` when a blocked cell comes first: scans the row (or column) 64
+/// cells at a time for the first cell that is blocked or has a forced neighbour (a free side
+/// cell whose predecessor along the move is blocked). `t` is the padded target.
 fn jump_straight(
     grid: &Grid,
-    c: usize,
+    x: usize,
+    y: usize,
     dx: isize,
     dy: isize,
-    target: usize,
-) -> Option<(usize, isize)> {
-    let s = grid.stride as isize;
-    let bl = &grid.blocked;
-    let at = |c: isize| bl[c as usize];
-    let mut c = c as isize;
-    let mut steps = 0;
-    // `step` along the move, `side` across it.
-    let (step, side) = if dx != 0 { (dx, s) } else { (dy * s, 1) };
-    loop {
-        if at(c + step) {
-            return None;
+    t: (usize, usize),
+) -> Option<(usize, usize)> {
+    let (line, side_a, side_b, pos, forward, on_line, t_pos) = if dx != 0 {
+        (
+            grid.row(y),
+            grid.row(y - 1),
+            grid.row(y + 1),
+            x,
+            dx > 0,
+            t.1 == y,
+            t.0,
+        )
+    } else {
+        (
+            grid.col(x),
+            grid.col(x - 1),
+            grid.col(x + 1),
+            y,
+            dy > 0,
+            t.0 == x,
+            t.1,
+        )
+    };
+    let (q, forced) = scan(line, side_a, side_b, pos, forward);
+    let index = |p: usize| {
+        if dx != 0 {
+            y * grid.stride + p
+        } else {
+            p * grid.stride + x
         }
-        c += step;
-        steps += 1;
-        if c as usize == target
-            || (!at(c - side) && at(c - side - step))
-            || (!at(c + side) && at(c + side - step))
-        {
-            return Some((c as usize, steps));
+    };
+    // The target, if it lies on the line before the stop, is reached first.
+    if on_line
+        && ((forward && t_pos > pos && t_pos <= q) || (!forward && t_pos < pos && t_pos >= q))
+    {
+        return Some((index(t_pos), t_pos.abs_diff(pos)));
+    }
+    forced.then(|| (index(q), q.abs_diff(pos)))
+}
+
+/// Along `line` from `pos` (exclusive), forward or backward: the first position that is
+/// blocked (`false`) or free with a forced neighbour in `a` or `b` (`true`). The blocked
+/// border guarantees a stop.
+fn scan(line: &[u64], a: &[u64], b: &[u64], pos: usize, forward: bool) -> (usize, bool) {
+    let n = line.len();
+    let word = |v: &[u64], w: usize| v.get(w).copied().unwrap_or(0);
+    if forward {
+        let mut w = (pos + 1) / 64;
+        let mut mask = !0u64 << ((pos + 1) % 64);
+        while w < n {
+            // Bit q of `prev`: the side cell at q - 1.
+            let a_prev = (word(a, w) << 1) | if w > 0 { word(a, w - 1) >> 63 } else { 0 };
+            let b_prev = (word(b, w) << 1) | if w > 0 { word(b, w - 1) >> 63 } else { 0 };
+            let forced = (!word(a, w) & a_prev) | (!word(b, w) & b_prev);
+            let blocked = line[w];
+            let stop = (blocked | forced) & mask;
+            if stop != 0 {
+                let bit = stop.trailing_zeros() as usize;
+                return (w * 64 + bit, blocked & (1 << bit) == 0);
+            }
+            w += 1;
+            mask = !0;
+        }
+    } else {
+        let start = pos - 1;
+        let mut w = start / 64;
+        let mut mask = if start % 64 == 63 {
+            !0u64
+        } else {
+            (1u64 << (start % 64 + 1)) - 1
+        };
+        loop {
+            // Bit q of `next`: the side cell at q + 1.
+            let a_next = (word(a, w) >> 1) | (word(a, w + 1) << 63);
+            let b_next = (word(b, w) >> 1) | (word(b, w + 1) << 63);
+            let forced = (!word(a, w) & a_next) | (!word(b, w) & b_next);
+            let blocked = line[w];
+            let stop = (blocked | forced) & mask;
+            if stop != 0 {
+                let bit = 63 - stop.leading_zeros() as usize;
+                return (w * 64 + bit, blocked & (1 << bit) == 0);
+            }
+            if w == 0 {
+                break;
+            }
+            w -= 1;
+            mask = !0;
         }
     }
+    // Unreachable with a blocked border; report a blocked stop at the line's end.
+    (if forward { n * 64 - 1 } else { 0 }, false)
 }
 
 /// A grid laid over the world: cell `(x, y)` covers
@@ -646,7 +834,8 @@ mod tests {
         let (mut jps, mut plain) = (AStar::new(), AStar::new());
         let mut solved = 0;
         for case in 0..400 {
-            let (w, h) = (rng.random_range(1..40), rng.random_range(1..30));
+            // Up to 140 x 140: bit scans cross several 64-cell words in both directions.
+            let (w, h) = (rng.random_range(1..140), rng.random_range(1..140));
             let density = rng.random_range(0.0..0.45);
             let mut g = Grid::new(w, h);
             for y in 0..h {
