@@ -6,6 +6,7 @@
 pub mod algorithm;
 pub mod apf;
 pub mod bapf;
+pub mod bus;
 pub mod contour;
 pub mod env;
 pub mod fusion;

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
+
+mod process;
 use clap::{Parser, Subcommand};
 
 use planner::algorithm::Algorithm;
@@ -72,6 +74,20 @@ enum Command {
         /// Write the trajectory as CSV (step, time, x, y, vx, vy, mode).
         #[arg(long, value_name = "FILE")]
         trajectory: Option<PathBuf>,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Run as the planner process of the stack (started by `launch`): plan from the bus.
+    Run {
+        /// The run id (the iceoryx2 prefix of the run's services).
+        #[arg(long, value_name = "ID")]
+        run_id: String,
+        /// The run folder (for the ready marker).
+        #[arg(long, value_name = "DIR", default_value = ".")]
+        run_dir: PathBuf,
+        /// The algorithm.
+        #[arg(long, value_name = "NAME")]
+        algorithm: String,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -251,6 +267,20 @@ fn run(cli: Cli) -> Result<ExitCode> {
             } else {
                 ExitCode::from(1)
             })
+        }
+        Command::Run {
+            run_id,
+            run_dir,
+            algorithm,
+            params,
+        } => {
+            let algorithm = parse_algorithm(&algorithm)?;
+            let params = load_params(&params)?;
+            match process::run(&run_id, &run_dir, algorithm, params)? {
+                process::ProcessEnd::RunEnded => eprintln!("planner: the run ended"),
+                process::ProcessEnd::Signalled => eprintln!("planner: stopped by a signal"),
+            }
+            Ok(ExitCode::SUCCESS)
         }
         Command::Check { files } => {
             let mut bad_files = 0;

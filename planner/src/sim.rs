@@ -32,6 +32,10 @@ pub enum Outcome {
     LocalMinimum,
     Timeout,
     Unreachable,
+    /// The process stack only: stopped by a signal or `--stop-after` before the end.
+    Interrupted,
+    /// The process stack only: a process failed for good (no command, a crash).
+    Failed,
 }
 
 impl Outcome {
@@ -43,6 +47,8 @@ impl Outcome {
             Outcome::LocalMinimum => "local_minimum",
             Outcome::Timeout => "timeout",
             Outcome::Unreachable => "unreachable",
+            Outcome::Interrupted => "interrupted",
+            Outcome::Failed => "failed",
         }
     }
 }
@@ -292,6 +298,135 @@ impl Metrics {
     }
 }
 
+/// The closed loop of one run without its planner: the true world, the sensor, the robot's
+/// kinematics, the outcome checks and the metrics. `run` drives it with an in-process planner;
+/// `sensor-sim` drives it with commands from the bus, so both give the same trajectory.
+#[derive(Debug)]
+pub struct ClosedLoop<'a> {
+    pub scenario: &'a Scenario,
+    world: World<'a>,
+    sensor: Sensor,
+    /// The robot's position and velocity.
+    pub x: DVec2,
+    pub v: DVec2,
+    /// Steps taken.
+    pub step: u64,
+    max_steps: u64,
+    truth: Truth,
+    /// What the sensor reports this step (after [`ClosedLoop::begin`]).
+    pub sensed: Vec<SensedObstacle>,
+    pub metrics: Metrics,
+}
+
+impl<'a> ClosedLoop<'a> {
+    /// The loop at t = 0, the robot at its start.
+    pub fn new(scenario: &'a Scenario) -> ClosedLoop<'a> {
+        let world = World::new(scenario);
+        let mut truth = Truth::default();
+        world.obstacles_at(0.0, &mut truth);
+        let mut metrics = Metrics::new(scenario.robot.mass);
+        metrics.min_clearance = world.clearance(scenario.robot.start, &truth);
+        ClosedLoop {
+            sensor: Sensor::new(scenario),
+            world,
+            x: scenario.robot.start,
+            v: DVec2::ZERO,
+            step: 0,
+            max_steps: (scenario.sim.max_time / scenario.sim.dt).ceil() as u64,
+            truth,
+            sensed: Vec::new(),
+            metrics,
+            scenario,
+        }
+    }
+
+    /// The time of the current step.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.scenario.sim.dt
+    }
+
+    /// The true obstacles at the current step (after [`ClosedLoop::begin`]).
+    pub fn obstacles_true(&self) -> &[SensedObstacle] {
+        &self.truth.obstacles
+    }
+
+    /// Starts a step: the outcome if the run is over (reached, timeout); otherwise moves the
+    /// obstacles to now and senses them into `sensed`.
+    pub fn begin(&mut self) -> Option<(Outcome, String)> {
+        let robot = &self.scenario.robot;
+        if (self.x - robot.goal).length() <= robot.goal_tolerance {
+            return Some((
+                Outcome::Reached,
+                "within goal_tolerance of the goal".to_string(),
+            ));
+        }
+        if self.step >= self.max_steps {
+            return Some((
+                Outcome::Timeout,
+                format!("max_time {} s passed", self.scenario.sim.max_time),
+            ));
+        }
+        self.world.obstacles_at(self.time(), &mut self.truth);
+        self.sensor
+            .sense(self.x, robot.radius, &self.truth, &mut self.sensed);
+        None
+    }
+
+    /// Ends a step with the planner's command: the outcome if the planner gave up or the
+    /// robot collided; otherwise the robot has moved.
+    pub fn finish(&mut self, velocity: DVec2, give_up: Option<&GiveUp>) -> Option<(Outcome, String)> {
+        let robot = &self.scenario.robot;
+        let dt = self.scenario.sim.dt;
+        self.step += 1;
+        if let Some(g) = give_up {
+            return Some(match g {
+                GiveUp::LocalMinimum(r) => (Outcome::LocalMinimum, r.clone()),
+                GiveUp::Unreachable(r) => (Outcome::Unreachable, r.clone()),
+            });
+        }
+        self.v = velocity.clamp_length_max(robot.max_speed);
+        let dx = self.v * dt;
+        self.x += dx;
+        self.metrics.add_motion(dx, self.v);
+        self.world.obstacles_at(self.step as f64 * dt, &mut self.truth);
+        let c = self.world.clearance(self.x, &self.truth);
+        self.metrics.min_clearance = self.metrics.min_clearance.min(c);
+        if c < 0.0 {
+            return Some((
+                Outcome::Collision,
+                format!(
+                    "the robot's disc overlaps an obstacle by {:.3} m at ({:.3}, {:.3})",
+                    -c, self.x.x, self.x.y
+                ),
+            ));
+        }
+        None
+    }
+
+    /// The report of the run, ended with `outcome`.
+    pub fn report(&self, algorithm: &str, outcome: Outcome, reason: String) -> RunReport {
+        let m = &self.metrics;
+        RunReport {
+            scenario: self.scenario.name.clone(),
+            algorithm: algorithm.to_string(),
+            outcome,
+            reason,
+            path_length: m.path_length,
+            iterations: self.step,
+            sim_time: self.time(),
+            energy_j: m.energy_j,
+            min_clearance: m.min_clearance,
+            compute_s: m.compute_s,
+            local_minima: m.local_minima,
+            replans: m.replans,
+            mode_switches: m.mode_switches,
+            virtual_targets: m.virtual_targets,
+            final_distance: (self.x - self.scenario.robot.goal).length(),
+            seed: self.scenario.sensor.seed,
+        }
+    }
+}
+
 /// Runs a scenario in-process with `algorithm`, calling `observe` after every step.
 pub fn run(
     scenario: &Scenario,
@@ -299,96 +434,35 @@ pub fn run(
     params: &Params,
     mut observe: impl FnMut(&StepRecord),
 ) -> RunReport {
-    let world = World::new(scenario);
-    let mut sensor = Sensor::new(scenario);
     let mut planner = Planner::new(algorithm, planner_setup(scenario, params));
-    let robot = &scenario.robot;
-    let dt = scenario.sim.dt;
-    let max_steps = (scenario.sim.max_time / dt).ceil() as u64;
-    let mut x = robot.start;
-    let mut v = DVec2::ZERO;
-    let mut truth = Truth::default();
-    let mut sensed = Vec::new();
     let mut out = StepOutput::default();
-    let mut m = Metrics::new(robot.mass);
-    world.obstacles_at(0.0, &mut truth);
-    m.min_clearance = world.clearance(x, &truth);
-    let mut step = 0u64;
+    let mut cl = ClosedLoop::new(scenario);
     let (outcome, reason) = loop {
-        if (x - robot.goal).length() <= robot.goal_tolerance {
-            break (
-                Outcome::Reached,
-                "within goal_tolerance of the goal".to_string(),
-            );
+        if let Some(end) = cl.begin() {
+            break end;
         }
-        if step >= max_steps {
-            break (
-                Outcome::Timeout,
-                format!("max_time {} s passed", scenario.sim.max_time),
-            );
-        }
-        let t = step as f64 * dt;
-        world.obstacles_at(t, &mut truth);
-        sensor.sense(x, robot.radius, &truth, &mut sensed);
         let obs = Observation {
-            step,
-            time: t,
-            position: x,
-            velocity: v,
-            obstacles: &sensed,
+            step: cl.step,
+            time: cl.time(),
+            position: cl.x,
+            velocity: cl.v,
+            obstacles: &cl.sensed,
         };
         let started = Instant::now();
         planner.step_into(&obs, &mut out);
-        m.compute_s += started.elapsed().as_secs_f64();
-        m.count_events(&out.events);
+        cl.metrics.compute_s += started.elapsed().as_secs_f64();
+        cl.metrics.count_events(&out.events);
         observe(&StepRecord {
-            step,
-            time: t,
-            position: x,
-            obstacles_true: &truth.obstacles,
-            sensed: &sensed,
+            step: cl.step,
+            time: cl.time(),
+            position: cl.x,
+            obstacles_true: cl.obstacles_true(),
+            sensed: &cl.sensed,
             output: &out,
         });
-        step += 1;
-        if let Some(g) = &out.give_up {
-            break match g {
-                GiveUp::LocalMinimum(r) => (Outcome::LocalMinimum, r.clone()),
-                GiveUp::Unreachable(r) => (Outcome::Unreachable, r.clone()),
-            };
-        }
-        v = out.velocity.clamp_length_max(robot.max_speed);
-        let dx = v * dt;
-        x += dx;
-        m.add_motion(dx, v);
-        world.obstacles_at(step as f64 * dt, &mut truth);
-        let c = world.clearance(x, &truth);
-        m.min_clearance = m.min_clearance.min(c);
-        if c < 0.0 {
-            break (
-                Outcome::Collision,
-                format!(
-                    "the robot's disc overlaps an obstacle by {:.3} m at ({:.3}, {:.3})",
-                    -c, x.x, x.y
-                ),
-            );
+        if let Some(end) = cl.finish(out.velocity, out.give_up.as_ref()) {
+            break end;
         }
     };
-    RunReport {
-        scenario: scenario.name.clone(),
-        algorithm: algorithm.name().to_string(),
-        outcome,
-        reason,
-        path_length: m.path_length,
-        iterations: step,
-        sim_time: step as f64 * dt,
-        energy_j: m.energy_j,
-        min_clearance: m.min_clearance,
-        compute_s: m.compute_s,
-        local_minima: m.local_minima,
-        replans: m.replans,
-        mode_switches: m.mode_switches,
-        virtual_targets: m.virtual_targets,
-        final_distance: (x - robot.goal).length(),
-        seed: scenario.sensor.seed,
-    }
+    cl.report(algorithm.name(), outcome, reason)
 }

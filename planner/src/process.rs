@@ -1,0 +1,199 @@
+//! `planner run`: the planner as a process of the stack. The same algorithm library as
+//! `planner plan`, fed only by what arrives on the bus: it waits for the map (history: a late
+//! or restarted planner gets it), then answers every pose with a command, and publishes its
+//! status for the viewer. It leaves when the pose says the run ended, or on Ctrl-C / SIGTERM.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail};
+use glam::DVec2;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+
+use planner::algorithm::{Algorithm, Observation, Planner, PlannerSetup, StepOutput};
+use planner::bus::{self, CommandSample, MapSample, ObstacleSample, PoseSample, StatusSample};
+use planner::params::Params;
+
+/// How the process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProcessEnd {
+    /// The run ended (the last pose said so).
+    RunEnded,
+    /// Ctrl-C or SIGTERM.
+    Signalled,
+}
+
+/// Runs the planner process until the run ends or a signal arrives.
+pub fn run(run_id: &str, run_dir: &Path, algorithm: Algorithm, params: Params) -> Result<ProcessEnd> {
+    let node = bus::node(run_id, "planner")?;
+    let map_sub = bus::pubsub::<MapSample>(&node, bus::MAP)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("map subscriber: {e:?}"))?;
+    let pose_sub = bus::pubsub::<PoseSample>(&node, bus::POSE)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("pose subscriber: {e:?}"))?;
+    let obstacle_sub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("obstacle subscriber: {e:?}"))?;
+    let command_pub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("command publisher: {e:?}"))?;
+    let status_pub = bus::pubsub::<StatusSample>(&node, bus::STATUS)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("status publisher: {e:?}"))?;
+    let pose_listener = bus::event(&node, bus::POSE)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("pose listener: {e:?}"))?;
+    let map_listener = bus::event(&node, bus::MAP)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("map listener: {e:?}"))?;
+    let command_event = bus::event(&node, bus::COMMAND)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("command notifier: {e:?}"))?;
+    let status_event = bus::event(&node, bus::STATUS)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("status notifier: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+    let _pose_guard = waitset
+        .attach_notification(&pose_listener)
+        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+    let _map_guard = waitset
+        .attach_notification(&map_listener)
+        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+    std::fs::create_dir_all(run_dir)
+        .with_context(|| format!("{}: cannot create the run folder", run_dir.display()))?;
+    std::fs::write(run_dir.join("planner.ready"), b"ready\n").context("ready marker")?;
+
+    let wait = |timeout: Duration| -> Result<bool> {
+        match waitset.wait_and_process_once_with_timeout(
+            |_| {
+                let _ = pose_listener.try_wait(|_| {});
+                let _ = map_listener.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            timeout,
+        ) {
+            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => Ok(false),
+            Ok(_) => Ok(true),
+            Err(e) => bail!("waiting on the bus: {e:?}"),
+        }
+    };
+
+    // The map first (from history if it was published before this process started).
+    let map = loop {
+        if let Some(m) = map_sub.receive().map_err(|e| anyhow!("receiving the map: {e:?}"))? {
+            let m: Box<MapSample> = Box::new(*m);
+            m.validate()?;
+            break m;
+        }
+        if !wait(Duration::from_millis(100))? {
+            return Ok(ProcessEnd::Signalled);
+        }
+    };
+    let setup = PlannerSetup {
+        bounds: map.bounds(),
+        static_map: map.shapes(),
+        goal: DVec2::from_array(map.goal),
+        radius: map.radius,
+        max_speed: map.max_speed,
+        goal_tolerance: map.goal_tolerance,
+        dt: map.dt,
+        params,
+    };
+    let mut planner = Planner::new(algorithm, setup);
+    let mut out = StepOutput::default();
+    let mut sensed = Vec::new();
+    let mut obstacles: Box<ObstacleSample> = Box::default();
+    let mut answered: Option<u64> = None;
+    let mut rejected = 0u32;
+    loop {
+        // The newest pose; obstacles are published before their pose, so they are here.
+        let mut pose: Option<PoseSample> = None;
+        while let Some(p) = pose_sub.receive().map_err(|e| anyhow!("receiving poses: {e:?}"))? {
+            pose = Some(*p);
+        }
+        while let Some(o) = obstacle_sub
+            .receive()
+            .map_err(|e| anyhow!("receiving obstacles: {e:?}"))?
+        {
+            *obstacles = *o;
+        }
+        if let Some(pose) = pose {
+            if pose.ended != 0 {
+                return Ok(ProcessEnd::RunEnded);
+            }
+            if answered.is_none_or(|a| pose.sequence > a) {
+                let valid = pose
+                    .validate()
+                    .and_then(|()| obstacles.decode(&mut sensed));
+                if let Err(e) = valid {
+                    // Keep the last good state, count the reject, never command garbage.
+                    rejected += 1;
+                    eprintln!("planner: rejected: {e}");
+                } else {
+                    let obs = Observation {
+                        step: pose.sequence,
+                        time: pose.sim_time,
+                        position: DVec2::new(pose.x, pose.y),
+                        velocity: DVec2::new(pose.vx, pose.vy),
+                        obstacles: &sensed,
+                    };
+                    let started = Instant::now();
+                    planner.step_into(&obs, &mut out);
+                    let compute = started.elapsed().as_secs_f64();
+                    let command = CommandSample::from_output(pose.sequence, &out, compute);
+                    command_pub
+                        .send_copy(command)
+                        .map_err(|e| anyhow!("sending the command: {e:?}"))?;
+                    let _ = command_event.notify();
+                    answered = Some(pose.sequence);
+                    let status = status_of(pose.sequence, &out, rejected);
+                    let _ = status_pub.send_copy(status);
+                    let _ = status_event.notify();
+                }
+            }
+        }
+        if !wait(bus::LOCKSTEP_TIMEOUT)? {
+            return Ok(ProcessEnd::Signalled);
+        }
+    }
+}
+
+fn status_of(sequence: u64, out: &StepOutput, rejected: u32) -> StatusSample {
+    let mut s = StatusSample {
+        sequence,
+        mode: bus::mode_code(out.mode),
+        give_up: u32::from(out.give_up.is_some()),
+        f_att: out.f_att.to_array(),
+        f_rep: out.f_rep.to_array(),
+        f_total: out.f_total.to_array(),
+        rejected,
+        ..Default::default()
+    };
+    if let Some(vt) = &out.virtual_target {
+        s.has_virtual_target = 1;
+        s.virtual_target = vt.point.to_array();
+    }
+    if let Some(path) = &out.path {
+        let n = path.key_points.len().min(bus::MAX_KEY_POINTS);
+        s.key_point_count = n as u32;
+        s.key_points_dropped = (path.key_points.len() - n) as u32;
+        for (slot, k) in s.key_points.iter_mut().zip(&path.key_points) {
+            *slot = k.to_array();
+        }
+    }
+    s
+}
