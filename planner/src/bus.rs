@@ -301,7 +301,9 @@ impl WireObstacle {
     /// The sensed obstacle, or why this wire obstacle is invalid (`field` is relative).
     pub fn to_sensed(&self) -> Result<SensedObstacle, (String, String)> {
         let bad = |f: &str, r: &str| Err((f.to_string(), r.to_string()));
-        if !finite(&[self.cx, self.cy, self.angle, self.ex, self.ey, self.vx, self.vy]) {
+        if !finite(&[
+            self.cx, self.cy, self.angle, self.ex, self.ey, self.vx, self.vy,
+        ]) {
             return bad("pose/extents/velocity", "must be finite numbers");
         }
         let shape = match self.kind {
@@ -393,7 +395,14 @@ impl ObstacleSample {
 impl PoseSample {
     /// Checks the pose is finite.
     pub fn validate(&self) -> Result<(), InvalidSample> {
-        if finite(&[self.sim_time, self.x, self.y, self.vx, self.vy, self.heading]) {
+        if finite(&[
+            self.sim_time,
+            self.x,
+            self.y,
+            self.vx,
+            self.vy,
+            self.heading,
+        ]) {
             Ok(())
         } else {
             Err(InvalidSample {
@@ -436,7 +445,12 @@ impl MapSample {
             rule,
         };
         let scalars = [self.radius, self.max_speed, self.goal_tolerance, self.dt];
-        if !finite(&self.min) || !finite(&self.max) || !finite(&self.start) || !finite(&self.goal) || !finite(&scalars) {
+        if !finite(&self.min)
+            || !finite(&self.max)
+            || !finite(&self.start)
+            || !finite(&self.goal)
+            || !finite(&scalars)
+        {
             return Err(err("bounds/robot", "must be finite numbers".into()));
         }
         if self.radius <= 0.0 || self.max_speed <= 0.0 || self.dt <= 0.0 {
@@ -450,7 +464,10 @@ impl MapSample {
         }
         for (i, r) in self.rects[..self.count as usize].iter().enumerate() {
             if !finite(&[r.cx, r.cy, r.hx, r.hy]) || r.hx <= 0.0 || r.hy <= 0.0 {
-                return Err(err(&format!("rects[{i}]"), "must be finite with half extents > 0".into()));
+                return Err(err(
+                    &format!("rects[{i}]"),
+                    "must be finite with half extents > 0".into(),
+                ));
             }
         }
         Ok(())
@@ -475,8 +492,17 @@ impl CommandSample {
         };
         let mut m = crate::sim::Metrics::new(1.0);
         m.count_events(&out.events);
-        (c.local_minima, c.mode_switches, c.virtual_targets, c.replans) =
-            (m.local_minima, m.mode_switches, m.virtual_targets, m.replans);
+        (
+            c.local_minima,
+            c.mode_switches,
+            c.virtual_targets,
+            c.replans,
+        ) = (
+            m.local_minima,
+            m.mode_switches,
+            m.virtual_targets,
+            m.replans,
+        );
         c
     }
 }
@@ -595,7 +621,11 @@ mod tests {
             SensedObstacle {
                 id: 9,
                 shape: Shape::Polygon {
-                    points: vec![DVec2::new(0.0, 0.0), DVec2::new(2.0, 0.0), DVec2::new(1.0, 1.7)],
+                    points: vec![
+                        DVec2::new(0.0, 0.0),
+                        DVec2::new(2.0, 0.0),
+                        DVec2::new(1.0, 1.7),
+                    ],
                 },
                 velocity: DVec2::ZERO,
             },

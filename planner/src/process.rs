@@ -25,7 +25,12 @@ pub enum ProcessEnd {
 }
 
 /// Runs the planner process until the run ends or a signal arrives.
-pub fn run(run_id: &str, run_dir: &Path, algorithm: Algorithm, params: Params) -> Result<ProcessEnd> {
+pub fn run(
+    run_id: &str,
+    run_dir: &Path,
+    algorithm: Algorithm,
+    params: Params,
+) -> Result<ProcessEnd> {
     let node = bus::node(run_id, "planner")?;
     let map_sub = bus::pubsub::<MapSample>(&node, bus::MAP)?
         .subscriber_builder()
@@ -94,7 +99,10 @@ pub fn run(run_id: &str, run_dir: &Path, algorithm: Algorithm, params: Params) -
 
     // The map first (from history if it was published before this process started).
     let map = loop {
-        if let Some(m) = map_sub.receive().map_err(|e| anyhow!("receiving the map: {e:?}"))? {
+        if let Some(m) = map_sub
+            .receive()
+            .map_err(|e| anyhow!("receiving the map: {e:?}"))?
+        {
             let m: Box<MapSample> = Box::new(*m);
             m.validate()?;
             break m;
@@ -122,7 +130,10 @@ pub fn run(run_id: &str, run_dir: &Path, algorithm: Algorithm, params: Params) -
     loop {
         // The newest pose; obstacles are published before their pose, so they are here.
         let mut pose: Option<PoseSample> = None;
-        while let Some(p) = pose_sub.receive().map_err(|e| anyhow!("receiving poses: {e:?}"))? {
+        while let Some(p) = pose_sub
+            .receive()
+            .map_err(|e| anyhow!("receiving poses: {e:?}"))?
+        {
             pose = Some(*p);
         }
         while let Some(o) = obstacle_sub
@@ -136,9 +147,7 @@ pub fn run(run_id: &str, run_dir: &Path, algorithm: Algorithm, params: Params) -
                 return Ok(ProcessEnd::RunEnded);
             }
             if answered.is_none_or(|a| pose.sequence > a) {
-                let valid = pose
-                    .validate()
-                    .and_then(|()| obstacles.decode(&mut sensed));
+                let valid = pose.validate().and_then(|()| obstacles.decode(&mut sensed));
                 if let Err(e) = valid {
                     // Keep the last good state, count the reject, never command garbage.
                     rejected += 1;

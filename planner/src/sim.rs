@@ -374,7 +374,11 @@ impl<'a> ClosedLoop<'a> {
 
     /// Ends a step with the planner's command: the outcome if the planner gave up or the
     /// robot collided; otherwise the robot has moved.
-    pub fn finish(&mut self, velocity: DVec2, give_up: Option<&GiveUp>) -> Option<(Outcome, String)> {
+    pub fn finish(
+        &mut self,
+        velocity: DVec2,
+        give_up: Option<&GiveUp>,
+    ) -> Option<(Outcome, String)> {
         let robot = &self.scenario.robot;
         let dt = self.scenario.sim.dt;
         self.step += 1;
@@ -388,7 +392,8 @@ impl<'a> ClosedLoop<'a> {
         let dx = self.v * dt;
         self.x += dx;
         self.metrics.add_motion(dx, self.v);
-        self.world.obstacles_at(self.step as f64 * dt, &mut self.truth);
+        self.world
+            .obstacles_at(self.step as f64 * dt, &mut self.truth);
         let c = self.world.clearance(self.x, &self.truth);
         self.metrics.min_clearance = self.metrics.min_clearance.min(c);
         if c < 0.0 {

@@ -35,7 +35,11 @@ enum Mode {
 }
 
 #[derive(Debug, Parser)]
-#[command(name = "sensor-sim", version, about = "The simulated world and sensor of the APF process stack")]
+#[command(
+    name = "sensor-sim",
+    version,
+    about = "The simulated world and sensor of the APF process stack"
+)]
 struct Cli {
     /// The scenario file.
     #[arg(long, value_name = "FILE")]
@@ -71,7 +75,7 @@ fn main() -> ExitCode {
     set_log_level_from_env_or(LogLevel::Warn);
     let cli = Cli::parse();
     match run(&cli) {
-        Ok(outcome) if outcome == Outcome::Reached => ExitCode::SUCCESS,
+        Ok(Outcome::Reached) => ExitCode::SUCCESS,
         Ok(_) => ExitCode::from(1),
         Err(e) => {
             eprintln!("sensor-sim: error: {e:#}");
@@ -149,13 +153,34 @@ fn run(cli: &Cli) -> Result<Outcome> {
         bus::ConnectError::RunId(_) => anyhow::Error::from(BadInput(format!("--run-id: {e}"))),
         e => e.into(),
     })?;
-    let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)?.publisher_builder().create().map_err(|e| anyhow::anyhow!("map publisher: {e:?}"))?;
-    let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)?.publisher_builder().create().map_err(|e| anyhow::anyhow!("pose publisher: {e:?}"))?;
-    let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)?.publisher_builder().create().map_err(|e| anyhow::anyhow!("obstacle publisher: {e:?}"))?;
-    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)?.subscriber_builder().create().map_err(|e| anyhow::anyhow!("command subscriber: {e:?}"))?;
-    let pose_event = bus::event(&node, bus::POSE)?.notifier_builder().create().map_err(|e| anyhow::anyhow!("pose notifier: {e:?}"))?;
-    let map_event = bus::event(&node, bus::MAP)?.notifier_builder().create().map_err(|e| anyhow::anyhow!("map notifier: {e:?}"))?;
-    let command_listener = bus::event(&node, bus::COMMAND)?.listener_builder().create().map_err(|e| anyhow::anyhow!("command listener: {e:?}"))?;
+    let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("map publisher: {e:?}"))?;
+    let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("pose publisher: {e:?}"))?;
+    let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("obstacle publisher: {e:?}"))?;
+    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("command subscriber: {e:?}"))?;
+    let pose_event = bus::event(&node, bus::POSE)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("pose notifier: {e:?}"))?;
+    let map_event = bus::event(&node, bus::MAP)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("map notifier: {e:?}"))?;
+    let command_listener = bus::event(&node, bus::COMMAND)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("command listener: {e:?}"))?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
@@ -182,14 +207,21 @@ fn run(cli: &Cli) -> Result<Outcome> {
         if let Some(limit) = cli.stop_after
             && started.elapsed().as_secs_f64() >= limit
         {
-            break (Outcome::Interrupted, format!("--stop-after {limit} s passed"));
+            break (
+                Outcome::Interrupted,
+                format!("--stop-after {limit} s passed"),
+            );
         }
         if let Some(end) = cl.begin() {
             break end;
         }
         let step = cl.step;
         obstacles.fill(step, cl.time(), &cl.sensed);
-        let heading = if cl.v.length_squared() > 0.0 { cl.v.y.atan2(cl.v.x) } else { 0.0 };
+        let heading = if cl.v.length_squared() > 0.0 {
+            cl.v.y.atan2(cl.v.x)
+        } else {
+            0.0
+        };
         let pose = PoseSample {
             sequence: step,
             sim_time: cl.time(),
@@ -216,7 +248,10 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 let deadline = Instant::now() + Duration::from_secs_f64(cli.command_timeout);
                 loop {
                     let mut found = None;
-                    while let Some(s) = command_sub.receive().map_err(|e| anyhow::anyhow!("receiving commands: {e:?}"))? {
+                    while let Some(s) = command_sub
+                        .receive()
+                        .map_err(|e| anyhow::anyhow!("receiving commands: {e:?}"))?
+                    {
                         if s.answers == step {
                             found = Some(*s);
                         }
@@ -227,7 +262,10 @@ fn run(cli: &Cli) -> Result<Outcome> {
                     if Instant::now() >= deadline {
                         break 'run (
                             Outcome::Failed,
-                            format!("no command answering step {step} within {} s", cli.command_timeout),
+                            format!(
+                                "no command answering step {step} within {} s",
+                                cli.command_timeout
+                            ),
                         );
                     }
                     let _ = map_pub.update_connections();
@@ -270,7 +308,10 @@ fn run(cli: &Cli) -> Result<Outcome> {
                     std::thread::sleep(left);
                 }
                 let _ = map_pub.update_connections();
-                while let Some(s) = command_sub.receive().map_err(|e| anyhow::anyhow!("receiving commands: {e:?}"))? {
+                while let Some(s) = command_sub
+                    .receive()
+                    .map_err(|e| anyhow::anyhow!("receiving commands: {e:?}"))?
+                {
                     latest = Some(*s);
                 }
                 match latest {
@@ -292,8 +333,12 @@ fn run(cli: &Cli) -> Result<Outcome> {
         m.virtual_targets += command.virtual_targets;
         m.replans += command.replans;
         let give_up = match command.give_up {
-            1 => Some(GiveUp::LocalMinimum("the planner gave up at a local minimum".into())),
-            2 => Some(GiveUp::Unreachable("the planner declared the goal unreachable".into())),
+            1 => Some(GiveUp::LocalMinimum(
+                "the planner gave up at a local minimum".into(),
+            )),
+            2 => Some(GiveUp::Unreachable(
+                "the planner declared the goal unreachable".into(),
+            )),
             _ => None,
         };
         rows.push_str(&format!(
@@ -307,7 +352,10 @@ fn run(cli: &Cli) -> Result<Outcome> {
             bus::mode_label(command.mode)
         ));
         if !velocity.is_finite() {
-            break (Outcome::Failed, format!("the command answering step {step} is not finite"));
+            break (
+                Outcome::Failed,
+                format!("the command answering step {step} is not finite"),
+            );
         }
         if let Some(end) = cl.finish(velocity, give_up.as_ref()) {
             break end;

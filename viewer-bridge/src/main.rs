@@ -1,10 +1,238 @@
-//! `viewer-bridge`: part of the process stack, which is not built yet (see the README's roadmap).
+//! `viewer-bridge`: subscribes to everything on the bus of one run and logs the world as the
+//! bus shows it to a Rerun recording (`.rrd`): the static map (once, static), the sensed
+//! obstacles (moving ones move), the robot and its trail, the commands, the planner's forces
+//! and mode. It leaves when the pose says the run ended, or on Ctrl-C / SIGTERM; either way it
+//! flushes and drops the recording, so the file is complete.
+//!
+//! Entity paths (stable): `world/map`, `world/goal`, `world/obstacles`, `world/robot`,
+//! `world/robot/trail`, `world/robot/command`, `world/robot/force`, `status/mode`.
+//! Timelines: `step` (sequence) and `sim_time` (seconds).
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Parser;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use re_sdk::RecordingStreamBuilder;
+use re_sdk_types::archetypes::{Arrows2D, Boxes2D, LineStrips2D, Points2D, TextLog};
+
+use planner::bus::{self, CommandSample, MapSample, ObstacleSample, PoseSample, StatusSample};
+use planner::geometry::Shape;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "viewer-bridge",
+    version,
+    about = "Logs the APF process stack's bus to a Rerun recording"
+)]
+struct Cli {
+    /// The run id: the iceoryx2 prefix of the run's services, and the Rerun recording id.
+    #[arg(long, value_name = "ID")]
+    run_id: String,
+    /// The run folder (ready marker; default recording place).
+    #[arg(long, value_name = "DIR", default_value = ".")]
+    run_dir: PathBuf,
+    /// The recording file (default: RUN_DIR/world.rrd).
+    #[arg(long, value_name = "FILE")]
+    rrd: Option<PathBuf>,
+}
 
 fn main() -> ExitCode {
-    eprintln!(
-        "viewer-bridge: the multi-process stack is not built yet; use `planner plan` for in-process runs"
-    );
-    ExitCode::from(1)
+    set_log_level_from_env_or(LogLevel::Warn);
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("viewer-bridge: error: {e:#}");
+            ExitCode::from(3)
+        }
+    }
+}
+
+/// Closed outline points of a shape, for a line strip.
+fn outline(shape: &Shape) -> Vec<[f32; 2]> {
+    let mut pts: Vec<[f32; 2]> = shape
+        .outline(24)
+        .iter()
+        .map(|p| [p.x as f32, p.y as f32])
+        .collect();
+    if let Some(first) = pts.first().copied() {
+        pts.push(first);
+    }
+    pts
+}
+
+fn run(cli: &Cli) -> Result<()> {
+    let node = bus::node(&cli.run_id, "viewer-bridge")?;
+    let map_sub = bus::pubsub::<MapSample>(&node, bus::MAP)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("map subscriber: {e:?}"))?;
+    let pose_sub = bus::pubsub::<PoseSample>(&node, bus::POSE)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("pose subscriber: {e:?}"))?;
+    let obstacle_sub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("obstacle subscriber: {e:?}"))?;
+    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("command subscriber: {e:?}"))?;
+    let status_sub = bus::pubsub::<StatusSample>(&node, bus::STATUS)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("status subscriber: {e:?}"))?;
+    let pose_listener = bus::event(&node, bus::POSE)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("pose listener: {e:?}"))?;
+    let command_listener = bus::event(&node, bus::COMMAND)?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("command listener: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+    let _g1 = waitset
+        .attach_notification(&pose_listener)
+        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+    let _g2 = waitset
+        .attach_notification(&command_listener)
+        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+
+    std::fs::create_dir_all(&cli.run_dir)
+        .with_context(|| format!("{}: cannot create the run folder", cli.run_dir.display()))?;
+    let path = cli
+        .rrd
+        .clone()
+        .unwrap_or_else(|| cli.run_dir.join("world.rrd"));
+    let rec = RecordingStreamBuilder::new("apf-stack")
+        .recording_id(cli.run_id.clone())
+        .save(&path)
+        .with_context(|| format!("{}: cannot create the recording", path.display()))?;
+    std::fs::write(cli.run_dir.join("viewer-bridge.ready"), b"ready\n").context("ready marker")?;
+
+    let mut map_logged = false;
+    let mut trail: Vec<[f32; 2]> = Vec::new();
+    let mut radius = 0.25f32;
+    let mut obstacles: Box<ObstacleSample> = Box::default();
+    let mut sensed = Vec::new();
+    let mut last_pose: Option<PoseSample> = None;
+    let result = loop {
+        if !map_logged && let Some(m) = map_sub.receive().map_err(|e| anyhow!("map: {e:?}"))? {
+            let m: Box<MapSample> = Box::new(*m);
+            radius = m.radius as f32;
+            let rects = &m.rects[..(m.count as usize).min(bus::MAP_CAPACITY)];
+            rec.log_static(
+                "world/map",
+                &Boxes2D::from_centers_and_half_sizes(
+                    rects.iter().map(|r| (r.cx as f32, r.cy as f32)),
+                    rects.iter().map(|r| (r.hx as f32, r.hy as f32)),
+                ),
+            )?;
+            let (lo, hi) = (m.min, m.max);
+            rec.log_static(
+                "world/bounds",
+                &LineStrips2D::new([[
+                    [lo[0] as f32, lo[1] as f32],
+                    [hi[0] as f32, lo[1] as f32],
+                    [hi[0] as f32, hi[1] as f32],
+                    [lo[0] as f32, hi[1] as f32],
+                    [lo[0] as f32, lo[1] as f32],
+                ]]),
+            )?;
+            rec.log_static(
+                "world/goal",
+                &Points2D::new([(m.goal[0] as f32, m.goal[1] as f32)])
+                    .with_radii([m.goal_tolerance.max(0.05) as f32]),
+            )?;
+            map_logged = true;
+        }
+        while let Some(o) = obstacle_sub
+            .receive()
+            .map_err(|e| anyhow!("obstacles: {e:?}"))?
+        {
+            *obstacles = *o;
+            if obstacles.decode(&mut sensed).is_ok() {
+                rec.set_time_sequence("step", obstacles.sequence as i64);
+                rec.set_duration_secs("sim_time", obstacles.sim_time);
+                rec.log(
+                    "world/obstacles",
+                    &LineStrips2D::new(sensed.iter().map(|s| outline(&s.shape))),
+                )?;
+            }
+        }
+        let mut ended = false;
+        while let Some(p) = pose_sub.receive().map_err(|e| anyhow!("poses: {e:?}"))? {
+            let p = *p;
+            rec.set_time_sequence("step", p.sequence as i64);
+            rec.set_duration_secs("sim_time", p.sim_time);
+            let at = [p.x as f32, p.y as f32];
+            rec.log("world/robot", &Points2D::new([at]).with_radii([radius]))?;
+            trail.push(at);
+            if trail.len() % 10 == 1 || p.ended != 0 {
+                rec.log("world/robot/trail", &LineStrips2D::new([trail.clone()]))?;
+            }
+            if p.ended != 0 {
+                ended = true;
+            }
+            last_pose = Some(p);
+        }
+        while let Some(c) = command_sub
+            .receive()
+            .map_err(|e| anyhow!("commands: {e:?}"))?
+        {
+            if let Some(p) = last_pose {
+                rec.set_time_sequence("step", c.answers as i64);
+                rec.log(
+                    "world/robot/command",
+                    &Arrows2D::from_vectors([(c.vx as f32, c.vy as f32)])
+                        .with_origins([(p.x as f32, p.y as f32)]),
+                )?;
+            }
+        }
+        while let Some(s) = status_sub.receive().map_err(|e| anyhow!("status: {e:?}"))? {
+            if let Some(p) = last_pose {
+                rec.set_time_sequence("step", s.sequence as i64);
+                rec.log(
+                    "world/robot/force",
+                    &Arrows2D::from_vectors([(s.f_total[0] as f32, s.f_total[1] as f32)])
+                        .with_origins([(p.x as f32, p.y as f32)]),
+                )?;
+                rec.log("status/mode", &TextLog::new(bus::mode_label(s.mode)))?;
+            }
+        }
+        if ended {
+            break Ok(());
+        }
+        match waitset.wait_and_process_once_with_timeout(
+            |_| {
+                let _ = pose_listener.try_wait(|_| {});
+                let _ = command_listener.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            Duration::from_millis(200),
+        ) {
+            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => break Ok(()),
+            Ok(_) => {}
+            Err(e) => break Err(anyhow!("waiting on the bus: {e:?}")),
+        }
+    };
+    // Flush and drop: the file sink writes its footer when the last stream handle goes.
+    rec.flush_blocking()
+        .map_err(|e| anyhow!("flushing the recording: {e}"))?;
+    drop(rec);
+    if result.is_err() {
+        bail!(
+            "{}",
+            result.err().map(|e| e.to_string()).unwrap_or_default()
+        );
+    }
+    Ok(())
 }
