@@ -3,4 +3,5 @@
 mod bad_input;
 mod global;
 mod outcomes;
+mod stack;
 mod suite;

@@ -1,0 +1,306 @@
+//! The process stack, driven as a user drives it: `launch` starting the real `sensor-sim`,
+//! `planner run` and `viewer-bridge` over iceoryx2, each run on its own prefix.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use stack_tests::{bin, planner, report, root, scratch};
+
+fn launch(args: &[&str]) -> Output {
+    // Every binary the launcher starts is built beside it.
+    let _ = bin("planner");
+    Command::new(bin("launch"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run launch")
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary is JSON")
+}
+
+fn keys(v: &serde_json::Value) -> Vec<String> {
+    v.as_object().expect("object").keys().cloned().collect()
+}
+
+#[test]
+fn the_embedded_default_reaches_the_goal_with_every_process_clean() {
+    let dir = scratch("launch-default");
+    let d = dir.display().to_string();
+    let out = launch(&["--run-dir", &d]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("reached") && stdout.contains("ended cleanly"),
+        "{stdout}"
+    );
+    let s = summary(&dir);
+    assert_eq!(s["outcome"], "reached");
+    // The same keys as `planner plan --json`.
+    let plan = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/dynamic/crossing.toml",
+        "--algorithm",
+        "hybrid",
+        "--json",
+    ]);
+    assert_eq!(keys(&s), keys(&report(&plan)));
+    for f in [
+        "trajectory.csv",
+        "world.rrd",
+        "planner.log",
+        "sensor-sim.log",
+        "viewer-bridge.log",
+        "scenario.toml",
+    ] {
+        let len = std::fs::metadata(dir.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 0 || f.ends_with(".log"), "{f} missing or empty");
+        assert!(dir.join(f).exists(), "{f}");
+    }
+}
+
+/// Lockstep over the bus and `planner plan` in-process: the same trajectory, bit for bit.
+#[test]
+fn lockstep_runs_equal_planner_plan_bit_for_bit() {
+    let cases = [
+        ("launch/scenarios/dynamic/crossing.toml", "hybrid"),
+        ("launch/scenarios/dynamic/hidden-wall.toml", "fusion-dd"),
+        ("launch/scenarios/local-minima/u-trap.toml", "contour"),
+        ("launch/scenarios/local-minima/fig4-pocket.toml", "im-apf"),
+        ("launch/scenarios/movingai/arena2-detour.toml", "hybrid"),
+    ];
+    for (scene, algorithm) in cases {
+        let dir = scratch(&format!("bitwise-{algorithm}"));
+        let d = dir.display().to_string();
+        let out = launch(&[
+            "--scenario",
+            scene,
+            "--algorithm",
+            algorithm,
+            "--run-dir",
+            &d,
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{scene} {algorithm}: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        let inproc = dir.join("in-process.csv");
+        let plan = planner(&[
+            "plan",
+            "--scenario",
+            scene,
+            "--algorithm",
+            algorithm,
+            "--json",
+            "--trajectory",
+            &inproc.display().to_string(),
+        ]);
+        assert_eq!(plan.status.code(), Some(0));
+        let a = std::fs::read_to_string(&inproc).expect("in-process trajectory");
+        let b = std::fs::read_to_string(dir.join("trajectory.csv")).expect("stack trajectory");
+        assert!(a.lines().count() > 100, "{scene}: a real run");
+        assert!(a == b, "{scene} {algorithm}: the trajectories differ");
+        let (s, r) = (summary(&dir), report(&plan));
+        for k in [
+            "outcome",
+            "path_length",
+            "iterations",
+            "energy_j",
+            "min_clearance",
+            "local_minima",
+            "replans",
+            "mode_switches",
+            "virtual_targets",
+            "final_distance",
+        ] {
+            assert_eq!(s[k], r[k], "{scene} {algorithm}: `{k}`");
+        }
+    }
+}
+
+#[test]
+fn two_stacks_side_by_side_do_not_see_each_other() {
+    let dirs = [scratch("side-a"), scratch("side-b")];
+    let _ = bin("planner");
+    let spawned: Vec<_> = dirs
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            Command::new(bin("launch"))
+                .current_dir(root())
+                .args([
+                    "--scenario",
+                    "launch/scenarios/dynamic/crowd.toml",
+                    "--run-id",
+                    &format!("both-{i}-{}", std::process::id()),
+                    "--run-dir",
+                    &d.join("together").display().to_string(),
+                ])
+                .spawn()
+                .expect("spawn launch")
+        })
+        .collect();
+    for mut c in spawned {
+        assert_eq!(c.wait().expect("wait").code(), Some(0));
+    }
+    let t =
+        |d: &Path| std::fs::read_to_string(d.join("together/trajectory.csv")).expect("trajectory");
+    let (a, b) = (t(&dirs[0]), t(&dirs[1]));
+    assert!(
+        a == b,
+        "the same scenario run twice at once gives the same trajectory"
+    );
+    assert_eq!(summary(&dirs[0].join("together"))["outcome"], "reached");
+}
+
+#[test]
+fn an_independent_python_client_reads_the_pose_topic() {
+    let probe = Command::new("python3")
+        .args(["-c", "import iceoryx2"])
+        .output();
+    assert!(
+        probe.as_ref().is_ok_and(|o| o.status.success()),
+        "python3 with the iceoryx2 0.10.0 package is needed (.ci/run installs it: pip install iceoryx2==0.10.0)"
+    );
+    let dir = scratch("python-client");
+    let run_id = format!("py-{}", std::process::id());
+    let _ = bin("planner");
+    let mut stack = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            "launch/stacks/realtime.toml",
+            "--run-id",
+            &run_id,
+            "--run-dir",
+            &dir.display().to_string(),
+            "--stop-after",
+            "6",
+        ])
+        .spawn()
+        .expect("spawn launch");
+    std::thread::sleep(Duration::from_millis(800));
+    let client = Command::new("python3")
+        .current_dir(root())
+        .args([
+            "tests/clients/pose_client.py",
+            &run_id,
+            "40",
+            "4",
+            "0",
+            "0",
+            "24",
+            "20",
+        ])
+        .output()
+        .expect("run the client");
+    let status = stack.wait().expect("wait launch");
+    let text = String::from_utf8_lossy(&client.stdout);
+    assert_eq!(
+        client.status.code(),
+        Some(0),
+        "{text}\n{}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_str(text.trim()).expect("client JSON");
+    assert!(r["samples"].as_u64() >= Some(40), "{r}");
+    assert_eq!(
+        (
+            r["monotonic"].as_bool(),
+            r["finite"].as_bool(),
+            r["inside"].as_bool()
+        ),
+        (Some(true), Some(true), Some(true)),
+        "{r}"
+    );
+    // Realtime: the robot moves toward the goal (x grows) while the client watches.
+    assert!(r["last"]["x"].as_f64() > r["first"]["x"].as_f64(), "{r}");
+    // --stop-after ends the run as interrupted: not a success.
+    assert_eq!(status.code(), Some(1));
+    assert_eq!(summary(&dir)["outcome"], "interrupted");
+}
+
+#[test]
+fn sigterm_to_launch_stops_every_process_and_says_interrupted() {
+    let dir = scratch("sigterm");
+    let _ = bin("planner");
+    let mut stack = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            "launch/stacks/realtime.toml",
+            "--run-dir",
+            &dir.display().to_string(),
+        ])
+        .spawn()
+        .expect("spawn launch");
+    std::thread::sleep(Duration::from_millis(1500));
+    let pid = stack.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .expect("kill")
+            .success()
+    );
+    let status = stack.wait().expect("wait");
+    assert_eq!(
+        status.code(),
+        Some(1),
+        "an interrupted run is not a success"
+    );
+    let s = summary(&dir);
+    assert_eq!(s["outcome"], "interrupted", "{s}");
+    assert!(s["iterations"].as_u64() > Some(5), "{s}");
+    assert!(
+        std::fs::metadata(dir.join("world.rrd"))
+            .map(|m| m.len())
+            .unwrap_or(0)
+            > 0
+    );
+}
+
+#[test]
+fn bad_launch_input_exits_2_naming_the_problem() {
+    let dir = scratch("bad-launch");
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "scenario = \"x.toml\"\nalgorithm = \"hybrid\"\nspeed = 3\n",
+    )
+    .expect("write");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec![bad.display().to_string()], "`speed`"),
+        (vec!["no/such/launch.toml".into()], "no/such/launch.toml"),
+        (
+            vec!["--algorithm".into(), "warp".into()],
+            "unknown algorithm `warp`",
+        ),
+        (
+            vec![
+                "--scenario".into(),
+                "tests/corpus/scenarios/unknown-field.toml".into(),
+            ],
+            "unknown-field.toml",
+        ),
+        (vec!["--stop-after=-3".into()], "--stop-after"),
+    ];
+    for (args, needle) in cases {
+        let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let d = dir.join("run").display().to_string();
+        a.extend(["--run-dir", &d]);
+        let out = launch(&a);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
