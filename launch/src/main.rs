@@ -212,6 +212,15 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         );
         a
     };
+    for p in &spec.processes {
+        let exe = bin_dir.join(&p.name);
+        if !exe.exists() {
+            return Err(anyhow!(
+                "{} not found beside launch: build the whole workspace first (cargo build --release --workspace)",
+                exe.display()
+            ));
+        }
+    }
     let spawn = |p: &ProcessSpec| -> Result<Child> {
         let log = File::options()
             .create(true)

@@ -1,0 +1,298 @@
+//! The process stack's round trip (sensor -> planner -> command) against a raw iceoryx2
+//! ping-pong of the same payload, measured in the same run.
+//!
+//! Both sides send what `sensor-sim` sends each step (an obstacle sample, then a pose sample,
+//! then a notification) and wait in a `WaitSet` for the command answering it. The raw peer is
+//! this binary re-executed as an echo (it answers at once, no planning); the stack peer is the
+//! real `planner run` process planning with T-APF. Prints mean, median and 99th percentile in
+//! microseconds, the planner's own compute time, and the ratios.
+//!
+//! Run: `cargo bench -p planner --bench roundtrip` (optionally `-- --steps N`).
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use glam::DVec2;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use planner::bus::{self, CommandSample, MapRect, MapSample, ObstacleSample, PoseSample};
+use planner::env::SensedObstacle;
+use planner::geometry::Shape;
+
+const ECHO_ENV: &str = "APF_ROUNDTRIP_ECHO";
+
+fn main() {
+    set_log_level_from_env_or(LogLevel::Warn);
+    if let Ok(run_id) = std::env::var(ECHO_ENV) {
+        echo(&run_id);
+        return;
+    }
+    let args: Vec<String> = std::env::args().collect();
+    let steps = args
+        .iter()
+        .position(|a| a == "--steps")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3000usize);
+    let tag = std::process::id();
+    let raw_id = format!("bench-raw-{tag}");
+    let stack_id = format!("bench-stack-{tag}");
+    let exe = std::env::current_exe().expect("bench executable");
+    let raw_peer = Command::new(exe)
+        .env(ECHO_ENV, &raw_id)
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("spawn the echo peer");
+    let raw = measure(&raw_id, raw_peer, steps);
+    let planner_peer = Command::new(env!("CARGO_BIN_EXE_planner"))
+        .args([
+            "run",
+            "--run-id",
+            &stack_id,
+            "--run-dir",
+            std::env::temp_dir().to_str().unwrap_or("/tmp"),
+            "--algorithm",
+            "apf",
+        ])
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn planner run");
+    let stack = measure(&stack_id, planner_peer, steps);
+    println!(
+        "| round trip ({steps} steps, obstacle sample of {} KiB + pose) | mean (us) | median (us) | p99 (us) |",
+        size_of::<ObstacleSample>() / 1024
+    );
+    println!("|---|---:|---:|---:|");
+    println!(
+        "| raw iceoryx2 ping-pong (echo peer) | {:.1} | {:.1} | {:.1} |",
+        raw.mean, raw.median, raw.p99
+    );
+    println!(
+        "| stack: sensor -> planner (T-APF) -> command | {:.1} | {:.1} | {:.1} |",
+        stack.mean, stack.median, stack.p99
+    );
+    println!(
+        "| of which planning (the planner's own step time) | {:.1} | | |",
+        stack.compute
+    );
+    println!();
+    println!(
+        "stack / raw: {:.2}x; stack minus planning / raw: {:.2}x",
+        stack.mean / raw.mean,
+        (stack.mean - stack.compute) / raw.mean
+    );
+}
+
+struct Figures {
+    mean: f64,
+    median: f64,
+    p99: f64,
+    compute: f64,
+}
+
+fn obstacles() -> Vec<SensedObstacle> {
+    (0..3)
+        .map(|i| SensedObstacle {
+            id: i,
+            shape: Shape::Circle {
+                center: DVec2::new(30.0 + 20.0 * f64::from(i), 13.0),
+                radius: 0.8,
+            },
+            velocity: DVec2::new(0.0, -0.1),
+        })
+        .collect()
+}
+
+/// The sensor side: map once, then obstacles + pose + notify, wait for the answer; the robot
+/// moves by the command so the planner sees a real run.
+fn measure(run_id: &str, mut peer: Child, steps: usize) -> Figures {
+    let node = bus::node(run_id, "bench-sensor").expect("node");
+    let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)
+        .expect("map")
+        .publisher_builder()
+        .create()
+        .expect("map pub");
+    let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)
+        .expect("pose")
+        .publisher_builder()
+        .create()
+        .expect("pose pub");
+    let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
+        .expect("obstacles")
+        .publisher_builder()
+        .create()
+        .expect("obstacle pub");
+    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
+        .expect("command")
+        .subscriber_builder()
+        .create()
+        .expect("command sub");
+    let pose_event = bus::event(&node, bus::POSE)
+        .expect("event")
+        .notifier_builder()
+        .create()
+        .expect("notifier");
+    let command_listener = bus::event(&node, bus::COMMAND)
+        .expect("event")
+        .listener_builder()
+        .create()
+        .expect("listener");
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .expect("waitset");
+    let _guard = waitset
+        .attach_notification(&command_listener)
+        .expect("attach");
+    let map = Box::new(MapSample {
+        min: [0.0, 0.0],
+        max: [2000.0, 20.0],
+        start: [2.0, 10.0],
+        goal: [1990.0, 10.0],
+        radius: 0.25,
+        max_speed: 1.0,
+        goal_tolerance: 0.1,
+        dt: 0.05,
+        seed: 1,
+        count: 0,
+        overflow: 0,
+        rects: [MapRect::default(); bus::MAP_CAPACITY],
+    });
+    map_pub.send_copy(*map).expect("send map");
+    let sensed = obstacles();
+    let mut sample = Box::<ObstacleSample>::default();
+    let mut x = DVec2::new(2.0, 10.0);
+    let mut v = DVec2::ZERO;
+    let mut times = Vec::with_capacity(steps);
+    let mut compute = 0.0;
+    let warmup = 200;
+    for step in 0..(steps + warmup) as u64 {
+        let t = step as f64 * 0.05;
+        sample.fill(step, t, &sensed);
+        let started = Instant::now();
+        obstacle_pub.send_copy(*sample).expect("send obstacles");
+        pose_pub
+            .send_copy(PoseSample {
+                sequence: step,
+                sim_time: t,
+                x: x.x,
+                y: x.y,
+                vx: v.x,
+                vy: v.y,
+                ..Default::default()
+            })
+            .expect("send pose");
+        let _ = pose_event.notify();
+        let answer = loop {
+            let mut found = None;
+            while let Some(c) = command_sub.receive().expect("receive") {
+                if c.answers == step {
+                    found = Some(*c);
+                }
+            }
+            if let Some(c) = found {
+                break c;
+            }
+            let _ = map_pub.update_connections();
+            let _ = pose_pub.update_connections();
+            let _ = obstacle_pub.update_connections();
+            waitset
+                .wait_and_process_once_with_timeout(
+                    |_| {
+                        let _ = command_listener.try_wait(|_| {});
+                        CallbackProgression::Continue
+                    },
+                    Duration::from_millis(50),
+                )
+                .expect("wait");
+        };
+        let rtt = started.elapsed().as_secs_f64() * 1e6;
+        if step as usize >= warmup {
+            times.push(rtt);
+            compute += answer.compute_s * 1e6;
+        }
+        v = DVec2::new(answer.vx, answer.vy);
+        x += v * 0.05;
+    }
+    let _ = pose_pub.send_copy(PoseSample {
+        ended: 7,
+        ..Default::default()
+    });
+    let _ = pose_event.notify();
+    let _ = peer.wait();
+    times.sort_by(f64::total_cmp);
+    let n = times.len() as f64;
+    Figures {
+        mean: times.iter().sum::<f64>() / n,
+        median: times[times.len() / 2],
+        p99: times[(times.len() * 99 / 100).min(times.len() - 1)],
+        compute: compute / n,
+    }
+}
+
+/// The raw peer: answers every pose at once with a command, no planning.
+fn echo(run_id: &str) {
+    let node = bus::node(run_id, "bench-echo").expect("node");
+    let pose_sub = bus::pubsub::<PoseSample>(&node, bus::POSE)
+        .expect("pose")
+        .subscriber_builder()
+        .create()
+        .expect("pose sub");
+    let obstacle_sub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
+        .expect("obstacles")
+        .subscriber_builder()
+        .create()
+        .expect("obstacle sub");
+    let command_pub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
+        .expect("command")
+        .publisher_builder()
+        .create()
+        .expect("command pub");
+    let pose_listener = bus::event(&node, bus::POSE)
+        .expect("event")
+        .listener_builder()
+        .create()
+        .expect("listener");
+    let command_event = bus::event(&node, bus::COMMAND)
+        .expect("event")
+        .notifier_builder()
+        .create()
+        .expect("notifier");
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .expect("waitset");
+    let _guard = waitset.attach_notification(&pose_listener).expect("attach");
+    let mut obstacles: Box<ObstacleSample> = Box::default();
+    loop {
+        while let Some(o) = obstacle_sub.receive().expect("receive") {
+            *obstacles = *o;
+        }
+        let mut pose = None;
+        while let Some(p) = pose_sub.receive().expect("receive") {
+            pose = Some(*p);
+        }
+        if let Some(p) = pose {
+            if p.ended != 0 {
+                return;
+            }
+            // Touch the obstacles as the planner would before answering.
+            let count = obstacles.count;
+            command_pub
+                .send_copy(CommandSample {
+                    answers: p.sequence,
+                    vx: f64::from(count.min(1)),
+                    ..Default::default()
+                })
+                .expect("send");
+            let _ = command_event.notify();
+        }
+        waitset
+            .wait_and_process_once_with_timeout(
+                |_| {
+                    let _ = pose_listener.try_wait(|_| {});
+                    CallbackProgression::Continue
+                },
+                Duration::from_millis(200),
+            )
+            .expect("wait");
+    }
+}
