@@ -599,6 +599,17 @@ mod tests {
     use super::*;
 
     #[test]
+    fn sample_sizes_are_the_documented_ones() {
+        // The README's service table and every other-language client depend on these.
+        assert_eq!(size_of::<PoseSample>(), 64);
+        assert_eq!(size_of::<WireObstacle>(), 328);
+        assert_eq!(size_of::<ObstacleSample>(), 24 + 64 * 328);
+        assert_eq!(size_of::<CommandSample>(), 56);
+        assert_eq!(size_of::<StatusSample>(), 1120);
+        assert_eq!(size_of::<MapSample>(), 112 + 4096 * 32);
+    }
+
+    #[test]
     fn obstacles_round_trip_exactly_and_overflow_is_invalid() {
         let sensed = vec![
             SensedObstacle {
