@@ -3,5 +3,6 @@
 mod bad_input;
 mod global;
 mod outcomes;
+mod record;
 mod stack;
 mod suite;

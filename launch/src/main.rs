@@ -165,18 +165,25 @@ fn run(cli: &Cli) -> Result<ExitCode> {
     let args_of = |name: &str| -> Vec<String> {
         let rd = run_dir.display().to_string();
         let mut a: Vec<String> = match name {
-            "planner" => vec![
-                "run",
-                "--run-id",
-                &run_id,
-                "--run-dir",
-                &rd,
-                "--algorithm",
-                &spec.algorithm,
-            ]
-            .into_iter()
-            .map(String::from)
-            .collect(),
+            "planner" => {
+                let mut v: Vec<String> = [
+                    "run",
+                    "--run-id",
+                    &run_id,
+                    "--run-dir",
+                    &rd,
+                    "--algorithm",
+                    &spec.algorithm,
+                ]
+                .into_iter()
+                .map(String::from)
+                .collect();
+                if spec.record {
+                    v.push("--rrd".into());
+                    v.push(run_dir.join("planner.rrd").display().to_string());
+                }
+                v
+            }
             "viewer-bridge" => vec![
                 "--run-id".into(),
                 run_id.clone(),
@@ -418,7 +425,12 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         serde_json::to_string_pretty(&report)?,
     )
     .context("writing summary.json")?;
-    let clean = procs.iter().all(|p| p.exit.is_some_and(|s| s.success()));
+    // sensor-sim exits 1 for a run that ended other than reached: that is an outcome, not a
+    // fault of the process.
+    let clean = procs.iter().all(|p| {
+        p.exit
+            .is_some_and(|s| s.success() || (p.spec.name == "sensor-sim" && s.code() == Some(1)))
+    });
     println!(
         "run {run_id}: {} ({}) after {} steps, path {:.2} m; {} processes {}; folder {}",
         report.outcome.label(),

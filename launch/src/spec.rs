@@ -20,8 +20,15 @@ pub struct LaunchFile {
     /// `lockstep` or `realtime`.
     #[serde(default = "lockstep")]
     pub mode: String,
+    /// Whether the planner records its run (`planner.rrd` in the run folder).
+    #[serde(default = "yes")]
+    pub record: bool,
     #[serde(rename = "process", default)]
     pub processes: Vec<ProcessSpec>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn lockstep() -> String {

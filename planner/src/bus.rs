@@ -35,8 +35,21 @@ pub const COMMAND: &str = "apf/command";
 pub const MAP: &str = "apf/map";
 pub const STATUS: &str = "apf/status";
 
-/// Samples a subscriber keeps unread; lockstep never has more than one in flight.
+/// Samples a subscriber keeps unread; lockstep never has more than one in flight, so this
+/// only matters to observers (the viewer bridge, other clients) that fall behind a fast run.
+/// The small samples (pose, command, status) get a deep buffer; the 21 KB obstacle sample a
+/// shallow one.
 pub const BUFFER: usize = 16;
+/// The buffer of the small samples' services.
+pub const DEEP_BUFFER: usize = 512;
+
+/// The subscriber buffer of a service (the same on every side).
+pub fn buffer_of(service: &str) -> usize {
+    match service {
+        POSE | COMMAND | STATUS => DEEP_BUFFER,
+        _ => BUFFER,
+    }
+}
 /// Samples a late subscriber gets on connecting (the map: the one it needs).
 pub const HISTORY: usize = 1;
 pub const MAX_PUBLISHERS: usize = 2;
@@ -566,7 +579,7 @@ pub fn pubsub<T: Debug + ZeroCopySend>(
     node.service_builder(&service_name)
         .publish_subscribe::<T>()
         .history_size(HISTORY)
-        .subscriber_max_buffer_size(BUFFER)
+        .subscriber_max_buffer_size(buffer_of(name))
         .max_publishers(MAX_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
         .open_or_create()

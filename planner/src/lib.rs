@@ -19,6 +19,7 @@ pub mod minimum;
 pub mod movingai;
 pub mod optimal;
 pub mod params;
+pub mod record;
 pub mod risk;
 pub mod scenario;
 pub mod sim;

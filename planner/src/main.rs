@@ -14,6 +14,7 @@ use clap::{Parser, Subcommand};
 use planner::algorithm::Algorithm;
 use planner::movingai::{self, GridMap};
 use planner::params::Params;
+use planner::record::Recorder;
 use planner::scenario::Scenario;
 use planner::sim::{self, Outcome, RunReport};
 
@@ -74,6 +75,12 @@ enum Command {
         /// Write the trajectory as CSV (step, time, x, y, vx, vy, mode).
         #[arg(long, value_name = "FILE")]
         trajectory: Option<PathBuf>,
+        /// Record the run to a Rerun file (forces, virtual targets, modes, plans, events).
+        #[arg(long, value_name = "FILE.rrd")]
+        rrd: Option<PathBuf>,
+        /// The Rerun recording id (default: the scenario and algorithm names).
+        #[arg(long, value_name = "ID")]
+        recording_id: Option<String>,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -88,6 +95,9 @@ enum Command {
         /// The algorithm.
         #[arg(long, value_name = "NAME")]
         algorithm: String,
+        /// Record to this Rerun file (the recording id is the run id).
+        #[arg(long, value_name = "FILE.rrd")]
+        rrd: Option<PathBuf>,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -223,13 +233,32 @@ fn run(cli: Cli) -> Result<ExitCode> {
             json,
             events,
             trajectory,
+            rrd,
+            recording_id,
             params,
         } => {
             let algorithm = parse_algorithm(&algorithm)?;
             let params = load_params(&params)?;
             let scenario = load_scenario(&scenario)?;
             let mut rows = String::from("step,time,x,y,vx,vy,mode\n");
+            let mut recorder = match &rrd {
+                Some(path) => {
+                    let id = recording_id
+                        .clone()
+                        .unwrap_or_else(|| format!("{}-{}", scenario.name, algorithm.name()));
+                    let setup = sim::planner_setup(&scenario, &params);
+                    Some(Recorder::create(path, &id, &setup, algorithm)?)
+                }
+                None => None,
+            };
+            let mut record_error = None;
             let report = sim::run(&scenario, algorithm, &params, |s| {
+                if let Some(r) = recorder.as_mut()
+                    && record_error.is_none()
+                    && let Err(e) = r.step(s.step, s.time, s.position, s.sensed, s.output)
+                {
+                    record_error = Some(e);
+                }
                 if events {
                     for e in &s.output.events {
                         eprintln!(
@@ -257,6 +286,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 std::fs::write(path, rows)
                     .with_context(|| format!("{}: cannot write the trajectory", path.display()))?;
             }
+            if let Some(e) = record_error {
+                return Err(e.into());
+            }
+            if let Some(r) = recorder {
+                r.finish(report.outcome.label(), &report.reason)?;
+            }
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {
@@ -272,11 +307,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
             run_id,
             run_dir,
             algorithm,
+            rrd,
             params,
         } => {
             let algorithm = parse_algorithm(&algorithm)?;
             let params = load_params(&params)?;
-            match process::run(&run_id, &run_dir, algorithm, params)? {
+            match process::run(&run_id, &run_dir, algorithm, params, rrd.as_deref())? {
                 process::ProcessEnd::RunEnded => eprintln!("planner: the run ended"),
                 process::ProcessEnd::Signalled => eprintln!("planner: stopped by a signal"),
             }

@@ -14,6 +14,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 use planner::algorithm::{Algorithm, Observation, Planner, PlannerSetup, StepOutput};
 use planner::bus::{self, CommandSample, MapSample, ObstacleSample, PoseSample, StatusSample};
 use planner::params::Params;
+use planner::record::Recorder;
 
 /// How the process ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,6 +31,7 @@ pub fn run(
     run_dir: &Path,
     algorithm: Algorithm,
     params: Params,
+    rrd: Option<&Path>,
 ) -> Result<ProcessEnd> {
     let node = bus::node(run_id, "planner")?;
     let map_sub = bus::pubsub::<MapSample>(&node, bus::MAP)?
@@ -121,6 +123,10 @@ pub fn run(
         dt: map.dt,
         params,
     };
+    let mut recorder = match rrd {
+        Some(path) => Some(Recorder::create(path, run_id, &setup, algorithm)?),
+        None => None,
+    };
     let mut planner = Planner::new(algorithm, setup);
     let mut out = StepOutput::default();
     let mut sensed = Vec::new();
@@ -144,6 +150,9 @@ pub fn run(
         }
         if let Some(pose) = pose {
             if pose.ended != 0 {
+                if let Some(r) = recorder.take() {
+                    r.finish(end_label(pose.ended), "the run ended")?;
+                }
                 return Ok(ProcessEnd::RunEnded);
             }
             if answered.is_none_or(|a| pose.sequence > a) {
@@ -163,6 +172,9 @@ pub fn run(
                     let started = Instant::now();
                     planner.step_into(&obs, &mut out);
                     let compute = started.elapsed().as_secs_f64();
+                    if let Some(r) = recorder.as_mut() {
+                        r.step(pose.sequence, pose.sim_time, obs.position, &sensed, &out)?;
+                    }
                     let command = CommandSample::from_output(pose.sequence, &out, compute);
                     command_pub
                         .send_copy(command)
@@ -176,8 +188,24 @@ pub fn run(
             }
         }
         if !wait(bus::LOCKSTEP_TIMEOUT)? {
+            // Ctrl-C / SIGTERM: leave the loop, flush and close the recording.
+            if let Some(r) = recorder.take() {
+                r.finish("interrupted", "stopped by a signal")?;
+            }
             return Ok(ProcessEnd::Signalled);
         }
+    }
+}
+
+fn end_label(code: u32) -> &'static str {
+    match code {
+        1 => "reached",
+        2 => "collision",
+        3 => "local_minimum",
+        4 => "timeout",
+        5 => "unreachable",
+        6 => "interrupted",
+        _ => "failed",
     }
 }
 

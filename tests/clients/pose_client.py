@@ -46,13 +46,13 @@ def main() -> int:
     config = iox2.config.default()
     config.global_cfg.prefix = iox2.FileName.new("apf_" + run_id + "_")
     node = iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc)
-    # The same settings as every Rust side (planner::bus): history 1, buffer 16, 2 publishers,
+    # The same settings as every Rust side (planner::bus): history 1, buffer 512, 2 publishers,
     # 8 subscribers.
     service = (
         node.service_builder(iox2.ServiceName.new("apf/pose"))
         .publish_subscribe(PoseSample)
         .history_size(1)
-        .subscriber_max_buffer_size(16)
+        .subscriber_max_buffer_size(512)
         .max_publishers(2)
         .max_subscribers(8)
         .open_or_create()

@@ -1,0 +1,247 @@
+//! Rerun recordings, checked with the official tools (rerun-sdk 0.36.3: `rerun rrd verify`
+//! and `rerun.experimental.RrdReader`), not only with our own code.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+use stack_tests::{bin, planner, report, root, scratch};
+
+fn verify(files: &[&Path]) {
+    let out = Command::new("rerun")
+        .arg("rrd")
+        .arg("verify")
+        .args(files)
+        .output()
+        .expect("the `rerun` command of rerun-sdk 0.36.3 (.ci/run installs it)");
+    assert!(
+        out.status.success(),
+        "rerun rrd verify {files:?}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn read(file: &Path) -> serde_json::Value {
+    let out = Command::new("python3")
+        .current_dir(root())
+        .args(["tests/clients/check_rrd.py", &file.display().to_string()])
+        .output()
+        .expect("python3 with rerun-sdk 0.36.3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).expect("JSON")
+}
+
+fn rows(r: &serde_json::Value, entity: &str) -> u64 {
+    r["entities"][entity].as_u64().unwrap_or(0)
+}
+
+fn texts(r: &serde_json::Value) -> String {
+    r["text"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|t| t.as_str())
+                .collect::<Vec<_>>()
+                .join("\n")
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn an_in_process_recording_holds_every_step_and_event() {
+    let dir = scratch("rrd-contour");
+    let file = dir.join("u-trap.rrd");
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/local-minima/u-trap.toml",
+        "--algorithm",
+        "contour",
+        "--json",
+        "--rrd",
+        &file.display().to_string(),
+        "--recording-id",
+        "u-trap-test",
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let steps = report(&out)["iterations"].as_u64().expect("iterations");
+    verify(&[&file]);
+    let r = read(&file);
+    assert_eq!(r["recording_id"], "u-trap-test");
+    assert_eq!(r["application_id"], "apf-stack");
+    // One row per control step for the pose, the forces, the mode and every scalar series.
+    for e in [
+        "/planner/robot",
+        "/planner/forces/attractive",
+        "/planner/forces/repulsive",
+        "/planner/forces/resultant",
+        "/planner/mode",
+        "/plots/force/attractive",
+        "/plots/force/repulsive",
+        "/plots/force/resultant",
+        "/plots/clearance",
+        "/plots/speed",
+        "/plots/distance_to_goal",
+        "/planner/sensed",
+    ] {
+        assert_eq!(rows(&r, e), steps, "{e}: {r}");
+    }
+    for e in ["/world/bounds", "/world/goal", "/world/map"] {
+        assert!(
+            r["static"]
+                .as_array()
+                .is_some_and(|s| s.iter().any(|x| x == e)),
+            "{e} static: {r}"
+        );
+    }
+    assert!(
+        rows(&r, "/planner/contour") > 10,
+        "the influence contour while tracing: {r}"
+    );
+    let timelines = r["timelines"]["/planner/robot"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    assert!(
+        timelines.iter().any(|t| t == "step") && timelines.iter().any(|t| t == "sim_time"),
+        "{timelines:?}"
+    );
+    let t = texts(&r);
+    assert!(t.contains("local minimum (eq"), "{t}");
+    assert!(t.contains("mode apf -> contour"), "{t}");
+    assert!(t.contains("run ended: reached"), "{t}");
+}
+
+#[test]
+fn replans_are_recorded_with_their_reason() {
+    let dir = scratch("rrd-replans");
+    let file = dir.join("hidden-wall.rrd");
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/dynamic/hidden-wall.toml",
+        "--algorithm",
+        "fusion-dd",
+        "--json",
+        "--rrd",
+        &file.display().to_string(),
+    ]);
+    let r0 = report(&out);
+    let replans = r0["replans"].as_u64().expect("replans");
+    assert!(replans >= 1);
+    verify(&[&file]);
+    let r = read(&file);
+    // One plan row at the start and one per replan; the detection circle every step.
+    assert_eq!(rows(&r, "/planner/path"), 1 + replans, "{r}");
+    assert_eq!(rows(&r, "/planner/waypoints"), 1 + replans, "{r}");
+    assert_eq!(
+        rows(&r, "/planner/detection_circle"),
+        r0["iterations"].as_u64().expect("steps")
+    );
+    let t = texts(&r);
+    assert!(t.contains("plan (start)"), "{t}");
+    assert!(
+        t.contains("plan (blocked path") || t.contains("plan (deviation (eq. 11)"),
+        "{t}"
+    );
+}
+
+#[test]
+fn a_failed_planner_still_leaves_a_complete_recording() {
+    let dir = scratch("rrd-fail");
+    let file = dir.join("fig1.rrd");
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/local-minima/fig1-collinear.toml",
+        "--algorithm",
+        "apf",
+        "--rrd",
+        &file.display().to_string(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "T-APF fails here");
+    verify(&[&file]);
+    let t = texts(&read(&file));
+    assert!(t.contains("run ended: local_minimum"), "{t}");
+}
+
+#[test]
+fn a_stack_run_leaves_two_files_of_one_recording() {
+    let dir = scratch("rrd-stack");
+    let _ = bin("planner");
+    let out = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            "--run-dir",
+            &dir.display().to_string(),
+            "--run-id",
+            &format!("rec-{}", std::process::id()),
+        ])
+        .output()
+        .expect("launch");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let (p, w) = (dir.join("planner.rrd"), dir.join("world.rrd"));
+    verify(&[&p, &w]);
+    let (rp, rw) = (read(&p), read(&w));
+    assert_eq!(
+        rp["recording_id"], rw["recording_id"],
+        "one recording id: the files merge in the viewer"
+    );
+    assert_eq!(
+        rp["recording_id"].as_str(),
+        Some(format!("rec-{}", std::process::id()).as_str())
+    );
+    let steps = serde_json::from_str::<serde_json::Value>(
+        &std::fs::read_to_string(dir.join("summary.json")).expect("summary"),
+    )
+    .expect("json")["iterations"]
+        .as_u64()
+        .expect("steps");
+    assert_eq!(
+        rows(&rp, "/planner/robot"),
+        steps,
+        "the planner records every step"
+    );
+    assert!(
+        rows(&rw, "/world/robot") >= steps / 2,
+        "the bridge keeps up with most of a fast lockstep run: {rw}"
+    );
+    assert!(rows(&rw, "/world/obstacles") > 0);
+}
+
+#[test]
+fn sigterm_leaves_complete_recordings() {
+    let dir = scratch("rrd-sigterm");
+    let _ = bin("planner");
+    let mut stack = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            "launch/stacks/realtime.toml",
+            "--run-dir",
+            &dir.display().to_string(),
+        ])
+        .spawn()
+        .expect("launch");
+    std::thread::sleep(Duration::from_millis(2000));
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &stack.id().to_string()])
+            .status()
+            .expect("kill")
+            .success()
+    );
+    assert_eq!(stack.wait().expect("wait").code(), Some(1));
+    verify(&[&dir.join("planner.rrd"), &dir.join("world.rrd")]);
+    let t = texts(&read(&dir.join("planner.rrd")));
+    assert!(t.contains("run ended: interrupted"), "{t}");
+}
