@@ -245,3 +245,53 @@ fn sigterm_leaves_complete_recordings() {
     let t = texts(&read(&dir.join("planner.rrd")));
     assert!(t.contains("run ended: interrupted"), "{t}");
 }
+
+#[test]
+fn a_killed_planner_loses_at_most_the_last_batch_and_its_successor_records_anew() {
+    let dir = scratch("rrd-sigkill");
+    let run_id = format!("kill-{}", std::process::id());
+    let _ = bin("planner");
+    let mut stack = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            "launch/stacks/realtime.toml",
+            "--run-id",
+            &run_id,
+            "--run-dir",
+            &dir.display().to_string(),
+            "--stop-after",
+            "7",
+        ])
+        .spawn()
+        .expect("launch");
+    std::thread::sleep(Duration::from_millis(3500));
+    let killed = Command::new("pkill")
+        .args(["-KILL", "-f", &format!("planner run --run-id {run_id}")])
+        .status()
+        .expect("pkill");
+    assert!(killed.success(), "the planner was running");
+    assert_eq!(
+        stack.wait().expect("wait").code(),
+        Some(1),
+        "stopped by --stop-after"
+    );
+    // The killed planner's file has no footer but keeps its rows but the last batch: at 20
+    // steps a second for about 3.5 s, some 60-70 steps, of which at most one batch (1 s of
+    // wall-clock time, 20 steps) is lost.
+    let old = read(&dir.join("planner.rrd"));
+    assert_eq!(old["complete"], false, "SIGKILL leaves no footer");
+    assert!(
+        rows(&old, "/world/map") == 1,
+        "the static world was written at once: {old}"
+    );
+    assert!(
+        rows(&old, "/planner/robot") >= 20,
+        "at most the last batch is lost: {old}"
+    );
+    // Its successor (restarted by launch, map from the bus's history) writes a whole file.
+    let new = dir.join("planner.1.rrd");
+    verify(&[&new]);
+    let r = read(&new);
+    assert!(rows(&r, "/planner/robot") > 10, "{r}");
+    assert!(texts(&r).contains("run ended: interrupted"));
+}

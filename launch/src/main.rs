@@ -179,8 +179,16 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                 .map(String::from)
                 .collect();
                 if spec.record {
+                    // A restarted planner records to a file of its own (planner.1.rrd, ...):
+                    // the file of the one that died is kept as it was left.
+                    let mut file = run_dir.join("planner.rrd");
+                    let mut n = 1;
+                    while file.exists() {
+                        file = run_dir.join(format!("planner.{n}.rrd"));
+                        n += 1;
+                    }
                     v.push("--rrd".into());
-                    v.push(run_dir.join("planner.rrd").display().to_string());
+                    v.push(file.display().to_string());
                 }
                 v
             }

@@ -52,9 +52,10 @@ fn write_err(e: impl std::fmt::Display) -> RecordError {
     RecordError::Write(e.to_string())
 }
 
-/// Steps buffered before the per-step entities are sent as columns (a SIGKILL loses at most
-/// this many steps of them).
+/// Steps buffered before the per-step entities are sent as columns ...
 pub const BATCH_STEPS: usize = 128;
+/// ... or this much wall-clock time, whichever comes first: a SIGKILL loses at most one batch.
+pub const BATCH_SECONDS: f64 = 1.0;
 
 /// The time columns of buffered rows.
 #[derive(Debug, Default)]
@@ -147,6 +148,7 @@ pub struct Recorder {
     had_target: bool,
     had_contour: bool,
     columns: Columns,
+    last_send: std::time::Instant,
 }
 
 fn outline(shape: &Shape) -> Vec<[f32; 2]> {
@@ -264,6 +266,7 @@ impl Recorder {
             had_target: false,
             had_contour: false,
             columns: Columns::default(),
+            last_send: std::time::Instant::now(),
         })
     }
 
@@ -386,8 +389,11 @@ impl Recorder {
             c.lookahead_times.push(step, time);
             c.lookahead.push(p32(l));
         }
-        if c.times.steps.len() >= BATCH_STEPS {
+        if c.times.steps.len() >= BATCH_STEPS
+            || self.last_send.elapsed().as_secs_f64() >= BATCH_SECONDS
+        {
             self.send_columns()?;
+            self.last_send = std::time::Instant::now();
         }
         // The rare entities are logged as they happen (the batcher groups them), at this
         // step's time, which is set only when one is.

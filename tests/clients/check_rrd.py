@@ -18,10 +18,17 @@ def describe(path: str) -> dict:
     reader = rx.RrdReader(path)
     recordings = reader.recordings
     recordings = recordings() if callable(recordings) else recordings
-    store = reader.store()
+    try:
+        store = reader.store()
+        chunks = store.stream().collect().stream()
+        complete = True
+    except Exception:
+        # No footer (the writer was killed): read what was written, chunk by chunk.
+        chunks = reader.stream().collect().stream()
+        complete = False
     entities, static, timelines, texts = {}, [], {}, []
     # Rows are counted chunk by chunk (the batcher may merge many log calls into one chunk).
-    for chunk in store.stream().collect().stream():
+    for chunk in chunks:
         path_ = str(chunk.entity_path)
         entities[path_] = entities.get(path_, 0) + chunk.num_rows
         if chunk.is_static and path_ not in static:
@@ -43,6 +50,7 @@ def describe(path: str) -> dict:
         "static": static,
         "timelines": timelines,
         "text": texts,
+        "complete": complete,
     }
 
 
