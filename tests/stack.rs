@@ -304,3 +304,115 @@ fn bad_launch_input_exits_2_naming_the_problem() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+/// Files of an iceoryx2 prefix under the folders iceoryx2 uses, with their modes.
+fn iceoryx2_files(prefix: &str) -> Vec<(String, u32)> {
+    use std::os::unix::fs::PermissionsExt;
+    fn walk(dir: &Path, prefix: &str, out: &mut Vec<(String, u32)>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                let mode = e.metadata().map(|m| m.permissions().mode()).unwrap_or(0);
+                out.push((p.display().to_string(), mode));
+            } else if p.is_dir() {
+                walk(&p, prefix, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for d in ["/dev/shm", "/tmp/iceoryx2"] {
+        walk(Path::new(d), prefix, &mut out);
+    }
+    out
+}
+
+#[test]
+fn a_killed_planner_is_restarted_the_robot_waits_and_nothing_is_left_behind() {
+    let dir = scratch("kill-restart");
+    let run_id = format!("restart-{}", std::process::id());
+    let prefix = format!("apf_{run_id}_");
+    assert!(iceoryx2_files(&prefix).is_empty(), "a fresh run id");
+    let _ = bin("planner");
+    // Realtime, and a restart delay of 1 s: the robot must stand still meanwhile.
+    let file = dir.join("restart.toml");
+    let scene = root().join("launch/scenarios/local-minima/fig2-offline.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "scenario = {:?}\nalgorithm = \"hybrid\"\nmode = \"realtime\"\n[[process]]\nname = \"planner\"\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 1.0 }}\n[[process]]\nname = \"sensor-sim\"\n",
+            scene.display().to_string()
+        ),
+    )
+    .expect("launch file");
+    let mut stack = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            &file.display().to_string(),
+            "--run-id",
+            &run_id,
+            "--run-dir",
+            &dir.display().to_string(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("launch");
+    std::thread::sleep(Duration::from_millis(2500));
+    // While it runs: the run's shared memory and iceoryx2 files are its user's alone.
+    let during = iceoryx2_files(&prefix);
+    assert!(during.len() > 5, "{during:?}");
+    for (f, mode) in &during {
+        assert_eq!(mode & 0o077, 0, "{f} is open to other users ({mode:o})");
+    }
+    let killed = Command::new("pkill")
+        .args(["-KILL", "-f", &format!("planner run --run-id {run_id}")])
+        .status()
+        .expect("pkill");
+    assert!(killed.success());
+    let out = stack.wait_with_output().expect("wait");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "restarted and reached: {text}");
+    assert!(
+        text.contains("planner: exit status: 0, restarted 1 time(s)"),
+        "{text}"
+    );
+    assert_eq!(summary(&dir)["outcome"], "reached");
+    // The robot stopped on stale commands while the planner was gone: a stretch of zero
+    // velocities in the middle of the run.
+    let rows = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory");
+    let speeds: Vec<f64> = rows
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l
+                .split(',')
+                .skip(4)
+                .take(2)
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect();
+            c[0].hypot(c[1])
+        })
+        .collect();
+    let first_move = speeds.iter().position(|s| *s > 0.1).expect("it moved");
+    let stalled = speeds[first_move..].iter().filter(|s| **s == 0.0).count();
+    // 1 s of restart delay at 20 steps a second, less the 3 periods before commands go stale.
+    assert!(
+        stalled >= 10,
+        "the robot stood still while no planner answered ({stalled} steps)"
+    );
+    // And nothing of the run is left: not the killed planner's memory, not the node files.
+    let after = iceoryx2_files(&prefix);
+    assert!(after.is_empty(), "left behind: {after:?}");
+}
+
+#[test]
+fn a_normal_run_leaves_no_iceoryx2_files() {
+    let dir = scratch("hygiene");
+    let run_id = format!("hygiene-{}", std::process::id());
+    let out = launch(&["--run-id", &run_id, "--run-dir", &dir.display().to_string()]);
+    assert_eq!(out.status.code(), Some(0));
+    let after = iceoryx2_files(&format!("apf_{run_id}_"));
+    assert!(after.is_empty(), "left behind: {after:?}");
+}

@@ -153,6 +153,8 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         .map(Path::to_path_buf)
         .ok_or_else(|| anyhow!("no folder around the launch binary"))?;
 
+    // Shared-memory and iceoryx2 files the run's processes create are their user's alone.
+    nix::sys::stat::umask(nix::sys::stat::Mode::from_bits_truncate(0o077));
     let signals = Arc::new(AtomicUsize::new(0));
     {
         let s = Arc::clone(&signals);
@@ -302,6 +304,8 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         }
     }
 
+    let run_prefix = planner::bus::prefix(&run_id);
+    restrict_run_files(&run_prefix);
     let mut shutdown = Shutdown::new(shutdown::GRACE);
     let mut seen_signals = 0;
     let mut failure: Option<String> = start_error.as_ref().map(|e| format!("{e:#}"));
@@ -379,6 +383,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                 p.exit = None;
                 let mut child = spawn(&p.spec)?;
                 wait_ready(&p.spec.name, &mut child)?;
+                restrict_run_files(&run_prefix);
                 p.child = Some(child);
                 all_done = false;
             } else if p.restart_at.is_some() {
@@ -404,6 +409,10 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+
+    // Every process has ended: nothing of this run's iceoryx2 prefix may stay behind (a killed
+    // process leaves its shared memory and node files; even a clean run leaves a marker).
+    let leftovers = remove_run_files(&planner::bus::prefix(&run_id));
 
     // The report: sensor-sim's, or one that says why there is none.
     let report_path = run_dir.join("report.json");
@@ -453,6 +462,9 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         },
         run_dir.display()
     );
+    if leftovers > 0 {
+        println!("  removed {leftovers} iceoryx2 file(s) of the run's prefix");
+    }
     for p in &procs {
         if p.restarts > 0 || !p.exit.is_some_and(|s| s.success()) {
             println!(
@@ -471,6 +483,73 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             ExitCode::from(1)
         },
     )
+}
+
+/// Where iceoryx2 keeps its files: shared memory, and its node and service folders.
+pub const ICEORYX2_DIRS: [&str; 2] = ["/dev/shm", "/tmp/iceoryx2"];
+
+/// Takes group and other permissions off every file of the run's prefix. The umask covers the
+/// files iceoryx2 creates with its default modes; this covers the one it opens to everyone
+/// (the node's `global_mgmt` marker).
+fn restrict_run_files(prefix: &str) {
+    use std::os::unix::fs::PermissionsExt;
+    fn walk(dir: &Path, prefix: &str) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+            if entry.file_name().to_string_lossy().starts_with(prefix) && !is_dir {
+                if let Ok(m) = entry.metadata() {
+                    let mode = m.permissions().mode();
+                    if mode & 0o077 != 0 {
+                        let _ = std::fs::set_permissions(
+                            &path,
+                            std::fs::Permissions::from_mode(mode & !0o077),
+                        );
+                    }
+                }
+            } else if is_dir {
+                walk(&path, prefix);
+            }
+        }
+    }
+    for d in ICEORYX2_DIRS {
+        walk(Path::new(d), prefix);
+    }
+}
+
+/// Removes every file and folder under [`ICEORYX2_DIRS`] whose name starts with `prefix`;
+/// returns how many.
+fn remove_run_files(prefix: &str) -> usize {
+    fn walk(dir: &Path, prefix: &str, removed: &mut usize) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let ours = entry.file_name().to_string_lossy().starts_with(prefix);
+            let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+            if ours {
+                let gone = if is_dir {
+                    std::fs::remove_dir_all(&path)
+                } else {
+                    std::fs::remove_file(&path)
+                };
+                if gone.is_ok() {
+                    *removed += 1;
+                }
+            } else if is_dir {
+                walk(&path, prefix, removed);
+            }
+        }
+    }
+    let mut removed = 0;
+    for d in ICEORYX2_DIRS {
+        walk(Path::new(d), prefix, &mut removed);
+    }
+    removed
 }
 
 /// Sends the action's signal to every process still running.
