@@ -347,7 +347,7 @@ fn a_killed_planner_is_restarted_the_robot_waits_and_nothing_is_left_behind() {
         ),
     )
     .expect("launch file");
-    let mut stack = Command::new(bin("launch"))
+    let stack = Command::new(bin("launch"))
         .current_dir(root())
         .args([
             &file.display().to_string(),
