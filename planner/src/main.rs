@@ -8,6 +8,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 
+mod bench;
 mod process;
 use clap::{Parser, Subcommand};
 
@@ -119,6 +120,27 @@ enum Command {
         /// row per run.
         #[arg(long)]
         summary: bool,
+        #[command(flatten)]
+        params: ParamArgs,
+    },
+    /// Run every scenario of a suite with every algorithm (and seed) in parallel, and write
+    /// results.csv, timings.csv, results.md and one SVG figure per scenario into --out.
+    Bench {
+        /// A folder of scenario files (searched recursively for *.toml).
+        #[arg(long, value_name = "DIR")]
+        suite: PathBuf,
+        /// Comma-separated algorithm names (default: all).
+        #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
+        algorithms: Vec<String>,
+        /// The output folder.
+        #[arg(long, value_name = "DIR", default_value = "bench-out")]
+        out: PathBuf,
+        /// Runs per scenario and algorithm, with sensor seeds seed, seed + 1, ...
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
+        /// Write figures only for the scenarios where some algorithm failed.
+        #[arg(long)]
+        svg_only_failures: bool,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -409,6 +431,56 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Bench {
+            suite,
+            algorithms,
+            out,
+            seeds,
+            svg_only_failures,
+            params,
+        } => {
+            let params = load_params(&params)?;
+            let algorithms: Vec<Algorithm> = if algorithms.is_empty() {
+                Algorithm::ALL.to_vec()
+            } else {
+                algorithms
+                    .iter()
+                    .map(|a| parse_algorithm(a))
+                    .collect::<Result<_>>()?
+            };
+            if seeds == 0 {
+                return Err(bad("--seeds: must be at least 1"));
+            }
+            let files = scenario_files(&suite)?;
+            if files.is_empty() {
+                return Err(bad(format!(
+                    "{}: no scenario files (*.toml) in the suite",
+                    suite.display()
+                )));
+            }
+            let scenarios: Vec<Scenario> = files
+                .iter()
+                .map(|f| load_scenario(f))
+                .collect::<Result<_>>()?;
+            let started = std::time::Instant::now();
+            bench::run(
+                &suite,
+                &files,
+                &scenarios,
+                &algorithms,
+                &params,
+                seeds,
+                &out,
+                svg_only_failures,
+            )?;
+            println!(
+                "{} runs in {:.1} s; wrote {}/results.csv, results.md, timings.csv and svg/",
+                files.len() * algorithms.len() * seeds as usize,
+                started.elapsed().as_secs_f64(),
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Movingai { map, scen, json } => {
             let grid = GridMap::load(&map).map_err(|e| bad(e.to_string()))?;
             let problems =
@@ -511,10 +583,26 @@ fn optimal_bound(s: &Scenario) -> Option<f64> {
 }
 
 fn print_summary(algorithms: &[Algorithm], runs: &[(usize, RunReport)], optimal: &[Option<f64>]) {
-    println!(
+    print!("{}", summary_table(algorithms, runs, optimal));
+}
+
+/// The per-algorithm table of `compare --summary` and `bench`: success rate and means over the
+/// reached runs (`optimal[i]` is the bound of the scenario of run `(i, _)`).
+pub(crate) fn summary_table(
+    algorithms: &[Algorithm],
+    runs: &[(usize, RunReport)],
+    optimal: &[Option<f64>],
+) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
         "| algorithm | runs | reached | collisions | mean path length (m) | mean ratio to optimal | worst ratio | mean iterations | mean compute (ms) | mean energy (J) | mean replans |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        out,
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
     for a in algorithms {
         let mine: Vec<&(usize, RunReport)> = runs
             .iter()
@@ -543,7 +631,8 @@ fn print_summary(algorithms: &[Algorithm], runs: &[(usize, RunReport)], optimal:
                 format!("{v:.digits$}")
             }
         };
-        println!(
+        let _ = writeln!(
+            out,
             "| {} | {} | {} ({:.0} %) | {} | {} | {} | {} | {} | {} | {} | {} |",
             a.name(),
             mine.len(),
@@ -567,6 +656,7 @@ fn print_summary(algorithms: &[Algorithm], runs: &[(usize, RunReport)], optimal:
             dash(mean(&|r| f64::from(r.replans)), 2),
         );
     }
+    out
 }
 
 fn print_report(r: &RunReport) {
