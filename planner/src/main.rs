@@ -166,7 +166,8 @@ enum Command {
     },
     /// Write a generated benchmark suite (deterministic given --seed).
     Generate {
-        /// The suite: `grid15` (the survey's Table 2 set-up).
+        /// The suite: `grid15` (the survey's Table 2 set-up) or `clutter` (random shapes).or `clutter` (random circles,
+        /// rects and polygons).
         #[arg(value_name = "SUITE")]
         suite: String,
         /// The folder to write into (created if missing).
@@ -530,20 +531,24 @@ fn run(cli: Cli) -> Result<ExitCode> {
             count,
             seed,
         } => {
-            if suite != "grid15" {
-                return Err(bad(format!(
-                    "generate: unknown suite `{suite}`; expected grid15"
-                )));
-            }
+            let generate: fn(u64, u32) -> String = match suite.as_str() {
+                "grid15" => planner::suites::grid15,
+                "clutter" => planner::suites::clutter,
+                _ => {
+                    return Err(bad(format!(
+                        "generate: unknown suite `{suite}`; expected grid15 or clutter"
+                    )));
+                }
+            };
             std::fs::create_dir_all(&out)
                 .with_context(|| format!("{}: cannot create the folder", out.display()))?;
             for i in 0..count {
-                let path = out.join(format!("grid15-{i:03}.toml"));
-                std::fs::write(&path, planner::suites::grid15(seed, i))
+                let path = out.join(format!("{suite}-{i:03}.toml"));
+                std::fs::write(&path, generate(seed, i))
                     .with_context(|| format!("{}: cannot write", path.display()))?;
             }
             println!(
-                "wrote {count} grid15 scenarios (seed {seed}) to {}",
+                "wrote {count} {suite} scenarios (seed {seed}) to {}",
                 out.display()
             );
             Ok(ExitCode::SUCCESS)

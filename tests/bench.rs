@@ -1,0 +1,115 @@
+//! `planner bench`: the suite runner researchers compare planners with.
+
+use stack_tests::{planner, scratch};
+
+#[test]
+fn bench_writes_deterministic_results_tables_and_figures() {
+    let (a, b) = (scratch("bench-a"), scratch("bench-b"));
+    for out in [&a, &b] {
+        let o = planner(&[
+            "bench",
+            "--suite",
+            "launch/scenarios/local-minima",
+            "--algorithms",
+            "apf,contour,hybrid",
+            "--seeds",
+            "2",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let csv = std::fs::read_to_string(a.join("results.csv")).expect("results.csv");
+    assert_eq!(
+        csv,
+        std::fs::read_to_string(b.join("results.csv")).expect("again"),
+        "same inputs, same CSV"
+    );
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    for k in [
+        "scenario",
+        "algorithm",
+        "seed",
+        "outcome",
+        "path_length",
+        "energy_j",
+        "iterations",
+        "replans",
+        "optimal_length",
+        "length_ratio",
+    ] {
+        assert!(header.contains(&k), "{k} in {header:?}");
+    }
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 7 * 3 * 2, "7 scenes x 3 algorithms x 2 seeds");
+    // Outcomes are data: T-APF fails and the run still exits 0; ratios are never below 1.
+    assert!(
+        rows.iter()
+            .any(|r| r.contains(",apf,") && r.contains(",local_minimum,"))
+    );
+    assert_eq!(header.last(), Some(&"length_ratio"));
+    for r in &rows {
+        if let Some(v) = r.rsplit(',').next().filter(|v| !v.is_empty()) {
+            assert!(v.parse::<f64>().expect("ratio") >= 1.0 - 1e-9, "{r}");
+        }
+    }
+    let md = std::fs::read_to_string(a.join("results.md")).expect("results.md");
+    assert!(md.contains("## local-minima (7 scenarios)"), "{md}");
+    assert!(md.contains("| hybrid | 14 | 14 (100 %) | 0 |"), "{md}");
+    let timings = std::fs::read_to_string(a.join("timings.csv")).expect("timings");
+    assert_eq!(timings.lines().count(), 1 + 42);
+    let svgs = std::fs::read_dir(a.join("svg")).expect("svg").count();
+    assert_eq!(svgs, 7, "one figure per scenario");
+    let one = std::fs::read_to_string(a.join("svg/u-trap.svg")).expect("figure");
+    assert!(
+        one.starts_with("<svg")
+            && one.contains("contour: reached")
+            && one.contains("apf: local_minimum")
+    );
+}
+
+#[test]
+fn bench_figures_only_for_failures_and_bad_flags() {
+    let out = scratch("bench-failures");
+    let o = planner(&[
+        "bench",
+        "--suite",
+        "launch/scenarios/local-minima",
+        "--algorithms",
+        "hybrid",
+        "--svg-only-failures",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(
+        std::fs::read_dir(out.join("svg")).expect("svg").count(),
+        0,
+        "hybrid reaches all: no figure"
+    );
+    let o = planner(&[
+        "bench",
+        "--suite",
+        "launch/scenarios/local-minima",
+        "--seeds",
+        "0",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds"));
+    let o = planner(&[
+        "bench",
+        "--suite",
+        "no/such/dir",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
