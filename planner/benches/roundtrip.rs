@@ -4,7 +4,8 @@
 //! Both sides send what `sensor-sim` sends each step (an obstacle sample, then a pose sample,
 //! then a notification) and wait in a `WaitSet` for the command answering it. The raw peer is
 //! this binary re-executed as an echo (it answers at once, no planning); the stack peer is the
-//! real `planner run` process planning with T-APF. Prints mean, median and 99th percentile in
+//! real `planner run` process planning with T-APF. Both peers run at once and are measured in
+//! alternating blocks of steps, so both see the same machine. Prints mean, median and 99th percentile in
 //! microseconds, the planner's own compute time, and the ratios.
 //!
 //! Run: `cargo bench -p planner --bench roundtrip` (optionally `-- --steps N`).
@@ -13,6 +14,10 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use glam::DVec2;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use planner::bus::{self, CommandSample, MapRect, MapSample, ObstacleSample, PoseSample};
@@ -43,7 +48,6 @@ fn main() {
         .stdout(Stdio::null())
         .spawn()
         .expect("spawn the echo peer");
-    let raw = measure(&raw_id, raw_peer, steps);
     let planner_peer = Command::new(env!("CARGO_BIN_EXE_planner"))
         .args([
             "run",
@@ -57,7 +61,20 @@ fn main() {
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn planner run");
-    let stack = measure(&stack_id, planner_peer, steps);
+    let mut raw_session = Session::open(&raw_id, raw_peer);
+    let mut stack_session = Session::open(&stack_id, planner_peer);
+    // Warm up both, then alternate blocks so that both see the same machine.
+    raw_session.block(200);
+    stack_session.block(200);
+    raw_session.reset();
+    stack_session.reset();
+    let rounds = 10;
+    for _ in 0..rounds {
+        raw_session.block(steps / rounds);
+        stack_session.block(steps / rounds);
+    }
+    let raw = raw_session.close();
+    let stack = stack_session.close();
     println!(
         "| round trip ({steps} steps, obstacle sample of {} KiB + pose) | mean (us) | median (us) | p99 (us) |",
         size_of::<ObstacleSample>() / 1024
@@ -103,129 +120,173 @@ fn obstacles() -> Vec<SensedObstacle> {
         .collect()
 }
 
-/// The sensor side: map once, then obstacles + pose + notify, wait for the answer; the robot
-/// moves by the command so the planner sees a real run.
-fn measure(run_id: &str, mut peer: Child, steps: usize) -> Figures {
-    let node = bus::node(run_id, "bench-sensor").expect("node");
-    let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)
-        .expect("map")
-        .publisher_builder()
-        .create()
-        .expect("map pub");
-    let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)
-        .expect("pose")
-        .publisher_builder()
-        .create()
-        .expect("pose pub");
-    let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
-        .expect("obstacles")
-        .publisher_builder()
-        .create()
-        .expect("obstacle pub");
-    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
-        .expect("command")
-        .subscriber_builder()
-        .create()
-        .expect("command sub");
-    let pose_event = bus::event(&node, bus::POSE)
-        .expect("event")
-        .notifier_builder()
-        .create()
-        .expect("notifier");
-    let command_listener = bus::event(&node, bus::COMMAND)
-        .expect("event")
-        .listener_builder()
-        .create()
-        .expect("listener");
-    let waitset = WaitSetBuilder::new()
-        .create::<ipc::Service>()
-        .expect("waitset");
-    let _guard = waitset
-        .attach_notification(&command_listener)
-        .expect("attach");
-    let map = Box::new(MapSample {
-        min: [0.0, 0.0],
-        max: [2000.0, 20.0],
-        start: [2.0, 10.0],
-        goal: [1990.0, 10.0],
-        radius: 0.25,
-        max_speed: 1.0,
-        goal_tolerance: 0.1,
-        dt: 0.05,
-        seed: 1,
-        count: 0,
-        overflow: 0,
-        rects: [MapRect::default(); bus::MAP_CAPACITY],
-    });
-    map_pub.send_copy(*map).expect("send map");
-    let sensed = obstacles();
-    let mut sample = Box::<ObstacleSample>::default();
-    let mut x = DVec2::new(2.0, 10.0);
-    let mut v = DVec2::ZERO;
-    let mut times = Vec::with_capacity(steps);
-    let mut compute = 0.0;
-    let warmup = 200;
-    for step in 0..(steps + warmup) as u64 {
-        let t = step as f64 * 0.05;
-        sample.fill(step, t, &sensed);
-        let started = Instant::now();
-        obstacle_pub.send_copy(*sample).expect("send obstacles");
-        pose_pub
-            .send_copy(PoseSample {
-                sequence: step,
-                sim_time: t,
-                x: x.x,
-                y: x.y,
-                vx: v.x,
-                vy: v.y,
-                ..Default::default()
-            })
-            .expect("send pose");
-        let _ = pose_event.notify();
-        let answer = loop {
-            let mut found = None;
-            while let Some(c) = command_sub.receive().expect("receive") {
-                if c.answers == step {
-                    found = Some(*c);
-                }
-            }
-            if let Some(c) = found {
-                break c;
-            }
-            let _ = map_pub.update_connections();
-            let _ = pose_pub.update_connections();
-            let _ = obstacle_pub.update_connections();
-            waitset
-                .wait_and_process_once_with_timeout(
-                    |_| {
-                        let _ = command_listener.try_wait(|_| {});
-                        CallbackProgression::Continue
-                    },
-                    Duration::from_millis(50),
-                )
-                .expect("wait");
-        };
-        let rtt = started.elapsed().as_secs_f64() * 1e6;
-        if step as usize >= warmup {
-            times.push(rtt);
-            compute += answer.compute_s * 1e6;
+/// The sensor side of one peer: map once, then per step obstacles + pose + notify, and wait
+/// for the answer; the robot moves by the command so the planner sees a real run.
+struct Session {
+    peer: Child,
+    _node: Node<ipc::Service>,
+    map_pub: Publisher<ipc::Service, MapSample, ()>,
+    pose_pub: Publisher<ipc::Service, PoseSample, ()>,
+    obstacle_pub: Publisher<ipc::Service, ObstacleSample, ()>,
+    command_sub: Subscriber<ipc::Service, CommandSample, ()>,
+    pose_event: Notifier<ipc::Service>,
+    command_listener: Listener<ipc::Service>,
+    sensed: Vec<SensedObstacle>,
+    sample: Box<ObstacleSample>,
+    step: u64,
+    x: DVec2,
+    v: DVec2,
+    times: Vec<f64>,
+    compute: f64,
+}
+
+impl Session {
+    fn open(run_id: &str, peer: Child) -> Session {
+        let node = bus::node(run_id, "bench-sensor").expect("node");
+        let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)
+            .expect("map")
+            .publisher_builder()
+            .create()
+            .expect("map pub");
+        let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)
+            .expect("pose")
+            .publisher_builder()
+            .create()
+            .expect("pose pub");
+        let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
+            .expect("obstacles")
+            .publisher_builder()
+            .create()
+            .expect("obstacle pub");
+        let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
+            .expect("command")
+            .subscriber_builder()
+            .create()
+            .expect("command sub");
+        let pose_event = bus::event(&node, bus::POSE)
+            .expect("event")
+            .notifier_builder()
+            .create()
+            .expect("notifier");
+        let command_listener = bus::event(&node, bus::COMMAND)
+            .expect("event")
+            .listener_builder()
+            .create()
+            .expect("listener");
+        let map = Box::new(MapSample {
+            min: [0.0, 0.0],
+            max: [2000.0, 20.0],
+            start: [2.0, 10.0],
+            goal: [1990.0, 10.0],
+            radius: 0.25,
+            max_speed: 1.0,
+            goal_tolerance: 0.1,
+            dt: 0.05,
+            seed: 1,
+            count: 0,
+            overflow: 0,
+            rects: [MapRect::default(); bus::MAP_CAPACITY],
+        });
+        map_pub.send_copy(*map).expect("send map");
+        Session {
+            peer,
+            _node: node,
+            map_pub,
+            pose_pub,
+            obstacle_pub,
+            command_sub,
+            pose_event,
+            command_listener,
+            sensed: obstacles(),
+            sample: Box::default(),
+            step: 0,
+            x: DVec2::new(2.0, 10.0),
+            v: DVec2::ZERO,
+            times: Vec::new(),
+            compute: 0.0,
         }
-        v = DVec2::new(answer.vx, answer.vy);
-        x += v * 0.05;
     }
-    let _ = pose_pub.send_copy(PoseSample {
-        ended: 7,
-        ..Default::default()
-    });
-    let _ = pose_event.notify();
-    let _ = peer.wait();
-    times.sort_by(f64::total_cmp);
-    let n = times.len() as f64;
-    Figures {
-        mean: times.iter().sum::<f64>() / n,
-        median: times[times.len() / 2],
-        p99: times[(times.len() * 99 / 100).min(times.len() - 1)],
-        compute: compute / n,
+
+    fn reset(&mut self) {
+        self.times.clear();
+        self.compute = 0.0;
+    }
+
+    fn block(&mut self, steps: usize) {
+        let waitset = WaitSetBuilder::new()
+            .create::<ipc::Service>()
+            .expect("waitset");
+        let _guard = waitset
+            .attach_notification(&self.command_listener)
+            .expect("attach");
+        for _ in 0..steps {
+            let step = self.step;
+            let t = step as f64 * 0.05;
+            self.sample.fill(step, t, &self.sensed);
+            let started = Instant::now();
+            self.obstacle_pub
+                .send_copy(*self.sample)
+                .expect("send obstacles");
+            self.pose_pub
+                .send_copy(PoseSample {
+                    sequence: step,
+                    sim_time: t,
+                    x: self.x.x,
+                    y: self.x.y,
+                    vx: self.v.x,
+                    vy: self.v.y,
+                    ..Default::default()
+                })
+                .expect("send pose");
+            let _ = self.pose_event.notify();
+            let answer = loop {
+                let mut found = None;
+                while let Some(c) = self.command_sub.receive().expect("receive") {
+                    if c.answers == step {
+                        found = Some(*c);
+                    }
+                }
+                if let Some(c) = found {
+                    break c;
+                }
+                let _ = self.map_pub.update_connections();
+                let _ = self.pose_pub.update_connections();
+                let _ = self.obstacle_pub.update_connections();
+                let listener = &self.command_listener;
+                waitset
+                    .wait_and_process_once_with_timeout(
+                        |_| {
+                            let _ = listener.try_wait(|_| {});
+                            CallbackProgression::Continue
+                        },
+                        Duration::from_millis(50),
+                    )
+                    .expect("wait");
+            };
+            self.times.push(started.elapsed().as_secs_f64() * 1e6);
+            self.compute += answer.compute_s * 1e6;
+            self.v = DVec2::new(answer.vx, answer.vy);
+            self.x += self.v * 0.05;
+            self.step += 1;
+        }
+    }
+
+    fn close(mut self) -> Figures {
+        let _ = self.pose_pub.send_copy(PoseSample {
+            ended: 7,
+            ..Default::default()
+        });
+        let _ = self.pose_event.notify();
+        let _ = self.peer.wait();
+        let mut times = std::mem::take(&mut self.times);
+        times.sort_by(f64::total_cmp);
+        let n = times.len() as f64;
+        Figures {
+            mean: times.iter().sum::<f64>() / n,
+            median: times[times.len() / 2],
+            p99: times[(times.len() * 99 / 100).min(times.len() - 1)],
+            compute: self.compute / n,
+        }
     }
 }
 
