@@ -1,7 +1,9 @@
 //! The malformed-file corpus: every file gets exit code 2 and one message naming the file, the
 //! field and the rule, from every command that reads it; nothing panics.
 
-use stack_tests::{planner, root};
+use std::process::Command;
+
+use stack_tests::{bin, planner, root, scratch};
 
 /// (file, field named in the message, words of the rule)
 const CORPUS: &[(&str, &str, &str)] = &[
@@ -45,10 +47,26 @@ fn every_corpus_file_is_rejected_with_file_field_and_rule() {
     }
     for (file, field, rule) in CORPUS {
         let path = format!("tests/corpus/scenarios/{file}");
+        let run_dir = scratch(&format!("corpus-{}", file.trim_end_matches(".toml")));
+        let rd = run_dir.display().to_string();
+        let other = |name: &str, args: &[&str]| {
+            let _ = bin("planner");
+            Command::new(bin(name))
+                .current_dir(root())
+                .args(args)
+                .output()
+                .expect("run")
+        };
+        // Every binary that reads a scenario: planner (check, plan, bench), sensor-sim, launch.
         let runs = [
             planner(&["check", &path]),
             planner(&["plan", "--scenario", &path, "--algorithm", "apf", "--json"]),
             planner(&["plan", "--scenario", &path, "--algorithm", "contour"]),
+            other(
+                "sensor-sim",
+                &["--scenario", &path, "--run-id", "corpus", "--run-dir", &rd],
+            ),
+            other("launch", &["--scenario", &path, "--run-dir", &rd]),
         ];
         for out in runs {
             let err = String::from_utf8_lossy(&out.stderr);

@@ -161,6 +161,21 @@ pub fn run(
                     // Keep the last good state, count the reject, never command garbage.
                     rejected += 1;
                     eprintln!("planner: rejected: {e}");
+                    if let Some(r) = recorder.as_mut() {
+                        r.rejected(pose.sequence, pose.sim_time, &e.to_string())?;
+                    }
+                    // Answer anyway, with the robot held still: a lockstep world waits for
+                    // every answer, and a command is never planned on bad data.
+                    let hold = CommandSample {
+                        answers: pose.sequence,
+                        mode: bus::mode_code(out.mode),
+                        ..CommandSample::default()
+                    };
+                    command_pub
+                        .send_copy(hold)
+                        .map_err(|e| anyhow!("sending the command: {e:?}"))?;
+                    let _ = command_event.notify();
+                    answered = Some(pose.sequence);
                 } else {
                     let obs = Observation {
                         step: pose.sequence,

@@ -518,6 +518,18 @@ impl Recorder {
         Ok(())
     }
 
+    /// Logs a bus sample the planner rejected (and did not plan on).
+    pub fn rejected(&mut self, step: u64, time: f64, why: &str) -> Result<(), RecordError> {
+        self.rec.set_time_sequence("step", step as i64);
+        self.rec.set_duration_secs("sim_time", time);
+        self.rec
+            .log(
+                "planner/events",
+                &TextLog::new(format!("rejected: {why}")).with_level("ERROR"),
+            )
+            .map_err(write_err)
+    }
+
     /// Logs how the run ended, flushes, and closes the file (its footer is written when the
     /// last handle of the stream is dropped).
     pub fn finish(mut self, outcome: &str, reason: &str) -> Result<(), RecordError> {
