@@ -416,3 +416,140 @@ fn a_normal_run_leaves_no_iceoryx2_files() {
     let after = iceoryx2_files(&format!("apf_{run_id}_"));
     assert!(after.is_empty(), "left behind: {after:?}");
 }
+
+/// The test plays sensor-sim against a real `planner run`: a bad sample is rejected, answered
+/// with a hold command, logged; the planner goes on with the next good one.
+#[test]
+fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
+    use planner::bus::{self, CommandSample, MapRect, MapSample, ObstacleSample, PoseSample};
+    use planner::env::SensedObstacle;
+    use planner::geometry::Shape;
+    let dir = scratch("reject");
+    let run_id = format!("reject-{}", std::process::id());
+    let mut planner_proc = Command::new(bin("planner"))
+        .args([
+            "run",
+            "--run-id",
+            &run_id,
+            "--run-dir",
+            &dir.display().to_string(),
+            "--algorithm",
+            "apf",
+            "--rrd",
+            &dir.join("planner.rrd").display().to_string(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("planner run");
+    let node = bus::node(&run_id, "test-sensor").expect("node");
+    let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)
+        .expect("map")
+        .publisher_builder()
+        .create()
+        .expect("pub");
+    let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)
+        .expect("pose")
+        .publisher_builder()
+        .create()
+        .expect("pub");
+    let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
+        .expect("obstacles")
+        .publisher_builder()
+        .create()
+        .expect("pub");
+    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
+        .expect("command")
+        .subscriber_builder()
+        .create()
+        .expect("sub");
+    let pose_event = bus::event(&node, bus::POSE)
+        .expect("event")
+        .notifier_builder()
+        .create()
+        .expect("notifier");
+    let mut map = Box::new(MapSample {
+        min: [0.0, 0.0],
+        max: [20.0, 20.0],
+        start: [2.0, 10.0],
+        goal: [18.0, 10.0],
+        radius: 0.25,
+        max_speed: 1.0,
+        goal_tolerance: 0.1,
+        dt: 0.05,
+        seed: 1,
+        count: 0,
+        overflow: 0,
+        rects: [MapRect::default(); bus::MAP_CAPACITY],
+    });
+    map.count = 0;
+    map_pub.send_copy(*map).expect("map");
+    let disc = vec![SensedObstacle {
+        id: 0,
+        shape: Shape::Circle {
+            center: glam::DVec2::new(10.0, 14.0),
+            radius: 1.0,
+        },
+        velocity: glam::DVec2::ZERO,
+    }];
+    let mut sample = Box::<ObstacleSample>::default();
+    let answer_at = |seq: u64, time: f64, sample: &ObstacleSample| -> CommandSample {
+        let deadline = std::time::Instant::now() + Duration::from_secs(20);
+        loop {
+            let _ = obstacle_pub.send_copy(*sample);
+            let _ = pose_pub.send_copy(PoseSample {
+                sequence: seq,
+                sim_time: time,
+                x: 2.0,
+                y: 10.0,
+                ..PoseSample::default()
+            });
+            let _ = pose_event.notify();
+            std::thread::sleep(Duration::from_millis(20));
+            while let Some(c) = command_sub.receive().expect("receive") {
+                if c.answers == seq {
+                    return *c;
+                }
+            }
+            assert!(std::time::Instant::now() < deadline, "no answer to {seq}");
+        }
+    };
+    let answer = |seq: u64, sample: &ObstacleSample| answer_at(seq, seq as f64 * 0.05, sample);
+    sample.fill(0, 0.0, &disc);
+    let good = answer(0, &sample);
+    assert!(good.vx > 0.5, "toward the goal: {good:?}");
+    // A NaN in the obstacles and too many obstacles: both rejected, the robot held still.
+    sample.fill(1, 0.05, &disc);
+    sample.obstacles[0].ex = f64::NAN;
+    let held = answer(1, &sample);
+    assert_eq!((held.vx, held.vy), (0.0, 0.0), "{held:?}");
+    sample.fill(2, 0.1, &disc);
+    sample.overflow = 3;
+    let held = answer(2, &sample);
+    assert_eq!((held.vx, held.vy), (0.0, 0.0), "{held:?}");
+    // The next good sample is planned on again.
+    sample.fill(3, 0.15, &disc);
+    let again = answer(3, &sample);
+    assert!(again.vx > 0.5, "{again:?}");
+    // Time going backwards: rejected too.
+    sample.fill(4, 0.0, &disc);
+    let held = answer_at(4, 0.0, &sample);
+    assert_eq!((held.vx, held.vy), (0.0, 0.0), "{held:?}");
+    let _ = pose_pub.send_copy(PoseSample {
+        sequence: 5,
+        ended: 6,
+        ..PoseSample::default()
+    });
+    let _ = pose_event.notify();
+    let out = planner_proc.wait_with_output().expect("planner exits");
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("rejected: obstacle sample 1: `obstacles[0].")
+            && err.contains("rejected: obstacle sample 2: `count`"),
+        "{err}"
+    );
+    assert!(
+        err.contains("rejected: pose sample 4: `sim_time`: time goes backwards"),
+        "{err}"
+    );
+}

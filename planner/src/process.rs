@@ -133,6 +133,7 @@ pub fn run(
     let mut obstacles: Box<ObstacleSample> = Box::default();
     let mut answered: Option<u64> = None;
     let mut rejected = 0u32;
+    let mut last_time: Option<f64> = None;
     loop {
         // The newest pose; obstacles are published before their pose, so they are here.
         let mut pose: Option<PoseSample> = None;
@@ -156,7 +157,18 @@ pub fn run(
                 return Ok(ProcessEnd::RunEnded);
             }
             if answered.is_none_or(|a| pose.sequence > a) {
-                let valid = pose.validate().and_then(|()| obstacles.decode(&mut sensed));
+                let valid = pose
+                    .validate()
+                    .and_then(|()| match last_time {
+                        Some(t) if pose.sim_time < t => Err(bus::InvalidSample {
+                            sample: "pose",
+                            sequence: pose.sequence,
+                            field: "sim_time".into(),
+                            rule: format!("time goes backwards ({} s after {t} s)", pose.sim_time),
+                        }),
+                        _ => Ok(()),
+                    })
+                    .and_then(|()| obstacles.decode(&mut sensed));
                 if let Err(e) = valid {
                     // Keep the last good state, count the reject, never command garbage.
                     rejected += 1;
@@ -184,6 +196,7 @@ pub fn run(
                         velocity: DVec2::new(pose.vx, pose.vy),
                         obstacles: &sensed,
                     };
+                    last_time = Some(pose.sim_time);
                     let started = Instant::now();
                     planner.step_into(&obs, &mut out);
                     let compute = started.elapsed().as_secs_f64();
