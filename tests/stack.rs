@@ -426,7 +426,7 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
     use planner::geometry::Shape;
     let dir = scratch("reject");
     let run_id = format!("reject-{}", std::process::id());
-    let mut planner_proc = Command::new(bin("planner"))
+    let planner_proc = Command::new(bin("planner"))
         .args([
             "run",
             "--run-id",
