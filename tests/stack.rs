@@ -553,3 +553,60 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
         "{err}"
     );
 }
+
+/// Load: four stacks side by side on the long scene with 24 movers. In lockstep a lost sample
+/// would change the trajectory, so bit-for-bit equality with `planner plan` proves none was
+/// lost; and none of them leaves anything behind.
+#[test]
+fn four_stacks_at_once_lose_nothing_and_leave_nothing() {
+    let scene = "launch/scenarios/dynamic/many-movers.toml";
+    let reference = scratch("load-reference").join("in-process.csv");
+    let plan = planner(&[
+        "plan",
+        "--scenario",
+        scene,
+        "--algorithm",
+        "hybrid",
+        "--json",
+        "--trajectory",
+        &reference.display().to_string(),
+    ]);
+    assert_eq!(
+        plan.status.code(),
+        Some(0),
+        "the hybrid reaches the load scene"
+    );
+    let expected = std::fs::read_to_string(&reference).expect("reference");
+    assert!(expected.lines().count() > 1000, "a sustained run");
+    let _ = bin("planner");
+    let runs: Vec<(String, std::path::PathBuf, std::process::Child)> = (0..4)
+        .map(|i| {
+            let run_id = format!("load-{i}-{}", std::process::id());
+            let dir = scratch(&format!("load-{i}"));
+            let child = Command::new(bin("launch"))
+                .current_dir(root())
+                .args([
+                    "--scenario",
+                    scene,
+                    "--run-id",
+                    &run_id,
+                    "--run-dir",
+                    &dir.display().to_string(),
+                ])
+                .stdout(std::process::Stdio::null())
+                .spawn()
+                .expect("launch");
+            (run_id, dir, child)
+        })
+        .collect();
+    for (run_id, dir, mut child) in runs {
+        assert_eq!(child.wait().expect("wait").code(), Some(0), "{run_id}");
+        let got = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory");
+        assert!(
+            got == expected,
+            "{run_id}: the trajectory differs from planner plan"
+        );
+        let left = iceoryx2_files(&format!("apf_{run_id}_"));
+        assert!(left.is_empty(), "{run_id} left {left:?}");
+    }
+}
