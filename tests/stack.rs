@@ -442,31 +442,11 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
         .spawn()
         .expect("planner run");
     let node = bus::node(&run_id, "test-sensor").expect("node");
-    let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)
-        .expect("map")
-        .publisher_builder()
-        .create()
-        .expect("pub");
-    let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)
-        .expect("pose")
-        .publisher_builder()
-        .create()
-        .expect("pub");
-    let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
-        .expect("obstacles")
-        .publisher_builder()
-        .create()
-        .expect("pub");
-    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
-        .expect("command")
-        .subscriber_builder()
-        .create()
-        .expect("sub");
-    let pose_event = bus::event(&node, bus::POSE)
-        .expect("event")
-        .notifier_builder()
-        .create()
-        .expect("notifier");
+    let map_pub = bus::publisher::<MapSample>(&node, bus::MAP).expect("pub");
+    let pose_pub = bus::publisher::<PoseSample>(&node, bus::POSE).expect("pub");
+    let obstacle_pub = bus::publisher::<ObstacleSample>(&node, bus::OBSTACLES).expect("pub");
+    let command_sub = bus::subscriber::<CommandSample>(&node, bus::COMMAND).expect("sub");
+    let pose_event = bus::notifier(&node, bus::POSE).expect("notifier");
     let mut map = Box::new(MapSample {
         min: [0.0, 0.0],
         max: [20.0, 20.0],

@@ -143,36 +143,14 @@ struct Session {
 impl Session {
     fn open(run_id: &str, peer: Child) -> Session {
         let node = bus::node(run_id, "bench-sensor").expect("node");
-        let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)
-            .expect("map")
-            .publisher_builder()
-            .create()
-            .expect("map pub");
-        let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)
-            .expect("pose")
-            .publisher_builder()
-            .create()
-            .expect("pose pub");
-        let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
-            .expect("obstacles")
-            .publisher_builder()
-            .create()
-            .expect("obstacle pub");
-        let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
-            .expect("command")
-            .subscriber_builder()
-            .create()
-            .expect("command sub");
-        let pose_event = bus::event(&node, bus::POSE)
-            .expect("event")
-            .notifier_builder()
-            .create()
-            .expect("notifier");
-        let command_listener = bus::event(&node, bus::COMMAND)
-            .expect("event")
-            .listener_builder()
-            .create()
-            .expect("listener");
+        let map_pub = bus::publisher::<MapSample>(&node, bus::MAP).expect("map pub");
+        let pose_pub = bus::publisher::<PoseSample>(&node, bus::POSE).expect("pose pub");
+        let obstacle_pub =
+            bus::publisher::<ObstacleSample>(&node, bus::OBSTACLES).expect("obstacle pub");
+        let command_sub =
+            bus::subscriber::<CommandSample>(&node, bus::COMMAND).expect("command sub");
+        let pose_event = bus::notifier(&node, bus::POSE).expect("notifier");
+        let command_listener = bus::listener(&node, bus::COMMAND).expect("listener");
         let map = Box::new(MapSample {
             min: [0.0, 0.0],
             max: [2000.0, 20.0],
@@ -293,31 +271,12 @@ impl Session {
 /// The raw peer: answers every pose at once with a command, no planning.
 fn echo(run_id: &str) {
     let node = bus::node(run_id, "bench-echo").expect("node");
-    let pose_sub = bus::pubsub::<PoseSample>(&node, bus::POSE)
-        .expect("pose")
-        .subscriber_builder()
-        .create()
-        .expect("pose sub");
-    let obstacle_sub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)
-        .expect("obstacles")
-        .subscriber_builder()
-        .create()
-        .expect("obstacle sub");
-    let command_pub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)
-        .expect("command")
-        .publisher_builder()
-        .create()
-        .expect("command pub");
-    let pose_listener = bus::event(&node, bus::POSE)
-        .expect("event")
-        .listener_builder()
-        .create()
-        .expect("listener");
-    let command_event = bus::event(&node, bus::COMMAND)
-        .expect("event")
-        .notifier_builder()
-        .create()
-        .expect("notifier");
+    let pose_sub = bus::subscriber::<PoseSample>(&node, bus::POSE).expect("pose sub");
+    let obstacle_sub =
+        bus::subscriber::<ObstacleSample>(&node, bus::OBSTACLES).expect("obstacle sub");
+    let command_pub = bus::publisher::<CommandSample>(&node, bus::COMMAND).expect("command pub");
+    let pose_listener = bus::listener(&node, bus::POSE).expect("listener");
+    let command_event = bus::notifier(&node, bus::COMMAND).expect("notifier");
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .expect("waitset");

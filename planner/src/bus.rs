@@ -10,6 +10,10 @@ use std::fmt::Debug;
 use std::time::Duration;
 
 use glam::DVec2;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
@@ -602,6 +606,58 @@ pub fn event(
         .max_listeners(MAX_SUBSCRIBERS)
         .open_or_create()
         .map_err(|e| err(format!("{e:?}")))
+}
+
+/// A publisher on a service of the stack.
+pub fn publisher<T: Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<Publisher<ipc::Service, T, ()>, ConnectError> {
+    pubsub::<T>(node, name)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| port_error("publisher", name, e))
+}
+
+/// A subscriber on a service of the stack (it gets the service's history on connecting).
+pub fn subscriber<T: Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<Subscriber<ipc::Service, T, ()>, ConnectError> {
+    pubsub::<T>(node, name)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| port_error("subscriber", name, e))
+}
+
+/// A notifier on the event service beside a publish-subscribe service.
+pub fn notifier(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<Notifier<ipc::Service>, ConnectError> {
+    event(node, name)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| port_error("notifier", name, e))
+}
+
+/// A listener on the event service beside a publish-subscribe service.
+pub fn listener(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<Listener<ipc::Service>, ConnectError> {
+    event(node, name)?
+        .listener_builder()
+        .create()
+        .map_err(|e| port_error("listener", name, e))
+}
+
+fn port_error(port: &'static str, service: &str, e: impl Debug) -> ConnectError {
+    ConnectError::Port {
+        port,
+        service: service.to_string(),
+        reason: format!("{e:?}"),
+    }
 }
 
 /// How long a lockstep side waits for the other before judging it gone.

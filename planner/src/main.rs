@@ -371,25 +371,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
             params,
         } => {
             let params = load_params(&params)?;
-            let algorithms: Vec<Algorithm> = if algorithms.is_empty() {
-                Algorithm::ALL.to_vec()
-            } else {
-                algorithms
-                    .iter()
-                    .map(|a| parse_algorithm(a))
-                    .collect::<Result<_>>()?
-            };
-            let files = scenario_files(&suite)?;
-            if files.is_empty() {
-                return Err(bad(format!(
-                    "{}: no scenario files (*.toml) in the suite",
-                    suite.display()
-                )));
-            }
-            let scenarios: Vec<Scenario> = files
-                .iter()
-                .map(|f| load_scenario(f))
-                .collect::<Result<_>>()?;
+            let algorithms = parse_algorithms(&algorithms)?;
+            let (_, scenarios) = load_suite(&suite)?;
             let optimal: Vec<Option<f64>> = scenarios.iter().map(optimal_bound).collect();
             let mut runs: Vec<(usize, RunReport)> = Vec::new();
             for (i, s) in scenarios.iter().enumerate() {
@@ -441,28 +424,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             params,
         } => {
             let params = load_params(&params)?;
-            let algorithms: Vec<Algorithm> = if algorithms.is_empty() {
-                Algorithm::ALL.to_vec()
-            } else {
-                algorithms
-                    .iter()
-                    .map(|a| parse_algorithm(a))
-                    .collect::<Result<_>>()?
-            };
+            let algorithms = parse_algorithms(&algorithms)?;
             if seeds == 0 {
                 return Err(bad("--seeds: must be at least 1"));
             }
-            let files = scenario_files(&suite)?;
-            if files.is_empty() {
-                return Err(bad(format!(
-                    "{}: no scenario files (*.toml) in the suite",
-                    suite.display()
-                )));
-            }
-            let scenarios: Vec<Scenario> = files
-                .iter()
-                .map(|f| load_scenario(f))
-                .collect::<Result<_>>()?;
+            let (files, scenarios) = load_suite(&suite)?;
             let started = std::time::Instant::now();
             bench::run(
                 &suite,
@@ -558,6 +524,30 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// The named algorithms (all of them when none is named).
+fn parse_algorithms(names: &[String]) -> Result<Vec<Algorithm>> {
+    if names.is_empty() {
+        return Ok(Algorithm::ALL.to_vec());
+    }
+    names.iter().map(|a| parse_algorithm(a)).collect()
+}
+
+/// Every scenario file of a suite folder, loaded; an empty suite is bad input.
+fn load_suite(suite: &Path) -> Result<(Vec<PathBuf>, Vec<Scenario>)> {
+    let files = scenario_files(suite)?;
+    if files.is_empty() {
+        return Err(bad(format!(
+            "{}: no scenario files (*.toml) in the suite",
+            suite.display()
+        )));
+    }
+    let scenarios = files
+        .iter()
+        .map(|f| load_scenario(f))
+        .collect::<Result<_>>()?;
+    Ok((files, scenarios))
 }
 
 /// Every `*.toml` under `dir`, sorted.

@@ -34,42 +34,15 @@ pub fn run(
     rrd: Option<&Path>,
 ) -> Result<ProcessEnd> {
     let node = bus::node(run_id, "planner")?;
-    let map_sub = bus::pubsub::<MapSample>(&node, bus::MAP)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("map subscriber: {e:?}"))?;
-    let pose_sub = bus::pubsub::<PoseSample>(&node, bus::POSE)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("pose subscriber: {e:?}"))?;
-    let obstacle_sub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("obstacle subscriber: {e:?}"))?;
-    let command_pub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow!("command publisher: {e:?}"))?;
-    let status_pub = bus::pubsub::<StatusSample>(&node, bus::STATUS)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow!("status publisher: {e:?}"))?;
-    let pose_listener = bus::event(&node, bus::POSE)?
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow!("pose listener: {e:?}"))?;
-    let map_listener = bus::event(&node, bus::MAP)?
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow!("map listener: {e:?}"))?;
-    let command_event = bus::event(&node, bus::COMMAND)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("command notifier: {e:?}"))?;
-    let status_event = bus::event(&node, bus::STATUS)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("status notifier: {e:?}"))?;
+    let map_sub = bus::subscriber::<MapSample>(&node, bus::MAP)?;
+    let pose_sub = bus::subscriber::<PoseSample>(&node, bus::POSE)?;
+    let obstacle_sub = bus::subscriber::<ObstacleSample>(&node, bus::OBSTACLES)?;
+    let command_pub = bus::publisher::<CommandSample>(&node, bus::COMMAND)?;
+    let status_pub = bus::publisher::<StatusSample>(&node, bus::STATUS)?;
+    let pose_listener = bus::listener(&node, bus::POSE)?;
+    let map_listener = bus::listener(&node, bus::MAP)?;
+    let command_event = bus::notifier(&node, bus::COMMAND)?;
+    let status_event = bus::notifier(&node, bus::STATUS)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()

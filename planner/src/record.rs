@@ -151,7 +151,8 @@ pub struct Recorder {
     last_send: std::time::Instant,
 }
 
-fn outline(shape: &Shape) -> Vec<[f32; 2]> {
+/// A shape's closed outline as a line strip (circles sampled at 24 points).
+pub fn outline(shape: &Shape) -> Vec<[f32; 2]> {
     let mut pts: Vec<[f32; 2]> = shape
         .outline(24)
         .iter()

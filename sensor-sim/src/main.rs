@@ -153,34 +153,13 @@ fn run(cli: &Cli) -> Result<Outcome> {
         bus::ConnectError::RunId(_) => anyhow::Error::from(BadInput(format!("--run-id: {e}"))),
         e => e.into(),
     })?;
-    let map_pub = bus::pubsub::<MapSample>(&node, bus::MAP)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("map publisher: {e:?}"))?;
-    let pose_pub = bus::pubsub::<PoseSample>(&node, bus::POSE)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("pose publisher: {e:?}"))?;
-    let obstacle_pub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("obstacle publisher: {e:?}"))?;
-    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("command subscriber: {e:?}"))?;
-    let pose_event = bus::event(&node, bus::POSE)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("pose notifier: {e:?}"))?;
-    let map_event = bus::event(&node, bus::MAP)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("map notifier: {e:?}"))?;
-    let command_listener = bus::event(&node, bus::COMMAND)?
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("command listener: {e:?}"))?;
+    let map_pub = bus::publisher::<MapSample>(&node, bus::MAP)?;
+    let pose_pub = bus::publisher::<PoseSample>(&node, bus::POSE)?;
+    let obstacle_pub = bus::publisher::<ObstacleSample>(&node, bus::OBSTACLES)?;
+    let command_sub = bus::subscriber::<CommandSample>(&node, bus::COMMAND)?;
+    let pose_event = bus::notifier(&node, bus::POSE)?;
+    let map_event = bus::notifier(&node, bus::MAP)?;
+    let command_listener = bus::listener(&node, bus::COMMAND)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()

@@ -20,7 +20,7 @@ use re_sdk::RecordingStreamBuilder;
 use re_sdk_types::archetypes::{Arrows2D, Boxes2D, LineStrips2D, Points2D, TextLog};
 
 use planner::bus::{self, CommandSample, MapSample, ObstacleSample, PoseSample, StatusSample};
-use planner::geometry::Shape;
+use planner::record::outline;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -52,49 +52,15 @@ fn main() -> ExitCode {
     }
 }
 
-/// Closed outline points of a shape, for a line strip.
-fn outline(shape: &Shape) -> Vec<[f32; 2]> {
-    let mut pts: Vec<[f32; 2]> = shape
-        .outline(24)
-        .iter()
-        .map(|p| [p.x as f32, p.y as f32])
-        .collect();
-    if let Some(first) = pts.first().copied() {
-        pts.push(first);
-    }
-    pts
-}
-
 fn run(cli: &Cli) -> Result<()> {
     let node = bus::node(&cli.run_id, "viewer-bridge")?;
-    let map_sub = bus::pubsub::<MapSample>(&node, bus::MAP)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("map subscriber: {e:?}"))?;
-    let pose_sub = bus::pubsub::<PoseSample>(&node, bus::POSE)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("pose subscriber: {e:?}"))?;
-    let obstacle_sub = bus::pubsub::<ObstacleSample>(&node, bus::OBSTACLES)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("obstacle subscriber: {e:?}"))?;
-    let command_sub = bus::pubsub::<CommandSample>(&node, bus::COMMAND)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("command subscriber: {e:?}"))?;
-    let status_sub = bus::pubsub::<StatusSample>(&node, bus::STATUS)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("status subscriber: {e:?}"))?;
-    let pose_listener = bus::event(&node, bus::POSE)?
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow!("pose listener: {e:?}"))?;
-    let command_listener = bus::event(&node, bus::COMMAND)?
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow!("command listener: {e:?}"))?;
+    let map_sub = bus::subscriber::<MapSample>(&node, bus::MAP)?;
+    let pose_sub = bus::subscriber::<PoseSample>(&node, bus::POSE)?;
+    let obstacle_sub = bus::subscriber::<ObstacleSample>(&node, bus::OBSTACLES)?;
+    let command_sub = bus::subscriber::<CommandSample>(&node, bus::COMMAND)?;
+    let status_sub = bus::subscriber::<StatusSample>(&node, bus::STATUS)?;
+    let pose_listener = bus::listener(&node, bus::POSE)?;
+    let command_listener = bus::listener(&node, bus::COMMAND)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
