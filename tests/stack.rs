@@ -590,3 +590,56 @@ fn four_stacks_at_once_lose_nothing_and_leave_nothing() {
         assert!(left.is_empty(), "{run_id} left {left:?}");
     }
 }
+
+#[test]
+fn a_hung_planner_is_killed_and_restarted() {
+    let dir = scratch("hang");
+    let run_id = format!("hang-{}", std::process::id());
+    let file = dir.join("hang.toml");
+    let scene = root().join("launch/scenarios/local-minima/fig2-offline.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "scenario = {:?}\nalgorithm = \"hybrid\"\nmode = \"realtime\"\n[[process]]\nname = \"planner\"\nhang_timeout_s = 2.0\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 0.2 }}\n[[process]]\nname = \"sensor-sim\"\n",
+            scene.display().to_string()
+        ),
+    )
+    .expect("launch file");
+    let _ = bin("planner");
+    let stack = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            &file.display().to_string(),
+            "--run-id",
+            &run_id,
+            "--run-dir",
+            &dir.display().to_string(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("launch");
+    std::thread::sleep(Duration::from_millis(2500));
+    // Freeze the planner: alive to the kernel, silent to everyone else.
+    let stopped = Command::new("pkill")
+        .args(["-STOP", "-f", &format!("planner run --run-id {run_id}")])
+        .status()
+        .expect("pkill");
+    assert!(stopped.success());
+    let out = stack.wait_with_output().expect("wait");
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(
+        stderr.contains("planner sent no heartbeat for 2 s: hung, killing it"),
+        "{stderr}"
+    );
+    assert!(
+        stdout.contains("planner: exit status: 0, restarted 1 time(s)"),
+        "{stdout}"
+    );
+    assert_eq!(out.status.code(), Some(0), "{stdout}{stderr}");
+    assert_eq!(summary(&dir)["outcome"], "reached");
+    assert!(iceoryx2_files(&format!("apf_{run_id}_")).is_empty());
+}

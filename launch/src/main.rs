@@ -93,6 +93,8 @@ struct Proc {
     restarts: u32,
     /// When to restart it, after a failure with restarts left.
     restart_at: Option<Instant>,
+    /// When the current child was started (for the heartbeat watch).
+    started_at: Instant,
 }
 
 fn run_id_now() -> String {
@@ -291,6 +293,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                     exit: None,
                     restarts: 0,
                     restart_at: None,
+                    started_at: Instant::now(),
                 });
                 if let Err(e) = ready {
                     start_error = Some(e);
@@ -341,6 +344,28 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         apply(shutdown.tick(now), &mut procs);
         let mut all_done = true;
         for p in procs.iter_mut() {
+            // The heartbeat watch: a process that stopped beating is hung; kill it, and the
+            // exit below handles it like any failure (restart policy, or the run stops).
+            if let Some(child) = p.child.as_ref()
+                && p.spec.hang_timeout_s > 0.0
+                && !shutdown.stopping()
+            {
+                let limit = Duration::from_secs_f64(p.spec.hang_timeout_s);
+                let beat = std::fs::metadata(run_dir.join(format!("{}.alive", p.spec.name)))
+                    .and_then(|m| m.modified())
+                    .ok()
+                    .and_then(|t| t.elapsed().ok());
+                let silent = beat.is_none_or(|age| age > limit);
+                if silent && now.duration_since(p.started_at) > limit {
+                    eprintln!(
+                        "launch: {} sent no heartbeat for {} s: hung, killing it",
+                        p.spec.name, p.spec.hang_timeout_s
+                    );
+                    if let Ok(pid) = i32::try_from(child.id()) {
+                        let _ = kill(Pid::from_raw(pid), Signal::SIGKILL);
+                    }
+                }
+            }
             if let Some(child) = p.child.as_mut() {
                 match child.try_wait()? {
                     Some(status) => {
@@ -381,9 +406,11 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                 p.restart_at = None;
                 p.restarts += 1;
                 p.exit = None;
+                let _ = std::fs::remove_file(run_dir.join(format!("{}.alive", p.spec.name)));
                 let mut child = spawn(&p.spec)?;
                 wait_ready(&p.spec.name, &mut child)?;
                 restrict_run_files(&run_prefix);
+                p.started_at = Instant::now();
                 p.child = Some(child);
                 all_done = false;
             } else if p.restart_at.is_some() {

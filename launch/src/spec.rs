@@ -48,6 +48,14 @@ pub struct ProcessSpec {
     pub env: BTreeMap<String, String>,
     #[serde(default)]
     pub restart: Restart,
+    /// A process whose heartbeat (`<name>.alive` in the run folder) is older than this is
+    /// killed and handled like a failure (s; 0 turns the watch off).
+    #[serde(default = "hang_timeout")]
+    pub hang_timeout_s: f64,
+}
+
+fn hang_timeout() -> f64 {
+    5.0
 }
 
 /// What to do when a process fails before the run ends.
@@ -123,6 +131,14 @@ impl LaunchFile {
                 return Err(err(
                     &format!("process[{i}].restart.delay_s"),
                     "must be from 0 to 60 s".into(),
+                ));
+            }
+        }
+        for (i, p) in spec.processes.iter().enumerate() {
+            if !(p.hang_timeout_s.is_finite() && (0.0..=3600.0).contains(&p.hang_timeout_s)) {
+                return Err(err(
+                    &format!("process[{i}].hang_timeout_s"),
+                    "must be from 0 (off) to 3600 s".into(),
                 ));
             }
         }

@@ -660,6 +660,35 @@ fn port_error(port: &'static str, service: &str, e: impl Debug) -> ConnectError 
     }
 }
 
+/// A process's sign of life for `launch`: `<run dir>/<name>.alive`, rewritten at most once a
+/// second from the process's loop, so a hung process (stopped, deadlocked) stops beating.
+#[derive(Debug)]
+pub struct Heartbeat {
+    path: std::path::PathBuf,
+    last: Option<std::time::Instant>,
+}
+
+impl Heartbeat {
+    pub fn new(run_dir: &std::path::Path, name: &str) -> Heartbeat {
+        Heartbeat {
+            path: run_dir.join(format!("{name}.alive")),
+            last: None,
+        }
+    }
+
+    /// Beats if a second has passed since the last beat (I/O errors are ignored: a missing
+    /// heartbeat is what `launch` acts on).
+    pub fn beat(&mut self) {
+        if self
+            .last
+            .is_none_or(|t| t.elapsed() >= Duration::from_secs(1))
+        {
+            let _ = std::fs::write(&self.path, b"alive\n");
+            self.last = Some(std::time::Instant::now());
+        }
+    }
+}
+
 /// How long a lockstep side waits for the other before judging it gone.
 pub const LOCKSTEP_TIMEOUT: Duration = Duration::from_secs(10);
 

@@ -56,6 +56,8 @@ pub fn run(
     std::fs::create_dir_all(run_dir)
         .with_context(|| format!("{}: cannot create the run folder", run_dir.display()))?;
     std::fs::write(run_dir.join("planner.ready"), b"ready\n").context("ready marker")?;
+    let mut heartbeat = bus::Heartbeat::new(run_dir, "planner");
+    heartbeat.beat();
 
     let wait = |timeout: Duration| -> Result<bool> {
         match waitset.wait_and_process_once_with_timeout(
@@ -82,6 +84,7 @@ pub fn run(
             m.validate()?;
             break m;
         }
+        heartbeat.beat();
         if !wait(Duration::from_millis(100))? {
             return Ok(ProcessEnd::Signalled);
         }
@@ -188,7 +191,8 @@ pub fn run(
                 }
             }
         }
-        if !wait(bus::LOCKSTEP_TIMEOUT)? {
+        heartbeat.beat();
+        if !wait(Duration::from_secs(1))? {
             // Ctrl-C / SIGTERM: leave the loop, flush and close the recording.
             if let Some(r) = recorder.take() {
                 r.finish("interrupted", "stopped by a signal")?;

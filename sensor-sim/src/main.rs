@@ -173,6 +173,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
         .map_err(|e| anyhow::anyhow!("sending the map: {e:?}"))?;
     let _ = map_event.notify();
     std::fs::write(cli.run_dir.join("sensor-sim.ready"), b"ready\n").context("ready marker")?;
+    let mut heartbeat = bus::Heartbeat::new(&cli.run_dir, "sensor-sim");
 
     let dt = scenario.sim.dt;
     let started = Instant::now();
@@ -191,6 +192,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 format!("--stop-after {limit} s passed"),
             );
         }
+        heartbeat.beat();
         if let Some(end) = cl.begin() {
             break end;
         }
@@ -250,6 +252,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
                     let _ = map_pub.update_connections();
                     let _ = pose_pub.update_connections();
                     let _ = obstacle_pub.update_connections();
+                    heartbeat.beat();
                     match waitset.wait_and_process_once_with_timeout(
                         |_| {
                             let _ = command_listener.try_wait(|_| {});

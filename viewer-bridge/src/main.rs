@@ -83,6 +83,7 @@ fn run(cli: &Cli) -> Result<()> {
         .save(&path)
         .with_context(|| format!("{}: cannot create the recording", path.display()))?;
     std::fs::write(cli.run_dir.join("viewer-bridge.ready"), b"ready\n").context("ready marker")?;
+    let mut heartbeat = bus::Heartbeat::new(&cli.run_dir, "viewer-bridge");
 
     let mut map_logged = false;
     let mut trail: Vec<[f32; 2]> = Vec::new();
@@ -177,6 +178,7 @@ fn run(cli: &Cli) -> Result<()> {
         if ended {
             break Ok(());
         }
+        heartbeat.beat();
         match waitset.wait_and_process_once_with_timeout(
             |_| {
                 let _ = pose_listener.try_wait(|_| {});
