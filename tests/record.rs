@@ -295,3 +295,23 @@ fn a_killed_planner_loses_at_most_the_last_batch_and_its_successor_records_anew(
     assert!(rows(&r, "/planner/robot") > 10, "{r}");
     assert!(texts(&r).contains("run ended: interrupted"));
 }
+
+#[test]
+fn a_full_disk_is_reported_and_never_silently_ignored() {
+    // In-process: the recording cannot be made; nothing runs half-recorded, exit 3 names it.
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/local-minima/u-trap.toml",
+        "--algorithm",
+        "contour",
+        "--rrd",
+        "/dev/full",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/dev/full") && err.contains("No space left on device"),
+        "{err}"
+    );
+}

@@ -309,17 +309,19 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 std::fs::write(path, rows)
                     .with_context(|| format!("{}: cannot write the trajectory", path.display()))?;
             }
-            if let Some(e) = record_error {
-                return Err(e.into());
-            }
-            if let Some(r) = recorder {
-                r.finish(report.outcome.label(), &report.reason)?;
-            }
+            // The run's report is printed even when its recording failed; the failure is then
+            // the exit status (3).
+            let recorded = match (record_error, recorder) {
+                (Some(e), _) => Err(e),
+                (None, Some(r)) => r.finish(report.outcome.label(), &report.reason),
+                (None, None) => Ok(()),
+            };
             if json {
                 println!("{}", serde_json::to_string(&report)?);
             } else {
                 print_report(&report);
             }
+            recorded?;
             Ok(if report.outcome == Outcome::Reached {
                 ExitCode::SUCCESS
             } else {

@@ -99,9 +99,19 @@ pub fn run(
         dt: map.dt,
         params,
     };
-    let mut recorder = match rrd {
-        Some(path) => Some(Recorder::create(path, run_id, &setup, algorithm)?),
+    // A recording that fails (a full disk, a bad path) never stops the robot: the planner
+    // says so once and plans on without it.
+    let mut recorder = match rrd.map(|path| Recorder::create(path, run_id, &setup, algorithm)) {
+        Some(Ok(r)) => Some(r),
+        Some(Err(e)) => {
+            eprintln!("planner: recording off: {e}");
+            None
+        }
         None => None,
+    };
+    let give_up_recording = |recorder: &mut Option<Recorder>, e: planner::record::RecordError| {
+        eprintln!("planner: recording off: {e}");
+        *recorder = None;
     };
     let mut planner = Planner::new(algorithm, setup);
     let mut out = StepOutput::default();
@@ -127,8 +137,10 @@ pub fn run(
         }
         if let Some(pose) = pose {
             if pose.ended != 0 {
-                if let Some(r) = recorder.take() {
-                    r.finish(end_label(pose.ended), "the run ended")?;
+                if let Some(r) = recorder.take()
+                    && let Err(e) = r.finish(end_label(pose.ended), "the run ended")
+                {
+                    eprintln!("planner: the recording is incomplete: {e}");
                 }
                 return Ok(ProcessEnd::RunEnded);
             }
@@ -149,8 +161,10 @@ pub fn run(
                     // Keep the last good state, count the reject, never command garbage.
                     rejected += 1;
                     eprintln!("planner: rejected: {e}");
-                    if let Some(r) = recorder.as_mut() {
-                        r.rejected(pose.sequence, pose.sim_time, &e.to_string())?;
+                    if let Some(r) = recorder.as_mut()
+                        && let Err(err) = r.rejected(pose.sequence, pose.sim_time, &e.to_string())
+                    {
+                        give_up_recording(&mut recorder, err);
                     }
                     // Answer anyway, with the robot held still: a lockstep world waits for
                     // every answer, and a command is never planned on bad data.
@@ -176,8 +190,11 @@ pub fn run(
                     let started = Instant::now();
                     planner.step_into(&obs, &mut out);
                     let compute = started.elapsed().as_secs_f64();
-                    if let Some(r) = recorder.as_mut() {
-                        r.step(pose.sequence, pose.sim_time, obs.position, &sensed, &out)?;
+                    if let Some(r) = recorder.as_mut()
+                        && let Err(err) =
+                            r.step(pose.sequence, pose.sim_time, obs.position, &sensed, &out)
+                    {
+                        give_up_recording(&mut recorder, err);
                     }
                     let command = CommandSample::from_output(pose.sequence, &out, compute);
                     command_pub
@@ -194,8 +211,10 @@ pub fn run(
         heartbeat.beat();
         if !wait(Duration::from_secs(1))? {
             // Ctrl-C / SIGTERM: leave the loop, flush and close the recording.
-            if let Some(r) = recorder.take() {
-                r.finish("interrupted", "stopped by a signal")?;
+            if let Some(r) = recorder.take()
+                && let Err(e) = r.finish("interrupted", "stopped by a signal")
+            {
+                eprintln!("planner: the recording is incomplete: {e}");
             }
             return Ok(ProcessEnd::Signalled);
         }
