@@ -643,3 +643,94 @@ fn a_hung_planner_is_killed_and_restarted() {
     assert_eq!(summary(&dir)["outcome"], "reached");
     assert!(iceoryx2_files(&format!("apf_{run_id}_")).is_empty());
 }
+
+#[test]
+fn four_realtime_stacks_keep_their_control_rate() {
+    let _ = bin("planner");
+    let runs: Vec<(String, std::path::PathBuf, std::process::Child)> = (0..4)
+        .map(|i| {
+            let run_id = format!("rate-{i}-{}", std::process::id());
+            let dir = scratch(&format!("rate-{i}"));
+            let child = Command::new(bin("launch"))
+                .current_dir(root())
+                .args([
+                    "launch/stacks/realtime.toml",
+                    "--scenario",
+                    "launch/scenarios/dynamic/many-movers.toml",
+                    "--run-id",
+                    &run_id,
+                    "--run-dir",
+                    &dir.display().to_string(),
+                    "--stop-after",
+                    "5",
+                ])
+                .stdout(std::process::Stdio::null())
+                .spawn()
+                .expect("launch");
+            (run_id, dir, child)
+        })
+        .collect();
+    for (run_id, dir, mut child) in runs {
+        assert_eq!(
+            child.wait().expect("wait").code(),
+            Some(1),
+            "{run_id}: interrupted by --stop-after"
+        );
+        let s = summary(&dir);
+        assert_eq!(s["outcome"], "interrupted", "{s}");
+        // 5 s at dt = 0.05: 100 control steps; the 2-core machine runs 4 x 3 processes.
+        let steps = s["iterations"].as_u64().expect("steps");
+        assert!(
+            (90..=101).contains(&steps),
+            "{run_id}: {steps} steps in 5 s"
+        );
+        assert!(
+            s["path_length"].as_f64() > Some(2.0),
+            "{run_id}: the robot moved: {s}"
+        );
+        assert!(
+            iceoryx2_files(&format!("apf_{run_id}_")).is_empty(),
+            "{run_id} left files"
+        );
+    }
+}
+
+#[test]
+fn a_planner_that_keeps_failing_stops_the_run_with_a_clear_report() {
+    let dir = scratch("always-fails");
+    let file = dir.join("fails.toml");
+    let scene = root().join("launch/scenarios/dynamic/crossing.toml");
+    // Every start of this planner is refused (a parameter out of range): exit 2 at once.
+    std::fs::write(
+        &file,
+        format!(
+            "scenario = {:?}\nalgorithm = \"hybrid\"\n[[process]]\nname = \"planner\"\nargs = [\"--set\", \"eta=-1\"]\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 0.1 }}\n[[process]]\nname = \"sensor-sim\"\n",
+            scene.display().to_string()
+        ),
+    )
+    .expect("launch file");
+    let out = Command::new(bin("launch"))
+        .current_dir(root())
+        .args([
+            &file.display().to_string(),
+            "--run-dir",
+            &dir.join("run").display().to_string(),
+        ])
+        .output()
+        .expect("launch");
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
+    // Retried per its policy (2 restarts), then the run stops with a clear report.
+    assert_eq!(stderr.matches("restarting (").count(), 2, "{stderr}");
+    assert!(
+        stdout.contains("failed (failed for good after 2 restart(s): planner exited"),
+        "{stdout}"
+    );
+    let s = summary(&dir.join("run"));
+    assert_eq!(s["outcome"], "failed", "{s}");
+    let log = std::fs::read_to_string(dir.join("run/planner.log")).expect("planner log");
+    assert!(log.contains("`eta`: must be a finite number > 0"), "{log}");
+}

@@ -283,26 +283,63 @@ fn run(cli: &Cli) -> Result<ExitCode> {
     order.sort_by_key(|p| p.name == "sensor-sim");
     let mut procs: Vec<Proc> = Vec::new();
     let mut start_error = None;
-    for p in order {
-        match spawn(&p) {
-            Ok(mut child) => {
-                let ready = wait_ready(&p.name, &mut child);
-                procs.push(Proc {
-                    spec: p,
-                    child: Some(child),
-                    exit: None,
-                    restarts: 0,
-                    restart_at: None,
-                    started_at: Instant::now(),
-                });
-                if let Err(e) = ready {
-                    start_error = Some(e);
-                    break;
+    'start: for p in order {
+        // A process that fails before it is ready is retried per its restart policy too.
+        let retries = match p.restart {
+            Restart::OnFailure { max_restarts, .. } => max_restarts,
+            Restart::Never => 0,
+        };
+        let delay = match p.restart {
+            Restart::OnFailure { delay_s, .. } => Duration::from_secs_f64(delay_s),
+            Restart::Never => Duration::ZERO,
+        };
+        let mut attempt = 0;
+        loop {
+            match spawn(&p) {
+                Ok(mut child) => {
+                    let ready = wait_ready(&p.name, &mut child);
+                    match ready {
+                        Ok(()) => {
+                            procs.push(Proc {
+                                spec: p,
+                                child: Some(child),
+                                exit: None,
+                                restarts: attempt,
+                                restart_at: None,
+                                started_at: Instant::now(),
+                            });
+                            break;
+                        }
+                        Err(e) if attempt < retries => {
+                            eprintln!("launch: {e:#}; restarting ({} of {retries})", attempt + 1);
+                            let _ = child.kill();
+                            let _ = child.wait();
+                            attempt += 1;
+                            std::thread::sleep(delay);
+                        }
+                        Err(e) => {
+                            let exit = child.try_wait().ok().flatten();
+                            procs.push(Proc {
+                                spec: p,
+                                child: if exit.is_some() { None } else { Some(child) },
+                                exit,
+                                restarts: attempt,
+                                restart_at: None,
+                                started_at: Instant::now(),
+                            });
+                            start_error = Some(if attempt > 0 {
+                                e.context(format!("failed for good after {attempt} restart(s)"))
+                            } else {
+                                e
+                            });
+                            break 'start;
+                        }
+                    }
                 }
-            }
-            Err(e) => {
-                start_error = Some(e);
-                break;
+                Err(e) => {
+                    start_error = Some(e);
+                    break 'start;
+                }
             }
         }
     }
