@@ -77,6 +77,23 @@ fn movingai_exits_1_on_a_mismatch_and_2_on_a_bad_file() {
         err.contains("other.map.scen:2") && err.contains("names map `arena3.map`"),
         "{err}"
     );
+    // The malformed maps of the corpus: exit 2, the map named, no panic.
+    for entry in std::fs::read_dir(root().join("tests/corpus/maps")).expect("map corpus") {
+        let bad_map = entry.expect("entry").path();
+        let out = planner(&[
+            "movingai",
+            "--map",
+            &bad_map.display().to_string(),
+            "--scen",
+            &other.display().to_string(),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}: {err}", bad_map.display());
+        assert!(
+            err.contains(&bad_map.display().to_string()) && !err.contains("panicked"),
+            "{err}"
+        );
+    }
     // A missing map: exit 2.
     let out = planner(&[
         "movingai",
