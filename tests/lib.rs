@@ -43,6 +43,26 @@ pub fn bin(name: &str) -> PathBuf {
     path
 }
 
+/// A `launch` command from the workspace root (every binary it starts is built beside it).
+pub fn launch_cmd(args: &[&str]) -> Command {
+    let _ = bin("planner");
+    let mut c = Command::new(bin("launch"));
+    c.current_dir(root()).args(args);
+    c
+}
+
+/// Writes `stack.toml` in `dir`: a launch file for `scene` (relative to the workspace) with the
+/// hybrid planner and `body` (mode, `[[process]]` tables); returns its path.
+pub fn write_launch_file(dir: &Path, scene: &str, body: &str) -> PathBuf {
+    let file = dir.join("stack.toml");
+    let text = format!(
+        "scenario = {:?}\nalgorithm = \"hybrid\"\n{body}",
+        root().join(scene).display().to_string()
+    );
+    std::fs::write(&file, text).expect("write the launch file");
+    file
+}
+
 /// Runs `planner` with arguments, from the workspace root.
 pub fn planner(args: &[&str]) -> Output {
     Command::new(bin("planner"))

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use stack_tests::{bin, planner, report, root, scratch};
+use stack_tests::{bin, launch_cmd, planner, report, root, scratch};
 
 fn verify(files: &[&Path]) {
     let out = Command::new("rerun")
@@ -174,16 +174,14 @@ fn a_failed_planner_still_leaves_a_complete_recording() {
 fn a_stack_run_leaves_two_files_of_one_recording() {
     let dir = scratch("rrd-stack");
     let _ = bin("planner");
-    let out = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            "--run-dir",
-            &dir.display().to_string(),
-            "--run-id",
-            &format!("rec-{}", std::process::id()),
-        ])
-        .output()
-        .expect("launch");
+    let out = launch_cmd(&[
+        "--run-dir",
+        &dir.display().to_string(),
+        "--run-id",
+        &format!("rec-{}", std::process::id()),
+    ])
+    .output()
+    .expect("launch");
     assert_eq!(
         out.status.code(),
         Some(0),
@@ -223,15 +221,13 @@ fn a_stack_run_leaves_two_files_of_one_recording() {
 fn sigterm_leaves_complete_recordings() {
     let dir = scratch("rrd-sigterm");
     let _ = bin("planner");
-    let mut stack = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            "launch/stacks/realtime.toml",
-            "--run-dir",
-            &dir.display().to_string(),
-        ])
-        .spawn()
-        .expect("launch");
+    let mut stack = launch_cmd(&[
+        "launch/stacks/realtime.toml",
+        "--run-dir",
+        &dir.display().to_string(),
+    ])
+    .spawn()
+    .expect("launch");
     std::thread::sleep(Duration::from_millis(2000));
     assert!(
         Command::new("kill")
@@ -251,19 +247,17 @@ fn a_killed_planner_loses_at_most_the_last_batch_and_its_successor_records_anew(
     let dir = scratch("rrd-sigkill");
     let run_id = format!("kill-{}", std::process::id());
     let _ = bin("planner");
-    let mut stack = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            "launch/stacks/realtime.toml",
-            "--run-id",
-            &run_id,
-            "--run-dir",
-            &dir.display().to_string(),
-            "--stop-after",
-            "7",
-        ])
-        .spawn()
-        .expect("launch");
+    let mut stack = launch_cmd(&[
+        "launch/stacks/realtime.toml",
+        "--run-id",
+        &run_id,
+        "--run-dir",
+        &dir.display().to_string(),
+        "--stop-after",
+        "7",
+    ])
+    .spawn()
+    .expect("launch");
     std::thread::sleep(Duration::from_millis(3500));
     let killed = Command::new("pkill")
         .args(["-KILL", "-f", &format!("planner run --run-id {run_id}")])

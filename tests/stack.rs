@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use stack_tests::{bin, planner, report, root, scratch};
+use stack_tests::{bin, launch_cmd, planner, report, root, scratch, write_launch_file};
 
 fn launch(args: &[&str]) -> Output {
     // Every binary the launcher starts is built beside it.
@@ -137,18 +137,16 @@ fn two_stacks_side_by_side_do_not_see_each_other() {
         .iter()
         .enumerate()
         .map(|(i, d)| {
-            Command::new(bin("launch"))
-                .current_dir(root())
-                .args([
-                    "--scenario",
-                    "launch/scenarios/dynamic/crowd.toml",
-                    "--run-id",
-                    &format!("both-{i}-{}", std::process::id()),
-                    "--run-dir",
-                    &d.join("together").display().to_string(),
-                ])
-                .spawn()
-                .expect("spawn launch")
+            launch_cmd(&[
+                "--scenario",
+                "launch/scenarios/dynamic/crowd.toml",
+                "--run-id",
+                &format!("both-{i}-{}", std::process::id()),
+                "--run-dir",
+                &d.join("together").display().to_string(),
+            ])
+            .spawn()
+            .expect("spawn launch")
         })
         .collect();
     for mut c in spawned {
@@ -176,19 +174,17 @@ fn an_independent_python_client_reads_the_pose_topic() {
     let dir = scratch("python-client");
     let run_id = format!("py-{}", std::process::id());
     let _ = bin("planner");
-    let mut stack = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            "launch/stacks/realtime.toml",
-            "--run-id",
-            &run_id,
-            "--run-dir",
-            &dir.display().to_string(),
-            "--stop-after",
-            "6",
-        ])
-        .spawn()
-        .expect("spawn launch");
+    let mut stack = launch_cmd(&[
+        "launch/stacks/realtime.toml",
+        "--run-id",
+        &run_id,
+        "--run-dir",
+        &dir.display().to_string(),
+        "--stop-after",
+        "6",
+    ])
+    .spawn()
+    .expect("spawn launch");
     std::thread::sleep(Duration::from_millis(800));
     let client = Command::new("python3")
         .current_dir(root())
@@ -234,15 +230,13 @@ fn an_independent_python_client_reads_the_pose_topic() {
 fn sigterm_to_launch_stops_every_process_and_says_interrupted() {
     let dir = scratch("sigterm");
     let _ = bin("planner");
-    let mut stack = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            "launch/stacks/realtime.toml",
-            "--run-dir",
-            &dir.display().to_string(),
-        ])
-        .spawn()
-        .expect("spawn launch");
+    let mut stack = launch_cmd(&[
+        "launch/stacks/realtime.toml",
+        "--run-dir",
+        &dir.display().to_string(),
+    ])
+    .spawn()
+    .expect("spawn launch");
     std::thread::sleep(Duration::from_millis(1500));
     let pid = stack.id().to_string();
     assert!(
@@ -337,28 +331,21 @@ fn a_killed_planner_is_restarted_the_robot_waits_and_nothing_is_left_behind() {
     assert!(iceoryx2_files(&prefix).is_empty(), "a fresh run id");
     let _ = bin("planner");
     // Realtime, and a restart delay of 1 s: the robot must stand still meanwhile.
-    let file = dir.join("restart.toml");
-    let scene = root().join("launch/scenarios/local-minima/fig2-offline.toml");
-    std::fs::write(
-        &file,
-        format!(
-            "scenario = {:?}\nalgorithm = \"hybrid\"\nmode = \"realtime\"\n[[process]]\nname = \"planner\"\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 1.0 }}\n[[process]]\nname = \"sensor-sim\"\n",
-            scene.display().to_string()
-        ),
-    )
-    .expect("launch file");
-    let stack = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            &file.display().to_string(),
-            "--run-id",
-            &run_id,
-            "--run-dir",
-            &dir.display().to_string(),
-        ])
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .expect("launch");
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/local-minima/fig2-offline.toml",
+        "mode = \"realtime\"\n[[process]]\nname = \"planner\"\nrestart = { policy = \"on-failure\", max_restarts = 2, delay_s = 1.0 }\n[[process]]\nname = \"sensor-sim\"\n",
+    );
+    let stack = launch_cmd(&[
+        &file.display().to_string(),
+        "--run-id",
+        &run_id,
+        "--run-dir",
+        &dir.display().to_string(),
+    ])
+    .stdout(std::process::Stdio::piped())
+    .spawn()
+    .expect("launch");
     std::thread::sleep(Duration::from_millis(2500));
     // While it runs: the run's shared memory and iceoryx2 files are its user's alone.
     let during = iceoryx2_files(&prefix);
@@ -563,19 +550,17 @@ fn four_stacks_at_once_lose_nothing_and_leave_nothing() {
         .map(|i| {
             let run_id = format!("load-{i}-{}", std::process::id());
             let dir = scratch(&format!("load-{i}"));
-            let child = Command::new(bin("launch"))
-                .current_dir(root())
-                .args([
-                    "--scenario",
-                    scene,
-                    "--run-id",
-                    &run_id,
-                    "--run-dir",
-                    &dir.display().to_string(),
-                ])
-                .stdout(std::process::Stdio::null())
-                .spawn()
-                .expect("launch");
+            let child = launch_cmd(&[
+                "--scenario",
+                scene,
+                "--run-id",
+                &run_id,
+                "--run-dir",
+                &dir.display().to_string(),
+            ])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .expect("launch");
             (run_id, dir, child)
         })
         .collect();
@@ -595,30 +580,23 @@ fn four_stacks_at_once_lose_nothing_and_leave_nothing() {
 fn a_hung_planner_is_killed_and_restarted() {
     let dir = scratch("hang");
     let run_id = format!("hang-{}", std::process::id());
-    let file = dir.join("hang.toml");
-    let scene = root().join("launch/scenarios/local-minima/fig2-offline.toml");
-    std::fs::write(
-        &file,
-        format!(
-            "scenario = {:?}\nalgorithm = \"hybrid\"\nmode = \"realtime\"\n[[process]]\nname = \"planner\"\nhang_timeout_s = 2.0\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 0.2 }}\n[[process]]\nname = \"sensor-sim\"\n",
-            scene.display().to_string()
-        ),
-    )
-    .expect("launch file");
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/local-minima/fig2-offline.toml",
+        "mode = \"realtime\"\n[[process]]\nname = \"planner\"\nhang_timeout_s = 2.0\nrestart = { policy = \"on-failure\", max_restarts = 2, delay_s = 0.2 }\n[[process]]\nname = \"sensor-sim\"\n",
+    );
     let _ = bin("planner");
-    let stack = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            &file.display().to_string(),
-            "--run-id",
-            &run_id,
-            "--run-dir",
-            &dir.display().to_string(),
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("launch");
+    let stack = launch_cmd(&[
+        &file.display().to_string(),
+        "--run-id",
+        &run_id,
+        "--run-dir",
+        &dir.display().to_string(),
+    ])
+    .stdout(std::process::Stdio::piped())
+    .stderr(std::process::Stdio::piped())
+    .spawn()
+    .expect("launch");
     std::thread::sleep(Duration::from_millis(2500));
     // Freeze the planner: alive to the kernel, silent to everyone else.
     let stopped = Command::new("pkill")
@@ -651,22 +629,20 @@ fn four_realtime_stacks_keep_their_control_rate() {
         .map(|i| {
             let run_id = format!("rate-{i}-{}", std::process::id());
             let dir = scratch(&format!("rate-{i}"));
-            let child = Command::new(bin("launch"))
-                .current_dir(root())
-                .args([
-                    "launch/stacks/realtime.toml",
-                    "--scenario",
-                    "launch/scenarios/dynamic/many-movers.toml",
-                    "--run-id",
-                    &run_id,
-                    "--run-dir",
-                    &dir.display().to_string(),
-                    "--stop-after",
-                    "5",
-                ])
-                .stdout(std::process::Stdio::null())
-                .spawn()
-                .expect("launch");
+            let child = launch_cmd(&[
+                "launch/stacks/realtime.toml",
+                "--scenario",
+                "launch/scenarios/dynamic/many-movers.toml",
+                "--run-id",
+                &run_id,
+                "--run-dir",
+                &dir.display().to_string(),
+                "--stop-after",
+                "5",
+            ])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .expect("launch");
             (run_id, dir, child)
         })
         .collect();
@@ -698,26 +674,18 @@ fn four_realtime_stacks_keep_their_control_rate() {
 #[test]
 fn a_planner_that_keeps_failing_stops_the_run_with_a_clear_report() {
     let dir = scratch("always-fails");
-    let file = dir.join("fails.toml");
-    let scene = root().join("launch/scenarios/dynamic/crossing.toml");
-    // Every start of this planner is refused (a parameter out of range): exit 2 at once.
-    std::fs::write(
-        &file,
-        format!(
-            "scenario = {:?}\nalgorithm = \"hybrid\"\n[[process]]\nname = \"planner\"\nargs = [\"--set\", \"eta=-1\"]\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 0.1 }}\n[[process]]\nname = \"sensor-sim\"\n",
-            scene.display().to_string()
-        ),
-    )
-    .expect("launch file");
-    let out = Command::new(bin("launch"))
-        .current_dir(root())
-        .args([
-            &file.display().to_string(),
-            "--run-dir",
-            &dir.join("run").display().to_string(),
-        ])
-        .output()
-        .expect("launch");
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/dynamic/crossing.toml",
+        "[[process]]\nname = \"planner\"\nargs = [\"--set\", \"eta=-1\"]\nrestart = { policy = \"on-failure\", max_restarts = 2, delay_s = 0.1 }\n[[process]]\nname = \"sensor-sim\"\n",
+    );
+    let out = launch_cmd(&[
+        &file.display().to_string(),
+        "--run-dir",
+        &dir.join("run").display().to_string(),
+    ])
+    .output()
+    .expect("launch");
     let (stdout, stderr) = (
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr),
