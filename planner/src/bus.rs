@@ -689,9 +689,6 @@ impl Heartbeat {
     }
 }
 
-/// How long a lockstep side waits for the other before judging it gone.
-pub const LOCKSTEP_TIMEOUT: Duration = Duration::from_secs(10);
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,6 +14,13 @@ pub struct SensedObstacle {
     pub velocity: DVec2,
 }
 
+impl SensedObstacle {
+    /// Whether it moves (a reported velocity other than zero).
+    pub fn is_moving(&self) -> bool {
+        self.velocity.length_squared() >= 1e-18
+    }
+}
+
 /// Names one obstacle the planner knows of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ObstacleRef {
@@ -76,6 +83,12 @@ impl Environment {
     /// The sensed obstacles of this step.
     pub fn sensed(&self) -> impl Iterator<Item = &SensedObstacle> {
         self.sensed.iter().map(|(s, _)| s)
+    }
+
+    /// The sensed obstacles of this step with their parry shapes, built once in
+    /// [`Environment::set_sensed`].
+    pub fn sensed_geoms(&self) -> impl Iterator<Item = (&SensedObstacle, &Geom)> {
+        self.sensed.iter().map(|(s, g)| (s, g))
     }
 
     /// The static map's shapes.

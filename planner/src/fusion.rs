@@ -78,10 +78,6 @@ impl Algorithm {
     }
 }
 
-fn is_moving(o: &SensedObstacle) -> bool {
-    o.velocity.length_squared() >= 1e-18
-}
-
 impl Planner {
     /// One control step of an A*-based planner: (re)plan if needed, then the local control.
     pub(crate) fn step_global(
@@ -129,22 +125,20 @@ impl Planner {
         // within `path_check_distance` ahead.
         let (seg, s, _) = path.project(x, g.segment);
         let ahead = polyline_ahead(path, seg, s, p.path_check_distance);
-        let blocks = |o: &SensedObstacle| {
-            Geom::new(&o.shape).is_some_and(|geom| {
-                ahead
-                    .windows(2)
-                    .any(|w| !geom.sweep_clear(w[0], w[1], self.setup.radius, 0.0))
-            })
+        let blocks = |geom: &Geom| {
+            ahead
+                .windows(2)
+                .any(|w| !geom.sweep_clear(w[0], w[1], self.setup.radius, 0.0))
         };
-        for o in obs.obstacles {
-            let candidate = if is_moving(o) {
+        for (o, geom) in self.env.sensed_geoms() {
+            let candidate = if o.is_moving() {
                 // The hybrid predicts movers and avoids them locally; only slow ones (which
                 // will not clear the path soon) make it replan.
                 self.algorithm != Algorithm::Hybrid || o.velocity.length() < 0.1
             } else {
                 g.unplanned.contains(&o.id)
             };
-            if candidate && blocks(o) {
+            if candidate && blocks(geom) {
                 return Some(ReplanReason::Blocked { obstacle: o.id });
             }
         }
@@ -175,7 +169,7 @@ impl Planner {
         } else {
             obs.obstacles
                 .iter()
-                .filter(|o| is_moving(o) && o.shape.aabb().distance_to(x) < near)
+                .filter(|o| o.is_moving() && o.shape.aabb().distance_to(x) < near)
                 .cloned()
                 .collect()
         };
@@ -234,10 +228,7 @@ impl Planner {
         let p = &self.setup.params;
         let r = self.setup.radius;
         let mut factor: f64 = 1.0;
-        for o in self.env.sensed().filter(|o| is_moving(o)) {
-            let Some(g) = Geom::new(&o.shape) else {
-                continue;
-            };
+        for (o, g) in self.env.sensed_geoms().filter(|(o, _)| o.is_moving()) {
             let sep = g.separation(x);
             let toward = -sep.normal; // from the robot toward the obstacle
             let ahead = heading.dot(toward) > 0.0;
@@ -354,11 +345,11 @@ impl Planner {
         out.f_att = to;
         out.f_total = preferred;
         // The moving obstacles that can come near within the horizon, with their velocities.
-        let movers: Vec<(Geom, DVec2)> = obs
-            .obstacles
-            .iter()
-            .filter(|o| is_moving(o))
-            .filter_map(|o| Geom::new(&o.shape).map(|g| (g, o.velocity)))
+        let movers: Vec<(&Geom, DVec2)> = self
+            .env
+            .sensed_geoms()
+            .filter(|(o, _)| o.is_moving())
+            .map(|(o, g)| (g, o.velocity))
             .filter(|(g, v)| {
                 let reach = (v.length() + cap) * p.prediction_horizon + r + PREDICTION_MARGIN;
                 g.aabb().distance_to(x) <= reach

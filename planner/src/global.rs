@@ -165,19 +165,21 @@ impl GlobalPlanner {
     /// ones not known before.
     pub fn remember(&mut self, sensed: &[SensedObstacle]) -> Vec<u32> {
         let mut new = Vec::new();
-        for o in sensed {
-            if o.velocity.length_squared() < 1e-18
-                && self.known_static.insert(o.id, o.shape.clone()).is_none()
-            {
-                new.push(o.id);
+        for o in sensed.iter().filter(|o| !o.is_moving()) {
+            // Called every control step: clone a shape only when it is new or was moved
+            // (sensor noise), not for every obstacle every step.
+            match self.known_static.get(&o.id) {
+                Some(known) if *known == o.shape => {}
+                Some(_) => {
+                    self.known_static.insert(o.id, o.shape.clone());
+                }
+                None => {
+                    self.known_static.insert(o.id, o.shape.clone());
+                    new.push(o.id);
+                }
             }
         }
         new
-    }
-
-    /// The occupancy grid the last plans use (static map only).
-    pub fn base_grid(&self) -> &WorldGrid {
-        &self.base
     }
 
     /// Plans from `start` to `goal` around the static map, every remembered static obstacle

@@ -120,17 +120,6 @@ impl Grid {
     fn col(&self, px: usize) -> &[u64] {
         &self.cols[px * self.col_words..(px + 1) * self.col_words]
     }
-
-    /// Number of blocked cells.
-    pub fn blocked_count(&self) -> usize {
-        let mut n = 0;
-        for y in 0..self.height {
-            for x in 0..self.width {
-                n += usize::from(!self.is_free(x, y));
-            }
-        }
-        n
-    }
 }
 
 /// The octile distance, the exact cost between two cells on an empty grid.
