@@ -96,9 +96,7 @@ pub fn run(
     let optimal: Vec<Option<f64>> = scenarios
         .par_iter()
         .map(|s| {
-            let o = s
-                .optimal_length()
-                .map(|l| (l - s.robot.goal_tolerance).max(0.0));
+            let o = s.optimal_bound();
             bar.inc(1);
             o
         })

@@ -214,12 +214,23 @@ impl AStar {
         AStar::default()
     }
 
-    fn prepare(&mut self, n: usize) {
+    /// Starts a search: `false` when either end is blocked or outside the grid; otherwise the
+    /// buffers are sized for the grid (once) and a new generation begins.
+    fn begin(&mut self, grid: &Grid, start: (usize, usize), goal: (usize, usize)) -> bool {
+        if !grid.is_free(start.0, start.1) || !grid.is_free(goal.0, goal.1) {
+            return false;
+        }
+        assert!(
+            grid.blocked.len() < u32::MAX as usize,
+            "grids of more than 4 billion cells are not supported"
+        );
+        let n = grid.blocked.len();
         if self.state.len() != n {
             self.g = vec![0.0; n];
             self.parent = vec![u32::MAX; n];
             self.state = vec![0; n];
             self.via = vec![u32::MAX; n];
+            self.dir = vec![NO_DIRECTION; n];
             self.generation = 0;
         }
         if self.generation >= u32::MAX - 3 {
@@ -229,6 +240,7 @@ impl AStar {
         self.generation += 2;
         self.heap.clear();
         self.expanded = 0;
+        true
     }
 
     /// The cost of a shortest path from `start` to `goal` by plain A* (every neighbour
@@ -240,14 +252,9 @@ impl AStar {
         start: (usize, usize),
         goal: (usize, usize),
     ) -> Option<f64> {
-        if !grid.is_free(start.0, start.1) || !grid.is_free(goal.0, goal.1) {
+        if !self.begin(grid, start, goal) {
             return None;
         }
-        assert!(
-            grid.blocked.len() < u32::MAX as usize,
-            "grids of more than 4 billion cells are not supported"
-        );
-        self.prepare(grid.blocked.len());
         let (open, closed) = (self.generation, self.generation + 1);
         let s = grid.index(start.0, start.1);
         let t = grid.index(goal.0, goal.1);
@@ -322,16 +329,8 @@ impl AStar {
         start: (usize, usize),
         goal: (usize, usize),
     ) -> Option<f64> {
-        if !grid.is_free(start.0, start.1) || !grid.is_free(goal.0, goal.1) {
+        if !self.begin(grid, start, goal) {
             return None;
-        }
-        assert!(
-            grid.blocked.len() < u32::MAX as usize,
-            "grids of more than 4 billion cells are not supported"
-        );
-        self.prepare(grid.blocked.len());
-        if self.dir.len() != self.state.len() {
-            self.dir = vec![NO_DIRECTION; self.state.len()];
         }
         let (open, closed) = (self.generation, self.generation + 1);
         let stride = grid.stride;

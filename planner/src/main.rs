@@ -375,7 +375,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let params = load_params(&params)?;
             let algorithms = parse_algorithms(&algorithms)?;
             let (_, scenarios) = load_suite(&suite)?;
-            let optimal: Vec<Option<f64>> = scenarios.iter().map(optimal_bound).collect();
+            let optimal: Vec<Option<f64>> = scenarios.iter().map(Scenario::optimal_bound).collect();
             let mut runs: Vec<(usize, RunReport)> = Vec::new();
             for (i, s) in scenarios.iter().enumerate() {
                 for a in &algorithms {
@@ -570,13 +570,6 @@ fn scenario_files(dir: &Path) -> Result<Vec<PathBuf>> {
     }
     out.sort();
     Ok(out)
-}
-
-/// The shortest length of any trajectory that reaches the goal region: the true shortest
-/// path to the goal (exact visibility graph) less `goal_tolerance`.
-fn optimal_bound(s: &Scenario) -> Option<f64> {
-    s.optimal_length()
-        .map(|l| (l - s.robot.goal_tolerance).max(0.0))
 }
 
 fn print_summary(algorithms: &[Algorithm], runs: &[(usize, RunReport)], optimal: &[Option<f64>]) {

@@ -294,6 +294,13 @@ impl Scenario {
         )
         .map(|p| p.length)
     }
+
+    /// The shortest length of any trajectory that counts as reached: the true shortest path
+    /// to the goal less `goal_tolerance` (the bound every run's `length_ratio` divides by).
+    pub fn optimal_bound(&self) -> Option<f64> {
+        self.optimal_length()
+            .map(|l| (l - self.robot.goal_tolerance).max(0.0))
+    }
 }
 
 fn location_of(text: &str, offset: usize) -> (usize, usize) {
