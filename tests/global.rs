@@ -122,7 +122,7 @@ fn plan(path: &str, algorithm: &str, extra: &[&str]) -> (Option<i32>, serde_json
 
 /// The true shortest length to the goal region (`planner optimal` minus the tolerance).
 fn optimal(path: &str) -> f64 {
-    let s = planner::scenario::Scenario::load(&root().join(path)).expect("scenario");
+    let s = planner::world::Scenario::load(&root().join(path)).expect("scenario");
     s.optimal_bound().expect("reachable")
 }
 

@@ -1,6 +1,11 @@
-//! Helpers for the integration tests: locate (and if needed build) the real binaries, run
-//! them, and make scratch folders.
+//! Helpers for the integration tests: locate the real binaries, provision the pinned Python
+//! readers, run them, and make scratch folders.
+//!
+//! The binaries are the ones `cargo test --workspace` builds beside this test (each binary's
+//! package has an integration test of its own, which makes cargo build the binary in the same
+//! profile, with the same features, as this test): nothing is built from here.
 
+use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -13,39 +18,32 @@ pub fn root() -> PathBuf {
         .to_path_buf()
 }
 
-/// The path of a workspace binary built in the same profile as this test.
-pub fn bin(name: &str) -> PathBuf {
-    static BUILT: OnceLock<()> = OnceLock::new();
+/// The profile folder this test runs from (`target/debug`).
+fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");
-    let dir = exe
-        .parent()
+    exe.parent()
         .and_then(Path::parent)
         .expect("target profile folder")
-        .to_path_buf();
-    let path = dir.join(name);
-    BUILT.get_or_init(|| {
-        // `cargo test` builds the binaries' unit tests, not the binaries a user runs: build
-        // those once per test process, in the same profile, so they are never missing or
-        // stale. The dependencies are the ones the tests were built with (the workspace's
-        // features resolve the same), so nothing is compiled twice; only the binaries link.
-        {
-            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-            let mut cmd = Command::new(cargo);
-            cmd.current_dir(root())
-                .args(["build", "--workspace", "--bins"]);
-            if dir.file_name().is_some_and(|n| n == "release") {
-                cmd.arg("--release");
-            }
-            let status = cmd.status().expect("run cargo build");
-            assert!(status.success(), "cargo build failed");
-        }
-    });
+        .to_path_buf()
+}
+
+/// The path of a workspace binary built in the same profile as this test.
+pub fn bin(name: &str) -> PathBuf {
+    let path = profile_dir().join(name);
+    assert!(
+        path.exists(),
+        "{} is missing: run the tests with `cargo test --workspace`, which builds every binary \
+         of the workspace beside the tests",
+        path.display()
+    );
     path
 }
 
 /// A `launch` command from the workspace root (every binary it starts is built beside it).
 pub fn launch_cmd(args: &[&str]) -> Command {
-    let _ = bin("planner");
+    for sibling in ["planner", "sensor-sim", "viewer-bridge"] {
+        let _ = bin(sibling);
+    }
     let mut c = Command::new(bin("launch"));
     c.current_dir(root()).args(args);
     c
@@ -74,10 +72,8 @@ pub fn planner(args: &[&str]) -> Output {
 
 /// A fresh scratch folder under the target directory.
 pub fn scratch(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable");
-    let dir = exe
-        .parent()
-        .expect("deps")
+    let dir = profile_dir()
+        .join("deps")
         .join("scratch")
         .join(format!("{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -94,4 +90,96 @@ pub fn report(out: &Output) -> serde_json::Value {
             String::from_utf8_lossy(&out.stderr)
         )
     })
+}
+
+/// The independent readers the tests check our output with, pinned to the versions of the Rust
+/// crates: the official iceoryx2 Python package and the Rerun SDK (its `rerun` command and
+/// `RrdReader`).
+pub const PYTHON_REQUIREMENTS: [&str; 2] = ["iceoryx2==0.10.0", "rerun-sdk[datafusion]==0.36.3"];
+
+/// A virtual environment with [`PYTHON_REQUIREMENTS`], made on first use under the target
+/// folder (`target/py-venv`) and reused from then on; only `python3` (with `venv` and `pip`)
+/// and the package registry are needed. Tests in several processes at once wait for one
+/// another on a file lock.
+#[derive(Debug, Clone)]
+pub struct PythonEnv {
+    dir: PathBuf,
+}
+
+impl PythonEnv {
+    /// The environment's `python`.
+    pub fn python(&self) -> Command {
+        Command::new(self.dir.join("bin").join("python"))
+    }
+
+    /// The `rerun` command of the pinned rerun-sdk.
+    pub fn rerun(&self) -> Command {
+        Command::new(self.dir.join("bin").join("rerun"))
+    }
+}
+
+/// The pinned Python environment, provisioned once per test process (and once per target
+/// folder: later runs find it ready).
+pub fn python_env() -> &'static PythonEnv {
+    static ENV: OnceLock<PythonEnv> = OnceLock::new();
+    ENV.get_or_init(|| {
+        let target = profile_dir()
+            .parent()
+            .expect("the target folder")
+            .to_path_buf();
+        let dir = target.join("py-venv");
+        let marker = dir.join("apf-requirements.txt");
+        let wanted = PYTHON_REQUIREMENTS.join("\n");
+        let ready = || std::fs::read_to_string(&marker).is_ok_and(|t| t == wanted);
+        if !ready() {
+            std::fs::create_dir_all(&target).expect("the target folder");
+            let lock = File::create(target.join("py-venv.lock")).expect("the venv lock file");
+            lock.lock().expect("lock the venv");
+            if !ready() {
+                provision(&dir, &marker, &wanted);
+            }
+        }
+        PythonEnv { dir }
+    })
+}
+
+fn provision(dir: &Path, marker: &Path, wanted: &str) {
+    let _ = std::fs::remove_dir_all(dir);
+    let run = |what: &str, cmd: &mut Command| {
+        let out = cmd
+            .output()
+            .unwrap_or_else(|e| panic!("{what}: cannot run it ({e}); python3 is needed"));
+        if !out.status.success() {
+            let err = String::from_utf8_lossy(&out.stderr);
+            let tail: Vec<&str> = err.lines().rev().take(15).collect();
+            panic!(
+                "{what} failed ({}). If the package registry cannot be reached, the tests that \
+                 read recordings and the bus with the official Python packages cannot run.\n{}",
+                out.status,
+                tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+            );
+        }
+    };
+    run(
+        &format!("python3 -m venv {}", dir.display()),
+        Command::new("python3").args(["-m", "venv"]).arg(dir),
+    );
+    let python = dir.join("bin").join("python");
+    run(
+        &format!("pip install {}", PYTHON_REQUIREMENTS.join(" ")),
+        Command::new(&python)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
+            .args(PYTHON_REQUIREMENTS),
+    );
+    // Rerun asks about anonymous usage data on first use: a test run answers no.
+    let _ = Command::new(dir.join("bin").join("rerun"))
+        .args(["analytics", "disable"])
+        .output();
+    std::fs::write(marker, wanted).expect("write the venv marker");
 }

@@ -133,5 +133,10 @@ fn parameter_overrides_change_the_run_and_bad_ones_exit_2() {
         "nope",
     ]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown algorithm `nope`"));
+    // clap names the flag, the value and every algorithm.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("invalid value 'nope' for '--algorithm <NAME>'") && err.contains("hybrid"),
+        "{err}"
+    );
 }

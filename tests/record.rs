@@ -5,15 +5,16 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use stack_tests::{bin, launch_cmd, planner, report, root, scratch};
+use stack_tests::{bin, launch_cmd, planner, python_env, report, root, scratch};
 
 fn verify(files: &[&Path]) {
-    let out = Command::new("rerun")
+    let out = python_env()
+        .rerun()
         .arg("rrd")
         .arg("verify")
         .args(files)
         .output()
-        .expect("the `rerun` command of rerun-sdk 0.36.3 (.ci/run installs it)");
+        .expect("the `rerun` command of the pinned rerun-sdk");
     assert!(
         out.status.success(),
         "rerun rrd verify {files:?}: {}{}",
@@ -23,11 +24,12 @@ fn verify(files: &[&Path]) {
 }
 
 fn read(file: &Path) -> serde_json::Value {
-    let out = Command::new("python3")
+    let out = python_env()
+        .python()
         .current_dir(root())
         .args(["tests/clients/check_rrd.py", &file.display().to_string()])
         .output()
-        .expect("python3 with rerun-sdk 0.36.3");
+        .expect("the pinned Python with rerun-sdk");
     assert!(
         out.status.success(),
         "{}",

@@ -164,13 +164,8 @@ fn two_stacks_side_by_side_do_not_see_each_other() {
 
 #[test]
 fn an_independent_python_client_reads_the_pose_topic() {
-    let probe = Command::new("python3")
-        .args(["-c", "import iceoryx2"])
-        .output();
-    assert!(
-        probe.as_ref().is_ok_and(|o| o.status.success()),
-        "python3 with the iceoryx2 0.10.0 package is needed (.ci/run installs it: pip install iceoryx2==0.10.0)"
-    );
+    // The pinned iceoryx2 package, provisioned before the stack starts.
+    let python = stack_tests::python_env();
     let dir = scratch("python-client");
     let run_id = format!("py-{}", std::process::id());
     let _ = bin("planner");
@@ -186,7 +181,8 @@ fn an_independent_python_client_reads_the_pose_topic() {
     .spawn()
     .expect("spawn launch");
     std::thread::sleep(Duration::from_millis(800));
-    let client = Command::new("python3")
+    let client = python
+        .python()
         .current_dir(root())
         .args([
             "tests/clients/pose_client.py",
@@ -277,7 +273,7 @@ fn bad_launch_input_exits_2_naming_the_problem() {
         (vec!["no/such/launch.toml".into()], "no/such/launch.toml"),
         (
             vec!["--algorithm".into(), "warp".into()],
-            "unknown algorithm `warp`",
+            "invalid value 'warp' for '--algorithm <NAME>'",
         ),
         (
             vec![
@@ -408,9 +404,11 @@ fn a_normal_run_leaves_no_iceoryx2_files() {
 /// with a hold command, logged; the planner goes on with the next good one.
 #[test]
 fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
-    use planner::bus::{self, CommandSample, MapRect, MapSample, ObstacleSample, PoseSample};
-    use planner::env::SensedObstacle;
-    use planner::geometry::Shape;
+    use planner::ids::{ProcessName, RunId};
+    use planner::world::{SensedObstacle, Shape};
+    use planner_bus::{
+        self as bus, Bus, CommandSample, MapRect, MapSample, ObstacleSample, PoseSample,
+    };
     let dir = scratch("reject");
     let run_id = format!("reject-{}", std::process::id());
     let planner_proc = Command::new(bin("planner"))
@@ -428,12 +426,16 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("planner run");
-    let node = bus::node(&run_id, "test-sensor").expect("node");
-    let map_pub = bus::publisher::<MapSample>(&node, bus::MAP).expect("pub");
-    let pose_pub = bus::publisher::<PoseSample>(&node, bus::POSE).expect("pub");
-    let obstacle_pub = bus::publisher::<ObstacleSample>(&node, bus::OBSTACLES).expect("pub");
-    let command_sub = bus::subscriber::<CommandSample>(&node, bus::COMMAND).expect("sub");
-    let pose_event = bus::notifier(&node, bus::POSE).expect("notifier");
+    // The test is the sensor: the real planner process sees its samples only.
+    let bus = Bus::open(
+        &RunId::new(&run_id).expect("run id"),
+        ProcessName::SensorSim,
+    )
+    .expect("node");
+    let map_pub = bus.sender(bus::MAP).expect("map sender");
+    let pose_pub = bus.sender(bus::POSE).expect("pose sender");
+    let obstacle_pub = bus.sender(bus::OBSTACLES).expect("obstacle sender");
+    let command_sub = bus.receiver(bus::COMMAND).expect("command receiver");
     let mut map = Box::new(MapSample {
         min: [0.0, 0.0],
         max: [20.0, 20.0],
@@ -449,7 +451,7 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
         rects: [MapRect::default(); bus::MAP_CAPACITY],
     });
     map.count = 0;
-    map_pub.send_copy(*map).expect("map");
+    map_pub.send(*map).expect("map");
     let disc = vec![SensedObstacle {
         id: 0,
         shape: Shape::Circle {
@@ -462,15 +464,16 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
     let answer_at = |seq: u64, time: f64, sample: &ObstacleSample| -> CommandSample {
         let deadline = std::time::Instant::now() + Duration::from_secs(20);
         loop {
-            let _ = obstacle_pub.send_copy(*sample);
-            let _ = pose_pub.send_copy(PoseSample {
-                sequence: seq,
-                sim_time: time,
-                x: 2.0,
-                y: 10.0,
-                ..PoseSample::default()
-            });
-            let _ = pose_event.notify();
+            obstacle_pub.send_quietly(*sample).expect("obstacles");
+            pose_pub
+                .send(PoseSample {
+                    sequence: seq,
+                    sim_time: time,
+                    x: 2.0,
+                    y: 10.0,
+                    ..PoseSample::default()
+                })
+                .expect("pose");
             std::thread::sleep(Duration::from_millis(20));
             while let Some(c) = command_sub.receive().expect("receive") {
                 if c.answers == seq {
@@ -501,12 +504,13 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
     sample.fill(4, 0.0, &disc);
     let held = answer_at(4, 0.0, &sample);
     assert_eq!((held.vx, held.vy), (0.0, 0.0), "{held:?}");
-    let _ = pose_pub.send_copy(PoseSample {
-        sequence: 5,
-        ended: 6,
-        ..PoseSample::default()
-    });
-    let _ = pose_event.notify();
+    pose_pub
+        .send(PoseSample {
+            sequence: 5,
+            ended: planner::Outcome::Interrupted.into(),
+            ..PoseSample::default()
+        })
+        .expect("the last pose");
     let out = planner_proc.wait_with_output().expect("planner exits");
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);

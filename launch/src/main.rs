@@ -26,8 +26,11 @@ use clap::Parser;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 
-use planner::scenario::Scenario;
+use planner::Algorithm;
+use planner::ids::{ProcessName, RunId};
 use planner::sim::{Outcome, RunReport};
+use planner::world::Scenario;
+use planner_app::{BadInput, Heartbeat, exit_code};
 use shutdown::{Action, Shutdown};
 use spec::{LaunchFile, ProcessSpec, Restart};
 
@@ -55,33 +58,20 @@ struct Cli {
     #[arg(long, value_name = "SECONDS")]
     stop_after: Option<f64>,
     /// Override the launch file's algorithm.
-    #[arg(long, value_name = "NAME")]
-    algorithm: Option<String>,
+    #[arg(long, value_enum, value_name = "NAME")]
+    algorithm: Option<Algorithm>,
     /// Override the launch file's scenario.
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
     /// Override the run id (default: time and process id).
     #[arg(long, value_name = "ID")]
-    run_id: Option<String>,
+    run_id: Option<RunId>,
 }
 
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct BadInput(String);
-
 fn main() -> ExitCode {
+    planner_app::init_logging();
     let cli = Cli::parse();
-    match run(&cli) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("launch: error: {e:#}");
-            if e.is::<BadInput>() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(3)
-            }
-        }
-    }
+    exit_code(run(&cli))
 }
 
 /// One supervised process.
@@ -97,12 +87,13 @@ struct Proc {
     started_at: Instant,
 }
 
-fn run_id_now() -> String {
+fn run_id_now() -> RunId {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
         .unwrap_or(0);
-    format!("{secs}-{}", std::process::id())
+    // Digits and a dash: always a valid run id.
+    RunId::new(&format!("{secs}-{}", std::process::id())).expect("digits make a valid run id")
 }
 
 fn run(cli: &Cli) -> Result<ExitCode> {
@@ -117,11 +108,8 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             PathBuf::new(),
         ),
     };
-    if let Some(a) = &cli.algorithm {
-        if planner::algorithm::Algorithm::parse(a).is_none() {
-            return Err(BadInput(format!("--algorithm: unknown algorithm `{a}`")).into());
-        }
-        spec.algorithm = a.clone();
+    if let Some(a) = cli.algorithm {
+        spec.algorithm = a;
     }
     if let Some(s) = cli.stop_after
         && !(s.is_finite() && s > 0.0)
@@ -135,7 +123,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
     let run_dir = cli
         .run_dir
         .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(&run_id));
+        .unwrap_or_else(|| PathBuf::from("runs").join(run_id.as_str()));
     std::fs::create_dir_all(&run_dir)
         .with_context(|| format!("{}: cannot create the run folder", run_dir.display()))?;
     // The scenario: the override, the launch file's, or the embedded default's.
@@ -166,18 +154,18 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         .context("installing the Ctrl-C handler")?;
     }
 
-    let args_of = |name: &str| -> Vec<String> {
+    let args_of = |name: ProcessName| -> Vec<String> {
         let rd = run_dir.display().to_string();
         let mut a: Vec<String> = match name {
-            "planner" => {
+            ProcessName::Planner => {
                 let mut v: Vec<String> = [
                     "run",
                     "--run-id",
-                    &run_id,
+                    run_id.as_str(),
                     "--run-dir",
                     &rd,
                     "--algorithm",
-                    &spec.algorithm,
+                    spec.algorithm.name(),
                 ]
                 .into_iter()
                 .map(String::from)
@@ -196,24 +184,24 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                 }
                 v
             }
-            "viewer-bridge" => vec![
+            ProcessName::ViewerBridge => vec![
                 "--run-id".into(),
-                run_id.clone(),
+                run_id.to_string(),
                 "--run-dir".into(),
                 rd.clone(),
             ],
-            _ => {
+            ProcessName::SensorSim => {
                 let mut v: Vec<String> = vec![
                     "--scenario".into(),
                     scenario_path.display().to_string(),
                     "--run-id".into(),
-                    run_id.clone(),
+                    run_id.to_string(),
                     "--run-dir".into(),
                     rd.clone(),
                     "--mode".into(),
-                    spec.mode.clone(),
+                    spec.mode.as_str().into(),
                     "--algorithm".into(),
-                    spec.algorithm.clone(),
+                    spec.algorithm.name().into(),
                 ];
                 if let Some(s) = cli.stop_after {
                     v.push("--stop-after".into());
@@ -232,7 +220,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         a
     };
     for p in &spec.processes {
-        let exe = bin_dir.join(&p.name);
+        let exe = bin_dir.join(p.name.as_str());
         if !exe.exists() {
             return Err(anyhow!(
                 "{} not found beside launch: build the whole workspace first (cargo build --release --workspace)",
@@ -248,16 +236,16 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             .context("opening a log file")?;
         let err = log.try_clone().context("opening a log file")?;
         let _ = std::fs::remove_file(run_dir.join(format!("{}.ready", p.name)));
-        Command::new(bin_dir.join(&p.name))
-            .args(args_of(&p.name))
+        Command::new(bin_dir.join(p.name.as_str()))
+            .args(args_of(p.name))
             .envs(&p.env)
             .stdin(Stdio::null())
             .stdout(log)
             .stderr(err)
             .spawn()
-            .with_context(|| format!("starting {}", bin_dir.join(&p.name).display()))
+            .with_context(|| format!("starting {}", bin_dir.join(p.name.as_str()).display()))
     };
-    let wait_ready = |name: &str, child: &mut Child| -> Result<()> {
+    let wait_ready = |name: ProcessName, child: &mut Child| -> Result<()> {
         let started = Instant::now();
         let marker = run_dir.join(format!("{name}.ready"));
         while !marker.exists() {
@@ -280,7 +268,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
 
     // Subscribers first, then the world.
     let mut order: Vec<ProcessSpec> = spec.processes.clone();
-    order.sort_by_key(|p| p.name == "sensor-sim");
+    order.sort_by_key(|p| p.name == ProcessName::SensorSim);
     let mut procs: Vec<Proc> = Vec::new();
     let mut start_error = None;
     'start: for p in order {
@@ -297,7 +285,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         loop {
             match spawn(&p) {
                 Ok(mut child) => {
-                    let ready = wait_ready(&p.name, &mut child);
+                    let ready = wait_ready(p.name, &mut child);
                     match ready {
                         Ok(()) => {
                             procs.push(Proc {
@@ -311,7 +299,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                             break;
                         }
                         Err(e) if attempt < retries => {
-                            eprintln!("launch: {e:#}; restarting ({} of {retries})", attempt + 1);
+                            tracing::warn!("{e:#}; restarting ({} of {retries})", attempt + 1);
                             let _ = child.kill();
                             let _ = child.wait();
                             attempt += 1;
@@ -344,7 +332,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         }
     }
 
-    let run_prefix = planner::bus::prefix(&run_id);
+    let run_prefix = run_id.prefix();
     restrict_run_files(&run_prefix);
     let mut shutdown = Shutdown::new(shutdown::GRACE);
     let mut seen_signals = 0;
@@ -364,8 +352,8 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             seen_signals += 1;
             interrupted = true;
             let action = shutdown.request(now);
-            eprintln!(
-                "launch: {}",
+            tracing::warn!(
+                "{}",
                 if action == Action::Kill {
                     "second signal: forcing every process to stop"
                 } else {
@@ -388,15 +376,16 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                 && !shutdown.stopping()
             {
                 let limit = Duration::from_secs_f64(p.spec.hang_timeout_s);
-                let beat = std::fs::metadata(run_dir.join(format!("{}.alive", p.spec.name)))
+                let beat = std::fs::metadata(Heartbeat::path(&run_dir, p.spec.name.as_str()))
                     .and_then(|m| m.modified())
                     .ok()
                     .and_then(|t| t.elapsed().ok());
                 let silent = beat.is_none_or(|age| age > limit);
                 if silent && now.duration_since(p.started_at) > limit {
-                    eprintln!(
-                        "launch: {} sent no heartbeat for {} s: hung, killing it",
-                        p.spec.name, p.spec.hang_timeout_s
+                    tracing::warn!(
+                        "{} sent no heartbeat for {} s: hung, killing it",
+                        p.spec.name,
+                        p.spec.hang_timeout_s
                     );
                     if let Ok(pid) = i32::try_from(child.id()) {
                         let _ = kill(Pid::from_raw(pid), Signal::SIGKILL);
@@ -408,7 +397,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                     Some(status) => {
                         p.child = None;
                         p.exit = Some(status);
-                        let world = p.spec.name == "sensor-sim";
+                        let world = p.spec.name == ProcessName::SensorSim;
                         if world {
                             ended_at.get_or_insert(now);
                         } else if ended_at.is_none() && !shutdown.stopping() && !status.success() {
@@ -418,8 +407,8 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                                     max_restarts,
                                     delay_s,
                                 } if p.restarts < max_restarts => {
-                                    eprintln!(
-                                        "launch: {} failed ({status}); restarting ({} of {max_restarts})",
+                                    tracing::warn!(
+                                        "{} failed ({status}); restarting ({} of {max_restarts})",
                                         p.spec.name,
                                         p.restarts + 1
                                     );
@@ -443,9 +432,9 @@ fn run(cli: &Cli) -> Result<ExitCode> {
                 p.restart_at = None;
                 p.restarts += 1;
                 p.exit = None;
-                let _ = std::fs::remove_file(run_dir.join(format!("{}.alive", p.spec.name)));
+                let _ = std::fs::remove_file(Heartbeat::path(&run_dir, p.spec.name.as_str()));
                 let mut child = spawn(&p.spec)?;
-                wait_ready(&p.spec.name, &mut child)?;
+                wait_ready(p.spec.name, &mut child)?;
                 restrict_run_files(&run_prefix);
                 p.started_at = Instant::now();
                 p.child = Some(child);
@@ -455,8 +444,8 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             }
         }
         if failure.is_some() && !shutdown.stopping() {
-            eprintln!(
-                "launch: {}; stopping the others",
+            tracing::warn!(
+                "{}; stopping the others",
                 failure.as_deref().unwrap_or_default()
             );
             apply(shutdown.request(now), &mut procs);
@@ -476,7 +465,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
 
     // Every process has ended: nothing of this run's iceoryx2 prefix may stay behind (a killed
     // process leaves its shared memory and node files; even a clean run leaves a marker).
-    let leftovers = remove_run_files(&planner::bus::prefix(&run_id));
+    let leftovers = remove_run_files(&run_prefix);
 
     // The report: sensor-sim's, or one that says why there is none.
     let report_path = run_dir.join("report.json");
@@ -484,8 +473,8 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
     {
-        Some(v) => report_from_json(&v, &scenario, &spec.algorithm),
-        None => empty_report(&scenario, &spec.algorithm),
+        Some(v) => report_from_json(&v, &scenario, spec.algorithm.name()),
+        None => empty_report(&scenario, spec.algorithm.name()),
     };
     if let Some(f) = &failure
         && report.outcome == Outcome::Reached
@@ -509,8 +498,9 @@ fn run(cli: &Cli) -> Result<ExitCode> {
     // sensor-sim exits 1 for a run that ended other than reached: that is an outcome, not a
     // fault of the process.
     let clean = procs.iter().all(|p| {
-        p.exit
-            .is_some_and(|s| s.success() || (p.spec.name == "sensor-sim" && s.code() == Some(1)))
+        p.exit.is_some_and(|s| {
+            s.success() || (p.spec.name == ProcessName::SensorSim && s.code() == Some(1))
+        })
     });
     println!(
         "run {run_id}: {} ({}) after {} steps, path {:.2} m; {} processes {}; folder {}",

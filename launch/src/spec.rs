@@ -5,10 +5,31 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use planner::Algorithm;
+use planner::ids::ProcessName;
 use serde::Deserialize;
 
-/// The processes a launch file may name.
-pub const PROCESSES: [&str; 3] = ["planner", "viewer-bridge", "sensor-sim"];
+/// How the world is stepped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StackMode {
+    /// `sensor-sim` waits for the command answering each step: deterministic, the same
+    /// trajectory as `planner plan`.
+    #[default]
+    Lockstep,
+    /// `sensor-sim` steps every `dt` of wall-clock time with the latest command.
+    Realtime,
+}
+
+impl StackMode {
+    /// The name `sensor-sim --mode` takes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StackMode::Lockstep => "lockstep",
+            StackMode::Realtime => "realtime",
+        }
+    }
+}
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -16,10 +37,10 @@ pub struct LaunchFile {
     /// The scenario, relative to the launch file.
     pub scenario: PathBuf,
     /// The planner's algorithm.
-    pub algorithm: String,
-    /// `lockstep` or `realtime`.
-    #[serde(default = "lockstep")]
-    pub mode: String,
+    pub algorithm: Algorithm,
+    /// `lockstep` (default) or `realtime`.
+    #[serde(default)]
+    pub mode: StackMode,
     /// Whether the planner records its run (`planner.rrd` in the run folder).
     #[serde(default = "yes")]
     pub record: bool,
@@ -31,15 +52,11 @@ fn yes() -> bool {
     true
 }
 
-fn lockstep() -> String {
-    "lockstep".into()
-}
-
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ProcessSpec {
-    /// One of [`PROCESSES`].
-    pub name: String,
+    /// `planner`, `sensor-sim` or `viewer-bridge`.
+    pub name: ProcessName,
     /// Extra arguments, after the ones `launch` passes (run id, run folder, ...).
     #[serde(default)]
     pub args: Vec<String>,
@@ -71,9 +88,10 @@ pub enum Restart {
 
 /// A launch file error: the file, the field and the rule.
 #[derive(Debug, thiserror::Error)]
-#[error("{file}: `{field}`: {rule}")]
+#[error("{file}: {}{rule}", if field.is_empty() { String::new() } else { format!("`{field}`: ") })]
 pub struct SpecError {
     pub file: String,
+    /// The field path (`process[0].restart.delay_s`); empty for the file as a whole.
     pub field: String,
     pub rule: String,
 }
@@ -86,39 +104,14 @@ impl LaunchFile {
             field: field.to_string(),
             rule,
         };
-        let spec: LaunchFile = toml::from_str(text).map_err(|e| {
-            let msg = e.message().to_string();
-            let field = msg
-                .split('`')
-                .nth(1)
-                .filter(|_| msg.starts_with("unknown field") || msg.starts_with("missing field"))
-                .unwrap_or("")
-                .to_string();
-            err(&field, msg.trim().to_string())
+        let de = toml::de::Deserializer::parse(text)
+            .map_err(|e| err("", e.message().trim().to_string()))?;
+        let spec: LaunchFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let field = e.path().to_string();
+            let field = if field == "." { String::new() } else { field };
+            err(&field, e.inner().message().trim().to_string())
         })?;
-        if planner::algorithm::Algorithm::parse(&spec.algorithm).is_none() {
-            return Err(err(
-                "algorithm",
-                format!("unknown algorithm `{}`", spec.algorithm),
-            ));
-        }
-        if spec.mode != "lockstep" && spec.mode != "realtime" {
-            return Err(err(
-                "mode",
-                format!("must be `lockstep` or `realtime`, found `{}`", spec.mode),
-            ));
-        }
         for (i, p) in spec.processes.iter().enumerate() {
-            if !PROCESSES.contains(&p.name.as_str()) {
-                return Err(err(
-                    &format!("process[{i}].name"),
-                    format!(
-                        "must be one of {}, found `{}`",
-                        PROCESSES.join(", "),
-                        p.name
-                    ),
-                ));
-            }
             if spec.processes[..i].iter().any(|q| q.name == p.name) {
                 return Err(err(
                     &format!("process[{i}].name"),
@@ -142,7 +135,7 @@ impl LaunchFile {
                 ));
             }
         }
-        for required in ["planner", "sensor-sim"] {
+        for required in [ProcessName::Planner, ProcessName::SensorSim] {
             if !spec.processes.iter().any(|p| p.name == required) {
                 return Err(err(
                     "process",
@@ -173,7 +166,11 @@ mod tests {
         for f in ["default.toml", "realtime.toml"] {
             let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("stacks").join(f);
             let spec = LaunchFile::load(&p).expect(f);
-            assert!(spec.processes.iter().any(|p| p.name == "planner"));
+            assert!(
+                spec.processes
+                    .iter()
+                    .any(|p| p.name == ProcessName::Planner)
+            );
         }
     }
 
@@ -197,9 +194,12 @@ mod tests {
             ),
             (
                 "scenario = \"s.toml\"\nalgorithm = \"magic\"\n".to_string(),
-                "unknown algorithm",
+                "`algorithm`: unknown variant `magic`",
             ),
-            (format!("{base}mode = \"turbo\"\n"), "`mode`"),
+            (
+                format!("{base}mode = \"turbo\"\n"),
+                "`mode`: unknown variant `turbo`",
+            ),
             (
                 format!(
                     "{base}[[process]]\nname = \"planner\"\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = -1.0 }}\n[[process]]\nname = \"sensor-sim\"\n"

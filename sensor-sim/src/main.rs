@@ -13,18 +13,19 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
 use glam::DVec2;
-use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-
-use planner::algorithm::GiveUp;
-use planner::bus::{self, CommandSample, MapRect, MapSample, ObstacleSample, PoseSample, RunEnd};
-use planner::geometry::Shape;
-use planner::scenario::Scenario;
+use planner::ids::{ProcessName, RunId};
 use planner::sim::{ClosedLoop, Outcome};
+use planner::world::{Scenario, Shape};
+use planner::{Algorithm, GiveUp};
+use planner_app::{BadInput, Heartbeat, bad, exit_code, outcome_code};
+use planner_bus::{
+    self as bus, Bus, CommandSample, GiveUpCode, MapRect, MapSample, ObstacleSample, PoseSample,
+};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Mode {
@@ -46,15 +47,15 @@ struct Cli {
     scenario: PathBuf,
     /// The run id: the iceoryx2 prefix of every service of this run.
     #[arg(long, value_name = "ID")]
-    run_id: String,
+    run_id: RunId,
     /// Where to write the trajectory, the report and the ready marker.
     #[arg(long, value_name = "DIR", default_value = ".")]
     run_dir: PathBuf,
     #[arg(long, value_enum, default_value = "lockstep")]
     mode: Mode,
-    /// The planner's algorithm, for the report's `algorithm` key.
-    #[arg(long, value_name = "NAME", default_value = "unknown")]
-    algorithm: String,
+    /// The planner's algorithm, for the report's `algorithm` key (`unknown` if not given).
+    #[arg(long, value_enum, value_name = "NAME")]
+    algorithm: Option<Algorithm>,
     /// Lockstep: how long to wait for a command before ending the run as failed (s).
     #[arg(long, default_value_t = 10.0)]
     command_timeout: f64,
@@ -66,39 +67,22 @@ struct Cli {
     stop_after: Option<f64>,
 }
 
-/// Bad input: exit code 2.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct BadInput(String);
-
 fn main() -> ExitCode {
-    set_log_level_from_env_or(LogLevel::Warn);
+    planner_app::init_logging();
     let cli = Cli::parse();
-    match run(&cli) {
-        Ok(Outcome::Reached) => ExitCode::SUCCESS,
-        Ok(_) => ExitCode::from(1),
-        Err(e) => {
-            eprintln!("sensor-sim: error: {e:#}");
-            if e.is::<BadInput>() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(3)
-            }
-        }
-    }
+    exit_code(run(&cli).map(outcome_code))
 }
 
 /// The map sample of a scenario, or why the bus cannot carry it.
 fn map_sample(s: &Scenario) -> Result<Box<MapSample>> {
     let shapes = s.static_map();
     if shapes.len() > bus::MAP_CAPACITY {
-        return Err(BadInput(format!(
+        return Err(bad(format!(
             "{}: `grid`: the static map has {} rectangles; the bus carries at most {}",
             s.path.display(),
             shapes.len(),
             bus::MAP_CAPACITY
-        ))
-        .into());
+        )));
     }
     let mut m = Box::new(MapSample {
         min: s.bounds.min.to_array(),
@@ -132,48 +116,27 @@ fn map_sample(s: &Scenario) -> Result<Box<MapSample>> {
     Ok(m)
 }
 
-fn end_code(o: Outcome) -> u32 {
-    (match o {
-        Outcome::Reached => RunEnd::Reached,
-        Outcome::Collision => RunEnd::Collision,
-        Outcome::LocalMinimum => RunEnd::LocalMinimum,
-        Outcome::Timeout => RunEnd::Timeout,
-        Outcome::Unreachable => RunEnd::Unreachable,
-        Outcome::Interrupted => RunEnd::Interrupted,
-        Outcome::Failed => RunEnd::Failed,
-    }) as u32
-}
-
 fn run(cli: &Cli) -> Result<Outcome> {
     let scenario = Scenario::load(&cli.scenario).map_err(|e| BadInput(e.to_string()))?;
     let map = map_sample(&scenario)?;
     std::fs::create_dir_all(&cli.run_dir)
         .with_context(|| format!("{}: cannot create the run folder", cli.run_dir.display()))?;
-    let node = bus::node(&cli.run_id, "sensor-sim").map_err(|e| match e {
-        bus::ConnectError::RunId(_) => anyhow::Error::from(BadInput(format!("--run-id: {e}"))),
-        e => e.into(),
-    })?;
-    let map_pub = bus::publisher::<MapSample>(&node, bus::MAP)?;
-    let pose_pub = bus::publisher::<PoseSample>(&node, bus::POSE)?;
-    let obstacle_pub = bus::publisher::<ObstacleSample>(&node, bus::OBSTACLES)?;
-    let command_sub = bus::subscriber::<CommandSample>(&node, bus::COMMAND)?;
-    let pose_event = bus::notifier(&node, bus::POSE)?;
-    let map_event = bus::notifier(&node, bus::MAP)?;
-    let command_listener = bus::listener(&node, bus::COMMAND)?;
+    let bus = Bus::open(&cli.run_id, ProcessName::SensorSim)?;
+    let maps = bus.sender(bus::MAP)?;
+    let poses = bus.sender(bus::POSE)?;
+    let obstacle_samples = bus.sender(bus::OBSTACLES)?;
+    let commands = bus.receiver(bus::COMMAND)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("wait set: {e:?}"))?;
+        .context("cannot create the wait set")?;
     let _guard = waitset
-        .attach_notification(&command_listener)
-        .map_err(|e| anyhow::anyhow!("wait set attachment: {e:?}"))?;
+        .attach_notification(commands.listener())
+        .context("cannot attach the command listener to the wait set")?;
 
-    map_pub
-        .send_copy(*map)
-        .map_err(|e| anyhow::anyhow!("sending the map: {e:?}"))?;
-    let _ = map_event.notify();
+    maps.send(*map)?;
     std::fs::write(cli.run_dir.join("sensor-sim.ready"), b"ready\n").context("ready marker")?;
-    let mut heartbeat = bus::Heartbeat::new(&cli.run_dir, "sensor-sim");
+    let mut heartbeat = Heartbeat::new(&cli.run_dir, ProcessName::SensorSim.as_str());
 
     let dt = scenario.sim.dt;
     let started = Instant::now();
@@ -214,13 +177,9 @@ fn run(cli: &Cli) -> Result<Outcome> {
             ended: 0,
             _reserved: 0,
         };
-        obstacle_pub
-            .send_copy(*obstacles)
-            .map_err(|e| anyhow::anyhow!("sending obstacles: {e:?}"))?;
-        pose_pub
-            .send_copy(pose)
-            .map_err(|e| anyhow::anyhow!("sending the pose: {e:?}"))?;
-        let _ = pose_event.notify();
+        // The obstacles go out before the pose that wakes the readers.
+        obstacle_samples.send_quietly(*obstacles)?;
+        poses.send(pose)?;
 
         let command = match cli.mode {
             Mode::Lockstep => {
@@ -229,10 +188,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 let deadline = Instant::now() + Duration::from_secs_f64(cli.command_timeout);
                 loop {
                     let mut found = None;
-                    while let Some(s) = command_sub
-                        .receive()
-                        .map_err(|e| anyhow::anyhow!("receiving commands: {e:?}"))?
-                    {
+                    while let Some(s) = commands.receive()? {
                         if s.answers == step {
                             found = Some(*s);
                         }
@@ -249,13 +205,13 @@ fn run(cli: &Cli) -> Result<Outcome> {
                             ),
                         );
                     }
-                    let _ = map_pub.update_connections();
-                    let _ = pose_pub.update_connections();
-                    let _ = obstacle_pub.update_connections();
+                    maps.update_connections();
+                    poses.update_connections();
+                    obstacle_samples.update_connections();
                     heartbeat.beat();
                     match waitset.wait_and_process_once_with_timeout(
                         |_| {
-                            let _ = command_listener.try_wait(|_| {});
+                            commands.clear_events();
                             CallbackProgression::Continue
                         },
                         Duration::from_millis(50),
@@ -264,7 +220,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
                             break 'run (Outcome::Interrupted, "stopped by a signal".into());
                         }
                         Ok(_) => {}
-                        Err(e) => bail!("waiting for commands: {e:?}"),
+                        Err(e) => return Err(anyhow::Error::new(e).context("waiting for commands")),
                     }
                 }
             }
@@ -274,7 +230,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 if next_tick > now {
                     match waitset.wait_and_process_once_with_timeout(
                         |_| {
-                            let _ = command_listener.try_wait(|_| {});
+                            commands.clear_events();
                             CallbackProgression::Continue
                         },
                         next_tick - now,
@@ -283,17 +239,16 @@ fn run(cli: &Cli) -> Result<Outcome> {
                             break 'run (Outcome::Interrupted, "stopped by a signal".into());
                         }
                         Ok(_) => {}
-                        Err(e) => bail!("waiting for the next tick: {e:?}"),
+                        Err(e) => {
+                            return Err(anyhow::Error::new(e).context("waiting for the next tick"));
+                        }
                     }
                     // Sleep out the rest of the period (notifications may wake early).
                     let left = next_tick.saturating_duration_since(Instant::now());
                     std::thread::sleep(left);
                 }
-                let _ = map_pub.update_connections();
-                while let Some(s) = command_sub
-                    .receive()
-                    .map_err(|e| anyhow::anyhow!("receiving commands: {e:?}"))?
-                {
+                maps.update_connections();
+                while let Some(s) = commands.receive()? {
                     latest = Some(*s);
                 }
                 match latest {
@@ -314,14 +269,20 @@ fn run(cli: &Cli) -> Result<Outcome> {
         m.mode_switches += command.mode_switches;
         m.virtual_targets += command.virtual_targets;
         m.replans += command.replans;
-        let give_up = match command.give_up {
-            1 => Some(GiveUp::LocalMinimum(
+        let give_up = match GiveUpCode::try_from(command.give_up) {
+            Ok(GiveUpCode::LocalMinimum) => Some(GiveUp::LocalMinimum(
                 "the planner gave up at a local minimum".into(),
             )),
-            2 => Some(GiveUp::Unreachable(
+            Ok(GiveUpCode::Unreachable) => Some(GiveUp::Unreachable(
                 "the planner declared the goal unreachable".into(),
             )),
-            _ => None,
+            Ok(GiveUpCode::Planning) => None,
+            Err(e) => {
+                break (
+                    Outcome::Failed,
+                    format!("the command answering step {step}: {e}"),
+                );
+            }
         };
         rows.push_str(&format!(
             "{},{},{},{},{},{},{}\n",
@@ -331,7 +292,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
             cl.x.y,
             velocity.x,
             velocity.y,
-            bus::mode_label(command.mode)
+            bus::mode_of(command.mode).map_or("none", |m| m.label())
         ));
         if !velocity.is_finite() {
             break (
@@ -352,20 +313,25 @@ fn run(cli: &Cli) -> Result<Outcome> {
         heading: 0.0,
         vx: cl.v.x,
         vy: cl.v.y,
-        ended: end_code(outcome),
+        ended: outcome.into(),
         _reserved: 0,
     };
-    let _ = pose_pub.send_copy(last);
-    let _ = pose_event.notify();
-    let report = cl.report(&cli.algorithm, outcome, reason);
+    if let Err(e) = poses.send(last) {
+        tracing::warn!(
+            "the last pose (the run's end) was not sent: {:#}",
+            anyhow::Error::new(e)
+        );
+    }
+    let algorithm = cli.algorithm.map_or("unknown", Algorithm::name);
+    let report = cl.report(algorithm, outcome, reason);
     std::fs::write(cli.run_dir.join("trajectory.csv"), rows).context("writing trajectory.csv")?;
     std::fs::write(
         cli.run_dir.join("report.json"),
         serde_json::to_string_pretty(&report)?,
     )
     .context("writing report.json")?;
-    eprintln!(
-        "sensor-sim: {} after {} steps ({})",
+    tracing::info!(
+        "{} after {} steps ({})",
         report.outcome.label(),
         report.iterations,
         report.reason

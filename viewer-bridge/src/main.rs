@@ -12,15 +12,16 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result};
 use clap::Parser;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
+use planner::ids::{ProcessName, RunId};
+use planner_app::{Heartbeat, exit_code};
+use planner_bus::{self as bus, Bus, ObstacleSample, PoseSample};
+use planner_record::outline;
 use re_sdk::RecordingStreamBuilder;
 use re_sdk_types::archetypes::{Arrows2D, Boxes2D, LineStrips2D, Points2D, TextLog};
-
-use planner::bus::{self, CommandSample, MapSample, ObstacleSample, PoseSample, StatusSample};
-use planner::record::outline;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -31,7 +32,7 @@ use planner::record::outline;
 struct Cli {
     /// The run id: the iceoryx2 prefix of the run's services, and the Rerun recording id.
     #[arg(long, value_name = "ID")]
-    run_id: String,
+    run_id: RunId,
     /// The run folder (ready marker; default recording place).
     #[arg(long, value_name = "DIR", default_value = ".")]
     run_dir: PathBuf,
@@ -41,36 +42,28 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    set_log_level_from_env_or(LogLevel::Warn);
+    planner_app::init_logging();
     let cli = Cli::parse();
-    match run(&cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("viewer-bridge: error: {e:#}");
-            ExitCode::from(3)
-        }
-    }
+    exit_code(run(&cli).map(|()| ExitCode::SUCCESS))
 }
 
 fn run(cli: &Cli) -> Result<()> {
-    let node = bus::node(&cli.run_id, "viewer-bridge")?;
-    let map_sub = bus::subscriber::<MapSample>(&node, bus::MAP)?;
-    let pose_sub = bus::subscriber::<PoseSample>(&node, bus::POSE)?;
-    let obstacle_sub = bus::subscriber::<ObstacleSample>(&node, bus::OBSTACLES)?;
-    let command_sub = bus::subscriber::<CommandSample>(&node, bus::COMMAND)?;
-    let status_sub = bus::subscriber::<StatusSample>(&node, bus::STATUS)?;
-    let pose_listener = bus::listener(&node, bus::POSE)?;
-    let command_listener = bus::listener(&node, bus::COMMAND)?;
+    let bus = Bus::open(&cli.run_id, ProcessName::ViewerBridge)?;
+    let maps = bus.receiver(bus::MAP)?;
+    let poses = bus.receiver(bus::POSE)?;
+    let obstacle_samples = bus.receiver(bus::OBSTACLES)?;
+    let commands = bus.receiver(bus::COMMAND)?;
+    let statuses = bus.receiver(bus::STATUS)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
-        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+        .context("cannot create the wait set")?;
     let _g1 = waitset
-        .attach_notification(&pose_listener)
-        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+        .attach_notification(poses.listener())
+        .context("cannot attach the pose listener to the wait set")?;
     let _g2 = waitset
-        .attach_notification(&command_listener)
-        .map_err(|e| anyhow!("wait set: {e:?}"))?;
+        .attach_notification(commands.listener())
+        .context("cannot attach the command listener to the wait set")?;
 
     std::fs::create_dir_all(&cli.run_dir)
         .with_context(|| format!("{}: cannot create the run folder", cli.run_dir.display()))?;
@@ -79,11 +72,11 @@ fn run(cli: &Cli) -> Result<()> {
         .clone()
         .unwrap_or_else(|| cli.run_dir.join("world.rrd"));
     let rec = RecordingStreamBuilder::new("apf-stack")
-        .recording_id(cli.run_id.clone())
+        .recording_id(cli.run_id.to_string())
         .save(&path)
         .with_context(|| format!("{}: cannot create the recording", path.display()))?;
     std::fs::write(cli.run_dir.join("viewer-bridge.ready"), b"ready\n").context("ready marker")?;
-    let mut heartbeat = bus::Heartbeat::new(&cli.run_dir, "viewer-bridge");
+    let mut heartbeat = Heartbeat::new(&cli.run_dir, ProcessName::ViewerBridge.as_str());
 
     let mut map_logged = false;
     let mut trail: Vec<[f32; 2]> = Vec::new();
@@ -92,8 +85,7 @@ fn run(cli: &Cli) -> Result<()> {
     let mut sensed = Vec::new();
     let mut last_pose: Option<PoseSample> = None;
     let result = loop {
-        if !map_logged && let Some(m) = map_sub.receive().map_err(|e| anyhow!("map: {e:?}"))? {
-            let m: Box<MapSample> = Box::new(*m);
+        if !map_logged && let Some(m) = maps.receive()? {
             radius = m.radius as f32;
             let rects = &m.rects[..(m.count as usize).min(bus::MAP_CAPACITY)];
             rec.log_static(
@@ -121,10 +113,7 @@ fn run(cli: &Cli) -> Result<()> {
             )?;
             map_logged = true;
         }
-        while let Some(o) = obstacle_sub
-            .receive()
-            .map_err(|e| anyhow!("obstacles: {e:?}"))?
-        {
+        while let Some(o) = obstacle_samples.receive()? {
             *obstacles = *o;
             if obstacles.decode(&mut sensed).is_ok() {
                 rec.set_time_sequence("step", obstacles.sequence as i64);
@@ -136,7 +125,7 @@ fn run(cli: &Cli) -> Result<()> {
             }
         }
         let mut ended = false;
-        while let Some(p) = pose_sub.receive().map_err(|e| anyhow!("poses: {e:?}"))? {
+        while let Some(p) = poses.receive()? {
             let p = *p;
             rec.set_time_sequence("step", p.sequence as i64);
             rec.set_duration_secs("sim_time", p.sim_time);
@@ -151,10 +140,7 @@ fn run(cli: &Cli) -> Result<()> {
             }
             last_pose = Some(p);
         }
-        while let Some(c) = command_sub
-            .receive()
-            .map_err(|e| anyhow!("commands: {e:?}"))?
-        {
+        while let Some(c) = commands.receive()? {
             if let Some(p) = last_pose {
                 rec.set_time_sequence("step", c.answers as i64);
                 rec.log(
@@ -164,7 +150,7 @@ fn run(cli: &Cli) -> Result<()> {
                 )?;
             }
         }
-        while let Some(s) = status_sub.receive().map_err(|e| anyhow!("status: {e:?}"))? {
+        while let Some(s) = statuses.receive()? {
             if let Some(p) = last_pose {
                 rec.set_time_sequence("step", s.sequence as i64);
                 rec.log(
@@ -172,7 +158,10 @@ fn run(cli: &Cli) -> Result<()> {
                     &Arrows2D::from_vectors([(s.f_total[0] as f32, s.f_total[1] as f32)])
                         .with_origins([(p.x as f32, p.y as f32)]),
                 )?;
-                rec.log("status/mode", &TextLog::new(bus::mode_label(s.mode)))?;
+                rec.log(
+                    "status/mode",
+                    &TextLog::new(bus::mode_of(s.mode).map_or("none", |m| m.label())),
+                )?;
             }
         }
         if ended {
@@ -181,26 +170,19 @@ fn run(cli: &Cli) -> Result<()> {
         heartbeat.beat();
         match waitset.wait_and_process_once_with_timeout(
             |_| {
-                let _ = pose_listener.try_wait(|_| {});
-                let _ = command_listener.try_wait(|_| {});
+                poses.clear_events();
+                commands.clear_events();
                 CallbackProgression::Continue
             },
             Duration::from_millis(200),
         ) {
             Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => break Ok(()),
             Ok(_) => {}
-            Err(e) => break Err(anyhow!("waiting on the bus: {e:?}")),
+            Err(e) => break Err(anyhow::Error::new(e).context("waiting on the bus")),
         }
     };
     // Flush and drop: the file sink writes its footer when the last stream handle goes.
-    rec.flush_blocking()
-        .map_err(|e| anyhow!("flushing the recording: {e}"))?;
+    rec.flush_blocking().context("flushing the recording")?;
     drop(rec);
-    if result.is_err() {
-        bail!(
-            "{}",
-            result.err().map(|e| e.to_string()).unwrap_or_default()
-        );
-    }
-    Ok(())
+    result
 }

@@ -1,0 +1,354 @@
+//! `planner bench`: every scenario of a suite with every named algorithm (and seed), in
+//! parallel on all cores, written as `results.csv` (one row per run, deterministic),
+//! `timings.csv` (the compute times, which are not), `results.md` (the survey-style tables per
+//! suite and algorithm) and one SVG figure per scenario.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use glam::DVec2;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use planner::params::Params;
+use planner::sim::{self, Outcome, RunReport};
+use planner::world::Scenario;
+use planner::world::Shape;
+use planner::{Algorithm, Event};
+
+/// One finished run and what its figure needs.
+struct Run {
+    scenario: usize,
+    seed: u64,
+    algorithm: Algorithm,
+    report: RunReport,
+    trajectory: Vec<DVec2>,
+    virtual_targets: Vec<DVec2>,
+    replans: Vec<DVec2>,
+}
+
+/// The colours of the algorithms in the figures (by position in [`Algorithm::ALL`]).
+const COLOURS: [&str; 10] = [
+    "#7f7f7f", "#e377c2", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#1f77b4",
+    "#bcbd22", "#d62728",
+];
+
+fn colour(a: Algorithm) -> &'static str {
+    let i = Algorithm::ALL.iter().position(|x| *x == a).unwrap_or(0);
+    COLOURS[i % COLOURS.len()]
+}
+
+/// The suite a file belongs to: its first folder under the suite root (or the root's name).
+fn suite_of(root: &Path, file: &Path) -> String {
+    file.strip_prefix(root)
+        .ok()
+        .and_then(|r| r.components().next())
+        .filter(|_| file.parent() != Some(root))
+        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+        .unwrap_or_else(|| {
+            root.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| ".".into())
+        })
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Runs the benchmark and writes its files into `out`.
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    root: &Path,
+    files: &[PathBuf],
+    scenarios: &[Scenario],
+    algorithms: &[Algorithm],
+    params: &Params,
+    seeds: u64,
+    out: &Path,
+    svg_only_failures: bool,
+) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
+    let jobs: Vec<(usize, u64, Algorithm)> = (0..scenarios.len())
+        .flat_map(|i| (0..seeds).flat_map(move |k| algorithms.iter().map(move |a| (i, k, *a))))
+        .collect();
+    let bar = ProgressBar::with_draw_target(
+        Some((jobs.len() + scenarios.len()) as u64),
+        if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed} (eta {eta}) {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message("optimal paths");
+    let optimal: Vec<Option<f64>> = scenarios
+        .par_iter()
+        .map(|s| {
+            let o = s.optimal_bound();
+            bar.inc(1);
+            o
+        })
+        .collect();
+    bar.set_message("runs");
+    let mut runs: Vec<Run> = jobs
+        .par_iter()
+        .map(|&(i, k, a)| {
+            let mut s = scenarios[i].clone();
+            s.sensor.seed = s.sensor.seed.wrapping_add(k);
+            let mut trajectory = Vec::new();
+            let mut virtual_targets = Vec::new();
+            let mut replans = Vec::new();
+            let mut report = sim::run(&s, a, params, |r| {
+                trajectory.push(r.position);
+                for e in &r.output.events {
+                    match e {
+                        Event::VirtualTargetPlaced { point, .. } => virtual_targets.push(*point),
+                        Event::Replanned { position, .. } => replans.push(*position),
+                        _ => {}
+                    }
+                }
+            });
+            report.seed = s.sensor.seed;
+            bar.inc(1);
+            Run {
+                scenario: i,
+                seed: s.sensor.seed,
+                algorithm: a,
+                report,
+                trajectory,
+                virtual_targets,
+                replans,
+            }
+        })
+        .collect();
+    bar.finish_and_clear();
+    // Deterministic order whatever the threads did.
+    runs.sort_by_key(|r| {
+        (
+            r.scenario,
+            r.seed,
+            Algorithm::ALL.iter().position(|x| *x == r.algorithm),
+        )
+    });
+
+    let mut csv = String::from(
+        "suite,file,scenario,algorithm,seed,outcome,reason,path_length,iterations,sim_time,energy_j,min_clearance,local_minima,replans,mode_switches,virtual_targets,final_distance,optimal_length,length_ratio\n",
+    );
+    let mut timings = String::from("file,algorithm,seed,compute_s\n");
+    for r in &runs {
+        let p = &r.report;
+        let file = files[r.scenario]
+            .strip_prefix(root)
+            .unwrap_or(&files[r.scenario])
+            .display()
+            .to_string();
+        let (opt, ratio) = match optimal[r.scenario] {
+            Some(o) if p.outcome == Outcome::Reached && o > 0.0 => {
+                (format!("{o}"), format!("{}", p.path_length / o))
+            }
+            Some(o) => (format!("{o}"), String::new()),
+            None => (String::new(), String::new()),
+        };
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{opt},{ratio}",
+            csv_field(&suite_of(root, &files[r.scenario])),
+            csv_field(&file),
+            csv_field(&p.scenario),
+            p.algorithm,
+            p.seed,
+            p.outcome.label(),
+            csv_field(&p.reason),
+            p.path_length,
+            p.iterations,
+            p.sim_time,
+            p.energy_j,
+            p.min_clearance,
+            p.local_minima,
+            p.replans,
+            p.mode_switches,
+            p.virtual_targets,
+            p.final_distance,
+        );
+        let _ = writeln!(
+            timings,
+            "{},{},{},{}",
+            csv_field(&file),
+            p.algorithm,
+            p.seed,
+            p.compute_s
+        );
+    }
+    std::fs::write(out.join("results.csv"), csv).context("writing results.csv")?;
+    std::fs::write(out.join("timings.csv"), timings).context("writing timings.csv")?;
+
+    // results.md: one table per suite.
+    let mut md = String::from("# Benchmark results\n\n");
+    let _ = writeln!(
+        md,
+        "{} scenario(s) x {} algorithm(s) x {} seed(s) = {} runs. Means are over the reached runs; the ratio is the path length over the true shortest path (less the goal tolerance).\n",
+        scenarios.len(),
+        algorithms.len(),
+        seeds,
+        runs.len()
+    );
+    let mut suites: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for (i, f) in files.iter().enumerate() {
+        suites.entry(suite_of(root, f)).or_default().push(i);
+    }
+    for (name, members) in &suites {
+        let rows: Vec<(usize, RunReport)> = runs
+            .iter()
+            .filter(|r| members.contains(&r.scenario))
+            .map(|r| (r.scenario, r.report.clone()))
+            .collect();
+        let _ = writeln!(md, "## {name} ({} scenarios)\n", members.len());
+        md.push_str(&crate::summary_table(algorithms, &rows, &optimal));
+        md.push('\n');
+    }
+    std::fs::write(out.join("results.md"), md).context("writing results.md")?;
+
+    // One figure per scenario (the first seed).
+    let svg_dir = out.join("svg");
+    std::fs::create_dir_all(&svg_dir).context("creating the svg folder")?;
+    for (i, s) in scenarios.iter().enumerate() {
+        let mine: Vec<&Run> = runs
+            .iter()
+            .filter(|r| r.scenario == i && r.seed == s.sensor.seed)
+            .collect();
+        if svg_only_failures && mine.iter().all(|r| r.report.outcome == Outcome::Reached) {
+            continue;
+        }
+        let name = files[i]
+            .strip_prefix(root)
+            .unwrap_or(&files[i])
+            .with_extension("svg")
+            .display()
+            .to_string()
+            .replace('/', "__");
+        std::fs::write(svg_dir.join(name), figure(s, &mine)).context("writing a figure")?;
+    }
+    Ok(())
+}
+
+/// An SVG figure: obstacles, start, goal, each algorithm's trajectory in its colour with a
+/// legend, virtual targets (x) and replan points (o).
+fn figure(s: &Scenario, runs: &[&Run]) -> String {
+    let (min, max) = (s.bounds.min, s.bounds.max);
+    let size = max - min;
+    let width = 900.0;
+    let scale = width / size.x.max(1e-9);
+    let height = size.y * scale;
+    let legend_h = 20.0 * (runs.len() as f64 + 1.0);
+    let px = |p: DVec2| ((p.x - min.x) * scale, (max.y - p.y) * scale);
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {width:.0} {:.0}" font-family="sans-serif" font-size="12">"#,
+        height + legend_h,
+        height + legend_h
+    );
+    let _ = writeln!(
+        o,
+        r##"<rect x="0" y="0" width="{width:.0}" height="{height:.1}" fill="#ffffff" stroke="#000000"/>"##
+    );
+    let shape_path = |shape: &Shape| -> String {
+        let mut d = String::new();
+        for (k, p) in shape.outline(32).iter().enumerate() {
+            let (x, y) = px(*p);
+            let _ = write!(d, "{}{x:.1},{y:.1} ", if k == 0 { "M" } else { "L" });
+        }
+        d.push('Z');
+        d
+    };
+    for shape in s.static_map() {
+        let _ = writeln!(o, r##"<path d="{}" fill="#404040"/>"##, shape_path(&shape));
+    }
+    for ob in &s.obstacles {
+        let moving = ob.is_moving();
+        let _ = writeln!(
+            o,
+            r##"<path d="{}" fill="{}" stroke="#202020" stroke-dasharray="{}"/>"##,
+            shape_path(&ob.shape),
+            if moving { "#c8c8ff" } else { "#a0a0a0" },
+            if moving { "4 2" } else { "none" }
+        );
+    }
+    for r in runs {
+        let c = colour(r.algorithm);
+        let mut d = String::new();
+        for (k, p) in r.trajectory.iter().enumerate() {
+            let (x, y) = px(*p);
+            let _ = write!(d, "{}{x:.1},{y:.1} ", if k == 0 { "M" } else { "L" });
+        }
+        let _ = writeln!(
+            o,
+            r#"<path d="{d}" fill="none" stroke="{c}" stroke-width="2" stroke-opacity="0.85"/>"#
+        );
+        for v in &r.virtual_targets {
+            let (x, y) = px(*v);
+            let _ = writeln!(
+                o,
+                r#"<path d="M{:.1},{:.1} L{:.1},{:.1} M{:.1},{:.1} L{:.1},{:.1}" stroke="{c}" stroke-width="2"/>"#,
+                x - 4.0,
+                y - 4.0,
+                x + 4.0,
+                y + 4.0,
+                x - 4.0,
+                y + 4.0,
+                x + 4.0,
+                y - 4.0
+            );
+        }
+        for v in r.replans.iter().skip(1) {
+            let (x, y) = px(*v);
+            let _ = writeln!(
+                o,
+                r#"<circle cx="{x:.1}" cy="{y:.1}" r="5" fill="none" stroke="{c}" stroke-width="2"/>"#
+            );
+        }
+    }
+    let (sx, sy) = px(s.robot.start);
+    let (gx, gy) = px(s.robot.goal);
+    let r = (s.robot.radius * scale).max(3.0);
+    let _ = writeln!(
+        o,
+        r##"<circle cx="{sx:.1}" cy="{sy:.1}" r="{r:.1}" fill="#00a000"/>"##
+    );
+    let _ = writeln!(
+        o,
+        r##"<circle cx="{gx:.1}" cy="{gy:.1}" r="{r:.1}" fill="#d00000"/>"##
+    );
+    let _ = writeln!(
+        o,
+        r##"<text x="6" y="{:.1}">{} (start green, goal red; x virtual target, o replan)</text>"##,
+        height + 15.0,
+        s.name
+    );
+    for (k, run) in runs.iter().enumerate() {
+        let y = height + 15.0 + 20.0 * (k as f64 + 1.0);
+        let _ = writeln!(
+            o,
+            r#"<rect x="6" y="{:.1}" width="18" height="4" fill="{}"/><text x="30" y="{y:.1}">{}: {} ({:.2} m)</text>"#,
+            y - 6.0,
+            colour(run.algorithm),
+            run.algorithm,
+            run.report.outcome.label(),
+            run.report.path_length
+        );
+    }
+    o.push_str("</svg>\n");
+    o
+}

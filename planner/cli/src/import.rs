@@ -1,0 +1,203 @@
+//! `planner import sdf|barn`: Gazebo SDF worlds to scenario files.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use glam::DVec2;
+use planner::world::{Shape, barn, sdf};
+use planner_app::bad;
+
+/// The task a scenario gets beside the world's obstacles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Task {
+    pub start: DVec2,
+    pub goal: DVec2,
+    pub radius: f64,
+    pub max_speed: f64,
+    pub goal_tolerance: f64,
+    pub max_time: f64,
+    pub sensor_range: Option<f64>,
+    pub occlusion: bool,
+    /// Free space around the obstacles, the start and the goal inside the walls (m).
+    pub margin: f64,
+}
+
+impl Task {
+    /// The BARN challenge's task (see `planner::world::barn`).
+    pub fn barn(occlusion: bool) -> Task {
+        Task {
+            start: barn::START,
+            goal: barn::GOAL,
+            radius: barn::RADIUS,
+            max_speed: barn::MAX_SPEED,
+            goal_tolerance: barn::GOAL_TOLERANCE,
+            max_time: barn::MAX_TIME,
+            sensor_range: Some(barn::SENSOR_RANGE),
+            occlusion,
+            margin: 1.0,
+        }
+    }
+}
+
+/// A scenario name from a file stem: `[a-z0-9-]+`.
+pub fn scenario_name(stem: &str) -> String {
+    let mut out: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    while out.contains("--") {
+        out = out.replace("--", "-");
+    }
+    let out = out.trim_matches('-').to_string();
+    if out.is_empty() { "world".into() } else { out }
+}
+
+/// The scenario file of `world` with `task` (and, for BARN, the reference path).
+pub fn scenario_text(
+    name: &str,
+    source: &Path,
+    world: &sdf::SdfWorld,
+    task: &Task,
+    reference: Option<&Path>,
+) -> String {
+    let mut lo = task.start.min(task.goal);
+    let mut hi = task.start.max(task.goal);
+    for o in &world.obstacles {
+        let b = o.aabb();
+        lo = lo.min(b.min);
+        hi = hi.max(b.max);
+    }
+    let (lo, hi) = (lo - DVec2::splat(task.margin), hi + DVec2::splat(task.margin));
+    let f = |v: f64| format!("{v:?}");
+    let mut s = String::new();
+    let _ = writeln!(s, "# Imported by `planner import` from {}", source.display());
+    let _ = writeln!(
+        s,
+        "# {} obstacle(s); {} duplicate(s) dropped; {} element(s) skipped.",
+        world.obstacles.len(),
+        world.duplicates,
+        world.skipped.len()
+    );
+    let _ = writeln!(s, "name = {name:?}");
+    let _ = writeln!(
+        s,
+        "description = {:?}",
+        format!("Gazebo world `{}` ({})", world.name, source.display())
+    );
+    let _ = writeln!(s, "\n[world]\nmin = [{}, {}]\nmax = [{}, {}]", f(lo.x), f(lo.y), f(hi.x), f(hi.y));
+    let _ = writeln!(
+        s,
+        "\n[robot]\nstart = [{}, {}]\ngoal = [{}, {}]\nradius = {}\nmax_speed = {}\ngoal_tolerance = {}",
+        f(task.start.x),
+        f(task.start.y),
+        f(task.goal.x),
+        f(task.goal.y),
+        f(task.radius),
+        f(task.max_speed),
+        f(task.goal_tolerance)
+    );
+    let _ = writeln!(s, "\n[sim]\nmax_time = {}", f(task.max_time));
+    let _ = writeln!(s, "\n[sensor]");
+    if let Some(r) = task.sensor_range {
+        let _ = writeln!(s, "range = {}", f(r));
+    }
+    let _ = writeln!(s, "occlusion = {}", task.occlusion);
+    if let Some(path) = reference {
+        let _ = writeln!(s, "\n[barn]\nreference_path = {:?}", path.display().to_string());
+    }
+    for o in &world.obstacles {
+        match o {
+            Shape::Circle { center, radius } => {
+                let _ = writeln!(
+                    s,
+                    "\n[[obstacle]]\nshape = \"circle\"\ncenter = [{}, {}]\nradius = {}",
+                    f(center.x),
+                    f(center.y),
+                    f(*radius)
+                );
+            }
+            Shape::Rect {
+                center,
+                half_extents,
+                angle,
+            } => {
+                let _ = writeln!(
+                    s,
+                    "\n[[obstacle]]\nshape = \"rect\"\ncenter = [{}, {}]\nhalf_extents = [{}, {}]\nangle_deg = {}",
+                    f(center.x),
+                    f(center.y),
+                    f(half_extents.x),
+                    f(half_extents.y),
+                    f(angle.to_degrees())
+                );
+            }
+            Shape::Polygon { .. } => {}
+        }
+    }
+    s
+}
+
+/// Reads one world, logs what was skipped, and writes the scenario to `out`.
+pub fn import_one(
+    world_file: &Path,
+    out: &Path,
+    name: &str,
+    task: &Task,
+    reference: Option<&Path>,
+) -> Result<sdf::SdfWorld> {
+    let world = sdf::load(world_file).map_err(|e| bad(e.to_string()))?;
+    for note in &world.skipped {
+        tracing::info!("{}: skipped {note}", world_file.display());
+    }
+    let text = scenario_text(name, world_file, &world, task, reference);
+    // What we write must be a valid scenario: check it before it replaces anything.
+    planner::Scenario::parse(&text, out).map_err(|e| {
+        bad(format!(
+            "{}: the imported world is not a valid scenario with this task: {e}",
+            world_file.display()
+        ))
+    })?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+    }
+    std::fs::write(out, text).with_context(|| format!("{}: cannot write", out.display()))?;
+    Ok(world)
+}
+
+/// Every `world_N.world` of a BARN folder, with its `path_N.npy` when present, by index.
+pub fn barn_worlds(dir: &Path) -> Result<Vec<(u32, PathBuf, Option<PathBuf>)>> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| bad(format!("{}: cannot read the folder: {e}", dir.display())))?;
+    let mut out = Vec::new();
+    for entry in entries {
+        let path = entry?.path();
+        let Some(file) = path.file_name().and_then(|f| f.to_str()) else {
+            continue;
+        };
+        let Some(index) = file
+            .strip_prefix("world_")
+            .and_then(|r| r.strip_suffix(".world"))
+            .and_then(|n| n.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let reference = dir.join(format!("path_{index}.npy"));
+        out.push((index, path, reference.exists().then_some(reference)));
+    }
+    out.sort_by_key(|w| w.0);
+    if out.is_empty() {
+        return Err(bad(format!(
+            "{}: no BARN world files (world_N.world) in the folder",
+            dir.display()
+        )));
+    }
+    Ok(out)
+}

@@ -1,0 +1,240 @@
+//! `planner run`: the planner as a process of the stack. The same algorithm library as
+//! `planner plan`, fed only by what arrives on the bus: it waits for the map (history: a late
+//! or restarted planner gets it), then answers every pose with a command, and publishes its
+//! status for the viewer. It leaves when the pose says the run ended, or on Ctrl-C / SIGTERM.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use glam::DVec2;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use planner::ids::{ProcessName, RunId};
+use planner::{Algorithm, Observation, Outcome, Params, Planner, PlannerSetup, StepOutput};
+use planner_app::Heartbeat;
+use planner_bus::{
+    self as bus, Bus, CommandSample, GiveUpCode, InvalidSample, ObstacleSample, PoseSample,
+    StatusSample,
+};
+use planner_record::{RecordError, Recorder};
+
+/// How the process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProcessEnd {
+    /// The run ended (the last pose said so).
+    RunEnded,
+    /// Ctrl-C or SIGTERM.
+    Signalled,
+}
+
+/// Runs the planner process until the run ends or a signal arrives.
+pub fn run(
+    run_id: &RunId,
+    run_dir: &Path,
+    algorithm: Algorithm,
+    params: Params,
+    rrd: Option<&Path>,
+) -> Result<ProcessEnd> {
+    let bus = Bus::open(run_id, ProcessName::Planner)?;
+    let maps = bus.receiver(bus::MAP)?;
+    let poses = bus.receiver(bus::POSE)?;
+    let obstacle_samples = bus.receiver(bus::OBSTACLES)?;
+    let commands = bus.sender(bus::COMMAND)?;
+    let statuses = bus.sender(bus::STATUS)?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .context("cannot create the wait set")?;
+    let _pose_guard = waitset
+        .attach_notification(poses.listener())
+        .context("cannot attach the pose listener to the wait set")?;
+    let _map_guard = waitset
+        .attach_notification(maps.listener())
+        .context("cannot attach the map listener to the wait set")?;
+    std::fs::create_dir_all(run_dir)
+        .with_context(|| format!("{}: cannot create the run folder", run_dir.display()))?;
+    std::fs::write(run_dir.join("planner.ready"), b"ready\n").context("ready marker")?;
+    let mut heartbeat = Heartbeat::new(run_dir, ProcessName::Planner.as_str());
+    heartbeat.beat();
+
+    let wait = |timeout: Duration| -> Result<bool> {
+        match waitset.wait_and_process_once_with_timeout(
+            |_| {
+                poses.clear_events();
+                maps.clear_events();
+                CallbackProgression::Continue
+            },
+            timeout,
+        ) {
+            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => Ok(false),
+            Ok(_) => Ok(true),
+            Err(e) => Err(anyhow::Error::new(e).context("waiting on the bus")),
+        }
+    };
+
+    // The map first (from history if it was published before this process started).
+    let map = loop {
+        if let Some(m) = maps.receive()? {
+            m.validate()?;
+            break m;
+        }
+        heartbeat.beat();
+        if !wait(Duration::from_millis(100))? {
+            return Ok(ProcessEnd::Signalled);
+        }
+    };
+    let setup = PlannerSetup {
+        bounds: map.bounds(),
+        static_map: map.shapes(),
+        goal: DVec2::from_array(map.goal),
+        radius: map.radius,
+        max_speed: map.max_speed,
+        goal_tolerance: map.goal_tolerance,
+        dt: map.dt,
+        params,
+    };
+    // A recording that fails (a full disk, a bad path) never stops the robot: the planner
+    // says so once and plans on without it.
+    let recording = rrd.map(|path| Recorder::create(path, run_id.as_str(), &setup, algorithm));
+    drop(map);
+    let mut recorder = match recording {
+        Some(Ok(r)) => Some(r),
+        Some(Err(e)) => {
+            tracing::warn!("recording off: {:#}", anyhow::Error::new(e));
+            None
+        }
+        None => None,
+    };
+    let give_up_recording = |recorder: &mut Option<Recorder>, e: RecordError| {
+        tracing::warn!("recording off: {:#}", anyhow::Error::new(e));
+        *recorder = None;
+    };
+    let mut planner = Planner::new(algorithm, setup);
+    let mut out = StepOutput::default();
+    let mut sensed = Vec::new();
+    let mut obstacles: Box<ObstacleSample> = Box::default();
+    let mut answered: Option<u64> = None;
+    let mut rejected = 0u32;
+    let mut last_time: Option<f64> = None;
+    loop {
+        // The newest pose; obstacles are published before their pose, so they are here.
+        let mut pose: Option<PoseSample> = None;
+        while let Some(p) = poses.receive()? {
+            pose = Some(*p);
+        }
+        while let Some(o) = obstacle_samples.receive()? {
+            *obstacles = *o;
+        }
+        if let Some(pose) = pose {
+            if pose.ended != 0 {
+                if let Some(r) = recorder.take()
+                    && let Err(e) = r.finish(end_label(pose.ended), "the run ended")
+                {
+                    tracing::warn!("the recording is incomplete: {:#}", anyhow::Error::new(e));
+                }
+                return Ok(ProcessEnd::RunEnded);
+            }
+            if answered.is_none_or(|a| pose.sequence > a) {
+                let valid = pose
+                    .validate()
+                    .and_then(|()| match last_time {
+                        Some(t) if pose.sim_time < t => Err(InvalidSample {
+                            sample: "pose",
+                            sequence: pose.sequence,
+                            field: "sim_time".into(),
+                            rule: format!("time goes backwards ({} s after {t} s)", pose.sim_time),
+                        }),
+                        _ => Ok(()),
+                    })
+                    .and_then(|()| obstacles.decode(&mut sensed));
+                if let Err(e) = valid {
+                    // Keep the last good state, count the reject, never command garbage.
+                    rejected += 1;
+                    tracing::warn!("rejected: {e}");
+                    if let Some(r) = recorder.as_mut()
+                        && let Err(err) = r.rejected(pose.sequence, pose.sim_time, &e.to_string())
+                    {
+                        give_up_recording(&mut recorder, err);
+                    }
+                    // Answer anyway, with the robot held still: a lockstep world waits for
+                    // every answer, and a command is never planned on bad data.
+                    let hold = CommandSample {
+                        answers: pose.sequence,
+                        mode: bus::mode_code(out.mode),
+                        ..CommandSample::default()
+                    };
+                    commands.send(hold)?;
+                    answered = Some(pose.sequence);
+                } else {
+                    let obs = Observation {
+                        step: pose.sequence,
+                        time: pose.sim_time,
+                        position: DVec2::new(pose.x, pose.y),
+                        velocity: DVec2::new(pose.vx, pose.vy),
+                        obstacles: &sensed,
+                    };
+                    last_time = Some(pose.sim_time);
+                    let started = Instant::now();
+                    planner.step_into(&obs, &mut out);
+                    let compute = started.elapsed().as_secs_f64();
+                    if let Some(r) = recorder.as_mut()
+                        && let Err(err) =
+                            r.step(pose.sequence, pose.sim_time, obs.position, &sensed, &out)
+                    {
+                        give_up_recording(&mut recorder, err);
+                    }
+                    let command = CommandSample::from_output(pose.sequence, &out, compute);
+                    commands.send(command)?;
+                    answered = Some(pose.sequence);
+                    let status = status_of(pose.sequence, &out, rejected);
+                    // The status is for observers: losing one never stops the robot.
+                    if let Err(e) = statuses.send(status) {
+                        tracing::debug!("status not sent: {e}");
+                    }
+                }
+            }
+        }
+        heartbeat.beat();
+        if !wait(Duration::from_secs(1))? {
+            // Ctrl-C / SIGTERM: leave the loop, flush and close the recording.
+            if let Some(r) = recorder.take()
+                && let Err(e) = r.finish("interrupted", "stopped by a signal")
+            {
+                tracing::warn!("the recording is incomplete: {:#}", anyhow::Error::new(e));
+            }
+            return Ok(ProcessEnd::Signalled);
+        }
+    }
+}
+
+/// The outcome label of a pose's `ended` code (an unknown code is a failed run).
+fn end_label(code: u32) -> &'static str {
+    Outcome::try_from(code).unwrap_or(Outcome::Failed).label()
+}
+
+fn status_of(sequence: u64, out: &StepOutput, rejected: u32) -> StatusSample {
+    let mut s = StatusSample {
+        sequence,
+        mode: bus::mode_code(out.mode),
+        give_up: GiveUpCode::of(out.give_up.as_ref()).into(),
+        f_att: out.f_att.to_array(),
+        f_rep: out.f_rep.to_array(),
+        f_total: out.f_total.to_array(),
+        rejected,
+        ..Default::default()
+    };
+    if let Some(vt) = &out.virtual_target {
+        s.has_virtual_target = 1;
+        s.virtual_target = vt.point.to_array();
+    }
+    if let Some(path) = &out.path {
+        let n = path.key_points.len().min(bus::MAX_KEY_POINTS);
+        s.key_point_count = n as u32;
+        s.key_points_dropped = (path.key_points.len() - n) as u32;
+        for (slot, k) in s.key_points.iter_mut().zip(&path.key_points) {
+            *slot = k.to_array();
+        }
+    }
+    s
+}

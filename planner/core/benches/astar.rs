@@ -1,0 +1,145 @@
+//! A* on the shipped MovingAI problems: this crate's exact A* against the `pathfinding`
+//! crate's `astar` on the same grid, the same moves (8-connected, no corner cutting) and the
+//! same octile heuristic. Prints, per map, the mean microseconds per search of each, the
+//! ratio, and checks that both find the same costs as the `.scen` file.
+//!
+//! Run: `cargo bench -p planner --bench astar` (optionally `-- --quick`: every 10th problem).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use ordered_float::OrderedFloat;
+use planner::global::{AStar, Grid, SQRT2, octile};
+use planner::world::{GridMap, load_scen};
+
+fn maps() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/movingai");
+    [
+        "dao/arena2.map",
+        "room/8room_000.map",
+        "random/random512-10-0.map",
+    ]
+    .iter()
+    .map(|m| root.join(m))
+    .collect()
+}
+
+/// The successors of `(x, y)` under the MovingAI rule, as `pathfinding` wants them.
+fn successors(map: &GridMap, (x, y): (usize, usize)) -> Vec<((usize, usize), OrderedFloat<f64>)> {
+    let (xi, yi) = (x as i64, y as i64);
+    let mut out = Vec::with_capacity(8);
+    for (dx, dy) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+        if map.passable(xi + dx, yi + dy) {
+            out.push((((xi + dx) as usize, (yi + dy) as usize), OrderedFloat(1.0)));
+        }
+    }
+    for (dx, dy) in [(1, 1), (1, -1), (-1, 1), (-1, -1)] {
+        if map.passable(xi + dx, yi + dy) && map.passable(xi + dx, yi) && map.passable(xi, yi + dy)
+        {
+            out.push((
+                ((xi + dx) as usize, (yi + dy) as usize),
+                OrderedFloat(SQRT2),
+            ));
+        }
+    }
+    out
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    println!(
+        "| map | problems | ours: jump points (us/search) | ours: plain A* (us/search) | pathfinding::astar (us/search) | speed-up vs pathfinding | expanded: jump points / plain | max cost difference |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    let (mut ours_all, mut theirs_all) = (0.0, 0.0);
+    for map_path in maps() {
+        let map = GridMap::load(&map_path).expect("shipped map");
+        let scen = PathBuf::from(format!("{}.scen", map_path.display()));
+        let problems = load_scen(&scen, &map, &map_path).expect("shipped scen");
+        let problems: Vec<_> = problems
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| !quick || i % 10 == 0)
+            .map(|(_, p)| p)
+            .collect();
+        let grid = Grid::from_map(&map);
+        let mut astar = AStar::new();
+        // Warm up both (page faults, buffer sizing) on the first problem.
+        let _ = astar.search(&grid, problems[0].start, problems[0].goal);
+        let started = Instant::now();
+        let ours: Vec<Option<f64>> = problems
+            .iter()
+            .map(|p| astar.search(&grid, p.start, p.goal))
+            .collect();
+        let ours_s = started.elapsed().as_secs_f64();
+        let mut expanded_jps = 0;
+        for p in &problems {
+            let _ = astar.search(&grid, p.start, p.goal);
+            expanded_jps += astar.expanded;
+        }
+        let started = Instant::now();
+        let mut expanded_plain = 0;
+        let plain: Vec<Option<f64>> = problems
+            .iter()
+            .map(|p| {
+                let c = astar.search_plain(&grid, p.start, p.goal);
+                expanded_plain += astar.expanded;
+                c
+            })
+            .collect();
+        let plain_s = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let theirs: Vec<Option<f64>> = problems
+            .iter()
+            .map(|p| {
+                pathfinding::directed::astar::astar(
+                    &p.start,
+                    |&c| successors(&map, c),
+                    |&c| OrderedFloat(octile(c, p.goal)),
+                    |&c| c == p.goal,
+                )
+                .map(|(_, c)| c.0)
+            })
+            .collect();
+        let theirs_s = started.elapsed().as_secs_f64();
+        let mut max_diff: f64 = 0.0;
+        for (((a, b), c), p) in ours.iter().zip(&theirs).zip(&plain).zip(&problems) {
+            let (a, b, c) = (
+                a.expect("solvable"),
+                b.expect("solvable"),
+                c.expect("solvable"),
+            );
+            max_diff = max_diff.max((a - c).abs());
+            max_diff = max_diff.max((a - b).abs());
+            assert!(
+                (a - p.optimal_length).abs() < 1e-4,
+                "ours {a} vs scen {}",
+                p.optimal_length
+            );
+            assert!(
+                (b - p.optimal_length).abs() < 1e-4,
+                "pathfinding {b} vs scen {}",
+                p.optimal_length
+            );
+        }
+        let n = problems.len() as f64;
+        ours_all += ours_s;
+        theirs_all += theirs_s;
+        println!(
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
+            map_path
+                .file_name()
+                .map(|f| f.to_string_lossy())
+                .unwrap_or_default(),
+            problems.len(),
+            ours_s * 1e6 / n,
+            plain_s * 1e6 / n,
+            theirs_s * 1e6 / n,
+            theirs_s / ours_s,
+            expanded_jps as f64 / n,
+            expanded_plain as f64 / n,
+            max_diff
+        );
+    }
+    println!("| all | | | | | {:.1}x | | |", theirs_all / ours_all);
+}

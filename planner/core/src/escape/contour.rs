@@ -1,0 +1,269 @@
+//! The survey's contour tracing mode (section 4.1). On a local minimum with an obstacle on the
+//! direct line, both fields are switched off and the robot follows the obstacle's "influence
+//! contour": the level set at clearance `contour_offset` of the distance field of everything
+//! near it (obstacles closer together than that merge into one contour). The direction is
+//! chosen A*-style: each way is traced ahead and scored `f = g + h`, the contour length to the
+//! first point from which the direct line is clear plus the straight distance from there to the
+//! goal. The mode ends when the direct line is clear and wide enough (the planner checks it
+//! every step). A trace that closes on itself twice, or runs past `contour_max_length`, means
+//! the goal cannot be reached.
+
+use glam::DVec2;
+
+use super::{Budget, Ctx, Decision, Escape, Traced};
+use crate::field::{self as risk, Risk};
+use crate::params::Params;
+use crate::step::GiveUp;
+use crate::world::{Environment, ObstacleRef};
+
+/// The contour tracing escape: the trace under way, if any.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Contour {
+    tracing: Option<Tracing>,
+}
+
+impl Escape for Contour {
+    fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
+        budget.spend()?;
+        let (x, goal, r, p) = (ctx.x, ctx.goal, ctx.radius, ctx.p);
+        match risk::judge(ctx.env, x, goal, r, p.risk_margin) {
+            Risk::Clear => Ok(Decision::Direct {
+                reason: "local minimum; the obstacle is off the direct line and the gap is wide enough: repulsion ignored".into(),
+            }),
+            Risk::Blocked(blockers) => {
+                // Trace the first obstacle on the direct line (with what touches it), not
+                // everything the line meets farther on.
+                let first = ctx.env.first_along(&blockers, x);
+                let group =
+                    ctx.env
+                        .cluster(&first, 2.0 * r + p.risk_margin, x, (goal - x).length() + p.rho0);
+                let tracing =
+                    Tracing::start(ctx.env, x, goal, r, p, ctx.max_speed, ctx.dt, group)?;
+                let reason = format!(
+                    "local minimum with an obstacle on the direct line: tracing the influence contour {} (A*-style estimate {:.2} m vs {:.2} m)",
+                    if tracing.direction > 0.0 {
+                        "counter-clockwise"
+                    } else {
+                        "clockwise"
+                    },
+                    tracing.chosen_cost,
+                    tracing.other_cost
+                );
+                self.tracing = Some(tracing);
+                Ok(Decision::Trace { reason })
+            }
+        }
+    }
+
+    fn trace(&mut self, ctx: &Ctx) -> Result<Traced, GiveUp> {
+        let Some(tracing) = self.tracing.as_mut() else {
+            return Err(GiveUp::Unreachable(
+                "internal: no contour is being traced".into(),
+            ));
+        };
+        match risk::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, ctx.p.risk_margin) {
+            Risk::Clear => {
+                return Ok(Traced::Direct {
+                    reason: "the direct line is clear and wide enough".into(),
+                });
+            }
+            Risk::Blocked(b) if !b.iter().any(|o| tracing.group.contains(o)) => {
+                // The traced obstacle is off the direct line, which is wide enough past it:
+                // leave the mode, disregard its repulsion, restore the goal's pull.
+                return Ok(Traced::Bypassed {
+                    group: tracing.group.clone(),
+                    reason: "the traced obstacle is off the direct line: bypassed".into(),
+                });
+            }
+            Risk::Blocked(_) => {}
+        }
+        tracing
+            .advance(ctx.env, ctx.x, ctx.radius, ctx.p, ctx.max_speed, ctx.dt)
+            .map(Traced::Move)
+    }
+
+    fn preview(&self) -> &[DVec2] {
+        self.tracing.as_ref().map_or(&[], |t| &t.preview)
+    }
+}
+
+/// An ongoing trace.
+#[derive(Debug, Clone)]
+struct Tracing {
+    /// +1 counter-clockwise around the obstacle, -1 clockwise.
+    direction: f64,
+    /// `f = g + h` of the chosen and the other direction at the start.
+    chosen_cost: f64,
+    other_cost: f64,
+    /// The influence contour ahead, as traced at the start.
+    preview: Vec<DVec2>,
+    /// The obstacle group being traced (grows with what the contour meets).
+    group: Vec<ObstacleRef>,
+    goal: DVec2,
+    /// The first point on the contour and the length traced when it was reached: coming
+    /// back to it means the contour closed on itself.
+    entry: Option<(DVec2, f64)>,
+    traced: f64,
+    left_entry: bool,
+    flips: u32,
+}
+
+/// The unit direction that follows the influence contour from `x`, or `None` with nothing near.
+pub fn contour_direction(
+    env: &Environment,
+    x: DVec2,
+    radius: f64,
+    p: &Params,
+    direction: f64,
+) -> Option<DVec2> {
+    contour_step(env, x, radius, p, direction).map(|(d, _, _)| d)
+}
+
+/// The contour direction and the obstacle it follows.
+fn contour_step(
+    env: &Environment,
+    x: DVec2,
+    radius: f64,
+    p: &Params,
+    direction: f64,
+) -> Option<(DVec2, ObstacleRef, f64)> {
+    let (nearest, sep) = env.nearest(x, radius + p.rho0.max(3.0 * p.contour_offset))?;
+    let clearance = sep.distance - radius;
+    let tangent = sep.normal.perp() * direction;
+    let correction = p.contour_gain * (p.contour_offset - clearance);
+    Some((
+        (tangent + correction.clamp(-2.0, 2.0) * sep.normal).normalize_or(tangent),
+        nearest,
+        clearance,
+    ))
+}
+
+/// Traces ahead from `x`: `f = g + h` and the points (a way with no exit costs 1 km more).
+#[allow(clippy::too_many_arguments)]
+fn trace_ahead(
+    env: &Environment,
+    x0: DVec2,
+    goal: DVec2,
+    radius: f64,
+    p: &Params,
+    direction: f64,
+    step: f64,
+    group: &[ObstacleRef],
+) -> (f64, Vec<DVec2>) {
+    let mut x = x0;
+    let mut len = 0.0;
+    let mut points = vec![x0];
+    let mut k = 0usize;
+    while len < p.contour_lookahead {
+        let Some(d) = contour_direction(env, x, radius, p, direction) else {
+            return (len + (goal - x).length(), points);
+        };
+        x += d * step;
+        len += step;
+        k += 1;
+        if k.is_multiple_of(4) {
+            points.push(x);
+            let off_line = match risk::judge(env, x, goal, radius, p.risk_margin) {
+                Risk::Clear => true,
+                Risk::Blocked(b) => !b.iter().any(|o| group.contains(o)),
+            };
+            if off_line {
+                return (len + (goal - x).length(), points);
+            }
+        }
+    }
+    (len + (goal - x).length() + 1.0e3, points)
+}
+
+impl Tracing {
+    /// Enters the mode at `x`, choosing the direction.
+    #[allow(clippy::too_many_arguments)]
+    fn start(
+        env: &Environment,
+        x: DVec2,
+        goal: DVec2,
+        radius: f64,
+        p: &Params,
+        speed: f64,
+        dt: f64,
+        group: Vec<ObstacleRef>,
+    ) -> Result<Tracing, GiveUp> {
+        let step = (speed * dt).max(1e-3);
+        let (ccw, ccw_pts) = trace_ahead(env, x, goal, radius, p, 1.0, step, &group);
+        let (cw, cw_pts) = trace_ahead(env, x, goal, radius, p, -1.0, step, &group);
+        if ccw_pts.len() < 2 && cw_pts.len() < 2 {
+            return Err(GiveUp::LocalMinimum("no influence contour to trace".into()));
+        }
+        let (direction, chosen_cost, other_cost, preview) = if ccw <= cw {
+            (1.0, ccw, cw, ccw_pts)
+        } else {
+            (-1.0, cw, ccw, cw_pts)
+        };
+        Ok(Tracing {
+            direction,
+            chosen_cost,
+            other_cost,
+            preview,
+            group,
+            goal,
+            entry: None,
+            traced: 0.0,
+            left_entry: false,
+            flips: 0,
+        })
+    }
+
+    /// The velocity of one step along the contour.
+    fn advance(
+        &mut self,
+        env: &Environment,
+        x: DVec2,
+        radius: f64,
+        p: &Params,
+        speed: f64,
+        dt: f64,
+    ) -> Result<DVec2, GiveUp> {
+        let Some((d, nearest, clearance)) = contour_step(env, x, radius, p, self.direction) else {
+            // Nothing left to trace around: head for the goal.
+            return Ok((self.goal - x).normalize_or_zero() * speed);
+        };
+        if !matches!(nearest, ObstacleRef::Wall(_)) && !self.group.contains(&nearest) {
+            self.group.push(nearest);
+        }
+        let step = speed * dt;
+        self.traced += step;
+        if self.traced > p.contour_max_length {
+            return Err(GiveUp::Unreachable(format!(
+                "traced {:.1} m of influence contour without finding a clear line to the goal",
+                self.traced
+            )));
+        }
+        match self.entry {
+            None if (clearance - p.contour_offset).abs() < 0.1 * p.contour_offset + 0.02 => {
+                self.entry = Some((x, self.traced));
+            }
+            None => {}
+            Some((at, since)) => {
+                let near = (x - at).length() < (2.0 * step).max(0.5 * p.contour_offset);
+                if !self.left_entry && !near {
+                    self.left_entry = true;
+                } else if self.left_entry
+                    && near
+                    && self.traced - since > 4.0 * p.contour_offset + 1.0
+                {
+                    self.flips += 1;
+                    if self.flips >= 2 {
+                        return Err(GiveUp::Unreachable(
+                            "the influence contour closed on itself in both directions without a clear line to the goal".into(),
+                        ));
+                    }
+                    // Closed one way: try the other before giving up.
+                    self.direction = -self.direction;
+                    self.left_entry = false;
+                    self.entry = Some((x, self.traced));
+                }
+            }
+        }
+        Ok(d * speed)
+    }
+}

@@ -1,0 +1,216 @@
+//! IM-APF (Hao 2023, as the survey reports it): when the collision-risk judgement finds an
+//! obstacle on the direct line, virtual-target candidates are generated at the obstacle's
+//! boundary angles (the directions that just pass the obstacle group, seen from the robot) and
+//! around the robot, then evaluated: feasible ones (clear, reachable in a straight line) are
+//! scored by path length via the target, the turn they ask for, and whether they lead back to
+//! an earlier minimum; the best wins. The adaptive step lives in the planner's speed cap.
+
+use glam::DVec2;
+
+use super::{Budget, Ctx, Decision, Escape, Target};
+use crate::field::{self, Risk, inflated_outline};
+use crate::params::Params;
+use crate::step::GiveUp;
+use crate::world::ObstacleRef;
+
+/// IM-APF's escape (stateless: the minima it avoids are the run's).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct ImApf;
+
+impl Escape for ImApf {
+    fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
+        match field::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, ctx.p.risk_margin) {
+            Risk::Clear => {
+                budget.spend()?;
+                Ok(Decision::Direct {
+                    reason:
+                        "local minimum, no collision risk on the direct line: repulsion ignored"
+                            .into(),
+                })
+            }
+            Risk::Blocked(blockers) => self
+                .chain(
+                    ctx,
+                    budget,
+                    &blockers,
+                    "local minimum with collision risk on the direct line",
+                )
+                .map(Decision::Target),
+        }
+    }
+
+    fn chain(
+        &mut self,
+        ctx: &Ctx,
+        budget: &mut Budget,
+        blockers: &[ObstacleRef],
+        why: &str,
+    ) -> Result<Target, GiveUp> {
+        budget.spend()?;
+        let Some((point, reason)) = evaluate_targets(ctx, blockers, ctx.minima) else {
+            return Err(GiveUp::LocalMinimum(format!(
+                "im-apf: no feasible virtual target ({why})"
+            )));
+        };
+        Ok(Target {
+            point,
+            reason: format!("{why}; {reason}"),
+            conical: false,
+            chain: true,
+            then_group: None,
+        })
+    }
+
+    fn direct_after_target(&self) -> bool {
+        true
+    }
+
+    /// The adaptive step: slower near obstacles, full speed in free space.
+    fn speed_cap(&self, max_speed: f64, clearance: f64, p: &Params) -> f64 {
+        max_speed * (clearance / p.rho0).clamp(p.adaptive_min, 1.0)
+    }
+}
+
+/// The obstacle boundary angles of `points` seen from `x`, relative to the direction `axis`
+/// (radians, counter-clockwise positive): the smallest and largest, or `None` when the points
+/// surround the robot (no way past on either side).
+pub fn boundary_angles(x: DVec2, axis: DVec2, points: &[DVec2]) -> Option<(f64, f64)> {
+    if points.is_empty() {
+        return None;
+    }
+    let mut angles: Vec<f64> = points.iter().map(|p| axis.angle_to(*p - x)).collect();
+    angles.sort_by(f64::total_cmp);
+    // The widest empty sector must contain the backward direction (angle +-pi) for the
+    // interval [min, max] to describe the group; otherwise the group wraps around behind.
+    let mut widest = (angles[0] + std::f64::consts::TAU) - angles[angles.len() - 1];
+    let mut at = angles.len() - 1;
+    for i in 0..angles.len() - 1 {
+        let gap = angles[i + 1] - angles[i];
+        if gap > widest {
+            widest = gap;
+            at = i;
+        }
+    }
+    if widest < 15f64.to_radians() {
+        return None;
+    }
+    if at == angles.len() - 1 {
+        Some((angles[0], angles[angles.len() - 1]))
+    } else {
+        // The free sector is in front: express the interval as [lo, hi] with hi > pi.
+        Some((angles[at + 1], angles[at] + std::f64::consts::TAU))
+    }
+}
+
+/// The absolute difference of two angles, in [0, pi].
+pub fn angle_between(a: f64, b: f64) -> f64 {
+    ((a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs()
+}
+
+/// Virtual-target evaluation: the best candidate and the reason, or `None` if none is feasible.
+fn evaluate_targets(
+    ctx: &Ctx,
+    blockers: &[ObstacleRef],
+    minima: &[DVec2],
+) -> Option<(DVec2, String)> {
+    let p = ctx.p;
+    let r = ctx.radius;
+    let to_goal = (ctx.goal - ctx.x).normalize_or(DVec2::X);
+    let gap = 2.0 * r + p.risk_margin;
+    let reach = (ctx.goal - ctx.x).length() + p.rho0;
+    let group = ctx.env.cluster(blockers, gap, ctx.x, reach);
+    let inflate = r + 2.0 * p.risk_margin + 0.1;
+    let outline = inflated_outline(ctx.env, &group, inflate);
+
+    let mut candidates: Vec<(DVec2, f64, &'static str)> = Vec::new();
+    if let Some((lo, hi)) = boundary_angles(ctx.x, to_goal, &outline) {
+        let margin = p.boundary_margin_deg.to_radians();
+        for (edge, label) in [(hi, "left boundary angle"), (lo, "right boundary angle")] {
+            let angle = if label.starts_with("left") {
+                edge + margin
+            } else {
+                edge - margin
+            };
+            // As far as the group's points near that boundary reach.
+            let dist = outline
+                .iter()
+                .filter(|q| angle_between(to_goal.angle_to(**q - ctx.x), edge) < 20f64.to_radians())
+                .map(|q| (*q - ctx.x).length())
+                .fold(p.vt_distance * 0.5, f64::max);
+            let dir = DVec2::from_angle(angle).rotate(to_goal);
+            candidates.push((ctx.x + dir * dist, angle, label));
+        }
+    }
+    for i in 0..16 {
+        let angle = (i as f64 / 16.0) * std::f64::consts::TAU;
+        let dir = DVec2::from_angle(angle).rotate(to_goal);
+        for scale in [1.0, 2.0] {
+            candidates.push((ctx.x + dir * p.vt_distance * scale, angle, "ring"));
+        }
+    }
+
+    // Boundary-angle candidates first; the ring around the robot only when neither is feasible.
+    let mut best: Option<(DVec2, f64, &'static str)> = None;
+    for ring in [false, true] {
+        for (vt, angle, label) in candidates.iter().copied() {
+            if (label == "ring") != ring {
+                continue;
+            }
+            if (vt - ctx.x).length() < 2.0 * p.vt_reach
+                || !ctx.env.disc_free(vt, r, p.risk_margin)
+                || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)
+            {
+                continue;
+            }
+            let turn = angle_between(angle, 0.0);
+            let revisit = minima
+                .iter()
+                .filter(|m| (**m - vt).length() < p.vt_distance)
+                .count() as f64;
+            let cost = (vt - ctx.x).length()
+                + (ctx.goal - vt).length()
+                + p.turn_weight * turn
+                + 5.0 * revisit;
+            if best.is_none_or(|b| cost < b.1) {
+                best = Some((vt, cost, label));
+            }
+        }
+        if best.is_some() {
+            break;
+        }
+    }
+    best.map(|(vt, cost, label)| (vt, format!("im-apf: {label} candidate, evaluated cost {cost:.2} m, {} obstacle(s) in the group", group.len())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boundary_angles_of_a_group_ahead() {
+        let pts = [
+            DVec2::new(5.0, -1.0),
+            DVec2::new(5.0, 2.0),
+            DVec2::new(6.0, 0.0),
+        ];
+        let (lo, hi) = boundary_angles(DVec2::ZERO, DVec2::X, &pts).expect("ahead");
+        assert!((lo - (-1.0f64).atan2(5.0)).abs() < 1e-12);
+        assert!((hi - 2.0f64.atan2(5.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn boundary_angles_of_a_group_wrapping_behind() {
+        // A U around the robot, open behind it (toward -x).
+        let pts: Vec<DVec2> = (-150..=150)
+            .step_by(10)
+            .map(|d| DVec2::from_angle((d as f64).to_radians()) * 2.0)
+            .collect();
+        let (lo, hi) = boundary_angles(DVec2::ZERO, DVec2::X, &pts).expect("open behind");
+        assert!((lo + 150f64.to_radians()).abs() < 1e-9 && (hi - 150f64.to_radians()).abs() < 1e-9);
+        // Closed all around: no boundary.
+        let ring: Vec<DVec2> = (0..36)
+            .map(|d| DVec2::from_angle((d as f64 * 10.0).to_radians()))
+            .collect();
+        assert_eq!(boundary_angles(DVec2::ZERO, DVec2::X, &ring), None);
+    }
+}

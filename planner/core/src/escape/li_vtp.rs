@@ -1,0 +1,213 @@
+//! Li et al.'s virtual target (the survey's eqs. 7-10). The obstacle group responsible for the
+//! minimum is modelled as a box of length `a` (along the travel direction, toward the goal) and
+//! width `b` (across it). The target sits `L1 = lambda a` along and `L2 = mu b` across from the
+//! group's centre, `L = sqrt(L1^2 + L2^2)` from it (eq. 9), with `lambda` and `mu` growing with
+//! the collision risk. Of the four placements (ahead/behind, left/right) the feasible one with
+//! the shortest path via it wins; when the robot is inside the group (a trap) and sees none of
+//! them, the target behind the group on the travel axis leads it out first. While it is active the goal's pull is suspended and the target
+//! pulls with the conical potential of eq. 10, `U = k_vir |x - x_vt|`.
+
+use glam::DVec2;
+
+use super::{Budget, Ctx, Decision, Escape, Target};
+use crate::field::{self, Risk, inflated_outline};
+use crate::step::GiveUp;
+use crate::world::ObstacleRef;
+
+/// Li et al.'s escape (stateless: the minima it avoids are the run's).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Li;
+
+impl Escape for Li {
+    fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
+        match field::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, ctx.p.risk_margin) {
+            Risk::Clear => {
+                // The direct line is clear, yet the fields balance: blame every obstacle that
+                // repels here (the group that holds the robot back).
+                let mut blame: Vec<ObstacleRef> = ctx
+                    .rep
+                    .terms
+                    .iter()
+                    .map(|(r, _)| *r)
+                    .filter(|r| !matches!(r, ObstacleRef::Wall(_)))
+                    .collect();
+                blame.sort_unstable();
+                blame.dedup();
+                if blame.is_empty() {
+                    return Err(GiveUp::LocalMinimum(
+                        "stuck with no obstacle to place a virtual target by".into(),
+                    ));
+                }
+                self.chain(ctx, budget, &blame, "local minimum")
+                    .map(Decision::Target)
+            }
+            Risk::Blocked(blockers) => self
+                .chain(
+                    ctx,
+                    budget,
+                    &blockers,
+                    "local minimum with collision risk on the direct line",
+                )
+                .map(Decision::Target),
+        }
+    }
+
+    fn chain(
+        &mut self,
+        ctx: &Ctx,
+        budget: &mut Budget,
+        blockers: &[ObstacleRef],
+        why: &str,
+    ) -> Result<Target, GiveUp> {
+        budget.spend()?;
+        let Some((point, reason, then_group)) = place(ctx, blockers, ctx.minima) else {
+            return Err(GiveUp::LocalMinimum(format!(
+                "li-vtp: no feasible virtual target ({why})"
+            )));
+        };
+        Ok(Target {
+            point,
+            reason: format!("{why}; {reason}"),
+            conical: true,
+            chain: true,
+            then_group,
+        })
+    }
+}
+
+/// The collision risk of a group, in [0, 1]: closeness within `rho0` and closing speed.
+pub fn risk_level(clearance: f64, rho0: f64, closing_speed: f64, max_speed: f64) -> f64 {
+    let near = (1.0 - clearance / rho0).clamp(0.0, 1.0);
+    let closing = (closing_speed / max_speed.max(1e-9)).clamp(0.0, 1.0);
+    (near + closing).min(1.0)
+}
+
+/// Eqs. 7-9: `(L1, L2, L)` for the box `a x b` and the coefficients.
+pub fn offsets(a: f64, b: f64, lambda: f64, mu: f64) -> (f64, f64, f64) {
+    let l1 = lambda * a;
+    let l2 = mu * b;
+    (l1, l2, (l1 * l1 + l2 * l2).sqrt())
+}
+
+/// Places the target: the point, the reason, and for a way out of a trap the group to place
+/// the next target by; `None` if no placement is feasible.
+#[allow(clippy::type_complexity)]
+fn place(
+    ctx: &Ctx,
+    blame: &[ObstacleRef],
+    minima: &[DVec2],
+) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
+    let p = ctx.p;
+    let r = ctx.radius;
+    let along = (ctx.goal - ctx.x).normalize_or(DVec2::X);
+    let across = along.perp();
+    let reach = (ctx.goal - ctx.x).length() + p.rho0;
+    let group = ctx
+        .env
+        .cluster(blame, 2.0 * r + p.risk_margin, ctx.x, reach);
+    let outline = inflated_outline(ctx.env, &group, 0.0);
+    if outline.is_empty() {
+        return None;
+    }
+    // The group's box in the travel frame.
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for q in &outline {
+        let l = DVec2::new((*q - ctx.x).dot(along), (*q - ctx.x).dot(across));
+        lo = lo.min(l);
+        hi = hi.max(l);
+    }
+    let a = (hi.x - lo.x).max(1e-3);
+    let b = (hi.y - lo.y).max(1e-3);
+    let centre_local = (lo + hi) * 0.5;
+    let centre = ctx.x + along * centre_local.x + across * centre_local.y;
+
+    let clearance = ctx.rep.min_clearance;
+    let closing = group
+        .iter()
+        .map(|g| {
+            ctx.env
+                .velocity(*g)
+                .dot((ctx.x - centre).normalize_or_zero())
+        })
+        .fold(0.0, f64::max);
+    let risk = risk_level(clearance, p.rho0, closing, 1.0);
+    let lambda = p.lambda0 * (1.0 + p.risk_gain * risk);
+    // Across, the target must clear the group and the robot's disc with a margin.
+    let mu_min = (0.5 * b + r + 2.0 * p.risk_margin + 0.1) / b;
+    let mu = (p.mu0 * (1.0 + p.risk_gain * risk)).max(mu_min);
+    let (l1, l2, l) = offsets(a, b, lambda, mu);
+
+    let mut best: Option<(DVec2, f64, String, bool)> = None;
+    // The placements beside the group first; the centred one behind it only as a way out.
+    let beside = [
+        (1.0, 1.0),
+        (1.0, -1.0),
+        (-1.0, 1.0),
+        (-1.0, -1.0),
+        (0.0, 1.0),
+        (0.0, -1.0),
+    ];
+    for placements in [&beside[..], &[(-1.0, 0.0)][..]] {
+        for &(s1, s2) in placements {
+            let vt = centre + along * (s1 * l1) + across * (s2 * l2);
+            if (vt - ctx.x).length() < 2.0 * p.vt_reach
+                || !ctx.env.bounds.contains_disc(vt, r, p.risk_margin)
+                || !ctx.env.disc_free(vt, r, p.risk_margin)
+                || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)
+            {
+                continue;
+            }
+            let revisit = minima
+                .iter()
+                .filter(|m| (**m - vt).length() < p.vt_distance)
+                .count() as f64;
+            let cost = (vt - ctx.x).length() + (ctx.goal - vt).length() + 5.0 * revisit;
+            if best.as_ref().is_none_or(|b| cost < b.1) {
+                let label = format!(
+                    "li-vtp: a = {a:.2} m, b = {b:.2} m, risk {risk:.2}, lambda {lambda:.2}, mu {mu:.2}: L1 = {:.2}, L2 = {:.2}, L = {l:.2} m ({} {})",
+                    s1 * l1,
+                    s2 * l2,
+                    if s1 > 0.0 {
+                        "ahead"
+                    } else if s1 < 0.0 {
+                        "behind"
+                    } else {
+                        "abreast"
+                    },
+                    if s2 > 0.0 {
+                        "left"
+                    } else if s2 < 0.0 {
+                        "right"
+                    } else {
+                        "centred"
+                    }
+                );
+                best = Some((vt, cost, label, s2 == 0.0));
+            }
+        }
+        if best.is_some() {
+            break;
+        }
+    }
+    best.map(|(vt, _, label, way_out)| (vt, label, way_out.then(|| group.clone())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eqs_7_to_9() {
+        let (l1, l2, l) = offsets(2.0, 3.0, 1.5, 1.0);
+        assert_eq!((l1, l2), (3.0, 3.0));
+        assert!((l - 18f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn risk_grows_with_closeness_and_closing_speed() {
+        assert_eq!(risk_level(2.0, 1.5, 0.0, 1.0), 0.0);
+        assert!(risk_level(0.5, 1.5, 0.0, 1.0) > risk_level(1.0, 1.5, 0.0, 1.0));
+        assert!(risk_level(1.0, 1.5, 0.5, 1.0) > risk_level(1.0, 1.5, 0.0, 1.0));
+        assert_eq!(risk_level(0.0, 1.5, 5.0, 1.0), 1.0);
+    }
+}

@@ -1,0 +1,184 @@
+//! Escapes from a local minimum: what a planner does once eq. 5 or eq. 6 has fired.
+//!
+//! The state machine ([`crate::Planner`]) knows only the [`Escape`] trait and its context
+//! [`Ctx`]; each escape of the survey is one private submodule:
+//!
+//! | escape | submodule | what it decides |
+//! |---|---|---|
+//! | B-APF | `bapf` | a virtual target beside the robot, escalating on repeated minima |
+//! | IM-APF (Hao 2023) | `imapf` | risk judgement, targets at the obstacle boundary angles, evaluated; adaptive step |
+//! | Li et al. | `li_vtp` | eqs. 7-9 target placement, eq. 10 conical pull, goal suspended |
+//! | contour tracing (section 4.1) | `contour` | follow the influence contour, A*-style choice of direction |
+//! | T-APF | [`NoEscape`] | none: the minimum ends the run |
+//!
+//! [`for_algorithm`] picks the escape of an algorithm.
+
+mod bapf;
+mod contour;
+mod imapf;
+mod li_vtp;
+
+use glam::DVec2;
+
+use crate::field::Repulsion;
+use crate::params::Params;
+use crate::step::{Algorithm, GiveUp};
+use crate::world::{Environment, ObstacleRef};
+
+pub use contour::contour_direction;
+pub use imapf::{angle_between, boundary_angles};
+pub use li_vtp::{offsets, risk_level};
+
+/// What an escape decides in: the robot, the task, the knowledge and the field of this step.
+#[derive(Debug, Clone, Copy)]
+pub struct Ctx<'a> {
+    pub x: DVec2,
+    pub goal: DVec2,
+    pub radius: f64,
+    pub max_speed: f64,
+    pub dt: f64,
+    pub p: &'a Params,
+    pub env: &'a Environment,
+    pub rep: &'a Repulsion,
+    /// Where minima were detected so far, this one last (escapes avoid leading back).
+    pub minima: &'a [DVec2],
+}
+
+/// The escapes a run may still spend (`max_escapes`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Budget {
+    used: u32,
+    max: u32,
+}
+
+impl Budget {
+    /// A budget of `max` escapes.
+    pub fn new(max: u32) -> Budget {
+        Budget { used: 0, max }
+    }
+
+    /// Spends one escape, or gives up when none is left.
+    pub fn spend(&mut self) -> Result<(), GiveUp> {
+        if self.used >= self.max {
+            return Err(GiveUp::LocalMinimum(format!(
+                "still stuck after {} escapes (max_escapes)",
+                self.used
+            )));
+        }
+        self.used += 1;
+        Ok(())
+    }
+}
+
+/// A virtual target to head for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    pub point: DVec2,
+    /// Why it was placed (algorithm and evaluation).
+    pub reason: String,
+    /// Li: the pull toward it is conical (eq. 10) and the goal's is suspended.
+    pub conical: bool,
+    /// On reaching it, judge the risk again and chain another target if still blocked.
+    pub chain: bool,
+    /// A way out of a trap: on reaching it, place the next target by this group at once.
+    pub then_group: Option<Vec<ObstacleRef>>,
+}
+
+/// An escape's decision on a local minimum.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decision {
+    /// The direct line is judged clear: repulsion ignored, straight to the goal.
+    Direct { reason: String },
+    /// Head for a virtual target.
+    Target(Target),
+    /// Both fields off: follow the influence contour ([`Escape::trace`]) until it says
+    /// otherwise.
+    Trace { reason: String },
+}
+
+/// One step of contour tracing.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Traced {
+    /// The direct line is clear and wide enough: go direct.
+    Direct { reason: String },
+    /// The traced obstacles are off the direct line: disregard their repulsion while they stay
+    /// off it, and follow the field again.
+    Bypassed {
+        group: Vec<ObstacleRef>,
+        reason: String,
+    },
+    /// Go on along the contour with this velocity.
+    Move(DVec2),
+}
+
+/// An algorithm's escape from a local minimum.
+pub trait Escape: std::fmt::Debug + Send {
+    /// A local minimum was detected at `ctx.x`: how to leave it (spending from `budget`).
+    fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp>;
+
+    /// A chained target was reached and the direct line is still blocked by `blockers`: the
+    /// next target. Escapes that do not chain have none.
+    fn chain(
+        &mut self,
+        _ctx: &Ctx,
+        budget: &mut Budget,
+        _blockers: &[ObstacleRef],
+        why: &str,
+    ) -> Result<Target, GiveUp> {
+        budget.spend()?;
+        Err(GiveUp::LocalMinimum(format!(
+            "no feasible virtual target ({why})"
+        )))
+    }
+
+    /// Whether a released target with a clear direct line leads to the direct mode (IM-APF)
+    /// rather than back to the field.
+    fn direct_after_target(&self) -> bool {
+        false
+    }
+
+    /// The speed cap at `clearance` (IM-APF's adaptive step); `max_speed` by default.
+    fn speed_cap(&self, max_speed: f64, _clearance: f64, _p: &Params) -> f64 {
+        max_speed
+    }
+
+    /// One step of contour tracing, after a [`Decision::Trace`].
+    fn trace(&mut self, _ctx: &Ctx) -> Result<Traced, GiveUp> {
+        Err(GiveUp::Unreachable(
+            "internal: this escape does not trace contours".into(),
+        ))
+    }
+
+    /// The influence contour ahead while tracing.
+    fn preview(&self) -> &[DVec2] {
+        &[]
+    }
+}
+
+/// T-APF: no escape; a detected minimum ends the run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoEscape;
+
+impl Escape for NoEscape {
+    fn on_minimum(&mut self, _ctx: &Ctx, _budget: &mut Budget) -> Result<Decision, GiveUp> {
+        Err(GiveUp::LocalMinimum(
+            "T-APF has no escape from a local minimum".into(),
+        ))
+    }
+}
+
+/// The escape of a local algorithm; `None` for the A*-based ones (they replan instead).
+pub fn for_algorithm(algorithm: Algorithm) -> Option<Box<dyn Escape>> {
+    match algorithm {
+        Algorithm::Apf => Some(Box::new(NoEscape)),
+        Algorithm::BApf => Some(Box::new(bapf::BApf::default())),
+        Algorithm::ImApf => Some(Box::new(imapf::ImApf)),
+        Algorithm::LiVtp => Some(Box::new(li_vtp::Li)),
+        Algorithm::Contour => Some(Box::new(contour::Contour::default())),
+        Algorithm::AStar
+        | Algorithm::Fusion
+        | Algorithm::FusionDd
+        | Algorithm::FusionLookahead
+        | Algorithm::Hybrid => None,
+    }
+}

@@ -1,0 +1,196 @@
+//! Traditional APF (T-APF): the attractive field (eqs. 1, 3) and the repulsive field (eqs. 2, 4)
+//! with the force along the gradient of the clearance `rho`, the distance from the robot's
+//! disc to each obstacle. Every obstacle within `rho0` repels on its own; walls repel too.
+
+use glam::DVec2;
+
+use crate::params::Params;
+use crate::world::{Environment, ObstacleRef};
+
+/// Eq. 1: `U = 1/2 k |x - x_d|^2`.
+pub fn attractive_potential(k: f64, x: DVec2, goal: DVec2) -> f64 {
+    0.5 * k * (x - goal).length_squared()
+}
+
+/// Eq. 3: `F = -k (x - x_d)`.
+pub fn attractive_force(k: f64, x: DVec2, goal: DVec2) -> DVec2 {
+    -k * (x - goal)
+}
+
+/// Eq. 2: `U = 1/2 eta (1/rho - 1/rho0)^2` for `rho <= rho0`, else 0.
+pub fn repulsive_potential(eta: f64, rho: f64, rho0: f64) -> f64 {
+    if rho > rho0 {
+        0.0
+    } else {
+        let d = 1.0 / rho - 1.0 / rho0;
+        0.5 * eta * d * d
+    }
+}
+
+/// Eq. 4: the magnitude `eta (1/rho - 1/rho0) / rho^2` for `rho <= rho0`, else 0. The force
+/// points along the gradient of `rho`, away from the obstacle.
+pub fn repulsive_magnitude(eta: f64, rho: f64, rho0: f64) -> f64 {
+    if rho > rho0 {
+        0.0
+    } else {
+        eta * (1.0 / rho - 1.0 / rho0) / (rho * rho)
+    }
+}
+
+/// The repulsion acting on the robot: the sum and each obstacle's term.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Repulsion {
+    pub total: DVec2,
+    pub terms: Vec<(ObstacleRef, DVec2)>,
+    /// The smallest clearance among the obstacles within `rho0` (or `rho0` if none).
+    pub min_clearance: f64,
+}
+
+/// Sums eq. 4 over every obstacle within `rho0` of the robot's disc at `x` for which `keep`
+/// says yes.
+pub fn repulsion(
+    env: &Environment,
+    x: DVec2,
+    robot_radius: f64,
+    p: &Params,
+    keep: impl Fn(ObstacleRef) -> bool,
+) -> Repulsion {
+    let mut rep = Repulsion {
+        total: DVec2::ZERO,
+        terms: Vec::new(),
+        min_clearance: p.rho0,
+    };
+    env.for_each_near(x, robot_radius + p.rho0, |r, sep| {
+        if !keep(r) {
+            return;
+        }
+        let rho = sep.distance - robot_radius;
+        rep.min_clearance = rep.min_clearance.min(rho);
+        let m = repulsive_magnitude(p.eta, rho.max(p.rho_min), p.rho0);
+        if m > 0.0 {
+            let f = m * sep.normal;
+            rep.total += f;
+            rep.terms.push((r, f));
+        }
+    });
+    rep
+}
+
+/// The total potential at `x` (eq. 1 plus eq. 2 over all obstacles), for tests and plots.
+pub fn total_potential(
+    env: &Environment,
+    x: DVec2,
+    goal: DVec2,
+    robot_radius: f64,
+    p: &Params,
+) -> f64 {
+    let mut u = attractive_potential(p.k_att, x, goal);
+    env.for_each_near(x, robot_radius + p.rho0, |_, sep| {
+        u += repulsive_potential(p.eta, (sep.distance - robot_radius).max(p.rho_min), p.rho0);
+    });
+    u
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{Bounds, Shape};
+
+    fn env() -> Environment {
+        Environment::new(
+            Bounds {
+                min: DVec2::ZERO,
+                max: DVec2::new(20.0, 20.0),
+            },
+            vec![
+                Shape::Circle {
+                    center: DVec2::new(10.0, 10.0),
+                    radius: 1.5,
+                },
+                Shape::Rect {
+                    center: DVec2::new(6.0, 4.0),
+                    half_extents: DVec2::new(1.0, 0.5),
+                    angle: 0.5,
+                },
+                Shape::Polygon {
+                    points: vec![
+                        DVec2::new(12.0, 2.0),
+                        DVec2::new(14.0, 2.0),
+                        DVec2::new(13.0, 4.0),
+                    ],
+                },
+            ],
+        )
+    }
+
+    fn fd_gradient(f: impl Fn(DVec2) -> f64, x: DVec2) -> DVec2 {
+        let h = 1e-6;
+        DVec2::new(
+            (f(x + DVec2::X * h) - f(x - DVec2::X * h)) / (2.0 * h),
+            (f(x + DVec2::Y * h) - f(x - DVec2::Y * h)) / (2.0 * h),
+        )
+    }
+
+    #[test]
+    fn attractive_force_is_minus_gradient() {
+        let goal = DVec2::new(18.0, 10.0);
+        for x in [
+            DVec2::new(2.0, 10.0),
+            DVec2::new(7.5, 3.1),
+            DVec2::new(17.0, 19.0),
+        ] {
+            let g = fd_gradient(|y| attractive_potential(1.7, y, goal), x);
+            assert!((attractive_force(1.7, x, goal) + g).length() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn repulsive_force_is_minus_gradient_for_every_shape_and_the_walls() {
+        let e = env();
+        let p = Params::default();
+        let r = 0.25;
+        // Points near the circle, the rotated rect, the polygon (edge and vertex) and a wall.
+        let points = [
+            DVec2::new(12.2, 10.3),
+            DVec2::new(10.4, 12.0),
+            DVec2::new(6.2, 5.4),
+            DVec2::new(7.6, 4.1),
+            DVec2::new(13.0, 1.2),
+            DVec2::new(14.6, 1.7),
+            DVec2::new(13.9, 3.9),
+            DVec2::new(0.9, 15.0),
+            DVec2::new(19.2, 18.9),
+        ];
+        for x in points {
+            let u = |y: DVec2| total_potential(&e, y, y, r, &p); // goal = x: attraction vanishes
+            let grad = fd_gradient(u, x);
+            let rep = repulsion(&e, x, r, &p, |_| true);
+            assert!(
+                !rep.terms.is_empty(),
+                "{x} should be within rho0 of something"
+            );
+            let err = (rep.total + grad).length();
+            assert!(
+                err < 1e-4 * (1.0 + grad.length()),
+                "at {x}: force {} vs -grad {}",
+                rep.total,
+                -grad
+            );
+        }
+    }
+
+    #[test]
+    fn repulsion_vanishes_beyond_rho0_and_grows_near_contact() {
+        assert_eq!(repulsive_magnitude(1.0, 2.0, 1.5), 0.0);
+        assert_eq!(repulsive_magnitude(1.0, 1.5, 1.5), 0.0);
+        assert!(repulsive_magnitude(1.0, 0.1, 1.5) > repulsive_magnitude(1.0, 0.2, 1.5));
+        // eta (1/rho - 1/rho0) / rho^2 at rho = 0.5, rho0 = 1: 2 * (2 - 1) / 0.25 = 8.
+        assert!((repulsive_magnitude(2.0, 0.5, 1.0) - 8.0).abs() < 1e-12);
+        let e = env();
+        let far = repulsion(&e, DVec2::new(3.0, 15.0), 0.25, &Params::default(), |_| {
+            true
+        });
+        assert!(far.terms.is_empty());
+        assert_eq!(far.total, DVec2::ZERO);
+    }
+}

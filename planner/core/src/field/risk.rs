@@ -1,0 +1,111 @@
+//! Collision-risk judgement (Hao 2023, and step 1 of the survey's contour tracing mode): does
+//! an obstacle lie on the direct line to the goal, and is the line wide enough for the robot?
+//! The "line" is the corridor swept by the robot's disc (plus a margin) from its position to
+//! the goal.
+
+use glam::DVec2;
+
+use crate::world::{Environment, ObstacleRef};
+
+/// The verdict on the direct line from the robot to the goal.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Risk {
+    /// Nothing lies in the corridor: repulsion may be ignored and the robot go straight.
+    Clear,
+    /// These obstacles lie in the corridor (deterministic order; never walls).
+    Blocked(Vec<ObstacleRef>),
+}
+
+/// Judges the corridor of half-width `radius + margin` from `x` to `goal`.
+pub fn judge(env: &Environment, x: DVec2, goal: DVec2, radius: f64, margin: f64) -> Risk {
+    let blockers: Vec<ObstacleRef> = env
+        .sweep_blockers(x, goal, radius, margin)
+        .into_iter()
+        .filter(|r| !matches!(r, ObstacleRef::Wall(_)))
+        .collect();
+    if blockers.is_empty() {
+        Risk::Clear
+    } else {
+        Risk::Blocked(blockers)
+    }
+}
+
+/// Points around the boundary of the obstacles `members`, pushed outward by `inflate`
+/// (the robot's radius plus a margin): the robot's centre can reach them.
+pub fn inflated_outline(env: &Environment, members: &[ObstacleRef], inflate: f64) -> Vec<DVec2> {
+    use crate::world::Shape;
+    let mut pts = Vec::new();
+    for m in members {
+        match env.shape(*m) {
+            Some(Shape::Circle { center, radius }) => {
+                for i in 0..48 {
+                    let a = i as f64 / 48.0 * std::f64::consts::TAU;
+                    pts.push(*center + (radius + inflate) * DVec2::from_angle(a));
+                }
+            }
+            Some(s) => {
+                for v in s.outline(0) {
+                    for i in 0..12 {
+                        let a = i as f64 / 12.0 * std::f64::consts::TAU;
+                        pts.push(v + inflate * DVec2::from_angle(a));
+                    }
+                }
+            }
+            None => {}
+        }
+    }
+    pts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{Bounds, Shape};
+
+    #[test]
+    fn judges_obstacles_on_and_off_the_line() {
+        let env = Environment::new(
+            Bounds {
+                min: DVec2::ZERO,
+                max: DVec2::new(20.0, 20.0),
+            },
+            vec![
+                Shape::Circle {
+                    center: DVec2::new(10.0, 10.0),
+                    radius: 1.0,
+                },
+                Shape::Circle {
+                    center: DVec2::new(10.0, 14.0),
+                    radius: 1.0,
+                },
+            ],
+        );
+        let x = DVec2::new(2.0, 10.0);
+        assert_eq!(
+            judge(&env, x, DVec2::new(18.0, 10.0), 0.25, 0.05),
+            Risk::Blocked(vec![ObstacleRef::Static(0)])
+        );
+        // Passing 1.3 m from the disc's centre: 0.3 m of clearance > 0.25 + 0.05? No: exactly
+        // at the limit the corridor is judged blocked; at 1.4 m it is clear.
+        assert!(matches!(
+            judge(
+                &env,
+                DVec2::new(2.0, 11.29),
+                DVec2::new(18.0, 11.29),
+                0.25,
+                0.05
+            ),
+            Risk::Blocked(_)
+        ));
+        assert_eq!(
+            judge(
+                &env,
+                DVec2::new(2.0, 11.4),
+                DVec2::new(18.0, 11.4),
+                0.25,
+                0.05
+            ),
+            Risk::Clear
+        );
+    }
+}

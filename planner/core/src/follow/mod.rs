@@ -1,0 +1,680 @@
+//! The A*-based planners (section 3.2.2 and 4.2 of the survey, and our hybrid): one global
+//! plan (exact A* on the inflated grid, pruned to key points, resampled into waypoints) and a
+//! local controller per algorithm:
+//! - `astar`: follows the key points straight, at full speed; nothing else.
+//! - `fusion` (Ju et al., steps 1-3): the goal and every waypoint ahead inside the detection
+//!   circle attract (eq. 1 form), obstacles repel as in T-APF (eq. 4).
+//! - `fusion-dd`: fusion plus the deviation detection formula (eq. 11) and blocked-path
+//!   replans.
+//! - `fusion-lookahead`: the goal's pull replaced by the pull of a look-ahead point on the
+//!   path (the R1/R2 family of the survey), obstacles repelling as in T-APF.
+//! - `hybrid`: a look-ahead target kept in sight of the robot, moving obstacles predicted from
+//!   their velocities and avoided by choosing the nearest velocity with no predicted conflict,
+//!   eq. 11 and blocked-path replans, and a replan around whatever holds it as the escape
+//!   from a local minimum.
+//!
+//! Every one of them slows near moving obstacles and keeps `max_speed` (section 4.3) except
+//! `astar`, the survey's baseline.
+
+use glam::DVec2;
+
+use crate::field::{self as apf, Repulsion};
+use crate::global::{GlobalPath, GlobalPlanner, ReplanReason};
+use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, StepOutput};
+use crate::world::{Environment, Geom, SensedObstacle};
+
+/// Time step of the conflict prediction (s).
+const PREDICTION_STEP: f64 = 0.1;
+/// Clearance the hybrid keeps from a predicted obstacle (m, beyond its disc).
+const PREDICTION_MARGIN: f64 = 0.05;
+
+/// The plan follower of an A*-based algorithm: its global plan and where the robot is on it.
+#[derive(Debug, Clone)]
+pub struct Follower {
+    algorithm: Algorithm,
+    plan: PlanState,
+}
+
+#[derive(Debug, Clone)]
+struct PlanState {
+    planner: GlobalPlanner,
+    path: Option<GlobalPath>,
+    /// First waypoint not yet passed (fusion).
+    next_waypoint: usize,
+    /// Key-point segment the robot was last projected onto.
+    segment: usize,
+    /// Next key point to reach (astar).
+    next_key: usize,
+    last_plan_time: f64,
+    /// Static obstacles remembered since the last plan (they are not in it).
+    unplanned: Vec<u32>,
+}
+
+impl Follower {
+    /// The follower of `algorithm` (one of [`Algorithm::is_global`]), with no plan yet.
+    pub fn new(algorithm: Algorithm, setup: &PlannerSetup) -> Follower {
+        Follower {
+            algorithm,
+            plan: PlanState {
+                planner: GlobalPlanner::new(
+                    setup.bounds,
+                    &setup.static_map,
+                    setup.radius,
+                    &setup.params,
+                ),
+                path: None,
+                next_waypoint: 0,
+                segment: 0,
+                next_key: 1,
+                last_plan_time: f64::NEG_INFINITY,
+                unplanned: Vec::new(),
+            },
+        }
+    }
+
+    /// One control step of an A*-based planner: (re)plan if needed, then the local control.
+    pub fn step(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        obs: &Observation,
+        rep: &Repulsion,
+        out: &mut StepOutput,
+    ) -> Result<DVec2, GiveUp> {
+        let x = obs.position;
+        let p = setup.params;
+        let g = &mut self.plan;
+        let new = g.planner.remember(obs.obstacles);
+        if g.path.is_some() {
+            g.unplanned.extend(new);
+        }
+        let reason = if g.path.is_none() {
+            Some(ReplanReason::Start)
+        } else if self.algorithm.replans() && obs.time - g.last_plan_time >= p.replan_interval_s {
+            self.replan_reason(setup, env, obs)
+        } else {
+            None
+        };
+        if let Some(reason) = reason {
+            self.replan(setup, obs, reason, out)?;
+        }
+        let v = match self.algorithm {
+            Algorithm::AStar => self.follow_key_points(setup, x),
+            Algorithm::Fusion | Algorithm::FusionDd => self.fusion_field(setup, env, x, rep, out),
+            Algorithm::FusionLookahead => self.lookahead_field(setup, env, x, rep, out),
+            _ => self.hybrid_velocity(setup, env, obs, out),
+        };
+        out.path_segment = Some(self.plan.segment);
+        Ok(v)
+    }
+
+    /// Why the current plan must be replaced, if it must (fusion-dd and hybrid).
+    fn replan_reason(
+        &self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        obs: &Observation,
+    ) -> Option<ReplanReason> {
+        let g = &self.plan;
+        let path = g.path.as_ref()?;
+        let p = &setup.params;
+        let x = obs.position;
+        // A blocked path: a newly remembered static obstacle or a moving one on the path
+        // within `path_check_distance` ahead.
+        let (seg, s, _) = path.project(x, g.segment);
+        let ahead = polyline_ahead(path, seg, s, p.path_check_distance);
+        let blocks = |geom: &Geom| {
+            ahead
+                .windows(2)
+                .any(|w| !geom.sweep_clear(w[0], w[1], setup.radius, 0.0))
+        };
+        for (o, geom) in env.sensed_geoms() {
+            let candidate = if o.is_moving() {
+                // The hybrid predicts movers and avoids them locally; only slow ones (which
+                // will not clear the path soon) make it replan.
+                self.algorithm != Algorithm::Hybrid || o.velocity.length() < 0.1
+            } else {
+                g.unplanned.contains(&o.id)
+            };
+            if candidate && blocks(geom) {
+                return Some(ReplanReason::Blocked { obstacle: o.id });
+            }
+        }
+        // Eq. 11: |x - x_i| > alpha for the nearest waypoint x_i.
+        let nearest = path
+            .waypoints
+            .iter()
+            .map(|w| (*w - x).length())
+            .fold(f64::INFINITY, f64::min);
+        (nearest > p.deviation_alpha).then_some(ReplanReason::Deviation { distance: nearest })
+    }
+
+    /// Runs A* from the robot's position and makes the result the plan.
+    pub fn replan(
+        &mut self,
+        setup: &PlannerSetup,
+        obs: &Observation,
+        reason: ReplanReason,
+        out: &mut StepOutput,
+    ) -> Result<(), GiveUp> {
+        let p = setup.params;
+        let x = obs.position;
+        let goal = setup.goal;
+        let near = p.detection_radius + p.path_check_distance;
+        // Moving obstacles near the robot are blocked where they are now, except in the
+        // first plan (they will have moved by the time the robot gets there).
+        let moving: Vec<SensedObstacle> = if reason == ReplanReason::Start {
+            Vec::new()
+        } else {
+            obs.obstacles
+                .iter()
+                .filter(|o| o.is_moving() && o.shape.aabb().distance_to(x) < near)
+                .cloned()
+                .collect()
+        };
+        let g = &mut self.plan;
+        let any_angle = self.algorithm == Algorithm::Hybrid;
+        let planned = match g.planner.plan(x, goal, &moving, &p, any_angle) {
+            Ok(path) => Ok(path),
+            // Blocking the movers may close every way for now; they move on, so plan
+            // around the static knowledge alone.
+            Err(_) if !moving.is_empty() => g.planner.plan(x, goal, &[], &p, any_angle),
+            Err(e) => Err(e),
+        };
+        let path = planned.map_err(|e| GiveUp::Unreachable(e.to_string()))?;
+        out.events.push(Event::Replanned {
+            reason,
+            position: x,
+            key_points: path.key_points.len(),
+            length: path.length,
+        });
+        out.path = Some(path.clone());
+        g.path = Some(path);
+        g.next_waypoint = 0;
+        g.segment = 0;
+        g.next_key = 1;
+        g.last_plan_time = obs.time;
+        g.unplanned.clear();
+        Ok(())
+    }
+
+    /// `astar`: straight to the next key point at full speed.
+    fn follow_key_points(&mut self, setup: &PlannerSetup, x: DVec2) -> DVec2 {
+        let (dt, vmax) = (setup.dt, setup.max_speed);
+        let g = &mut self.plan;
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let keys = &path.key_points;
+        while g.next_key + 1 < keys.len() && (keys[g.next_key] - x).length() < 1e-6 {
+            g.next_key += 1;
+        }
+        g.segment = g.next_key.saturating_sub(1);
+        let target = keys[g.next_key.min(keys.len() - 1)];
+        let d = target - x;
+        d.normalize_or_zero() * vmax.min(d.length() / dt)
+    }
+
+    /// Section 4.3: the speed cap near moving obstacles, for a robot heading along `heading`:
+    /// within `slow_radius` of a mover that is ahead or closing in, the cap shrinks with the
+    /// clearance (never below `slow_min` of `max_speed`); movers left behind and moving away
+    /// do not slow the robot.
+    pub fn moving_speed_cap(
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        heading: DVec2,
+    ) -> f64 {
+        let p = &setup.params;
+        let r = setup.radius;
+        let mut factor: f64 = 1.0;
+        for (o, g) in env.sensed_geoms().filter(|(o, _)| o.is_moving()) {
+            let sep = g.separation(x);
+            let toward = -sep.normal; // from the robot toward the obstacle
+            let ahead = heading.dot(toward) > 0.0;
+            let closing = o.velocity.dot(-toward) > 0.0;
+            if ahead || closing {
+                let c = sep.distance - r;
+                factor = factor.min((c / p.slow_radius).clamp(p.slow_min, 1.0));
+            }
+        }
+        setup.max_speed * factor
+    }
+
+    fn field_velocity(setup: &PlannerSetup, env: &Environment, x: DVec2, f: DVec2) -> DVec2 {
+        let speed = (setup.params.force_to_speed * f.length()).min(Self::moving_speed_cap(
+            setup,
+            env,
+            x,
+            f.normalize_or_zero(),
+        ));
+        f.normalize_or_zero() * speed
+    }
+
+    /// `fusion` and `fusion-dd` (Ju et al. step 2): the goal and the waypoints ahead inside
+    /// the detection circle attract; obstacles repel as in T-APF.
+    fn fusion_field(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        rep: &Repulsion,
+        out: &mut StepOutput,
+    ) -> DVec2 {
+        let p = setup.params;
+        let g = &mut self.plan;
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let w = &path.waypoints;
+        // Waypoints before the nearest one ahead are passed; the nearest one is passed once
+        // the robot is within a spacing of it.
+        let window = (4.0 * p.detection_radius / p.waypoint_spacing).ceil() as usize + 2;
+        let end = (g.next_waypoint + window).min(w.len());
+        if let Some((i, d)) = (g.next_waypoint..end)
+            .map(|i| (i, (w[i] - x).length()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            g.next_waypoint = if d < p.waypoint_spacing { i + 1 } else { i };
+        }
+        let mut pull = DVec2::ZERO;
+        for wp in w[g.next_waypoint.min(w.len())..]
+            .iter()
+            .take_while(|wp| (**wp - x).length() <= 2.0 * p.detection_radius + p.waypoint_spacing)
+        {
+            if (*wp - x).length() <= p.detection_radius {
+                pull += p.k_wp * (*wp - x);
+                out.attracting.push(*wp);
+            }
+        }
+        g.segment = path.project(x, g.segment).0;
+        out.f_att += pull;
+        out.f_total = out.f_att + rep.total;
+        Self::field_velocity(setup, env, x, out.f_total)
+    }
+
+    /// `fusion-lookahead`: eq. 3 toward a point `lookahead` ahead along the path instead of
+    /// the goal; obstacles repel as in T-APF.
+    fn lookahead_field(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        rep: &Repulsion,
+        out: &mut StepOutput,
+    ) -> DVec2 {
+        let p = setup.params;
+        let g = &mut self.plan;
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let (seg, s, _) = path.project(x, g.segment);
+        g.segment = seg;
+        let carrot = path.point_at(s + p.lookahead);
+        out.lookahead = Some(carrot);
+        out.f_att = apf::attractive_force(p.k_att, x, carrot);
+        out.f_total = out.f_att + rep.total;
+        Self::field_velocity(setup, env, x, out.f_total)
+    }
+
+    /// `hybrid`: the velocity toward a look-ahead target in sight, or the nearest velocity
+    /// with no predicted conflict with a moving obstacle.
+    fn hybrid_velocity(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        obs: &Observation,
+        out: &mut StepOutput,
+    ) -> DVec2 {
+        let x = obs.position;
+        let p = setup.params;
+        let (dt, r) = (setup.dt, setup.radius);
+        let goal = setup.goal;
+        let g = &mut self.plan;
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let (seg, s, _) = path.project(x, g.segment);
+        g.segment = seg;
+        // The farthest point up to `lookahead` ahead that the robot can reach in a straight
+        // line (the path bends around corners; cutting one would graze it).
+        let mut carrot = path.key_points[(seg + 1).min(path.key_points.len() - 1)];
+        let mut ahead = p.lookahead;
+        for _ in 0..6 {
+            let c = path.point_at(s + ahead);
+            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
+                carrot = c;
+                break;
+            }
+            ahead *= 0.5;
+        }
+        out.lookahead = Some(carrot);
+        let to = carrot - x;
+        let cap = Self::moving_speed_cap(setup, env, x, to.normalize_or_zero());
+        let d_goal = (goal - x).length();
+        let speed = cap
+            .min(d_goal / dt)
+            .min(if (carrot - goal).length() < 1e-9 {
+                f64::INFINITY
+            } else {
+                cap
+            });
+        let preferred = to.normalize_or_zero() * speed;
+        out.f_att = to;
+        out.f_total = preferred;
+        // The moving obstacles that can come near within the horizon, with their velocities.
+        let movers: Vec<(&Geom, DVec2)> = env
+            .sensed_geoms()
+            .filter(|(o, _)| o.is_moving())
+            .map(|(o, g)| (g, o.velocity))
+            .filter(|(g, v)| {
+                let reach = (v.length() + cap) * p.prediction_horizon + r + PREDICTION_MARGIN;
+                g.aabb().distance_to(x) <= reach
+            })
+            .collect();
+        if movers.is_empty() {
+            return preferred;
+        }
+        let conflict = |v: DVec2| -> Option<f64> {
+            let n = (p.prediction_horizon / PREDICTION_STEP).ceil() as usize;
+            for k in 0..=n {
+                let t = k as f64 * PREDICTION_STEP;
+                let at = x + v * t;
+                for (m, u) in &movers {
+                    if m.translated(*u * t).separation(at).distance < r + PREDICTION_MARGIN {
+                        return Some(t);
+                    }
+                }
+            }
+            None
+        };
+        let statically_ok = |v: DVec2| env.sweep_free(x, x + v * (4.0 * dt).max(0.3), r, 0.0);
+        if conflict(preferred).is_none() {
+            return preferred;
+        }
+        // The nearest safe velocity among headings around the preferred one and three
+        // speeds; if none is safe, the one whose first conflict is latest.
+        let heading = if preferred.length() > 1e-9 {
+            preferred.to_angle()
+        } else {
+            to.to_angle()
+        };
+        let mut best: Option<(DVec2, bool, f64, f64)> = None; // (v, safe, conflict time, cost)
+        let mut consider = |v: DVec2| {
+            if !statically_ok(v) {
+                return;
+            }
+            let c = conflict(v);
+            let cost = (v - preferred).length_squared();
+            let (safe, t) = (c.is_none(), c.unwrap_or(f64::INFINITY));
+            let better = match best {
+                None => true,
+                Some((_, bs, bt, bc)) => match (safe, bs) {
+                    (true, false) => true,
+                    (false, true) => false,
+                    (true, true) => cost < bc,
+                    (false, false) => t > bt + 1e-9 || ((t - bt).abs() <= 1e-9 && cost < bc),
+                },
+            };
+            if better {
+                best = Some((v, safe, t, cost));
+            }
+        };
+        // Evading may take the full speed: the slow-down near movers caps the preferred
+        // velocity only (a robot held at the cap could not outrun one that closes in).
+        let vmax = setup.max_speed;
+        for k in -8i32..=8 {
+            let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
+            for share in [1.0, 0.6, 0.3] {
+                consider(dir * vmax * share);
+            }
+        }
+        consider(DVec2::ZERO);
+        let v = best.map_or(DVec2::ZERO, |b| b.0);
+        out.f_total = v;
+        v
+    }
+}
+
+/// The polyline of `path` from arc length `s` (on segment `seg`) to `distance` farther.
+fn polyline_ahead(path: &GlobalPath, seg: usize, s: f64, distance: f64) -> Vec<DVec2> {
+    let mut at = path.point_at(s);
+    let mut out = vec![at];
+    let mut left = distance;
+    for k in path.key_points.iter().skip(seg + 1) {
+        let d = (*k - at).length();
+        if d >= left {
+            out.push(at + (*k - at) * (left / d.max(1e-12)));
+            return out;
+        }
+        left -= d;
+        out.push(*k);
+        at = *k;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Planner;
+    use crate::params::Params;
+    use crate::step::Mode;
+    use crate::world::{Bounds, Shape};
+
+    fn setup(params: Params) -> PlannerSetup {
+        PlannerSetup {
+            bounds: Bounds {
+                min: DVec2::ZERO,
+                max: DVec2::new(40.0, 20.0),
+            },
+            static_map: Vec::new(),
+            goal: DVec2::new(30.0, 10.0),
+            radius: 0.25,
+            max_speed: 1.0,
+            goal_tolerance: 0.1,
+            dt: 0.05,
+            params,
+        }
+    }
+
+    fn observe(step: u64, x: DVec2, obstacles: &[SensedObstacle]) -> Observation<'_> {
+        Observation {
+            step,
+            time: step as f64 * 0.05,
+            position: x,
+            velocity: DVec2::ZERO,
+            obstacles,
+        }
+    }
+
+    fn disc(id: u32, c: DVec2, r: f64, v: DVec2) -> SensedObstacle {
+        SensedObstacle {
+            id,
+            shape: Shape::Circle {
+                center: c,
+                radius: r,
+            },
+            velocity: v,
+        }
+    }
+
+    fn replans(out: &StepOutput) -> Vec<ReplanReason> {
+        out.events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Replanned { reason, .. } => Some(*reason),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fusion_waypoints_in_the_detection_circle_pull_with_the_goal() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::Fusion, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        let out = planner.step(&observe(0, x, &[]));
+        assert_eq!(replans(&out), vec![ReplanReason::Start]);
+        assert_eq!(out.mode, Some(Mode::Fusion));
+        let path = out.path.as_ref().expect("first plan");
+        // On an empty world the plan is the straight line; waypoints every spacing.
+        assert_eq!(path.key_points, vec![x, DVec2::new(30.0, 10.0)]);
+        // The waypoints ahead within the detection radius pull (eq. 1 form, gain k_wp),
+        // together with the goal.
+        let inside: Vec<DVec2> = path
+            .waypoints
+            .iter()
+            .copied()
+            .filter(|w| {
+                (*w - x).length() <= p.detection_radius
+                    && (*w - x).length() >= p.waypoint_spacing - 1e-9
+            })
+            .collect();
+        assert_eq!(
+            out.attracting, inside,
+            "passed waypoint (the start) excluded"
+        );
+        let expected = p.k_att * (DVec2::new(30.0, 10.0) - x)
+            + inside.iter().map(|w| p.k_wp * (*w - x)).sum::<DVec2>();
+        assert!(
+            (out.f_att - expected).length() < 1e-9,
+            "{} vs {expected}",
+            out.f_att
+        );
+        assert!(
+            (out.velocity.length() - 1.0).abs() < 1e-12,
+            "capped at max_speed"
+        );
+    }
+
+    #[test]
+    fn deviation_detection_replans_fusion_dd_but_not_fusion() {
+        let p = Params::default();
+        let far = DVec2::new(10.0, 10.0 + p.deviation_alpha + 0.5);
+        let near = DVec2::new(10.0, 10.0 + 0.5 * p.deviation_alpha);
+        for (algorithm, expect) in [(Algorithm::FusionDd, true), (Algorithm::Fusion, false)] {
+            let mut planner = Planner::new(algorithm, setup(p));
+            planner.step(&observe(0, DVec2::new(5.0, 10.0), &[]));
+            // Within alpha of the path: no replan (eq. 11 not satisfied).
+            let later = (p.replan_interval_s / 0.05) as u64 + 1;
+            let out = planner.step(&observe(later, near, &[]));
+            assert!(replans(&out).is_empty(), "{algorithm}: {:?}", out.events);
+            // Beyond alpha: fusion-dd replans from where it is; fusion keeps its plan.
+            let out = planner.step(&observe(later + 1, far, &[]));
+            let r = replans(&out);
+            if expect {
+                assert!(
+                    matches!(r.as_slice(), [ReplanReason::Deviation { distance }] if *distance > p.deviation_alpha),
+                    "{r:?}"
+                );
+                assert_eq!(out.path.as_ref().map(|p| p.key_points[0]), Some(far));
+            } else {
+                assert!(r.is_empty(), "{algorithm} never replans");
+            }
+        }
+    }
+
+    #[test]
+    fn a_newly_seen_obstacle_on_the_path_triggers_a_replan() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::FusionDd, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        planner.step(&observe(0, x, &[]));
+        let later = (p.replan_interval_s / 0.05) as u64 + 1;
+        // A static disc appears 2 m ahead on the path: blocked, replanned around it.
+        let seen = [disc(7, DVec2::new(7.5, 10.0), 0.5, DVec2::ZERO)];
+        let out = planner.step(&observe(later, x, &seen));
+        assert_eq!(replans(&out), vec![ReplanReason::Blocked { obstacle: 7 }]);
+        let path = out.path.expect("new plan");
+        let g = Geom::new(&seen[0].shape).expect("disc");
+        for w in path.key_points.windows(2) {
+            assert!(
+                g.sweep_clear(w[0], w[1], 0.25, 0.0),
+                "the new plan avoids it"
+            );
+        }
+        // Off the path (behind the robot): no replan.
+        let mut planner = Planner::new(Algorithm::FusionDd, setup(p));
+        planner.step(&observe(0, x, &[]));
+        let behind = [disc(8, DVec2::new(2.0, 10.0), 0.5, DVec2::ZERO)];
+        assert!(replans(&planner.step(&observe(later, x, &behind))).is_empty());
+    }
+
+    #[test]
+    fn the_speed_cap_shrinks_only_near_movers_ahead_or_closing_in() {
+        let p = Params::default();
+        let s = setup(p);
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let cap = |env: &mut Environment, sensed: &[SensedObstacle]| {
+            env.set_sensed(sensed);
+            Follower::moving_speed_cap(&s, env, DVec2::new(5.0, 10.0), DVec2::X)
+        };
+        let ahead = [disc(1, DVec2::new(6.25, 10.0), 0.5, DVec2::new(0.0, 0.3))];
+        // Clearance 0.5 m of slow_radius 2 m: a quarter of max_speed, above slow_min.
+        let c = cap(&mut env, &ahead);
+        assert!((c - 0.25_f64.max(p.slow_min)).abs() < 1e-9, "{c}");
+        // Behind the robot and moving away: no slow-down.
+        let behind = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(-0.5, 0.0))];
+        assert_eq!(cap(&mut env, &behind), 1.0);
+        // Behind but closing in: slowed.
+        let chasing = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(0.5, 0.0))];
+        assert!(cap(&mut env, &chasing) < 1.0);
+    }
+
+    #[test]
+    fn the_hybrid_leaves_the_way_of_a_mover_on_collision_course() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::Hybrid, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        planner.step(&observe(0, x, &[]));
+        // A disc 3 m ahead comes straight at the robot at 1 m/s.
+        let mover = [disc(1, DVec2::new(8.0, 10.0), 0.5, DVec2::new(-1.0, 0.0))];
+        let out = planner.step(&observe(1, x, &mover));
+        let v = out.velocity;
+        assert!(v.length() > 0.1, "it moves: {v}");
+        assert!(v.y.abs() > 0.3, "it steps aside, not straight on: {v}");
+        // The chosen velocity has no predicted conflict over the horizon.
+        let g = Geom::new(&mover[0].shape).expect("disc");
+        let n = (p.prediction_horizon / PREDICTION_STEP) as usize;
+        for k in 0..=n {
+            let t = k as f64 * PREDICTION_STEP;
+            let d = g
+                .translated(DVec2::new(-t, 0.0))
+                .separation(x + v * t)
+                .distance;
+            assert!(d >= 0.25, "conflict at t = {t}: {d}");
+        }
+    }
+
+    #[test]
+    fn astar_follows_the_key_points_exactly() {
+        let p = Params::default();
+        let mut s = setup(p);
+        s.static_map = vec![Shape::Rect {
+            center: DVec2::new(15.0, 10.0),
+            half_extents: DVec2::new(1.0, 6.0),
+            angle: 0.0,
+        }];
+        let mut planner = Planner::new(Algorithm::AStar, s);
+        let mut x = DVec2::new(5.0, 10.0);
+        let out = planner.step(&observe(0, x, &[]));
+        let keys = out.path.expect("plan").key_points;
+        assert!(keys.len() >= 3, "around the wall: {keys:?}");
+        let mut visited = vec![x];
+        for k in 1..2000 {
+            let out = planner.step(&observe(k, x, &[]));
+            x += out.velocity * 0.05;
+            visited.push(x);
+            if (x - DVec2::new(30.0, 10.0)).length() < 1e-9 {
+                break;
+            }
+        }
+        for key in &keys {
+            assert!(
+                visited.iter().any(|v| (*v - *key).length() < 1e-9),
+                "key point {key} visited"
+            );
+        }
+    }
+}

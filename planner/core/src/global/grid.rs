@@ -1,0 +1,945 @@
+//! Occupancy grids and an exact 8-connected A* on them.
+//!
+//! Moves are 8-connected with octile costs (straight 1, diagonal `sqrt 2`) and **no corner
+//! cutting**: a diagonal step needs both orthogonal neighbours free, the MovingAI rule. The
+//! search keeps flat arrays sized once per grid and reused across searches (a generation
+//! counter instead of clearing), a binary heap of packed keys, and a blocked border around
+//! the grid so that neighbour tests need no bounds checks.
+
+use glam::DVec2;
+
+use crate::world::{Bounds, Geom};
+use crate::world::{GridMap, SCEN_TOLERANCE, ScenProblem};
+
+/// `sqrt 2`, the cost of a diagonal move.
+pub const SQRT2: f64 = std::f64::consts::SQRT_2;
+
+/// An occupancy grid of `width x height` cells; cell `(x, y)` is column `x`, row `y`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Grid {
+    width: usize,
+    height: usize,
+    /// Row length of the padded layout (`width + 2`).
+    stride: usize,
+    /// Padded row-major cells, `true` where blocked; the border is always blocked.
+    blocked: Vec<bool>,
+    /// The same cells as bits, one line of `row_words` words per padded row ...
+    rows: Vec<u64>,
+    row_words: usize,
+    /// ... and per padded column (`col_words` words each), for scans 64 cells at a time.
+    cols: Vec<u64>,
+    col_words: usize,
+}
+
+impl Grid {
+    /// A grid with every cell free.
+    pub fn new(width: usize, height: usize) -> Grid {
+        let stride = width + 2;
+        let row_words = stride.div_ceil(64);
+        let col_words = (height + 2).div_ceil(64);
+        let mut g = Grid {
+            width,
+            height,
+            stride,
+            blocked: vec![false; stride * (height + 2)],
+            rows: vec![0; row_words * (height + 2)],
+            row_words,
+            cols: vec![0; col_words * stride],
+            col_words,
+        };
+        for x in 0..stride {
+            g.mark(x, 0, true);
+            g.mark(x, height + 1, true);
+        }
+        for y in 0..height + 2 {
+            g.mark(0, y, true);
+            g.mark(width + 1, y, true);
+        }
+        g
+    }
+
+    /// The grid of a MovingAI map, cell for cell.
+    pub fn from_map(map: &GridMap) -> Grid {
+        let mut g = Grid::new(map.width, map.height);
+        for y in 0..map.height {
+            for x in 0..map.width {
+                if map.blocked[y * map.width + x] {
+                    g.set_blocked(x, y, true);
+                }
+            }
+        }
+        g
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    fn index(&self, x: usize, y: usize) -> usize {
+        (y + 1) * self.stride + x + 1
+    }
+
+    fn coords(&self, i: usize) -> (usize, usize) {
+        (i % self.stride - 1, i / self.stride - 1)
+    }
+
+    /// Whether `(x, y)` is inside the grid and free.
+    pub fn is_free(&self, x: usize, y: usize) -> bool {
+        x < self.width && y < self.height && !self.blocked[self.index(x, y)]
+    }
+
+    /// Marks a cell; cells outside the grid are ignored.
+    pub fn set_blocked(&mut self, x: usize, y: usize, blocked: bool) {
+        if x < self.width && y < self.height {
+            self.mark(x + 1, y + 1, blocked);
+        }
+    }
+
+    /// Sets padded cell `(px, py)` in all three layouts.
+    fn mark(&mut self, px: usize, py: usize, blocked: bool) {
+        self.blocked[py * self.stride + px] = blocked;
+        let (rw, rb) = (py * self.row_words + px / 64, px % 64);
+        let (cw, cb) = (px * self.col_words + py / 64, py % 64);
+        if blocked {
+            self.rows[rw] |= 1 << rb;
+            self.cols[cw] |= 1 << cb;
+        } else {
+            self.rows[rw] &= !(1 << rb);
+            self.cols[cw] &= !(1 << cb);
+        }
+    }
+
+    fn row(&self, py: usize) -> &[u64] {
+        &self.rows[py * self.row_words..(py + 1) * self.row_words]
+    }
+
+    fn col(&self, px: usize) -> &[u64] {
+        &self.cols[px * self.col_words..(px + 1) * self.col_words]
+    }
+}
+
+/// The octile distance, the exact cost between two cells on an empty grid.
+pub fn octile(a: (usize, usize), b: (usize, usize)) -> f64 {
+    let dx = a.0.abs_diff(b.0) as f64;
+    let dy = a.1.abs_diff(b.1) as f64;
+    let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
+    (hi - lo) + SQRT2 * lo
+}
+
+/// A 4-ary min-heap of packed keys: `f` (its bits: non-negative floats order as integers),
+/// then the complement of `g`'s upper bits (deeper first among equal `f`), then the cell.
+#[derive(Debug, Default, Clone)]
+struct OpenList {
+    keys: Vec<u128>,
+}
+
+impl OpenList {
+    fn clear(&mut self) {
+        self.keys.clear();
+    }
+
+    fn push(&mut self, f: f64, g: f64, cell: u32) {
+        let key = (u128::from(f.to_bits()) << 64)
+            | (u128::from(!((g.to_bits() >> 32) as u32)) << 32)
+            | u128::from(cell);
+        let keys = &mut self.keys;
+        keys.push(key);
+        let mut i = keys.len() - 1;
+        while i > 0 {
+            let parent = (i - 1) / 4;
+            if keys[parent] <= key {
+                break;
+            }
+            keys[i] = keys[parent];
+            i = parent;
+        }
+        keys[i] = key;
+    }
+
+    fn pop(&mut self) -> Option<u32> {
+        let keys = &mut self.keys;
+        let top = *keys.first()?;
+        let last = keys.pop()?;
+        let n = keys.len();
+        if n > 0 {
+            let mut i = 0;
+            loop {
+                let first = 4 * i + 1;
+                if first >= n {
+                    break;
+                }
+                let mut m = first;
+                for c in first + 1..(first + 4).min(n) {
+                    if keys[c] < keys[m] {
+                        m = c;
+                    }
+                }
+                if keys[m] >= last {
+                    break;
+                }
+                keys[i] = keys[m];
+                i = m;
+            }
+            keys[i] = last;
+        }
+        Some(top as u32)
+    }
+}
+
+/// A reusable A* search: buffers are sized on first use for a grid and kept.
+#[derive(Debug, Default, Clone)]
+pub struct AStar {
+    g: Vec<f64>,
+    parent: Vec<u32>,
+    /// `generation` when the cell is open, `generation + 1` when closed; anything else: unseen.
+    state: Vec<u32>,
+    generation: u32,
+    /// The direction code a cell was reached in (jump point search).
+    dir: Vec<u8>,
+    /// The diagonal cell a jump point was reached through (`u32::MAX`: straight from its
+    /// parent).
+    via: Vec<u32>,
+    /// The open list: least `f` first, then greatest `g` (deepest first among ties).
+    heap: OpenList,
+    /// Cells expanded by the last search.
+    pub expanded: usize,
+}
+
+impl AStar {
+    pub fn new() -> AStar {
+        AStar::default()
+    }
+
+    /// Starts a search: `false` when either end is blocked or outside the grid; otherwise the
+    /// buffers are sized for the grid (once) and a new generation begins.
+    fn begin(&mut self, grid: &Grid, start: (usize, usize), goal: (usize, usize)) -> bool {
+        if !grid.is_free(start.0, start.1) || !grid.is_free(goal.0, goal.1) {
+            return false;
+        }
+        assert!(
+            grid.blocked.len() < u32::MAX as usize,
+            "grids of more than 4 billion cells are not supported"
+        );
+        let n = grid.blocked.len();
+        if self.state.len() != n {
+            self.g = vec![0.0; n];
+            self.parent = vec![u32::MAX; n];
+            self.state = vec![0; n];
+            self.via = vec![u32::MAX; n];
+            self.dir = vec![NO_DIRECTION; n];
+            self.generation = 0;
+        }
+        if self.generation >= u32::MAX - 3 {
+            self.state.fill(0);
+            self.generation = 0;
+        }
+        self.generation += 2;
+        self.heap.clear();
+        self.expanded = 0;
+        true
+    }
+
+    /// The cost of a shortest path from `start` to `goal` by plain A* (every neighbour
+    /// pushed), or `None` when there is none. [`AStar::search`] finds the same costs faster;
+    /// this is its reference.
+    pub fn search_plain(
+        &mut self,
+        grid: &Grid,
+        start: (usize, usize),
+        goal: (usize, usize),
+    ) -> Option<f64> {
+        if !self.begin(grid, start, goal) {
+            return None;
+        }
+        let (open, closed) = (self.generation, self.generation + 1);
+        let s = grid.index(start.0, start.1);
+        let t = grid.index(goal.0, goal.1);
+        let stride = grid.stride as isize;
+        let (gx, gy) = (goal.0 as f64, goal.1 as f64);
+        let h = |i: usize| {
+            let x = (i % grid.stride) as f64 - 1.0;
+            let y = (i / grid.stride) as f64 - 1.0;
+            let dx = (x - gx).abs();
+            let dy = (y - gy).abs();
+            let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
+            (hi - lo) + SQRT2 * lo
+        };
+        self.g[s] = 0.0;
+        self.parent[s] = u32::MAX;
+        self.state[s] = open;
+        self.heap.push(h(s), 0.0, s as u32);
+        let straight = [1isize, -1, stride, -stride];
+        let diagonal = [(1isize, stride), (1, -stride), (-1, stride), (-1, -stride)];
+        let blocked = &grid.blocked;
+        while let Some(c) = self.heap.pop() {
+            let c = c as usize;
+            if self.state[c] == closed {
+                continue;
+            }
+            self.state[c] = closed;
+            self.expanded += 1;
+            if c == t {
+                return Some(self.g[c]);
+            }
+            let gc = self.g[c];
+            let relax = |n: usize, cost: f64, this: &mut AStar| {
+                let st = this.state[n];
+                if st == closed {
+                    return;
+                }
+                let gn = gc + cost;
+                if st != open || gn < this.g[n] {
+                    this.g[n] = gn;
+                    this.parent[n] = c as u32;
+                    this.via[n] = u32::MAX;
+                    this.state[n] = open;
+                    this.heap.push(gn + h(n), gn, n as u32);
+                }
+            };
+            for d in straight {
+                let n = (c as isize + d) as usize;
+                if !blocked[n] {
+                    relax(n, 1.0, self);
+                }
+            }
+            for (dx, dy) in diagonal {
+                let (a, b) = ((c as isize + dx) as usize, (c as isize + dy) as usize);
+                let n = (c as isize + dx + dy) as usize;
+                if !blocked[n] && !blocked[a] && !blocked[b] {
+                    relax(n, SQRT2, self);
+                }
+            }
+        }
+        None
+    }
+
+    /// The cost of a shortest path from `start` to `goal`, or `None` when there is none
+    /// (either end blocked or outside the grid, or no path). Call [`AStar::path`] after a
+    /// successful search to get the cells.
+    ///
+    /// Jump point search (Harabor and Grastien) in its variant without corner cutting: the
+    /// same optimal costs as [`AStar::search_plain`], with only jump points on the open list.
+    pub fn search(
+        &mut self,
+        grid: &Grid,
+        start: (usize, usize),
+        goal: (usize, usize),
+    ) -> Option<f64> {
+        if !self.begin(grid, start, goal) {
+            return None;
+        }
+        let (open, closed) = (self.generation, self.generation + 1);
+        let stride = grid.stride;
+        let s = grid.index(start.0, start.1);
+        let t = grid.index(goal.0, goal.1);
+        let (gx, gy) = (goal.0 as isize + 1, goal.1 as isize + 1);
+        let h = |x: isize, y: isize| {
+            let dx = (x - gx).unsigned_abs() as f64;
+            let dy = (y - gy).unsigned_abs() as f64;
+            let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
+            (hi - lo) + SQRT2 * lo
+        };
+        self.g[s] = 0.0;
+        self.parent[s] = u32::MAX;
+        self.dir[s] = NO_DIRECTION;
+        self.state[s] = open;
+        self.heap
+            .push(h(start.0 as isize + 1, start.1 as isize + 1), 0.0, s as u32);
+        let mut dirs = [0u8; 8];
+        while let Some(c) = self.heap.pop() {
+            let c = c as usize;
+            if self.state[c] == closed {
+                continue;
+            }
+            self.state[c] = closed;
+            self.expanded += 1;
+            if c == t {
+                return Some(self.g[c]);
+            }
+            let nd = pruned_directions(grid, c, self.dir[c], &mut dirs);
+            let gc = self.g[c];
+            let (cx, cy) = ((c % stride) as isize, (c / stride) as isize);
+            let tp = (t % stride, t / stride);
+            for &d in &dirs[..nd] {
+                let (dx, dy) = DIRECTIONS[d as usize];
+                if dx == 0 || dy == 0 {
+                    if let Some((j, steps)) =
+                        jump_straight(grid, cx as usize, cy as usize, dx, dy, tp)
+                    {
+                        let hj = h(cx + steps as isize * dx, cy + steps as isize * dy);
+                        self.relax(j, gc + steps as f64, hj, c, u32::MAX, d);
+                    }
+                    continue;
+                }
+                // Diagonally, with intermediate pruning: every straight jump point found from
+                // a diagonal cell is pushed at once (through that cell), and the diagonal goes
+                // on, instead of pushing the diagonal cell and expanding it later.
+                let st = stride as isize;
+                let bl = &grid.blocked;
+                let (mut k, mut cc, mut x, mut y) = (0isize, c as isize, cx, cy);
+                let (h_code, v_code) = (direction_code(dx, 0), direction_code(0, dy));
+                loop {
+                    if bl[(cc + dx) as usize]
+                        || bl[(cc + dy * st) as usize]
+                        || bl[(cc + dx + dy * st) as usize]
+                    {
+                        break;
+                    }
+                    cc += dx + dy * st;
+                    x += dx;
+                    y += dy;
+                    k += 1;
+                    let gd = gc + k as f64 * SQRT2;
+                    if cc as usize == t {
+                        self.relax(t, gd, 0.0, c, u32::MAX, d);
+                        break;
+                    }
+                    let (xu, yu) = (x as usize, y as usize);
+                    if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
+                        let hj = h(x + m as isize * dx, y);
+                        self.relax(j, gd + m as f64, hj, c, cc as u32, h_code);
+                    }
+                    if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
+                        let hj = h(x, y + m as isize * dy);
+                        self.relax(j, gd + m as f64, hj, c, cc as u32, v_code);
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Opens `j` at cost `gj` (heuristic `hj`) from `parent` (through the diagonal cell
+    /// `via`, or `u32::MAX`), arriving in direction `dir`, unless it is closed or already open
+    /// at a cost no higher.
+    fn relax(&mut self, j: usize, gj: f64, hj: f64, parent: usize, via: u32, dir: u8) {
+        let st = self.state[j];
+        if st == self.generation + 1 || (st == self.generation && gj >= self.g[j]) {
+            return;
+        }
+        self.g[j] = gj;
+        self.parent[j] = parent as u32;
+        self.via[j] = via;
+        self.dir[j] = dir;
+        self.state[j] = self.generation;
+        self.heap.push(gj + hj, gj, j as u32);
+    }
+
+    /// The cells of the path found by the last successful search, from start to `goal`.
+    pub fn path(&self, grid: &Grid, goal: (usize, usize)) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        let mut i = grid.index(goal.0, goal.1);
+        if self.state.get(i) != Some(&(self.generation + 1)) {
+            return out;
+        }
+        out.push(grid.coords(i));
+        loop {
+            let p = self.parent[i];
+            if p == u32::MAX {
+                break;
+            }
+            // Jump point search links jump points (through a diagonal cell, with intermediate
+            // pruning): fill in the straight and diagonal runs.
+            let mut from = grid.coords(i);
+            let via = self.via[i];
+            let stops = if via == u32::MAX {
+                [grid.coords(p as usize), grid.coords(p as usize)]
+            } else {
+                [grid.coords(via as usize), grid.coords(p as usize)]
+            };
+            for b in stops {
+                let (sx, sy) = (b.0.cmp(&from.0) as isize, b.1.cmp(&from.1) as isize);
+                while from != b {
+                    from = (
+                        (from.0 as isize + sx) as usize,
+                        (from.1 as isize + sy) as usize,
+                    );
+                    out.push(from);
+                }
+            }
+            i = p as usize;
+        }
+        out.reverse();
+        out
+    }
+}
+
+/// The eight moves `(dx, dy)`, by direction code; straight ones first.
+const DIRECTIONS: [(isize, isize); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+/// The direction code of the start, which has no parent.
+const NO_DIRECTION: u8 = 8;
+
+fn direction_code(dx: isize, dy: isize) -> u8 {
+    DIRECTIONS.iter().position(|&d| d == (dx, dy)).unwrap_or(8) as u8
+}
+
+/// The directions worth searching from `c` reached moving in direction `arrived` (all eight
+/// from the start), written to `out`; returns how many. Without corner cutting a diagonal step
+/// needs both orthogonal neighbours free, and a straight move forces a side cell (and the
+/// diagonal past it) only where the cell behind that side cell is blocked.
+fn pruned_directions(grid: &Grid, c: usize, arrived: u8, out: &mut [u8; 8]) -> usize {
+    let s = grid.stride as isize;
+    let free = |dx: isize, dy: isize| !grid.blocked[(c as isize + dx + dy * s) as usize];
+    let mut n = 0;
+    let mut push = |dx: isize, dy: isize, n: &mut usize| {
+        out[*n] = direction_code(dx, dy);
+        *n += 1;
+    };
+    if arrived == NO_DIRECTION {
+        for &(dx, dy) in &DIRECTIONS {
+            if (dx == 0 || dy == 0 || (free(dx, 0) && free(0, dy))) && free(dx, dy) {
+                push(dx, dy, &mut n);
+            }
+        }
+        return n;
+    }
+    let (dx, dy) = DIRECTIONS[arrived as usize];
+    if dx != 0 && dy != 0 {
+        let (h, v) = (free(dx, 0), free(0, dy));
+        if v {
+            push(0, dy, &mut n);
+        }
+        if h {
+            push(dx, 0, &mut n);
+        }
+        if h && v {
+            push(dx, dy, &mut n);
+        }
+    } else if dx != 0 {
+        let next = free(dx, 0);
+        if next {
+            push(dx, 0, &mut n);
+        }
+        for side in [1, -1] {
+            if free(0, side) && !free(-dx, side) {
+                push(0, side, &mut n);
+                if next {
+                    push(dx, side, &mut n);
+                }
+            }
+        }
+    } else {
+        let next = free(0, dy);
+        if next {
+            push(0, dy, &mut n);
+        }
+        for side in [1, -1] {
+            if free(side, 0) && !free(side, -dy) {
+                push(side, 0, &mut n);
+                if next {
+                    push(side, dy, &mut n);
+                }
+            }
+        }
+    }
+    n
+}
+
+/// A straight jump from padded cell `(x, y)` to the next jump point (the target, or a cell
+/// with a forced neighbour), or `None` when a blocked cell comes first: scans the row (or column) 64
+/// cells at a time for the first cell that is blocked or has a forced neighbour (a free side
+/// cell whose predecessor along the move is blocked). `t` is the padded target.
+fn jump_straight(
+    grid: &Grid,
+    x: usize,
+    y: usize,
+    dx: isize,
+    dy: isize,
+    t: (usize, usize),
+) -> Option<(usize, usize)> {
+    let (line, side_a, side_b, pos, forward, on_line, t_pos) = if dx != 0 {
+        (
+            grid.row(y),
+            grid.row(y - 1),
+            grid.row(y + 1),
+            x,
+            dx > 0,
+            t.1 == y,
+            t.0,
+        )
+    } else {
+        (
+            grid.col(x),
+            grid.col(x - 1),
+            grid.col(x + 1),
+            y,
+            dy > 0,
+            t.0 == x,
+            t.1,
+        )
+    };
+    let (q, forced) = scan(line, side_a, side_b, pos, forward);
+    let index = |p: usize| {
+        if dx != 0 {
+            y * grid.stride + p
+        } else {
+            p * grid.stride + x
+        }
+    };
+    // The target, if it lies on the line before the stop, is reached first.
+    if on_line
+        && ((forward && t_pos > pos && t_pos <= q) || (!forward && t_pos < pos && t_pos >= q))
+    {
+        return Some((index(t_pos), t_pos.abs_diff(pos)));
+    }
+    forced.then(|| (index(q), q.abs_diff(pos)))
+}
+
+/// Along `line` from `pos` (exclusive), forward or backward: the first position that is
+/// blocked (`false`) or free with a forced neighbour in `a` or `b` (`true`). The blocked
+/// border guarantees a stop.
+fn scan(line: &[u64], a: &[u64], b: &[u64], pos: usize, forward: bool) -> (usize, bool) {
+    let n = line.len();
+    let word = |v: &[u64], w: usize| v.get(w).copied().unwrap_or(0);
+    if forward {
+        let mut w = (pos + 1) / 64;
+        let mut mask = !0u64 << ((pos + 1) % 64);
+        while w < n {
+            // Bit q of `prev`: the side cell at q - 1.
+            let a_prev = (word(a, w) << 1) | if w > 0 { word(a, w - 1) >> 63 } else { 0 };
+            let b_prev = (word(b, w) << 1) | if w > 0 { word(b, w - 1) >> 63 } else { 0 };
+            let forced = (!word(a, w) & a_prev) | (!word(b, w) & b_prev);
+            let blocked = line[w];
+            let stop = (blocked | forced) & mask;
+            if stop != 0 {
+                let bit = stop.trailing_zeros() as usize;
+                return (w * 64 + bit, blocked & (1 << bit) == 0);
+            }
+            w += 1;
+            mask = !0;
+        }
+    } else {
+        let start = pos - 1;
+        let mut w = start / 64;
+        let mut mask = if start % 64 == 63 {
+            !0u64
+        } else {
+            (1u64 << (start % 64 + 1)) - 1
+        };
+        loop {
+            // Bit q of `next`: the side cell at q + 1.
+            let a_next = (word(a, w) >> 1) | (word(a, w + 1) << 63);
+            let b_next = (word(b, w) >> 1) | (word(b, w + 1) << 63);
+            let forced = (!word(a, w) & a_next) | (!word(b, w) & b_next);
+            let blocked = line[w];
+            let stop = (blocked | forced) & mask;
+            if stop != 0 {
+                let bit = 63 - stop.leading_zeros() as usize;
+                return (w * 64 + bit, blocked & (1 << bit) == 0);
+            }
+            if w == 0 {
+                break;
+            }
+            w -= 1;
+            mask = !0;
+        }
+    }
+    // Unreachable with a blocked border; report a blocked stop at the line's end.
+    (if forward { n * 64 - 1 } else { 0 }, false)
+}
+
+/// A grid laid over the world: cell `(x, y)` covers
+/// `[origin + (x, y) * resolution, origin + (x + 1, y + 1) * resolution]`, `y` growing upward.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldGrid {
+    pub grid: Grid,
+    pub origin: DVec2,
+    pub resolution: f64,
+}
+
+impl WorldGrid {
+    /// The occupancy grid of the world for a disc of radius `radius`: a cell is blocked when
+    /// its centre is closer than `radius + margin` to an obstacle or closer than `radius` to
+    /// a wall, i.e. the obstacles inflated by the robot.
+    pub fn rasterize(
+        bounds: &Bounds,
+        shapes: &[Geom],
+        radius: f64,
+        margin: f64,
+        resolution: f64,
+    ) -> WorldGrid {
+        let size = bounds.size();
+        let w = ((size.x / resolution).ceil() as usize).max(1);
+        let h = ((size.y / resolution).ceil() as usize).max(1);
+        let mut wg = WorldGrid {
+            grid: Grid::new(w, h),
+            origin: bounds.min,
+            resolution,
+        };
+        for y in 0..h {
+            for x in 0..w {
+                if bounds.separation(wg.center(x, y)).distance < radius {
+                    wg.grid.set_blocked(x, y, true);
+                }
+            }
+        }
+        for g in shapes {
+            wg.block_inflated(g, radius + margin);
+        }
+        wg
+    }
+
+    /// Blocks every cell whose centre is closer than `inflation` to `g`.
+    pub fn block_inflated(&mut self, g: &Geom, inflation: f64) {
+        let b = g.aabb().inflated(inflation);
+        let lo = ((b.min - self.origin) / self.resolution - 0.5)
+            .floor()
+            .max(DVec2::ZERO);
+        let hi = ((b.max - self.origin) / self.resolution - 0.5).ceil();
+        let (x1, y1) = (
+            (hi.x.max(0.0) as usize).min(self.grid.width.saturating_sub(1)),
+            (hi.y.max(0.0) as usize).min(self.grid.height.saturating_sub(1)),
+        );
+        for y in lo.y as usize..=y1 {
+            for x in lo.x as usize..=x1 {
+                if self.grid.is_free(x, y) && g.separation(self.center(x, y)).distance < inflation {
+                    self.grid.set_blocked(x, y, true);
+                }
+            }
+        }
+    }
+
+    /// The centre of a cell.
+    pub fn center(&self, x: usize, y: usize) -> DVec2 {
+        self.origin + (DVec2::new(x as f64, y as f64) + 0.5) * self.resolution
+    }
+
+    /// The cell containing `p`, if inside the grid.
+    pub fn cell_of(&self, p: DVec2) -> Option<(usize, usize)> {
+        let c = ((p - self.origin) / self.resolution).floor();
+        (c.x >= 0.0
+            && c.y >= 0.0
+            && (c.x as usize) < self.grid.width
+            && (c.y as usize) < self.grid.height)
+            .then_some((c.x as usize, c.y as usize))
+    }
+}
+
+/// The result of running every problem of a `.scen` file with the exact A*.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ScenCheck {
+    /// Problems run.
+    pub problems: usize,
+    /// Problems whose A* cost differs from `optimal_length` by more than [`SCEN_TOLERANCE`]
+    /// (or that A* found unsolvable).
+    pub mismatches: usize,
+    /// Largest `|cost - optimal_length|` over the solved problems.
+    pub max_abs_error: f64,
+    /// Mean wall-clock microseconds per search.
+    pub mean_us: f64,
+    /// The first few mismatches, for the report: (line index among problems, expected, found).
+    #[serde(skip)]
+    pub first_mismatches: Vec<(usize, f64, Option<f64>)>,
+}
+
+/// Runs every problem with the exact A* of this module, timing each search.
+pub fn check_scen(map: &GridMap, problems: &[ScenProblem]) -> ScenCheck {
+    let grid = Grid::from_map(map);
+    let mut astar = AStar::new();
+    let mut out = ScenCheck {
+        problems: problems.len(),
+        mismatches: 0,
+        max_abs_error: 0.0,
+        mean_us: 0.0,
+        first_mismatches: Vec::new(),
+    };
+    let mut total = std::time::Duration::ZERO;
+    for (i, p) in problems.iter().enumerate() {
+        let started = std::time::Instant::now();
+        let cost = astar.search(&grid, p.start, p.goal);
+        total += started.elapsed();
+        let ok = match cost {
+            Some(c) => {
+                let e = (c - p.optimal_length).abs();
+                out.max_abs_error = out.max_abs_error.max(e);
+                e <= SCEN_TOLERANCE
+            }
+            None => false,
+        };
+        if !ok {
+            out.mismatches += 1;
+            if out.first_mismatches.len() < 10 {
+                out.first_mismatches.push((i, p.optimal_length, cost));
+            }
+        }
+    }
+    if !problems.is_empty() {
+        out.mean_us = total.as_secs_f64() * 1e6 / problems.len() as f64;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(rows: &[&str]) -> Grid {
+        let mut g = Grid::new(rows[0].len(), rows.len());
+        for (y, r) in rows.iter().enumerate() {
+            for (x, c) in r.bytes().enumerate() {
+                g.set_blocked(x, y, c == b'@');
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn empty_grid_costs_are_octile() {
+        let g = Grid::new(7, 5);
+        let mut a = AStar::new();
+        for (s, t) in [((0, 0), (6, 4)), ((3, 2), (3, 2)), ((6, 0), (0, 1))] {
+            let c = a.search(&g, s, t).expect("path");
+            assert!((c - octile(s, t)).abs() < 1e-12, "{s:?}->{t:?}: {c}");
+            let p = a.path(&g, t);
+            assert_eq!(p.first(), Some(&s));
+            assert_eq!(p.last(), Some(&t));
+        }
+    }
+
+    #[test]
+    fn no_corner_cutting() {
+        // The only way from top-left to bottom-right passes the diagonal gap, which is closed
+        // to a diagonal move because both orthogonal neighbours are blocked.
+        let g = grid(&[".@", "@."]);
+        assert_eq!(AStar::new().search(&g, (0, 0), (1, 1)), None);
+        // One orthogonal neighbour blocked also forbids the diagonal: 2 straight moves.
+        let g = grid(&["..", "@."]);
+        let c = AStar::new().search(&g, (0, 0), (1, 1)).expect("path");
+        assert!((c - 2.0).abs() < 1e-12, "{c}");
+    }
+
+    #[test]
+    fn detours_around_a_wall() {
+        let g = grid(&[".....", "..@..", "..@..", "..@..", "....."]);
+        let mut a = AStar::new();
+        let c = a.search(&g, (0, 2), (4, 2)).expect("path");
+        // Column 2 is crossed at row 0 from (1, 0) to (3, 0) only (the diagonal into (2, 0)
+        // would cut the wall's corner): (1 + sqrt 2) + 2 + (1 + sqrt 2).
+        assert!((c - (4.0 + 2.0 * SQRT2)).abs() < 1e-12, "{c}");
+        let p = a.path(&g, (4, 2));
+        for w in p.windows(2) {
+            assert!(g.is_free(w[1].0, w[1].1));
+            let (dx, dy) = (w[0].0.abs_diff(w[1].0), w[0].1.abs_diff(w[1].1));
+            assert!(dx <= 1 && dy <= 1 && dx + dy > 0);
+        }
+        // Reuse: a second search on another grid size resizes the buffers.
+        let big = Grid::new(30, 2);
+        assert!((a.search(&big, (0, 0), (29, 1)).expect("path") - (28.0 + SQRT2)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn blocked_ends_have_no_path() {
+        let g = grid(&["@.", ".."]);
+        assert_eq!(AStar::new().search(&g, (0, 0), (1, 1)), None);
+        assert_eq!(AStar::new().search(&g, (1, 1), (5, 5)), None);
+    }
+
+    /// The cost of a cell path, checking each move is legal (adjacent, free, no corner cut).
+    fn path_cost(g: &Grid, path: &[(usize, usize)]) -> f64 {
+        let mut cost = 0.0;
+        for w in path.windows(2) {
+            let ((ax, ay), (bx, by)) = (w[0], w[1]);
+            assert!(g.is_free(bx, by), "path enters blocked cell {bx},{by}");
+            let (dx, dy) = (ax.abs_diff(bx), ay.abs_diff(by));
+            assert!(dx <= 1 && dy <= 1 && dx + dy > 0, "not a move: {:?}", w);
+            if dx + dy == 2 {
+                assert!(
+                    g.is_free(bx, ay) && g.is_free(ax, by),
+                    "corner cut at {:?}",
+                    w
+                );
+                cost += SQRT2;
+            } else {
+                cost += 1.0;
+            }
+        }
+        cost
+    }
+
+    #[test]
+    fn jump_point_search_matches_plain_astar_on_random_grids() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut jps, mut plain) = (AStar::new(), AStar::new());
+        let mut solved = 0;
+        for case in 0..400 {
+            // Up to 140 x 140: bit scans cross several 64-cell words in both directions.
+            let (w, h) = (rng.random_range(1..140), rng.random_range(1..140));
+            let density = rng.random_range(0.0..0.45);
+            let mut g = Grid::new(w, h);
+            for y in 0..h {
+                for x in 0..w {
+                    g.set_blocked(x, y, rng.random_bool(density));
+                }
+            }
+            let s = (rng.random_range(0..w), rng.random_range(0..h));
+            let t = (rng.random_range(0..w), rng.random_range(0..h));
+            let a = jps.search(&g, s, t);
+            let b = plain.search_plain(&g, s, t);
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    assert!((a - b).abs() < 1e-9, "case {case}: jps {a} plain {b}");
+                    let p = jps.path(&g, t);
+                    assert_eq!((p.first(), p.last()), (Some(&s), Some(&t)), "case {case}");
+                    assert!(
+                        (path_cost(&g, &p) - a).abs() < 1e-9,
+                        "case {case}: path cost"
+                    );
+                    let q = plain.path(&g, t);
+                    assert!(
+                        (path_cost(&g, &q) - b).abs() < 1e-9,
+                        "case {case}: plain path"
+                    );
+                    solved += 1;
+                }
+                (None, None) => {}
+                other => panic!("case {case}: jps and plain disagree on solvability: {other:?}"),
+            }
+        }
+        assert!(
+            solved > 150,
+            "too few solvable cases ({solved}) to mean anything"
+        );
+    }
+
+    #[test]
+    fn rasterize_inflates_by_the_radius() {
+        let bounds = Bounds {
+            min: DVec2::ZERO,
+            max: DVec2::new(10.0, 10.0),
+        };
+        let disc = Geom::new(&crate::world::Shape::Circle {
+            center: DVec2::new(5.0, 5.0),
+            radius: 1.0,
+        })
+        .expect("shape");
+        let wg = WorldGrid::rasterize(&bounds, &[disc], 0.5, 0.0, 0.25);
+        assert_eq!((wg.grid.width(), wg.grid.height()), (40, 40));
+        for y in 0..40 {
+            for x in 0..40 {
+                let c = wg.center(x, y);
+                let inside = (c - DVec2::new(5.0, 5.0)).length() < 1.5
+                    || c.x < 0.5
+                    || c.y < 0.5
+                    || c.x > 9.5
+                    || c.y > 9.5;
+                assert_eq!(!wg.grid.is_free(x, y), inside, "cell {x},{y} at {c}");
+            }
+        }
+        assert_eq!(wg.cell_of(DVec2::new(0.1, 9.99)), Some((0, 39)));
+        assert_eq!(wg.cell_of(DVec2::new(-0.1, 1.0)), None);
+    }
+}

@@ -1,0 +1,20 @@
+//! Global planning: occupancy grids, the exact A* (jump point search, with a plain A* as its
+//! reference), and the plans the A*-based planners follow (pruned key points, waypoints, the
+//! any-angle plan on the visibility graph).
+//!
+//! | idea | submodule | main items |
+//! |---|---|---|
+//! | occupancy grids, 8-connected A* without corner cutting, MovingAI checks | `grid` | [`Grid`], [`AStar`], [`WorldGrid`], [`check_scen`] |
+//! | the plan of what is known: inflation, pruning, waypoints, replan reasons | `plan` | [`GlobalPlanner`], [`GlobalPath`], [`ReplanReason`] |
+//!
+//! The controllers that follow these plans (fusion, eq. 11, hybrid) are in [`crate::follow`],
+//! one layer up, because they speak the step interface ([`crate::step`]).
+
+mod grid;
+mod plan;
+
+pub use grid::{AStar, Grid, SQRT2, ScenCheck, WorldGrid, check_scen, octile};
+pub use plan::{
+    GlobalPath, GlobalPlanner, PlanError, PlanMethod, ReplanReason, VISIBILITY_GRAPH_LIMIT,
+    resample,
+};

@@ -1,0 +1,586 @@
+//! The state machine every algorithm shares. Each step: the fields (eqs. 1-4), local-minimum
+//! detection (eqs. 5, 6), then the algorithm's steering in its current state. A local
+//! algorithm leaves a minimum through its [`Escape`]; an A*-based one through its
+//! [`Follower`] (a replan). The machine knows the escapes only through the trait.
+//!
+//! A planner is pure: it sees only its [`Observation`] and returns a [`StepOutput`]; the same
+//! inputs give the same outputs.
+
+use glam::DVec2;
+
+use crate::escape::{self, Budget, Ctx, Decision, Escape, Target, Traced};
+use crate::field::{self as apf, MinimumDetector, Repulsion, Risk};
+use crate::follow::Follower;
+use crate::global::ReplanReason;
+use crate::step::{
+    Algorithm, Event, GiveUp, Mode, Observation, PlannerSetup, StepOutput, VirtualTarget,
+};
+use crate::world::{Environment, ObstacleRef};
+
+#[derive(Debug, Clone)]
+enum State {
+    Apf,
+    Direct,
+    Target {
+        vt: VirtualTarget,
+        placed_at: f64,
+        /// Li: the pull toward it is conical (eq. 10) and the goal's is suspended.
+        conical: bool,
+        /// On reaching it, judge the risk again and chain another target if still blocked.
+        chain: bool,
+        /// A way out of a trap: on reaching it, place the next target by this group at once.
+        then_group: Option<Vec<ObstacleRef>>,
+    },
+    /// Contour tracing: the escape steers ([`Escape::trace`]).
+    Trace,
+    /// The A*-based planners (their state is in the [`Follower`]).
+    Follow,
+}
+
+/// How the algorithm leaves a local minimum.
+#[derive(Debug)]
+enum Driver {
+    /// A local algorithm and its escape.
+    Local(Box<dyn Escape>),
+    /// An A*-based algorithm and its plan follower.
+    Global(Box<Follower>),
+}
+
+/// The planner of one run.
+#[derive(Debug)]
+pub struct Planner {
+    setup: PlannerSetup,
+    env: Environment,
+    algorithm: Algorithm,
+    detector: MinimumDetector,
+    state: State,
+    driver: Driver,
+    budget: Budget,
+    /// Where minima were detected (escapes avoid leading back to them).
+    minima: Vec<DVec2>,
+    /// Obstacles bypassed in contour tracing mode, whose repulsion is disregarded while they
+    /// stay off the direct line.
+    ignored: Vec<ObstacleRef>,
+}
+
+impl Planner {
+    /// A planner for `algorithm`.
+    pub fn new(algorithm: Algorithm, setup: PlannerSetup) -> Planner {
+        let p = &setup.params;
+        let window = (p.window_s / setup.dt).round().max(2.0) as usize;
+        let detector = MinimumDetector::new(p.eps, p.alpha, window, p.min_window_travel);
+        let env = Environment::new(setup.bounds, setup.static_map.clone());
+        let (driver, state) = match escape::for_algorithm(algorithm) {
+            Some(escape) => (Driver::Local(escape), State::Apf),
+            None => (
+                Driver::Global(Box::new(Follower::new(algorithm, &setup))),
+                State::Follow,
+            ),
+        };
+        Planner {
+            budget: Budget::new(p.max_escapes),
+            setup,
+            env,
+            algorithm,
+            detector,
+            state,
+            driver,
+            minima: Vec::new(),
+            ignored: Vec::new(),
+        }
+    }
+
+    /// The algorithm.
+    pub fn algorithm(&self) -> Algorithm {
+        self.algorithm
+    }
+
+    /// The current mode.
+    pub fn mode(&self) -> Mode {
+        match self.state {
+            State::Apf => Mode::Apf,
+            State::Direct => Mode::Direct,
+            State::Target { .. } => Mode::VirtualTarget,
+            State::Trace => Mode::Contour,
+            State::Follow => match self.algorithm {
+                Algorithm::Fusion | Algorithm::FusionDd | Algorithm::FusionLookahead => {
+                    Mode::Fusion
+                }
+                _ => Mode::Path,
+            },
+        }
+    }
+
+    /// One control step.
+    pub fn step(&mut self, obs: &Observation) -> StepOutput {
+        let mut out = StepOutput::default();
+        self.step_into(obs, &mut out);
+        out
+    }
+
+    /// One control step, writing into `out` (cleared first) to reuse its buffers.
+    pub fn step_into(&mut self, obs: &Observation, out: &mut StepOutput) {
+        out.events.clear();
+        out.rep_terms.clear();
+        out.contour.clear();
+        out.give_up = None;
+        out.virtual_target = None;
+        out.path = None;
+        out.attracting.clear();
+        out.lookahead = None;
+        out.path_segment = None;
+        self.env.set_sensed(obs.obstacles);
+        let x = obs.position;
+        let p = self.setup.params;
+        let goal = self.setup.goal;
+        let r = self.setup.radius;
+        if !self.ignored.is_empty() {
+            // A bypassed obstacle that comes back onto the direct line repels again.
+            if let Risk::Blocked(b) = apf::judge(&self.env, x, goal, r, p.risk_margin) {
+                self.ignored.retain(|i| !b.contains(i));
+            }
+        }
+        let ignored = &self.ignored;
+        let rep = apf::repulsion(&self.env, x, r, &p, |o| !ignored.contains(&o));
+        out.f_att = apf::attractive_force(p.k_att, x, goal);
+        out.clearance = rep.min_clearance;
+
+        // A minimum changes the state, and the new state steers this very step.
+        let near_goal = (x - goal).length() <= p.goal_guard.max(self.setup.goal_tolerance);
+        let result = if matches!(self.driver, Driver::Global(_)) {
+            self.global_step(obs, &rep, near_goal, out)
+        } else {
+            self.local_step(obs, &rep, near_goal, out)
+        };
+        let velocity = match result {
+            Ok(v) => v,
+            Err(g) => {
+                out.give_up = Some(g);
+                DVec2::ZERO
+            }
+        };
+        out.mode = Some(self.mode());
+        if !matches!(self.algorithm, Algorithm::AStar | Algorithm::Hybrid) {
+            // The A* follower and the hybrid use no repulsive field.
+            out.rep_terms.extend_from_slice(&rep.terms);
+            out.f_rep = rep.total;
+        } else {
+            out.f_rep = DVec2::ZERO;
+        }
+        if let State::Target { vt, .. } = &self.state {
+            out.virtual_target = Some(vt.clone());
+        }
+        // Never command a non-finite or over-speed velocity.
+        out.velocity = if velocity.is_finite() {
+            velocity.clamp_length_max(self.setup.max_speed)
+        } else {
+            DVec2::ZERO
+        };
+    }
+
+    /// One step of an A*-based planner: (re)plan if needed and follow; then local-minimum
+    /// detection: fusion has no escape (the survey's baseline); the hybrid replans around what
+    /// holds it.
+    fn global_step(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        near_goal: bool,
+        out: &mut StepOutput,
+    ) -> Result<DVec2, GiveUp> {
+        let Driver::Global(follower) = &mut self.driver else {
+            return Err(GiveUp::Unreachable("internal: no plan follower".into()));
+        };
+        let v = follower.step(&self.setup, &self.env, obs, rep, out)?;
+        if near_goal || self.algorithm == Algorithm::AStar {
+            return Ok(v);
+        }
+        let Some(criterion) = self.detector.update(obs.position, out.f_total.length()) else {
+            return Ok(v);
+        };
+        self.detector.reset();
+        self.minima.push(obs.position);
+        out.events.push(Event::LocalMinimum {
+            criterion,
+            position: obs.position,
+        });
+        if self.algorithm != Algorithm::Hybrid {
+            return Err(GiveUp::LocalMinimum(format!(
+                "{} has no escape from a local minimum",
+                self.algorithm
+            )));
+        }
+        self.budget.spend()?;
+        follower.replan(&self.setup, obs, ReplanReason::Stuck, out)?;
+        Ok(v)
+    }
+
+    /// One step of the purely local planners.
+    fn local_step(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        near_goal: bool,
+        out: &mut StepOutput,
+    ) -> Result<DVec2, GiveUp> {
+        let x = obs.position;
+        self.steer(obs, rep, out).and_then(|v| {
+            if near_goal || matches!(self.state, State::Trace) {
+                return Ok(v);
+            }
+            let Some(criterion) = self.detector.update(x, out.f_total.length()) else {
+                return Ok(v);
+            };
+            self.detector.reset();
+            self.minima.push(x);
+            out.events.push(Event::LocalMinimum {
+                criterion,
+                position: x,
+            });
+            self.on_minimum(obs, rep, out)?;
+            self.steer(obs, rep, out)
+        })
+    }
+
+    /// The escape of a local algorithm and its context (split borrows of `self`).
+    fn escape_and_ctx<'a>(
+        &'a mut self,
+        obs: &Observation,
+        rep: &'a Repulsion,
+    ) -> Option<(&'a mut dyn Escape, Ctx<'a>, &'a mut Budget)> {
+        let Driver::Local(escape) = &mut self.driver else {
+            return None;
+        };
+        let ctx = Ctx {
+            x: obs.position,
+            goal: self.setup.goal,
+            radius: self.setup.radius,
+            max_speed: self.setup.max_speed,
+            dt: self.setup.dt,
+            p: &self.setup.params,
+            env: &self.env,
+            rep,
+            minima: &self.minima,
+        };
+        Some((escape.as_mut(), ctx, &mut self.budget))
+    }
+
+    fn set_state(&mut self, to: State, reason: &str, out: &mut StepOutput) {
+        let from = self.mode();
+        self.state = to;
+        let to = self.mode();
+        if from != to {
+            out.events.push(Event::ModeChanged {
+                from,
+                to,
+                reason: reason.to_string(),
+            });
+        }
+    }
+
+    fn follow(&self, f: DVec2, clearance: f64) -> DVec2 {
+        let cap = match &self.driver {
+            Driver::Local(escape) => {
+                escape.speed_cap(self.setup.max_speed, clearance, &self.setup.params)
+            }
+            Driver::Global(_) => self.setup.max_speed,
+        };
+        let speed = (self.setup.params.force_to_speed * f.length()).min(cap);
+        f.normalize_or_zero() * speed
+    }
+
+    /// The velocity of this step in the current state; may change state (targets released,
+    /// direct line blocked again, contour exits).
+    fn steer(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        out: &mut StepOutput,
+    ) -> Result<DVec2, GiveUp> {
+        let x = obs.position;
+        let p = self.setup.params;
+        let goal = self.setup.goal;
+        let r = self.setup.radius;
+        // Match on a borrow and copy out only what each arm needs: this runs every control
+        // step.
+        match &self.state {
+            State::Apf | State::Follow => {
+                out.f_total = out.f_att + rep.total;
+                Ok(self.follow(out.f_total, rep.min_clearance))
+            }
+            State::Direct => {
+                if !self.env.sweep_free(x, goal, r, p.risk_margin) {
+                    self.set_state(State::Apf, "the direct line is blocked again", out);
+                    out.f_total = out.f_att + rep.total;
+                } else {
+                    out.f_total = out.f_att;
+                }
+                Ok(self.follow(out.f_total, rep.min_clearance))
+            }
+            State::Target {
+                vt,
+                placed_at,
+                conical,
+                chain,
+                then_group,
+            } => {
+                let (point, conical, chain) = (vt.point, *conical, *chain);
+                let d = (point - x).length();
+                let reached = d <= p.vt_reach;
+                if reached || obs.time - placed_at > p.vt_timeout_s {
+                    let way_out = then_group.clone().filter(|_| reached);
+                    out.events.push(Event::VirtualTargetReleased {
+                        point,
+                        reason: if reached { "reached" } else { "timed out" }.to_string(),
+                    });
+                    self.detector.reset();
+                    match way_out {
+                        Some(group) => {
+                            self.chain_target(obs, rep, &group, "chained after the way out", out)?
+                        }
+                        None => self.after_target(obs, rep, chain, out)?,
+                    }
+                    return self.steer(obs, rep, out);
+                }
+                let toward = (point - x) / d;
+                out.f_total = if conical {
+                    // Eq. 10: U = k_vir |x - x_vt|, a pull of constant magnitude k_vir; the
+                    // goal's pull is suspended until the target is reached.
+                    p.k_vir * toward + rep.total
+                } else {
+                    out.f_att + p.vt_gain * out.f_att.length().max(p.k_att) * toward + rep.total
+                };
+                Ok(self.follow(out.f_total, rep.min_clearance))
+            }
+            State::Trace => {
+                out.f_total = DVec2::ZERO;
+                let Some((escape, ctx, _)) = self.escape_and_ctx(obs, rep) else {
+                    return Err(GiveUp::Unreachable(
+                        "internal: tracing without an escape".into(),
+                    ));
+                };
+                match escape.trace(&ctx)? {
+                    Traced::Direct { reason } => {
+                        self.set_state(State::Direct, &reason, out);
+                        self.steer(obs, rep, out)
+                    }
+                    Traced::Bypassed { group, reason } => {
+                        self.ignored = group;
+                        self.set_state(State::Apf, &reason, out);
+                        out.f_total = out.f_att + rep.total;
+                        Ok(self.follow(out.f_total, rep.min_clearance))
+                    }
+                    Traced::Move(v) => {
+                        out.contour.extend_from_slice(escape.preview());
+                        Ok(v)
+                    }
+                }
+            }
+        }
+    }
+
+    /// A virtual target was reached or timed out: judge what comes next.
+    fn after_target(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        chain: bool,
+        out: &mut StepOutput,
+    ) -> Result<(), GiveUp> {
+        if !chain {
+            self.set_state(State::Apf, "virtual target released", out);
+            return Ok(());
+        }
+        let p = &self.setup.params;
+        match apf::judge(
+            &self.env,
+            obs.position,
+            self.setup.goal,
+            self.setup.radius,
+            p.risk_margin,
+        ) {
+            Risk::Clear => {
+                let direct = matches!(&self.driver, Driver::Local(e) if e.direct_after_target());
+                let next = if direct { State::Direct } else { State::Apf };
+                self.set_state(
+                    next,
+                    "virtual target released; the direct line is clear",
+                    out,
+                );
+                Ok(())
+            }
+            Risk::Blocked(blockers) => {
+                // Still blocked: iterate the judgement and place the next target.
+                self.chain_target(
+                    obs,
+                    rep,
+                    &blockers,
+                    "chained: the direct line is still blocked",
+                    out,
+                )
+            }
+        }
+    }
+
+    /// The escape's next target by `blockers`, made active.
+    fn chain_target(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        blockers: &[ObstacleRef],
+        why: &str,
+        out: &mut StepOutput,
+    ) -> Result<(), GiveUp> {
+        let Some((escape, ctx, budget)) = self.escape_and_ctx(obs, rep) else {
+            return Err(GiveUp::Unreachable("internal: no escape".into()));
+        };
+        let target = escape.chain(&ctx, budget, blockers, why)?;
+        self.activate_target(target, obs.time, out);
+        Ok(())
+    }
+
+    /// Makes `target` the active virtual target.
+    fn activate_target(&mut self, target: Target, time: f64, out: &mut StepOutput) {
+        let Target {
+            point,
+            reason,
+            conical,
+            chain,
+            then_group,
+        } = target;
+        out.events.push(Event::VirtualTargetPlaced {
+            point,
+            reason: reason.clone(),
+        });
+        self.set_state(
+            State::Target {
+                vt: VirtualTarget {
+                    point,
+                    reason,
+                    goal_pulls: !conical,
+                },
+                placed_at: time,
+                conical,
+                chain,
+                then_group,
+            },
+            "virtual target placed",
+            out,
+        );
+    }
+
+    /// A local minimum was detected: the algorithm's escape.
+    fn on_minimum(
+        &mut self,
+        obs: &Observation,
+        rep: &Repulsion,
+        out: &mut StepOutput,
+    ) -> Result<(), GiveUp> {
+        let Some((escape, ctx, budget)) = self.escape_and_ctx(obs, rep) else {
+            return Err(GiveUp::LocalMinimum(format!(
+                "{} has no local escape",
+                self.algorithm
+            )));
+        };
+        match escape.on_minimum(&ctx, budget)? {
+            Decision::Direct { reason } => self.set_state(State::Direct, &reason, out),
+            Decision::Target(target) => self.activate_target(target, obs.time, out),
+            Decision::Trace { reason } => {
+                self.ignored.clear();
+                self.set_state(State::Trace, &reason, out);
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+    use crate::world::Bounds;
+
+    fn planner(algorithm: Algorithm) -> Planner {
+        Planner::new(
+            algorithm,
+            PlannerSetup {
+                bounds: Bounds {
+                    min: DVec2::ZERO,
+                    max: DVec2::new(100.0, 100.0),
+                },
+                static_map: Vec::new(),
+                goal: DVec2::new(90.0, 50.0),
+                radius: 0.25,
+                max_speed: 1.0,
+                goal_tolerance: 0.1,
+                dt: 0.05,
+                params: Params::default(),
+            },
+        )
+    }
+
+    fn target(point: DVec2, conical: bool) -> State {
+        State::Target {
+            vt: VirtualTarget {
+                point,
+                reason: "test".into(),
+                goal_pulls: !conical,
+            },
+            placed_at: 0.0,
+            conical,
+            chain: true,
+            then_group: None,
+        }
+    }
+
+    fn step(p: &mut Planner, x: DVec2) -> StepOutput {
+        p.step(&Observation {
+            step: 0,
+            time: 0.0,
+            position: x,
+            velocity: DVec2::ZERO,
+            obstacles: &[],
+        })
+    }
+
+    #[test]
+    fn li_target_pulls_with_eq10_and_suspends_the_goal() {
+        // Far from everything: no repulsion, so the resultant is the target's pull alone.
+        let mut p = planner(Algorithm::LiVtp);
+        let x = DVec2::new(50.0, 50.0);
+        let vt = DVec2::new(50.0, 60.0);
+        p.state = target(vt, true);
+        let out = step(&mut p, x);
+        // Eq. 10: U = k_vir |x - x_vt| pulls with magnitude k_vir toward the target; the goal
+        // (at +x) adds nothing while the target is active.
+        let expected = Params::default().k_vir * DVec2::Y;
+        assert!((out.f_total - expected).length() < 1e-12, "{}", out.f_total);
+        assert_eq!(out.mode, Some(Mode::VirtualTarget));
+        assert_eq!(out.virtual_target.map(|v| v.goal_pulls), Some(false));
+    }
+
+    #[test]
+    fn virtual_target_of_hao_pulls_together_with_the_goal() {
+        let mut p = planner(Algorithm::ImApf);
+        let x = DVec2::new(50.0, 50.0);
+        p.state = target(DVec2::new(50.0, 60.0), false);
+        let out = step(&mut p, x);
+        let pr = Params::default();
+        let f_att = apf::attractive_force(pr.k_att, x, DVec2::new(90.0, 50.0));
+        let expected = f_att + pr.vt_gain * f_att.length() * DVec2::Y;
+        assert!((out.f_total - expected).length() < 1e-9, "{}", out.f_total);
+        assert!(out.f_total.x > 0.0 && out.f_total.y > 0.0, "both pulls act");
+    }
+
+    #[test]
+    fn a_reached_target_is_released() {
+        let mut p = planner(Algorithm::BApf);
+        let x = DVec2::new(50.0, 50.0);
+        p.state = target(x + DVec2::new(0.1, 0.0), false);
+        let out = step(&mut p, x);
+        assert!(out.events.iter().any(
+            |e| matches!(e, Event::VirtualTargetReleased { reason, .. } if reason == "reached")
+        ));
+        assert_eq!(out.mode, Some(Mode::Apf));
+    }
+}

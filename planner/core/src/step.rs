@@ -1,0 +1,283 @@
+//! The interface of one control step, shared by every planner: the algorithms and modes by
+//! name, what a planner observes ([`Observation`]), what it answers ([`StepOutput`]), the events
+//! a step reports, and why a planner gives up.
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+use crate::field::Criterion;
+use crate::global::{GlobalPath, ReplanReason};
+use crate::params::Params;
+use crate::world::{Bounds, ObstacleRef, SensedObstacle, Shape};
+
+/// The algorithms, by their command-line names (serde and, with the `clap` feature, clap use
+/// the same names).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Algorithm {
+    /// T-APF: eqs. 1-4 only; a detected local minimum ends the run.
+    #[serde(rename = "apf")]
+    #[cfg_attr(feature = "clap", value(name = "apf"))]
+    Apf,
+    /// B-APF: a virtual target beside the robot, pulling together with the goal.
+    #[serde(rename = "b-apf")]
+    #[cfg_attr(feature = "clap", value(name = "b-apf"))]
+    BApf,
+    /// IM-APF (Hao 2023): collision-risk judgement, evaluated virtual targets at the obstacle
+    /// boundary angles, adaptive step.
+    #[serde(rename = "im-apf")]
+    #[cfg_attr(feature = "clap", value(name = "im-apf"))]
+    ImApf,
+    /// Li et al.: virtual target at `L = sqrt((lambda a)^2 + (mu b)^2)` from the obstacle, goal
+    /// pull suspended until it is reached (eqs. 7-10).
+    #[serde(rename = "li-vtp")]
+    #[cfg_attr(feature = "clap", value(name = "li-vtp"))]
+    LiVtp,
+    /// The survey's contour tracing mode (section 4.1).
+    #[serde(rename = "contour")]
+    #[cfg_attr(feature = "clap", value(name = "contour"))]
+    Contour,
+    /// The survey's A* baseline: the exact A* path, pruned to key points, followed straight.
+    #[serde(rename = "astar")]
+    #[cfg_attr(feature = "clap", value(name = "astar"))]
+    AStar,
+    /// Ju et al.'s A*-APF fusion (section 3.2.2): waypoints in a detection circle attract.
+    #[serde(rename = "fusion")]
+    #[cfg_attr(feature = "clap", value(name = "fusion"))]
+    Fusion,
+    /// Fusion with the deviation detection formula (eq. 11) and blocked-path replans.
+    #[serde(rename = "fusion-dd")]
+    #[cfg_attr(feature = "clap", value(name = "fusion-dd"))]
+    FusionDd,
+    /// Fusion by a look-ahead point on the A* path (the R1/R2 family).
+    #[serde(rename = "fusion-lookahead")]
+    #[cfg_attr(feature = "clap", value(name = "fusion-lookahead"))]
+    FusionLookahead,
+    /// Ours: fusion-dd with look-ahead targets in sight, predicted moving obstacles and
+    /// replans as the escape from local minima.
+    #[serde(rename = "hybrid")]
+    #[cfg_attr(feature = "clap", value(name = "hybrid"))]
+    Hybrid,
+}
+
+impl Algorithm {
+    /// Every algorithm, in report order.
+    pub const ALL: [Algorithm; 10] = [
+        Algorithm::Apf,
+        Algorithm::BApf,
+        Algorithm::ImApf,
+        Algorithm::LiVtp,
+        Algorithm::Contour,
+        Algorithm::AStar,
+        Algorithm::Fusion,
+        Algorithm::FusionDd,
+        Algorithm::FusionLookahead,
+        Algorithm::Hybrid,
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Apf => "apf",
+            Algorithm::BApf => "b-apf",
+            Algorithm::ImApf => "im-apf",
+            Algorithm::LiVtp => "li-vtp",
+            Algorithm::Contour => "contour",
+            Algorithm::AStar => "astar",
+            Algorithm::Fusion => "fusion",
+            Algorithm::FusionDd => "fusion-dd",
+            Algorithm::FusionLookahead => "fusion-lookahead",
+            Algorithm::Hybrid => "hybrid",
+        }
+    }
+
+    /// Parses a command-line name.
+    pub fn parse(s: &str) -> Option<Algorithm> {
+        Algorithm::ALL.into_iter().find(|a| a.name() == s)
+    }
+
+    /// Whether the algorithm plans globally with A* (followed by [`crate::follow`]).
+    pub fn is_global(self) -> bool {
+        matches!(
+            self,
+            Algorithm::AStar
+                | Algorithm::Fusion
+                | Algorithm::FusionDd
+                | Algorithm::FusionLookahead
+                | Algorithm::Hybrid
+        )
+    }
+
+    /// Whether it replans on deviation (eq. 11) and on a blocked path.
+    pub fn replans(self) -> bool {
+        matches!(self, Algorithm::FusionDd | Algorithm::Hybrid)
+    }
+
+    /// Every name, for error messages: `apf, b-apf, ...`.
+    pub fn names() -> String {
+        let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
+        names.join(", ")
+    }
+}
+
+/// An algorithm name that is not one of [`Algorithm::ALL`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown algorithm `{0}`; expected one of {names}", names = Algorithm::names())]
+pub struct UnknownAlgorithm(pub String);
+
+impl std::str::FromStr for Algorithm {
+    type Err = UnknownAlgorithm;
+
+    fn from_str(s: &str) -> Result<Algorithm, UnknownAlgorithm> {
+        Algorithm::parse(s).ok_or_else(|| UnknownAlgorithm(s.to_string()))
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What the planner is doing. The discriminants are the mode's code on the wire (0 is "no
+/// mode"), read back with `Mode::try_from(code)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[repr(u32)]
+pub enum Mode {
+    /// Following the potential field.
+    Apf = 1,
+    /// Heading for a virtual target.
+    VirtualTarget = 2,
+    /// The direct line is judged clear: repulsion ignored, straight to the goal.
+    Direct = 3,
+    /// Contour tracing mode: both fields off, following the influence contour.
+    Contour = 4,
+    /// Following the A* path's key points or a look-ahead target on it.
+    Path = 5,
+    /// The fused field: goal, path (waypoints or look-ahead point) and obstacles.
+    Fusion = 6,
+}
+
+crate::wire_codes!(Mode {
+    Apf,
+    VirtualTarget,
+    Direct,
+    Contour,
+    Path,
+    Fusion
+});
+
+impl Mode {
+    /// The label used in reports and recordings.
+    pub fn label(self) -> &'static str {
+        match self {
+            Mode::Apf => "apf",
+            Mode::VirtualTarget => "virtual-target",
+            Mode::Direct => "direct",
+            Mode::Contour => "contour",
+            Mode::Path => "path",
+            Mode::Fusion => "fusion",
+        }
+    }
+}
+
+/// Why a planner gave up.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum GiveUp {
+    /// Stuck and no escape left.
+    LocalMinimum(String),
+    /// The goal cannot be reached from here.
+    Unreachable(String),
+}
+
+/// An active virtual target.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VirtualTarget {
+    pub point: DVec2,
+    /// Why it was placed (algorithm and evaluation).
+    pub reason: String,
+    /// Whether the goal still pulls while it is active.
+    pub goal_pulls: bool,
+}
+
+/// Something that happened this step.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "kebab-case")]
+pub enum Event {
+    LocalMinimum {
+        criterion: Criterion,
+        position: DVec2,
+    },
+    VirtualTargetPlaced {
+        point: DVec2,
+        reason: String,
+    },
+    VirtualTargetReleased {
+        point: DVec2,
+        reason: String,
+    },
+    ModeChanged {
+        from: Mode,
+        to: Mode,
+        reason: String,
+    },
+    /// A* planned (the first plan, or a replan, with its reason).
+    Replanned {
+        reason: ReplanReason,
+        position: DVec2,
+        key_points: usize,
+        length: f64,
+    },
+}
+
+/// The input of one control step.
+#[derive(Debug, Clone, Copy)]
+pub struct Observation<'a> {
+    pub step: u64,
+    pub time: f64,
+    pub position: DVec2,
+    pub velocity: DVec2,
+    pub obstacles: &'a [SensedObstacle],
+}
+
+/// The output of one control step: the command and everything a recording shows.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepOutput {
+    pub velocity: DVec2,
+    pub mode: Option<Mode>,
+    pub give_up: Option<GiveUp>,
+    pub f_att: DVec2,
+    pub f_rep: DVec2,
+    /// The resultant that drove this step (zero in contour mode, where no field acts).
+    pub f_total: DVec2,
+    pub rep_terms: Vec<(ObstacleRef, DVec2)>,
+    pub virtual_target: Option<VirtualTarget>,
+    /// The influence contour ahead while contour tracing mode is on.
+    pub contour: Vec<DVec2>,
+    pub events: Vec<Event>,
+    /// Clearance from the robot's disc to the nearest obstacle within `rho0`.
+    pub clearance: f64,
+    /// The new global plan, on the steps that planned.
+    pub path: Option<GlobalPath>,
+    /// Fusion: the waypoints inside the detection circle that attracted this step.
+    pub attracting: Vec<DVec2>,
+    /// Fusion-lookahead and hybrid: the look-ahead target of this step.
+    pub lookahead: Option<DVec2>,
+    /// The key-point segment of the plan the robot is on.
+    pub path_segment: Option<usize>,
+}
+
+/// What every planner is set up with before the first step.
+#[derive(Debug, Clone)]
+pub struct PlannerSetup {
+    pub bounds: Bounds,
+    /// Known from the start (the scenario's grid).
+    pub static_map: Vec<Shape>,
+    pub goal: DVec2,
+    pub radius: f64,
+    pub max_speed: f64,
+    pub goal_tolerance: f64,
+    pub dt: f64,
+    pub params: Params,
+}

@@ -1,0 +1,27 @@
+//! The world the planners run in: shapes and their geometry, what a planner knows of the world,
+//! scenario files, MovingAI map files, and the true shortest path every trajectory is held to.
+//!
+//! | idea | submodule | main items |
+//! |---|---|---|
+//! | shapes, clearances, sweeps, the spatial index (parry2d, `f64`) | `geometry` | [`Shape`], [`Geom`], [`Bounds`], [`GridIndex`] |
+//! | what the planner knows: walls, static map, sensed obstacles | `env` | [`Environment`], [`SensedObstacle`], [`ObstacleRef`] |
+//! | scenario files (`../shared/SCENARIOS.md`), validated | `scenario` | [`Scenario`], [`ScenarioError`] |
+//! | MovingAI `.map` and `.scen` files | `movingai` | [`GridMap`], [`ScenProblem`], [`load_scen`] |
+//! | the exact optimum: the tangent visibility graph of the disc robot | `optimal` | [`shortest_path`] |
+//!
+//! This is the bottom layer of the crate: it depends on nothing else in it.
+
+mod env;
+mod geometry;
+mod movingai;
+mod optimal;
+mod scenario;
+
+pub use env::{Environment, ObstacleRef, SensedObstacle};
+pub use geometry::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
+pub use movingai::{GridFileError, GridMap, SCEN_TOLERANCE, ScenProblem, load_scen};
+pub use optimal::{OptimalPath, shortest_path};
+pub use scenario::{
+    GridSpec, MAX_POLYGON_VERTICES, MAX_WORLD_EXTENT, Motion, ObstacleSpec, RobotSpec, Scenario,
+    ScenarioError, SensorSpec, SimSpec, convex_ccw,
+};

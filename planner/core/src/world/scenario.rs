@@ -1,0 +1,1042 @@
+//! Scenario files (`../shared/SCENARIOS.md`): parsing with `deny_unknown_fields`, then
+//! validation into a [`Scenario`] whose every number is finite and every rule checked.
+//! Errors name the file, the field and the rule, with a line and column where TOML gives one.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use glam::DVec2;
+use serde::Deserialize;
+
+use crate::world::GridMap;
+use crate::world::{Bounds, Geom, Shape};
+
+/// Most vertices a polygon obstacle may have (the wire format carries a fixed array).
+pub const MAX_POLYGON_VERTICES: usize = 16;
+/// Largest world extent accepted, in metres.
+pub const MAX_WORLD_EXTENT: f64 = 100_000.0;
+
+/// A scenario file that cannot be used, with where and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioError {
+    pub file: PathBuf,
+    /// Line and column (1-based) where the TOML parser points at the problem.
+    pub location: Option<(usize, usize)>,
+    /// The field, as a path such as `obstacle[2].radius`; empty for the whole file.
+    pub field: String,
+    pub rule: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.location {
+            write!(f, ":{l}:{c}")?;
+        }
+        if self.field.is_empty() {
+            write!(f, ": {}", self.rule)
+        } else {
+            write!(f, ": `{}`: {}", self.field, self.rule)
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// The robot: a disc.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotSpec {
+    pub start: DVec2,
+    pub goal: DVec2,
+    pub radius: f64,
+    pub max_speed: f64,
+    pub goal_tolerance: f64,
+    /// kg, for the energy model (an extension of the format; default 20 kg).
+    pub mass: f64,
+}
+
+/// Simulation settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimSpec {
+    pub dt: f64,
+    pub max_time: f64,
+}
+
+/// What the sensor reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorSpec {
+    /// Obstacles whose clearance from the robot exceeds this are not reported.
+    pub range: Option<f64>,
+    pub noise_std: f64,
+    pub seed: u64,
+}
+
+/// How an obstacle moves.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Motion {
+    Static,
+    /// Constant velocity from t = 0, bouncing off the world bounds.
+    Velocity(DVec2),
+    /// The center follows a polyline at a speed, back and forth (`looped`) or stopping.
+    Path {
+        points: Vec<DVec2>,
+        speed: f64,
+        looped: bool,
+    },
+}
+
+/// One `[[obstacle]]` entry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleSpec {
+    /// The shape at t = 0 (for a path, its center placed on the path's first point).
+    pub shape: Shape,
+    pub motion: Motion,
+}
+
+impl ObstacleSpec {
+    /// Whether it ever moves.
+    pub fn is_moving(&self) -> bool {
+        !matches!(self.motion, Motion::Static)
+    }
+
+    /// The center displacement from t = 0 and the velocity, at time `t`.
+    pub fn motion_at(&self, t: f64, bounds: &Bounds) -> (DVec2, DVec2) {
+        match &self.motion {
+            Motion::Static => (DVec2::ZERO, DVec2::ZERO),
+            Motion::Velocity(v) => {
+                let aabb = self.shape.aabb();
+                let c0 = self.shape.center();
+                // The range of centers that keeps the bounding box inside the world.
+                let lo = bounds.min + (c0 - aabb.min);
+                let hi = bounds.max - (aabb.max - c0);
+                let mut pos = DVec2::ZERO;
+                let mut vel = DVec2::ZERO;
+                for axis in 0..2 {
+                    let (p, vv) = fold(c0[axis], v[axis], t, lo[axis], hi[axis]);
+                    pos[axis] = p;
+                    vel[axis] = vv;
+                }
+                (pos - c0, vel)
+            }
+            Motion::Path {
+                points,
+                speed,
+                looped,
+            } => {
+                let total: f64 = points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+                let c0 = self.shape.center();
+                if total <= 0.0 {
+                    return (points[0] - c0, DVec2::ZERO);
+                }
+                let travelled = speed * t;
+                let (s, dir) = if *looped {
+                    let m = travelled.rem_euclid(2.0 * total);
+                    if m <= total {
+                        (m, 1.0)
+                    } else {
+                        (2.0 * total - m, -1.0)
+                    }
+                } else if travelled >= total {
+                    return (points[points.len() - 1] - c0, DVec2::ZERO);
+                } else {
+                    (travelled, 1.0)
+                };
+                let mut left = s;
+                for w in points.windows(2) {
+                    let seg = (w[1] - w[0]).length();
+                    if left <= seg && seg > 0.0 {
+                        let u = (w[1] - w[0]) / seg;
+                        return (w[0] + u * left - c0, u * speed * dir);
+                    }
+                    left -= seg;
+                }
+                (points[points.len() - 1] - c0, DVec2::ZERO)
+            }
+        }
+    }
+
+    /// The shape at time `t`.
+    pub fn shape_at(&self, t: f64, bounds: &Bounds) -> Shape {
+        self.shape.translated(self.motion_at(t, bounds).0)
+    }
+}
+
+/// A coordinate moving at `v` from `x0`, reflected at `lo` and `hi`: position and velocity.
+fn fold(x0: f64, v: f64, t: f64, lo: f64, hi: f64) -> (f64, f64) {
+    let w = hi - lo;
+    if w <= 0.0 || v == 0.0 {
+        return (
+            x0.clamp(lo.min(hi), hi.max(lo)),
+            if w <= 0.0 { 0.0 } else { v },
+        );
+    }
+    let u = (x0 - lo + v * t).rem_euclid(2.0 * w);
+    if u <= w {
+        (lo + u, v)
+    } else {
+        (lo + 2.0 * w - u, -v)
+    }
+}
+
+/// A `[grid]`: static obstacles from a MovingAI map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridSpec {
+    pub map_path: PathBuf,
+    pub cell_size: f64,
+    pub map: GridMap,
+}
+
+impl GridSpec {
+    /// The world point at the center of map cell (column `x`, row `y`).
+    pub fn cell_center(&self, x: usize, y: usize) -> DVec2 {
+        let s = self.cell_size;
+        DVec2::new(
+            (x as f64 + 0.5) * s,
+            (self.map.height as f64 - 1.0 - y as f64 + 0.5) * s,
+        )
+    }
+
+    /// The blocked cells as axis-aligned rectangles in world coordinates.
+    pub fn blocked_shapes(&self) -> Vec<Shape> {
+        let s = self.cell_size;
+        let h = self.map.height as f64;
+        self.map
+            .blocked_rects()
+            .into_iter()
+            .map(|(x0, y0, x1, y1)| {
+                let min = DVec2::new(x0 as f64 * s, (h - 1.0 - y1 as f64) * s);
+                let max = DVec2::new((x1 + 1) as f64 * s, (h - y0 as f64) * s);
+                Shape::Rect {
+                    center: (min + max) * 0.5,
+                    half_extents: (max - min) * 0.5,
+                    angle: 0.0,
+                }
+            })
+            .collect()
+    }
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub description: Option<String>,
+    /// The file it was read from.
+    pub path: PathBuf,
+    pub bounds: Bounds,
+    pub robot: RobotSpec,
+    pub sim: SimSpec,
+    pub sensor: SensorSpec,
+    pub obstacles: Vec<ObstacleSpec>,
+    pub grid: Option<GridSpec>,
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let bytes = std::fs::read(path).map_err(|e| ScenarioError {
+            file: path.to_path_buf(),
+            location: None,
+            field: String::new(),
+            rule: format!("cannot read the file: {e}"),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| ScenarioError {
+            file: path.to_path_buf(),
+            location: None,
+            field: String::new(),
+            rule: format!(
+                "the file is not valid UTF-8 (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        })?;
+        Scenario::parse(&text, path)
+    }
+
+    /// Parses and validates scenario text; `path` names the file in errors and anchors the
+    /// relative `[grid].map` path.
+    pub fn parse(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        let raw = parse_raw(text, path)?;
+        validate(raw, path)
+    }
+
+    /// The static map: the `[grid]`'s blocked cells (empty without a grid). Unlike the
+    /// `[[obstacle]]` entries, which the planner only knows through its sensor, the map is
+    /// known from the start.
+    pub fn static_map(&self) -> Vec<Shape> {
+        self.grid
+            .as_ref()
+            .map(GridSpec::blocked_shapes)
+            .unwrap_or_default()
+    }
+
+    /// Every obstacle that never moves: the static map and the static `[[obstacle]]`s.
+    pub fn static_obstacles(&self) -> Vec<Shape> {
+        let mut out = self.static_map();
+        out.extend(
+            self.obstacles
+                .iter()
+                .filter(|o| !o.is_moving())
+                .map(|o| o.shape.clone()),
+        );
+        out
+    }
+
+    /// The true shortest path of the robot's disc from start to goal around the static
+    /// obstacles (moving ones ignored), by the exact tangent visibility graph; `None` when
+    /// the goal cannot be reached.
+    pub fn optimal_length(&self) -> Option<f64> {
+        crate::world::shortest_path(
+            &self.bounds,
+            &self.static_obstacles(),
+            self.robot.radius,
+            self.robot.start,
+            self.robot.goal,
+        )
+        .map(|p| p.length)
+    }
+
+    /// The shortest length of any trajectory that counts as reached: the true shortest path
+    /// to the goal less `goal_tolerance` (the bound every run's `length_ratio` divides by).
+    pub fn optimal_bound(&self) -> Option<f64> {
+        self.optimal_length()
+            .map(|l| (l - self.robot.goal_tolerance).max(0.0))
+    }
+}
+
+fn location_of(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|s| s.chars().count())
+        .unwrap_or(0)
+        + 1;
+    (line, col)
+}
+
+fn parse_raw(text: &str, path: &Path) -> Result<RawScenario, ScenarioError> {
+    let to_err = |e: toml::de::Error, field: String| ScenarioError {
+        file: path.to_path_buf(),
+        location: e.span().map(|s| location_of(text, s.start)),
+        field,
+        rule: e.message().trim().to_string(),
+    };
+    let de = toml::de::Deserializer::parse(text).map_err(|e| to_err(e, String::new()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let field = e.path().to_string();
+        let field = if field == "." { String::new() } else { field };
+        to_err(e.into_inner(), field)
+    })
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    name: String,
+    description: Option<String>,
+    world: Option<RawWorld>,
+    robot: RawRobot,
+    sim: Option<RawSim>,
+    sensor: Option<RawSensor>,
+    #[serde(default)]
+    obstacle: Vec<RawObstacle>,
+    grid: Option<RawGrid>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorld {
+    min: [f64; 2],
+    max: [f64; 2],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobot {
+    start: [f64; 2],
+    goal: [f64; 2],
+    radius: f64,
+    max_speed: Option<f64>,
+    goal_tolerance: Option<f64>,
+    mass: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSim {
+    dt: Option<f64>,
+    max_time: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSensor {
+    range: Option<f64>,
+    noise_std: Option<f64>,
+    seed: Option<u64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObstacle {
+    shape: String,
+    center: Option<[f64; 2]>,
+    radius: Option<f64>,
+    half_extents: Option<[f64; 2]>,
+    angle_deg: Option<f64>,
+    points: Option<Vec<[f64; 2]>>,
+    velocity: Option<[f64; 2]>,
+    path: Option<Vec<[f64; 2]>>,
+    speed: Option<f64>,
+    #[serde(rename = "loop")]
+    looped: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGrid {
+    map: String,
+    cell_size: Option<f64>,
+}
+
+struct Checker<'a> {
+    file: &'a Path,
+}
+
+impl Checker<'_> {
+    fn err(&self, field: impl Into<String>, rule: impl Into<String>) -> ScenarioError {
+        ScenarioError {
+            file: self.file.to_path_buf(),
+            location: None,
+            field: field.into(),
+            rule: rule.into(),
+        }
+    }
+
+    fn finite(&self, field: &str, v: f64) -> Result<f64, ScenarioError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be a finite number, found {v}")))
+        }
+    }
+
+    fn vec(&self, field: &str, v: [f64; 2]) -> Result<DVec2, ScenarioError> {
+        for (i, c) in v.iter().enumerate() {
+            if !c.is_finite() {
+                return Err(self.err(field, format!("component {i} must be finite, found {c}")));
+            }
+            if c.abs() > MAX_WORLD_EXTENT {
+                return Err(self.err(
+                    field,
+                    format!(
+                        "component {i} is {c:e}; coordinates must lie within +/-{MAX_WORLD_EXTENT} m"
+                    ),
+                ));
+            }
+        }
+        Ok(DVec2::new(v[0], v[1]))
+    }
+
+    fn positive(&self, field: &str, v: f64) -> Result<f64, ScenarioError> {
+        let v = self.finite(field, v)?;
+        if v > 0.0 && v <= MAX_WORLD_EXTENT {
+            Ok(v)
+        } else {
+            Err(self.err(
+                field,
+                format!("must be > 0 and <= {MAX_WORLD_EXTENT}, found {v}"),
+            ))
+        }
+    }
+
+    fn non_negative(&self, field: &str, v: f64) -> Result<f64, ScenarioError> {
+        let v = self.finite(field, v)?;
+        if (0.0..=MAX_WORLD_EXTENT).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(
+                field,
+                format!("must be >= 0 and <= {MAX_WORLD_EXTENT}, found {v}"),
+            ))
+        }
+    }
+}
+
+fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
+    let ck = Checker { file };
+    if raw.name.is_empty()
+        || !raw
+            .name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
+    {
+        return Err(ck.err(
+            "name",
+            format!(
+                "must match [a-z0-9-]+ (lower-case letters, digits, '-'), found {:?}",
+                raw.name
+            ),
+        ));
+    }
+
+    let grid = match &raw.grid {
+        None => None,
+        Some(g) => {
+            let cell_size = ck.positive("grid.cell_size", g.cell_size.unwrap_or(1.0))?;
+            let map_path = file.parent().unwrap_or(Path::new(".")).join(&g.map);
+            let map = GridMap::load(&map_path).map_err(|e| ck.err("grid.map", format!("{e}")))?;
+            if !map.blocked.iter().any(|b| !b) {
+                return Err(ck.err("grid.map", "the map has no passable cell"));
+            }
+            Some(GridSpec {
+                map_path,
+                cell_size,
+                map,
+            })
+        }
+    };
+
+    let bounds = match (&raw.world, &grid) {
+        (Some(w), _) => {
+            let min = ck.vec("world.min", w.min)?;
+            let max = ck.vec("world.max", w.max)?;
+            if !(max.x > min.x && max.y > min.y) {
+                return Err(ck.err(
+                    "world.max",
+                    format!(
+                        "must exceed world.min in x and y; min = {:?}, max = {:?}",
+                        w.min, w.max
+                    ),
+                ));
+            }
+            Bounds { min, max }
+        }
+        (None, Some(g)) => Bounds {
+            min: DVec2::ZERO,
+            max: DVec2::new(g.map.width as f64, g.map.height as f64) * g.cell_size,
+        },
+        (None, None) => {
+            return Err(ck.err(
+                "world",
+                "is required unless a [grid] gives the world's extent",
+            ));
+        }
+    };
+    if bounds.size().max_element() > MAX_WORLD_EXTENT {
+        return Err(ck.err("world", format!("is larger than {MAX_WORLD_EXTENT} m")));
+    }
+
+    let r = &raw.robot;
+    let radius = ck.positive("robot.radius", r.radius)?;
+    if 2.0 * radius >= bounds.size().min_element() {
+        return Err(ck.err("robot.radius", "the robot does not fit inside the world"));
+    }
+    let robot = RobotSpec {
+        start: ck.vec("robot.start", r.start)?,
+        goal: ck.vec("robot.goal", r.goal)?,
+        radius,
+        max_speed: ck.positive("robot.max_speed", r.max_speed.unwrap_or(1.0))?,
+        goal_tolerance: ck.positive("robot.goal_tolerance", r.goal_tolerance.unwrap_or(0.1))?,
+        mass: ck.positive("robot.mass", r.mass.unwrap_or(20.0))?,
+    };
+
+    let sim = SimSpec {
+        dt: raw
+            .sim
+            .as_ref()
+            .and_then(|s| s.dt)
+            .map(|v| ck.positive("sim.dt", v))
+            .transpose()?
+            .unwrap_or(0.05),
+        max_time: raw
+            .sim
+            .as_ref()
+            .and_then(|s| s.max_time)
+            .map(|v| ck.positive("sim.max_time", v))
+            .transpose()?
+            .unwrap_or(300.0),
+    };
+    if sim.dt > 1.0 {
+        return Err(ck.err("sim.dt", format!("must be at most 1 s, found {}", sim.dt)));
+    }
+    if sim.max_time / sim.dt > 10_000_000.0 {
+        return Err(ck.err(
+            "sim.max_time",
+            format!(
+                "{} s at dt {} s is more than 10 million steps",
+                sim.max_time, sim.dt
+            ),
+        ));
+    }
+
+    let sensor = SensorSpec {
+        range: raw
+            .sensor
+            .as_ref()
+            .and_then(|s| s.range)
+            .map(|v| ck.positive("sensor.range", v))
+            .transpose()?,
+        noise_std: raw
+            .sensor
+            .as_ref()
+            .and_then(|s| s.noise_std)
+            .map(|v| ck.non_negative("sensor.noise_std", v))
+            .transpose()?
+            .unwrap_or(0.0),
+        seed: raw.sensor.as_ref().and_then(|s| s.seed).unwrap_or(1),
+    };
+
+    let mut obstacles = Vec::with_capacity(raw.obstacle.len());
+    for (i, o) in raw.obstacle.iter().enumerate() {
+        obstacles.push(validate_obstacle(&ck, i, o)?);
+    }
+
+    let scenario = Scenario {
+        name: raw.name,
+        description: raw.description,
+        path: file.to_path_buf(),
+        bounds,
+        robot,
+        sim,
+        sensor,
+        obstacles,
+        grid,
+    };
+    check_free(&ck, &scenario)?;
+    Ok(scenario)
+}
+
+fn validate_obstacle(
+    ck: &Checker,
+    i: usize,
+    o: &RawObstacle,
+) -> Result<ObstacleSpec, ScenarioError> {
+    let f = |name: &str| format!("obstacle[{i}].{name}");
+    let allowed: &[&str] = match o.shape.as_str() {
+        "circle" => &["center", "radius"],
+        "rect" => &["center", "half_extents", "angle_deg"],
+        "polygon" => &["points"],
+        other => {
+            return Err(ck.err(
+                f("shape"),
+                format!("unknown shape {other:?}; expected \"circle\", \"rect\" or \"polygon\""),
+            ));
+        }
+    };
+    let present = [
+        ("center", o.center.is_some()),
+        ("radius", o.radius.is_some()),
+        ("half_extents", o.half_extents.is_some()),
+        ("angle_deg", o.angle_deg.is_some()),
+        ("points", o.points.is_some()),
+    ];
+    for (name, is) in present {
+        if is && !allowed.contains(&name) {
+            return Err(ck.err(
+                f(name),
+                format!(
+                    "is not a field of shape {:?} (its fields: {})",
+                    o.shape,
+                    allowed.join(", ")
+                ),
+            ));
+        }
+    }
+    let need = |name: &str| ck.err(f(name), format!("is required for shape {:?}", o.shape));
+    let shape = match o.shape.as_str() {
+        "circle" => Shape::Circle {
+            center: ck.vec(&f("center"), o.center.ok_or_else(|| need("center"))?)?,
+            radius: ck.positive(&f("radius"), o.radius.ok_or_else(|| need("radius"))?)?,
+        },
+        "rect" => {
+            let he = ck.vec(
+                &f("half_extents"),
+                o.half_extents.ok_or_else(|| need("half_extents"))?,
+            )?;
+            if !(he.x > 0.0 && he.y > 0.0) {
+                return Err(ck.err(f("half_extents"), format!("both must be > 0, found {he:?}")));
+            }
+            let angle_deg = ck.finite(&f("angle_deg"), o.angle_deg.unwrap_or(0.0))?;
+            if angle_deg.abs() > 1e6 {
+                return Err(ck.err(f("angle_deg"), "must be within +/-1e6 degrees"));
+            }
+            Shape::Rect {
+                center: ck.vec(&f("center"), o.center.ok_or_else(|| need("center"))?)?,
+                half_extents: he,
+                angle: angle_deg.to_radians(),
+            }
+        }
+        _ => {
+            let raw_pts = o.points.as_ref().ok_or_else(|| need("points"))?;
+            let mut pts = Vec::with_capacity(raw_pts.len());
+            for (j, p) in raw_pts.iter().enumerate() {
+                pts.push(ck.vec(&format!("obstacle[{i}].points[{j}]"), *p)?);
+            }
+            Shape::Polygon {
+                points: convex_ccw(&pts).map_err(|rule| ck.err(f("points"), rule))?,
+            }
+        }
+    };
+    let motion = match (o.velocity, &o.path) {
+        (Some(_), Some(_)) => {
+            return Err(ck.err(
+                f("path"),
+                "an obstacle moves by `velocity` or by `path`, not both",
+            ));
+        }
+        (Some(v), None) => {
+            for name in ["speed", "loop"] {
+                let set = if name == "speed" {
+                    o.speed.is_some()
+                } else {
+                    o.looped.is_some()
+                };
+                if set {
+                    return Err(ck.err(f(name), "goes with `path`, not with `velocity`"));
+                }
+            }
+            let v = ck.vec(&f("velocity"), v)?;
+            if v.length() > 1000.0 {
+                return Err(ck.err(f("velocity"), "must be at most 1000 m/s"));
+            }
+            Motion::Velocity(v)
+        }
+        (None, Some(path)) => {
+            if path.is_empty() {
+                return Err(ck.err(f("path"), "must have at least one point"));
+            }
+            let mut points = Vec::with_capacity(path.len());
+            for (j, p) in path.iter().enumerate() {
+                points.push(ck.vec(&format!("obstacle[{i}].path[{j}]"), *p)?);
+            }
+            let speed = ck.positive(
+                &f("speed"),
+                o.speed
+                    .ok_or_else(|| ck.err(f("speed"), "is required with `path`"))?,
+            )?;
+            if speed > 1000.0 {
+                return Err(ck.err(f("speed"), "must be at most 1000 m/s"));
+            }
+            Motion::Path {
+                points,
+                speed,
+                looped: o.looped.unwrap_or(false),
+            }
+        }
+        (None, None) => {
+            for (name, set) in [("speed", o.speed.is_some()), ("loop", o.looped.is_some())] {
+                if set {
+                    return Err(ck.err(f(name), "goes with `path`, which is missing"));
+                }
+            }
+            Motion::Static
+        }
+    };
+    // A path-following obstacle's center starts on the path's first point.
+    let shape = match &motion {
+        Motion::Path { points, .. } => shape.translated(points[0] - shape.center()),
+        _ => shape,
+    };
+    Ok(ObstacleSpec { shape, motion })
+}
+
+/// Checks that the points form a strictly convex polygon; returns them counter-clockwise.
+pub fn convex_ccw(pts: &[DVec2]) -> Result<Vec<DVec2>, String> {
+    if pts.len() < 3 {
+        return Err(format!(
+            "a polygon needs at least 3 points, found {}",
+            pts.len()
+        ));
+    }
+    if pts.len() > MAX_POLYGON_VERTICES {
+        return Err(format!(
+            "a polygon may have at most {MAX_POLYGON_VERTICES} points, found {}",
+            pts.len()
+        ));
+    }
+    let n = pts.len();
+    let area2: f64 = (0..n).map(|i| pts[i].perp_dot(pts[(i + 1) % n])).sum();
+    let scale = pts.iter().map(|p| p.length_squared()).fold(1.0, f64::max);
+    if area2.abs() <= 1e-12 * scale {
+        return Err("the polygon is degenerate (zero area)".to_string());
+    }
+    let sign = area2.signum();
+    let mut turning = 0.0;
+    for i in 0..n {
+        let a = pts[i];
+        let b = pts[(i + 1) % n];
+        let c = pts[(i + 2) % n];
+        let e1 = b - a;
+        let e2 = c - b;
+        if e1.length_squared() < 1e-18 {
+            return Err(format!("points {i} and {} coincide", (i + 1) % n));
+        }
+        let cross = e1.perp_dot(e2) * sign;
+        if cross <= 1e-12 * e1.length() * e2.length().max(1e-12) {
+            return Err(format!(
+                "the polygon is not strictly convex at point {} (it must be convex, in either winding order, with no collinear points)",
+                (i + 1) % n
+            ));
+        }
+        turning += e1.angle_to(e2).abs();
+    }
+    if (turning - std::f64::consts::TAU).abs() > 1e-6 {
+        return Err("the polygon winds around more than once (self-intersecting)".to_string());
+    }
+    let mut out = pts.to_vec();
+    if sign < 0.0 {
+        out.reverse();
+    }
+    Ok(out)
+}
+
+fn check_free(ck: &Checker, s: &Scenario) -> Result<(), ScenarioError> {
+    let r = s.robot.radius;
+    for (name, p) in [("robot.start", s.robot.start), ("robot.goal", s.robot.goal)] {
+        let wall = s.bounds.separation(p).distance;
+        if wall < r {
+            return Err(ck.err(
+                name,
+                format!(
+                    "must be collision-free: the robot's disc (radius {r}) at {:?} crosses the world bounds",
+                    [p.x, p.y]
+                ),
+            ));
+        }
+        for (i, o) in s.obstacles.iter().enumerate() {
+            // The goal must be clear of static obstacles; moving ones may pass over it.
+            if name == "robot.goal" && o.is_moving() {
+                continue;
+            }
+            let g = Geom::new(&o.shape)
+                .ok_or_else(|| ck.err(format!("obstacle[{i}]"), "degenerate shape"))?;
+            let d = g.separation(p).distance;
+            if d < r {
+                return Err(ck.err(
+                    name,
+                    format!(
+                        "must be collision-free: the robot's disc (radius {r}) at {:?} overlaps obstacle[{i}] ({}) by {:.3} m",
+                        [p.x, p.y],
+                        match o.shape {
+                            Shape::Circle { .. } => "circle",
+                            Shape::Rect { .. } => "rect",
+                            Shape::Polygon { .. } => "polygon",
+                        },
+                        r - d
+                    ),
+                ));
+            }
+        }
+        if let Some(g) = &s.grid {
+            for shape in g.blocked_shapes() {
+                let aabb = shape.aabb();
+                if aabb.distance_to(p) < r {
+                    let gm = Geom::new(&shape).ok_or_else(|| ck.err("grid", "degenerate cell"))?;
+                    if gm.separation(p).distance < r {
+                        let cx = (p.x / g.cell_size).floor();
+                        let cy = g.map.height as f64 - 1.0 - (p.y / g.cell_size).floor();
+                        return Err(ck.err(
+                            name,
+                            format!(
+                                "must be collision-free: the robot's disc (radius {r}) at {:?} overlaps a blocked cell of the grid near column {cx}, row {cy}",
+                                [p.x, p.y]
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+[world]
+min = [0.0, 0.0]
+max = [20.0, 20.0]
+[robot]
+start = [2.0, 10.0]
+goal = [18.0, 10.0]
+radius = 0.25
+[[obstacle]]
+shape = "circle"
+center = [10.0, 10.0]
+radius = 1.5
+[[obstacle]]
+shape = "polygon"
+points = [[12.0, 2.0], [13.0, 4.0], [14.0, 2.0]]
+[[obstacle]]
+shape = "rect"
+center = [15.0, 8.0]
+half_extents = [0.4, 0.4]
+path = [[15.0, 8.0], [15.0, 12.0]]
+speed = 0.5
+loop = true
+"#;
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(text, Path::new("s.toml"))
+    }
+
+    #[test]
+    fn reads_defaults_and_normalises_polygons() {
+        let s = parse(GOOD).expect("valid");
+        assert_eq!(s.robot.max_speed, 1.0);
+        assert_eq!(s.sim.dt, 0.05);
+        assert_eq!(s.sim.max_time, 300.0);
+        assert_eq!(s.sensor.seed, 1);
+        match &s.obstacles[1].shape {
+            Shape::Polygon { points } => {
+                let n = points.len();
+                let a: f64 = (0..n)
+                    .map(|i| points[i].perp_dot(points[(i + 1) % n]))
+                    .sum();
+                assert!(a > 0.0, "counter-clockwise");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn path_motion_goes_back_and_forth() {
+        let s = parse(GOOD).expect("valid");
+        let o = &s.obstacles[2];
+        let (d, v) = o.motion_at(4.0, &s.bounds);
+        assert!((d - DVec2::new(0.0, 2.0)).length() < 1e-12);
+        assert!((v - DVec2::new(0.0, 0.5)).length() < 1e-12);
+        let (d, v) = o.motion_at(12.0, &s.bounds);
+        assert!((d - DVec2::new(0.0, 2.0)).length() < 1e-12, "{d}");
+        assert!((v - DVec2::new(0.0, -0.5)).length() < 1e-12);
+    }
+
+    #[test]
+    fn velocity_motion_bounces_off_walls() {
+        let b = Bounds {
+            min: DVec2::ZERO,
+            max: DVec2::new(10.0, 10.0),
+        };
+        let o = ObstacleSpec {
+            shape: Shape::Circle {
+                center: DVec2::new(8.0, 5.0),
+                radius: 1.0,
+            },
+            motion: Motion::Velocity(DVec2::new(1.0, 0.0)),
+        };
+        // Reaches x = 9 at t = 1, then comes back: at t = 3, x = 7.
+        let (d, v) = o.motion_at(3.0, &b);
+        assert!((d.x + 1.0).abs() < 1e-12, "{d}");
+        assert!(v.x < 0.0);
+    }
+
+    #[test]
+    fn errors_name_file_field_and_rule() {
+        let cases: &[(&str, &str, &str)] = &[
+            (
+                &GOOD.replace("radius = 0.25", "radius = 0.0"),
+                "robot.radius",
+                "> 0",
+            ),
+            (
+                &GOOD.replace("radius = 0.25", "radius = -1.0"),
+                "robot.radius",
+                "> 0",
+            ),
+            (
+                &GOOD.replace("radius = 0.25", "radius = nan"),
+                "robot.radius",
+                "finite",
+            ),
+            (
+                &GOOD.replace("start = [2.0, 10.0]", "start = [10.0, 10.0]"),
+                "robot.start",
+                "collision-free",
+            ),
+            (
+                &GOOD.replace("goal = [18.0, 10.0]", "goal = [13.0, 2.5]"),
+                "robot.goal",
+                "collision-free",
+            ),
+            (
+                &GOOD.replace("shape = \"circle\"", "shape = \"star\""),
+                "obstacle[0].shape",
+                "unknown shape",
+            ),
+            (
+                &GOOD.replace("name = \"t\"", "name = \"T t\""),
+                "name",
+                "[a-z0-9-]+",
+            ),
+            (
+                &GOOD.replace(
+                    "[[12.0, 2.0], [13.0, 4.0], [14.0, 2.0]]",
+                    "[[0.0, 0.0], [4.0, 0.0], [1.0, 1.0], [0.0, 4.0]]",
+                ),
+                "obstacle[1].points",
+                "convex",
+            ),
+            (
+                &GOOD.replace(
+                    "[[12.0, 2.0], [13.0, 4.0], [14.0, 2.0]]",
+                    "[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]",
+                ),
+                "obstacle[1].points",
+                "degenerate",
+            ),
+            (
+                &GOOD.replace("radius = 1.5", "radius = 1.5\nfoo = 1"),
+                "obstacle[0].foo",
+                "unknown field `foo`",
+            ),
+            (
+                &GOOD.replace("[robot]", "[robot]\ncolour = \"red\""),
+                "robot.colour",
+                "unknown field `colour`",
+            ),
+            (
+                &GOOD.replace("speed = 0.5", "speed = \"fast\""),
+                "obstacle[2].speed",
+                "invalid type",
+            ),
+            (
+                &GOOD.replace(
+                    "center = [10.0, 10.0]",
+                    "center = [10.0, 10.0]\nhalf_extents = [1.0, 1.0]",
+                ),
+                "obstacle[0].half_extents",
+                "not a field",
+            ),
+        ];
+        for (text, field, rule) in cases {
+            let e = parse(text).expect_err(field);
+            assert_eq!(e.file, Path::new("s.toml"));
+            assert_eq!(&e.field, field, "{e}");
+            assert!(e.rule.contains(rule), "{e} should say {rule}");
+        }
+    }
+
+    #[test]
+    fn bad_toml_gives_line_and_column() {
+        let e = parse("name = \"x\"\n[robot\nstart = 1").expect_err("bad toml");
+        assert_eq!(e.location.map(|l| l.0), Some(2), "{e}");
+        let e = parse(&GOOD.replace("speed = 0.5", "speed = \"fast\"")).expect_err("type");
+        assert!(e.location.is_some(), "{e}");
+        assert!(e.to_string().starts_with("s.toml:"), "{e}");
+    }
+
+    #[test]
+    fn missing_required_fields() {
+        let e =
+            parse("name = \"x\"\n[world]\nmin=[0.0,0.0]\nmax=[1.0,1.0]\n").expect_err("no robot");
+        assert!(e.rule.contains("missing field `robot`"), "{e}");
+        let e = parse(&GOOD.replace("[world]\nmin = [0.0, 0.0]\nmax = [20.0, 20.0]\n", ""))
+            .expect_err("no world");
+        assert_eq!(e.field, "world");
+    }
+}

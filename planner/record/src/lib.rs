@@ -1,0 +1,549 @@
+//! Rerun recordings of the planner (`.rrd`), for offline debugging: every control step on the
+//! `step` and `sim_time` timelines. Outside the pure core: the core fills a [`StepOutput`],
+//! this module writes it down.
+//!
+//! Entity paths (stable, documented in the README):
+//! - `world/map` (static boxes), `world/bounds`, `world/goal` (static)
+//! - `planner/robot`, `planner/sensed` (the obstacles the planner was told of)
+//! - `planner/forces/attractive`, `planner/forces/repulsive` (one arrow per obstacle, one
+//!   batch), `planner/forces/resultant`: arrows from the robot, drawn `FORCE_SCALE` metres per
+//!   unit and at most `FORCE_MAX_LENGTH` long, labelled with the true magnitude
+//! - `planner/virtual_target` (labelled with the reason it was placed), `planner/contour`,
+//!   `planner/path` and `planner/waypoints` (on each plan), `planner/attracting` (fusion:
+//!   the waypoints pulling this step), `planner/detection_circle`, `planner/lookahead`
+//! - `planner/mode` (text, every step), `planner/events` (text log: local minima with the
+//!   criterion, virtual targets placed and released, mode changes, plans with their reason,
+//!   the run's end)
+//! - `plots/force/attractive`, `plots/force/repulsive`, `plots/force/resultant`,
+//!   `plots/clearance`, `plots/speed`, `plots/distance_to_goal` (scalars)
+
+use std::path::Path;
+
+use glam::DVec2;
+use re_sdk::blueprint::{
+    Blueprint, BlueprintActivation, BlueprintOpts, Horizontal, Spatial2DView, TextLogView,
+    TimeSeriesView, Vertical,
+};
+use re_sdk::log::TimeColumn;
+use re_sdk::{RecordingStream, RecordingStreamBuilder};
+use re_sdk_types::archetypes::{
+    Arrows2D, Boxes2D, Ellipses2D, LineStrips2D, Points2D, Scalars, TextLog,
+};
+
+use planner::world::{ObstacleRef, SensedObstacle, Shape};
+use planner::{Algorithm, Event, PlannerSetup, StepOutput};
+
+/// Metres of arrow per unit of force.
+pub const FORCE_SCALE: f64 = 0.5;
+/// Longest arrow drawn (m); the label carries the true magnitude.
+pub const FORCE_MAX_LENGTH: f64 = 3.0;
+
+/// A recording that could not be made or written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{}: cannot create the recording", path.display())]
+    Create {
+        path: std::path::PathBuf,
+        #[source]
+        source: re_sdk::RecordingStreamError,
+    },
+    #[error("cannot write to the recording")]
+    Write(#[source] Box<dyn std::error::Error + Send + Sync>),
+}
+
+fn write_err(e: impl std::error::Error + Send + Sync + 'static) -> RecordError {
+    RecordError::Write(Box::new(e))
+}
+
+/// Steps buffered before the per-step entities are sent as columns ...
+pub const BATCH_STEPS: usize = 128;
+/// ... or this much wall-clock time, whichever comes first: a SIGKILL loses at most one batch.
+pub const BATCH_SECONDS: f64 = 1.0;
+
+/// The time columns of buffered rows.
+#[derive(Debug, Default)]
+struct Times {
+    steps: Vec<i64>,
+    secs: Vec<f64>,
+}
+
+impl Times {
+    fn push(&mut self, step: u64, time: f64) {
+        self.steps.push(step as i64);
+        self.secs.push(time);
+    }
+
+    fn columns(&self) -> [TimeColumn; 2] {
+        [
+            TimeColumn::new_sequence("step", self.steps.iter().copied()),
+            TimeColumn::new_duration_secs("sim_time", self.secs.iter().copied()),
+        ]
+    }
+}
+
+/// Arrows from the robot: the rows of one entity, several arrows a row.
+#[derive(Debug, Default)]
+struct ArrowRows {
+    vectors: Vec<[f32; 2]>,
+    origins: Vec<[f32; 2]>,
+    labels: Vec<String>,
+    lengths: Vec<usize>,
+}
+
+impl ArrowRows {
+    fn push(&mut self, at: [f32; 2], forces: impl IntoIterator<Item = (DVec2, String)>) {
+        let mut n = 0;
+        for (f, label) in forces {
+            self.vectors.push(arrow(f));
+            self.origins.push(at);
+            self.labels.push(label);
+            n += 1;
+        }
+        self.lengths.push(n);
+    }
+
+    fn send(&mut self, rec: &RecordingStream, path: &str, t: &Times) -> Result<(), RecordError> {
+        let cols = Arrows2D::update_fields()
+            .with_vectors(std::mem::take(&mut self.vectors))
+            .with_origins(std::mem::take(&mut self.origins))
+            .with_labels(std::mem::take(&mut self.labels))
+            .columns(std::mem::take(&mut self.lengths))
+            .map_err(write_err)?;
+        rec.send_columns(path, t.columns(), cols).map_err(write_err)
+    }
+}
+
+/// The per-step entities, buffered as columns.
+#[derive(Debug, Default)]
+struct Columns {
+    times: Times,
+    robot: Vec<[f32; 2]>,
+    sensed: Vec<Vec<[f32; 2]>>,
+    sensed_lengths: Vec<usize>,
+    attractive: ArrowRows,
+    repulsive: ArrowRows,
+    resultant: ArrowRows,
+    mode: Vec<String>,
+    scalars: [Vec<f64>; 6],
+    /// Rows of the entities not logged every step, with their own times.
+    circle_times: Times,
+    circle: Vec<[f32; 2]>,
+    lookahead_times: Times,
+    lookahead: Vec<[f32; 2]>,
+}
+
+const SCALARS: [&str; 6] = [
+    "plots/force/attractive",
+    "plots/force/repulsive",
+    "plots/force/resultant",
+    "plots/clearance",
+    "plots/speed",
+    "plots/distance_to_goal",
+];
+
+/// The planner's recording of one run.
+#[derive(Debug)]
+pub struct Recorder {
+    rec: RecordingStream,
+    radius: f64,
+    goal: DVec2,
+    detection_radius: Option<f64>,
+    had_target: bool,
+    had_contour: bool,
+    columns: Columns,
+    last_send: std::time::Instant,
+}
+
+/// A shape's closed outline as a line strip (circles sampled at 24 points).
+pub fn outline(shape: &Shape) -> Vec<[f32; 2]> {
+    let mut pts: Vec<[f32; 2]> = shape
+        .outline(24)
+        .iter()
+        .map(|p| [p.x as f32, p.y as f32])
+        .collect();
+    if let Some(first) = pts.first().copied() {
+        pts.push(first);
+    }
+    pts
+}
+
+fn arrow(f: DVec2) -> [f32; 2] {
+    let len = (f.length() * FORCE_SCALE).min(FORCE_MAX_LENGTH);
+    let v = f.normalize_or_zero() * len;
+    [v.x as f32, v.y as f32]
+}
+
+fn p32(p: DVec2) -> [f32; 2] {
+    [p.x as f32, p.y as f32]
+}
+
+fn obstacle_label(r: ObstacleRef) -> String {
+    match r {
+        ObstacleRef::Wall(i) => format!("wall {i}"),
+        ObstacleRef::Static(i) => format!("map {i}"),
+        ObstacleRef::Sensed(i) => format!("obstacle {i}"),
+    }
+}
+
+impl Recorder {
+    /// Creates the file, logs the static world and sends the default layout.
+    pub fn create(
+        path: &Path,
+        recording_id: &str,
+        setup: &PlannerSetup,
+        algorithm: Algorithm,
+    ) -> Result<Recorder, RecordError> {
+        let rec = RecordingStreamBuilder::new("apf-stack")
+            .recording_id(recording_id.to_string())
+            .save(path)
+            .map_err(|source| RecordError::Create {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        let rects: Vec<(&DVec2, &DVec2)> = setup
+            .static_map
+            .iter()
+            .filter_map(|s| match s {
+                Shape::Rect {
+                    center,
+                    half_extents,
+                    ..
+                } => Some((center, half_extents)),
+                _ => None,
+            })
+            .collect();
+        rec.log_static(
+            "world/map",
+            &Boxes2D::from_centers_and_half_sizes(
+                rects.iter().map(|(c, _)| p32(**c)),
+                rects.iter().map(|(_, h)| p32(**h)),
+            ),
+        )
+        .map_err(write_err)?;
+        let (lo, hi) = (setup.bounds.min, setup.bounds.max);
+        rec.log_static(
+            "world/bounds",
+            &LineStrips2D::new([[
+                p32(lo),
+                [hi.x as f32, lo.y as f32],
+                p32(hi),
+                [lo.x as f32, hi.y as f32],
+                p32(lo),
+            ]]),
+        )
+        .map_err(write_err)?;
+        rec.log_static(
+            "world/goal",
+            &Points2D::new([p32(setup.goal)]).with_radii([setup.goal_tolerance.max(0.05) as f32]),
+        )
+        .map_err(write_err)?;
+        let layout = Blueprint::new(Horizontal::new([
+            Spatial2DView::new("world").with_origin("/").into(),
+            Vertical::new([
+                TimeSeriesView::new("forces")
+                    .with_origin("/plots/force")
+                    .into(),
+                TimeSeriesView::new("clearance, speed, distance to goal")
+                    .with_contents([
+                        "/plots/clearance",
+                        "/plots/speed",
+                        "/plots/distance_to_goal",
+                    ])
+                    .into(),
+                TextLogView::new("events")
+                    .with_origin("/planner/events")
+                    .into(),
+            ])
+            .into(),
+        ]));
+        rec.send_blueprint_opts(&BlueprintOpts {
+            blueprint: layout,
+            activation: BlueprintActivation::default(),
+        })
+        .map_err(write_err)?;
+        let fusion = matches!(algorithm, Algorithm::Fusion | Algorithm::FusionDd);
+        Ok(Recorder {
+            rec,
+            radius: setup.radius,
+            goal: setup.goal,
+            detection_radius: fusion.then_some(setup.params.detection_radius),
+            had_target: false,
+            had_contour: false,
+            columns: Columns::default(),
+            last_send: std::time::Instant::now(),
+        })
+    }
+
+    /// Sends the buffered rows of the per-step entities as columns.
+    fn send_columns(&mut self) -> Result<(), RecordError> {
+        let c = &mut self.columns;
+        if c.times.steps.is_empty() {
+            return Ok(());
+        }
+        let rec = &self.rec;
+        let n = c.times.steps.len();
+        let radius = self.radius as f32;
+        let robot = Points2D::update_fields()
+            .with_positions(std::mem::take(&mut c.robot))
+            .with_radii(std::iter::repeat_n(radius, n))
+            .columns_of_unit_batches()
+            .map_err(write_err)?;
+        rec.send_columns("planner/robot", c.times.columns(), robot)
+            .map_err(write_err)?;
+        let sensed = LineStrips2D::update_fields()
+            .with_strips(std::mem::take(&mut c.sensed))
+            .columns(std::mem::take(&mut c.sensed_lengths))
+            .map_err(write_err)?;
+        rec.send_columns("planner/sensed", c.times.columns(), sensed)
+            .map_err(write_err)?;
+        c.attractive
+            .send(rec, "planner/forces/attractive", &c.times)?;
+        c.repulsive
+            .send(rec, "planner/forces/repulsive", &c.times)?;
+        c.resultant
+            .send(rec, "planner/forces/resultant", &c.times)?;
+        let mode = TextLog::update_fields()
+            .with_many_text(std::mem::take(&mut c.mode))
+            .columns_of_unit_batches()
+            .map_err(write_err)?;
+        rec.send_columns("planner/mode", c.times.columns(), mode)
+            .map_err(write_err)?;
+        for (path, values) in SCALARS.iter().zip(c.scalars.iter_mut()) {
+            let cols = Scalars::update_fields()
+                .with_scalars(std::mem::take(values))
+                .columns_of_unit_batches()
+                .map_err(write_err)?;
+            rec.send_columns(*path, c.times.columns(), cols)
+                .map_err(write_err)?;
+        }
+        if !c.circle.is_empty() {
+            let r = self.detection_radius.unwrap_or(0.0) as f32;
+            let m = c.circle.len();
+            let cols = Ellipses2D::update_fields()
+                .with_centers(std::mem::take(&mut c.circle))
+                .with_half_sizes(std::iter::repeat_n((r, r), m))
+                .columns_of_unit_batches()
+                .map_err(write_err)?;
+            rec.send_columns("planner/detection_circle", c.circle_times.columns(), cols)
+                .map_err(write_err)?;
+        }
+        if !c.lookahead.is_empty() {
+            let m = c.lookahead.len();
+            let cols = Points2D::update_fields()
+                .with_positions(std::mem::take(&mut c.lookahead))
+                .with_radii(std::iter::repeat_n(0.1f32, m))
+                .columns_of_unit_batches()
+                .map_err(write_err)?;
+            rec.send_columns("planner/lookahead", c.lookahead_times.columns(), cols)
+                .map_err(write_err)?;
+        }
+        c.times = Times::default();
+        c.circle_times = Times::default();
+        c.lookahead_times = Times::default();
+        Ok(())
+    }
+
+    /// Records one control step: the robot at `x` (before the step's motion), what it was told
+    /// of, and everything the planner computed.
+    pub fn step(
+        &mut self,
+        step: u64,
+        time: f64,
+        x: DVec2,
+        sensed: &[SensedObstacle],
+        out: &StepOutput,
+    ) -> Result<(), RecordError> {
+        let at = p32(x);
+        let c = &mut self.columns;
+        c.times.push(step, time);
+        c.robot.push(at);
+        c.sensed_lengths.push(sensed.len());
+        c.sensed.extend(sensed.iter().map(|s| outline(&s.shape)));
+        c.attractive.push(
+            at,
+            [(out.f_att, format!("|F_att| = {:.3}", out.f_att.length()))],
+        );
+        c.repulsive.push(
+            at,
+            out.rep_terms
+                .iter()
+                .map(|(r, f)| (*f, format!("{}: {:.3}", obstacle_label(*r), f.length()))),
+        );
+        c.resultant.push(
+            at,
+            [(out.f_total, format!("|F| = {:.3}", out.f_total.length()))],
+        );
+        c.mode
+            .push(out.mode.map_or("none", |m| m.label()).to_string());
+        for (slot, v) in c.scalars.iter_mut().zip([
+            out.f_att.length(),
+            out.f_rep.length(),
+            out.f_total.length(),
+            out.clearance,
+            out.velocity.length(),
+            (self.goal - x).length(),
+        ]) {
+            slot.push(v);
+        }
+        if self.detection_radius.is_some() {
+            c.circle_times.push(step, time);
+            c.circle.push(at);
+        }
+        if let Some(l) = out.lookahead {
+            c.lookahead_times.push(step, time);
+            c.lookahead.push(p32(l));
+        }
+        if c.times.steps.len() >= BATCH_STEPS
+            || self.last_send.elapsed().as_secs_f64() >= BATCH_SECONDS
+        {
+            self.send_columns()?;
+            self.last_send = std::time::Instant::now();
+        }
+        // The rare entities are logged as they happen (the batcher groups them), at this
+        // step's time, which is set only when one is.
+        let rare = out.virtual_target.is_some()
+            || self.had_target
+            || !out.contour.is_empty()
+            || self.had_contour
+            || out.path.is_some()
+            || !out.attracting.is_empty()
+            || !out.events.is_empty();
+        if !rare {
+            return Ok(());
+        }
+        let rec = &self.rec;
+        rec.set_time_sequence("step", step as i64);
+        rec.set_duration_secs("sim_time", time);
+        match &out.virtual_target {
+            Some(vt) => {
+                rec.log(
+                    "planner/virtual_target",
+                    &Points2D::new([p32(vt.point)])
+                        .with_radii([0.15f32])
+                        .with_labels([vt.reason.clone()]),
+                )
+                .map_err(write_err)?;
+                self.had_target = true;
+            }
+            None if self.had_target => {
+                rec.log(
+                    "planner/virtual_target",
+                    &Points2D::new(Vec::<[f32; 2]>::new()),
+                )
+                .map_err(write_err)?;
+                self.had_target = false;
+            }
+            None => {}
+        }
+        if !out.contour.is_empty() {
+            rec.log(
+                "planner/contour",
+                &LineStrips2D::new([out.contour.iter().map(|p| p32(*p)).collect::<Vec<_>>()]),
+            )
+            .map_err(write_err)?;
+            self.had_contour = true;
+        } else if self.had_contour {
+            rec.log(
+                "planner/contour",
+                &LineStrips2D::new(Vec::<Vec<[f32; 2]>>::new()),
+            )
+            .map_err(write_err)?;
+            self.had_contour = false;
+        }
+        if let Some(path) = &out.path {
+            rec.log(
+                "planner/path",
+                &LineStrips2D::new([path.key_points.iter().map(|p| p32(*p)).collect::<Vec<_>>()]),
+            )
+            .map_err(write_err)?;
+            rec.log(
+                "planner/waypoints",
+                &Points2D::new(path.waypoints.iter().map(|p| p32(*p))).with_radii([0.05f32]),
+            )
+            .map_err(write_err)?;
+        }
+        if !out.attracting.is_empty() {
+            rec.log(
+                "planner/attracting",
+                &Points2D::new(out.attracting.iter().map(|p| p32(*p))).with_radii([0.08f32]),
+            )
+            .map_err(write_err)?;
+        }
+        for e in &out.events {
+            let (level, text) = match e {
+                Event::LocalMinimum {
+                    criterion,
+                    position,
+                } => (
+                    "WARN",
+                    format!(
+                        "local minimum ({}) at ({:.2}, {:.2})",
+                        criterion.label(),
+                        position.x,
+                        position.y
+                    ),
+                ),
+                Event::VirtualTargetPlaced { point, reason } => (
+                    "INFO",
+                    format!(
+                        "virtual target placed at ({:.2}, {:.2}): {reason}",
+                        point.x, point.y
+                    ),
+                ),
+                Event::VirtualTargetReleased { point, reason } => (
+                    "INFO",
+                    format!(
+                        "virtual target at ({:.2}, {:.2}) released: {reason}",
+                        point.x, point.y
+                    ),
+                ),
+                Event::ModeChanged { from, to, reason } => (
+                    "INFO",
+                    format!("mode {} -> {}: {reason}", from.label(), to.label()),
+                ),
+                Event::Replanned {
+                    reason,
+                    key_points,
+                    length,
+                    ..
+                } => (
+                    "INFO",
+                    format!(
+                        "plan ({}): {key_points} key points, {length:.2} m",
+                        reason.describe()
+                    ),
+                ),
+            };
+            rec.log("planner/events", &TextLog::new(text).with_level(level))
+                .map_err(write_err)?;
+        }
+        Ok(())
+    }
+
+    /// Logs a bus sample the planner rejected (and did not plan on).
+    pub fn rejected(&mut self, step: u64, time: f64, why: &str) -> Result<(), RecordError> {
+        self.rec.set_time_sequence("step", step as i64);
+        self.rec.set_duration_secs("sim_time", time);
+        self.rec
+            .log(
+                "planner/events",
+                &TextLog::new(format!("rejected: {why}")).with_level("ERROR"),
+            )
+            .map_err(write_err)
+    }
+
+    /// Logs how the run ended, flushes, and closes the file (its footer is written when the
+    /// last handle of the stream is dropped).
+    pub fn finish(mut self, outcome: &str, reason: &str) -> Result<(), RecordError> {
+        self.send_columns()?;
+        self.rec
+            .log(
+                "planner/events",
+                &TextLog::new(format!("run ended: {outcome} ({reason})")).with_level("INFO"),
+            )
+            .map_err(write_err)?;
+        self.rec.flush_blocking().map_err(write_err)?;
+        drop(self.rec);
+        Ok(())
+    }
+}
