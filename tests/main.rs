@@ -1,6 +1,7 @@
 //! Integration tests: the real `planner` binary driven as a user drives it.
 
 mod bad_input;
+mod barn;
 mod bench;
 mod global;
 mod outcomes;

@@ -464,6 +464,8 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
     let answer_at = |seq: u64, time: f64, sample: &ObstacleSample| -> CommandSample {
         let deadline = std::time::Instant::now() + Duration::from_secs(20);
         loop {
+            // A planner that connected after the map was sent gets it from history now.
+            map_pub.update_connections();
             obstacle_pub.send_quietly(*sample).expect("obstacles");
             pose_pub
                 .send(PoseSample {

@@ -81,7 +81,9 @@ fn json_report_has_every_documented_key() {
 #[test]
 fn runs_are_deterministic() {
     let strip = |mut v: serde_json::Value| {
-        v.as_object_mut().expect("object").remove("compute_s");
+        let o = v.as_object_mut().expect("object");
+        o.remove("compute_s");
+        o.remove("max_step_s");
         v
     };
     for algorithm in ["im-apf", "contour"] {

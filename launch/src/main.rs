@@ -635,6 +635,11 @@ fn outcome_of(label: &str) -> Outcome {
     }
 }
 
+/// A point written as `[x, y]`.
+fn glam_point(v: &serde_json::Value) -> Option<glam::DVec2> {
+    Some(glam::DVec2::new(v.get(0)?.as_f64()?, v.get(1)?.as_f64()?))
+}
+
 fn report_from_json(v: &serde_json::Value, s: &Scenario, algorithm: &str) -> RunReport {
     let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
     let u = |k: &str| v[k].as_u64().unwrap_or(0);
@@ -649,11 +654,13 @@ fn report_from_json(v: &serde_json::Value, s: &Scenario, algorithm: &str) -> Run
         energy_j: f("energy_j"),
         min_clearance: f("min_clearance"),
         compute_s: f("compute_s"),
+        max_step_s: f("max_step_s"),
         local_minima: u("local_minima") as u32,
         replans: u("replans") as u32,
         mode_switches: u("mode_switches") as u32,
         virtual_targets: u("virtual_targets") as u32,
         final_distance: f("final_distance"),
+        final_position: glam_point(&v["final_position"]).unwrap_or(s.robot.start),
         seed: u("seed"),
     }
 }
@@ -670,11 +677,13 @@ fn empty_report(s: &Scenario, algorithm: &str) -> RunReport {
         energy_j: 0.0,
         min_clearance: 0.0,
         compute_s: 0.0,
+        max_step_s: 0.0,
         local_minima: 0,
         replans: 0,
         mode_switches: 0,
         virtual_targets: 0,
         final_distance: (s.robot.start - s.robot.goal).length(),
+        final_position: s.robot.start,
         seed: s.sensor.seed,
     }
 }

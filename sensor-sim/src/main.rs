@@ -265,6 +265,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
         let velocity = DVec2::new(command.vx, command.vy);
         let m = &mut cl.metrics;
         m.compute_s += command.compute_s;
+        m.max_step_s = m.max_step_s.max(command.compute_s);
         m.local_minima += command.local_minima;
         m.mode_switches += command.mode_switches;
         m.virtual_targets += command.virtual_targets;
@@ -324,6 +325,14 @@ fn run(cli: &Cli) -> Result<Outcome> {
     }
     let algorithm = cli.algorithm.map_or("unknown", Algorithm::name);
     let report = cl.report(algorithm, outcome, reason);
+    // The last row is where the robot ended (after a collision: where its disc touched).
+    rows.push_str(&format!(
+        "{},{},{},{},0,0,end\n",
+        cl.step,
+        cl.time(),
+        cl.x.x,
+        cl.x.y
+    ));
     std::fs::write(cli.run_dir.join("trajectory.csv"), rows).context("writing trajectory.csv")?;
     std::fs::write(
         cli.run_dir.join("report.json"),

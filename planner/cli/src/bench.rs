@@ -15,8 +15,7 @@ use rayon::prelude::*;
 
 use planner::params::Params;
 use planner::sim::{self, Outcome, RunReport};
-use planner::world::Scenario;
-use planner::world::Shape;
+use planner::world::{Scenario, Shape, barn};
 use planner::{Algorithm, Event};
 
 /// One finished run and what its figure needs.
@@ -121,6 +120,7 @@ pub fn run(
                 }
             });
             report.seed = s.sensor.seed;
+            trajectory.push(report.final_position);
             bar.inc(1);
             Run {
                 scenario: i,
@@ -144,9 +144,9 @@ pub fn run(
     });
 
     let mut csv = String::from(
-        "suite,file,scenario,algorithm,seed,outcome,reason,path_length,iterations,sim_time,energy_j,min_clearance,local_minima,replans,mode_switches,virtual_targets,final_distance,optimal_length,length_ratio\n",
+        "suite,file,scenario,algorithm,seed,outcome,reason,path_length,iterations,sim_time,energy_j,min_clearance,local_minima,replans,mode_switches,virtual_targets,final_distance,optimal_length,length_ratio,barn_metric\n",
     );
-    let mut timings = String::from("file,algorithm,seed,compute_s\n");
+    let mut timings = String::from("file,algorithm,seed,compute_s,steps,max_step_s\n");
     for r in &runs {
         let p = &r.report;
         let file = files[r.scenario]
@@ -161,9 +161,10 @@ pub fn run(
             Some(o) => (format!("{o}"), String::new()),
             None => (String::new(), String::new()),
         };
+        let barn = barn_metric(&scenarios[r.scenario], p).map_or(String::new(), |m| m.to_string());
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{opt},{ratio}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{opt},{ratio},{barn}",
             csv_field(&suite_of(root, &files[r.scenario])),
             csv_field(&file),
             csv_field(&p.scenario),
@@ -184,11 +185,13 @@ pub fn run(
         );
         let _ = writeln!(
             timings,
-            "{},{},{},{}",
+            "{},{},{},{},{},{}",
             csv_field(&file),
             p.algorithm,
             p.seed,
-            p.compute_s
+            p.compute_s,
+            p.iterations,
+            p.max_step_s
         );
     }
     std::fs::write(out.join("results.csv"), csv).context("writing results.csv")?;
@@ -218,6 +221,9 @@ pub fn run(
         md.push_str(&crate::summary_table(algorithms, &rows, &optimal));
         md.push('\n');
     }
+    if scenarios.iter().any(|s| s.barn.is_some()) {
+        md.push_str(&barn_table(scenarios, algorithms, &runs));
+    }
     std::fs::write(out.join("results.md"), md).context("writing results.md")?;
 
     // One figure per scenario (the first seed).
@@ -241,6 +247,139 @@ pub fn run(
         std::fs::write(svg_dir.join(name), figure(s, &mine)).context("writing a figure")?;
     }
     Ok(())
+}
+
+/// The BARN metric of a run, for a scenario with a reference path.
+fn barn_metric(s: &Scenario, r: &RunReport) -> Option<f64> {
+    let b = s.barn.as_ref()?;
+    let t_opt = b.optimal_time(s.robot.start, s.robot.goal);
+    Some(barn::metric(
+        r.outcome == Outcome::Reached,
+        r.sim_time,
+        t_opt,
+    ))
+}
+
+/// One DWA run of the organisers: success, collided, timed out, time (s).
+type DwaRun = (bool, bool, bool, f64);
+
+/// DWA's runs of the organisers (`dwa_out.txt` beside the reference paths), per world index.
+fn dwa_runs(s: &Scenario) -> Option<BTreeMap<u32, Vec<DwaRun>>> {
+    let file = s
+        .barn
+        .as_ref()?
+        .reference_path
+        .parent()?
+        .join("dwa_out.txt");
+    let text = std::fs::read_to_string(&file).ok()?;
+    let mut out: BTreeMap<u32, Vec<DwaRun>> = BTreeMap::new();
+    for line in text.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        if f.len() < 5 {
+            continue;
+        }
+        let (Ok(w), Ok(ok), Ok(hit), Ok(late), Ok(t)) = (
+            f[0].parse::<u32>(),
+            f[1].parse::<u8>(),
+            f[2].parse::<u8>(),
+            f[3].parse::<u8>(),
+            f[4].parse::<f64>(),
+        ) else {
+            continue;
+        };
+        out.entry(w)
+            .or_default()
+            .push((ok == 1, hit == 1, late == 1, t));
+    }
+    Some(out)
+}
+
+/// The BARN index of a scenario named `barn-N`.
+fn barn_index(s: &Scenario) -> Option<u32> {
+    s.name.strip_prefix("barn-")?.parse().ok()
+}
+
+/// The BARN table: per algorithm, success, collisions, timeouts, other ends, the mean metric,
+/// the mean and worst control step; and the organisers' DWA on the same worlds.
+fn barn_table(scenarios: &[Scenario], algorithms: &[Algorithm], runs: &[Run]) -> String {
+    let mut md = String::new();
+    let worlds: Vec<usize> = (0..scenarios.len())
+        .filter(|&i| scenarios[i].barn.is_some())
+        .collect();
+    let _ = writeln!(
+        md,
+        "## BARN ({} worlds)\n\nSuccess: within 1 m of the goal before 100 s with no collision; the metric is `success * t_opt / clip(t, 2 t_opt, 8 t_opt)` with `t_opt` the reference path at 2 m/s, averaged over the runs. Step times are wall clock, per control step.\n",
+        worlds.len()
+    );
+    let _ = writeln!(
+        md,
+        "| algorithm | runs | success | collisions | timeouts | other | mean metric | mean step (ms) | worst step (ms) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for a in algorithms {
+        let mine: Vec<&Run> = runs
+            .iter()
+            .filter(|r| r.algorithm == *a && scenarios[r.scenario].barn.is_some())
+            .collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let n = mine.len();
+        let count = |o: Outcome| mine.iter().filter(|r| r.report.outcome == o).count();
+        let (ok, hit, late) = (
+            count(Outcome::Reached),
+            count(Outcome::Collision),
+            count(Outcome::Timeout),
+        );
+        let metric: f64 = mine
+            .iter()
+            .filter_map(|r| barn_metric(&scenarios[r.scenario], &r.report))
+            .sum::<f64>()
+            / n as f64;
+        let steps: u64 = mine.iter().map(|r| r.report.iterations.max(1)).sum();
+        let compute: f64 = mine.iter().map(|r| r.report.compute_s).sum();
+        let worst = mine.iter().map(|r| r.report.max_step_s).fold(0.0, f64::max);
+        let _ = writeln!(
+            md,
+            "| {a} | {n} | {ok} ({:.0} %) | {hit} | {late} | {} | {metric:.3} | {:.3} | {:.2} |",
+            100.0 * ok as f64 / n as f64,
+            n - ok - hit - late,
+            1e3 * compute / steps as f64,
+            1e3 * worst
+        );
+    }
+    let dwa = worlds.first().and_then(|&i| dwa_runs(&scenarios[i]));
+    if let Some(dwa) = dwa {
+        let (mut n, mut ok, mut hit, mut late, mut metric, mut covered) = (0, 0, 0, 0, 0.0, 0);
+        for &i in &worlds {
+            let s = &scenarios[i];
+            let Some(runs) = barn_index(s).and_then(|w| dwa.get(&w)) else {
+                continue;
+            };
+            covered += 1;
+            let t_opt = s
+                .barn
+                .as_ref()
+                .map_or(0.0, |b| b.optimal_time(s.robot.start, s.robot.goal));
+            for &(success, collided, timed_out, t) in runs {
+                n += 1;
+                ok += usize::from(success);
+                hit += usize::from(collided);
+                late += usize::from(timed_out);
+                metric += barn::metric(success, t, t_opt);
+            }
+        }
+        if n > 0 {
+            let _ = writeln!(
+                md,
+                "| DWA (the organisers' runs in Gazebo, {covered} of these worlds, `dwa_out.txt`) | {n} | {ok} ({:.0} %) | {hit} | {late} | {} | {:.3} | - | - |",
+                100.0 * ok as f64 / n as f64,
+                n - ok - hit - late,
+                metric / n as f64
+            );
+        }
+    }
+    md.push('\n');
+    md
 }
 
 /// An SVG figure: obstacles, start, goal, each algorithm's trajectory in its colour with a

@@ -74,10 +74,17 @@ pub fn scenario_text(
         lo = lo.min(b.min);
         hi = hi.max(b.max);
     }
-    let (lo, hi) = (lo - DVec2::splat(task.margin), hi + DVec2::splat(task.margin));
+    let (lo, hi) = (
+        lo - DVec2::splat(task.margin),
+        hi + DVec2::splat(task.margin),
+    );
     let f = |v: f64| format!("{v:?}");
     let mut s = String::new();
-    let _ = writeln!(s, "# Imported by `planner import` from {}", source.display());
+    let _ = writeln!(
+        s,
+        "# Imported by `planner import` from {}",
+        source.display()
+    );
     let _ = writeln!(
         s,
         "# {} obstacle(s); {} duplicate(s) dropped; {} element(s) skipped.",
@@ -91,7 +98,14 @@ pub fn scenario_text(
         "description = {:?}",
         format!("Gazebo world `{}` ({})", world.name, source.display())
     );
-    let _ = writeln!(s, "\n[world]\nmin = [{}, {}]\nmax = [{}, {}]", f(lo.x), f(lo.y), f(hi.x), f(hi.y));
+    let _ = writeln!(
+        s,
+        "\n[world]\nmin = [{}, {}]\nmax = [{}, {}]",
+        f(lo.x),
+        f(lo.y),
+        f(hi.x),
+        f(hi.y)
+    );
     let _ = writeln!(
         s,
         "\n[robot]\nstart = [{}, {}]\ngoal = [{}, {}]\nradius = {}\nmax_speed = {}\ngoal_tolerance = {}",
@@ -110,7 +124,11 @@ pub fn scenario_text(
     }
     let _ = writeln!(s, "occlusion = {}", task.occlusion);
     if let Some(path) = reference {
-        let _ = writeln!(s, "\n[barn]\nreference_path = {:?}", path.display().to_string());
+        let _ = writeln!(
+            s,
+            "\n[barn]\nreference_path = {:?}",
+            path.display().to_string()
+        );
     }
     for o in &world.obstacles {
         match o {

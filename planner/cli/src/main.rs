@@ -19,6 +19,7 @@ use planner_app::{bad, exit_code, outcome_code};
 use planner_record::Recorder;
 
 mod bench;
+mod import;
 mod process;
 
 const ALGORITHMS_HELP: &str = "\
@@ -59,6 +60,9 @@ enum Suite {
     Grid15,
     /// Random circles, rotated rectangles and convex polygons in a 30 x 20 world.
     Clutter,
+    /// BARN-like worlds: cylinders on BARN's lattice grown by a cellular automaton, with the
+    /// BARN task (fresh instances of the benchmark's class).
+    BarnLike,
 }
 
 impl Suite {
@@ -66,6 +70,7 @@ impl Suite {
         match self {
             Suite::Grid15 => "grid15",
             Suite::Clutter => "clutter",
+            Suite::BarnLike => "barn-like",
         }
     }
 }
@@ -211,6 +216,78 @@ enum Command {
     },
     /// Print the default parameters as TOML (the keys --params and --set accept).
     Params,
+    /// Import Gazebo SDF worlds as scenario files.
+    Import {
+        #[command(subcommand)]
+        what: Import,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum Import {
+    /// One SDF world file: its static cylinders and boxes become circles and rectangles, with
+    /// the task given by the flags.
+    Sdf {
+        /// The world file (`.world` / `.sdf`).
+        #[arg(value_name = "WORLD")]
+        world: PathBuf,
+        /// The scenario file to write.
+        #[arg(long, value_name = "FILE.toml")]
+        out: PathBuf,
+        /// The robot's start, `X,Y`.
+        #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+        start: glam::DVec2,
+        /// The goal, `X,Y`.
+        #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+        goal: glam::DVec2,
+        /// The robot disc's radius (m).
+        #[arg(long, default_value_t = 0.25)]
+        radius: f64,
+        /// Top speed (m/s).
+        #[arg(long, default_value_t = 1.0)]
+        max_speed: f64,
+        /// Success: the centre within this distance of the goal (m).
+        #[arg(long, default_value_t = 0.1)]
+        goal_tolerance: f64,
+        /// The time limit (s).
+        #[arg(long, default_value_t = 300.0)]
+        max_time: f64,
+        /// Obstacles farther than this are not sensed (m; default: all).
+        #[arg(long, value_name = "M")]
+        sensor_range: Option<f64>,
+        /// Sense only obstacles in line of sight.
+        #[arg(long)]
+        occlusion: bool,
+        /// Free space kept around the obstacles, the start and the goal inside the walls (m).
+        #[arg(long, default_value_t = 1.0)]
+        margin: f64,
+    },
+    /// Every `world_N.world` of a BARN folder, with the challenge's task and its reference path
+    /// (`path_N.npy`), as `barn-N.toml` in `--out`.
+    Barn {
+        /// The folder with `world_N.world` and `path_N.npy` files.
+        #[arg(value_name = "DIR")]
+        dir: PathBuf,
+        /// The folder to write into (created if missing).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Sense only obstacles in line of sight (as BARN's laser).
+        #[arg(long)]
+        occlusion: bool,
+    },
+}
+
+/// `X,Y` as a point.
+fn parse_point(s: &str) -> std::result::Result<glam::DVec2, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| format!("`{s}` is not two numbers X,Y"))?;
+    match v[..] {
+        [x, y] if x.is_finite() && y.is_finite() => Ok(glam::DVec2::new(x, y)),
+        _ => Err(format!("`{s}` is not two finite numbers X,Y")),
+    }
 }
 
 fn main() -> ExitCode {
@@ -302,6 +379,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 }
             });
             if let Some(path) = &trajectory {
+                // The last row is where the robot ended (after a collision: where it touched).
+                let end = report.final_position;
+                rows.push_str(&format!(
+                    "{},{},{},{},0,0,end\n",
+                    report.iterations, report.sim_time, end.x, end.y
+                ));
                 std::fs::write(path, rows)
                     .with_context(|| format!("{}: cannot write the trajectory", path.display()))?;
             }
@@ -492,6 +575,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let generate: fn(u64, u32) -> String = match suite {
                 Suite::Grid15 => planner::generate::grid15,
                 Suite::Clutter => planner::generate::clutter,
+                Suite::BarnLike => planner::generate::barn_like,
             };
             let suite = suite.name();
             std::fs::create_dir_all(&out)
@@ -507,8 +591,87 @@ fn run(cli: Cli) -> Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        Command::Import { what } => run_import(what),
         Command::Params => {
             print!("{}", toml::to_string(&Params::default())?);
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn run_import(what: Import) -> Result<ExitCode> {
+    match what {
+        Import::Sdf {
+            world,
+            out,
+            start,
+            goal,
+            radius,
+            max_speed,
+            goal_tolerance,
+            max_time,
+            sensor_range,
+            occlusion,
+            margin,
+        } => {
+            if !(margin.is_finite() && margin >= 0.0) {
+                return Err(bad(format!(
+                    "--margin: must be a number >= 0, found {margin}"
+                )));
+            }
+            let task = import::Task {
+                start,
+                goal,
+                radius,
+                max_speed,
+                goal_tolerance,
+                max_time,
+                sensor_range,
+                occlusion,
+                margin,
+            };
+            let stem = world
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("world");
+            let w = import::import_one(&world, &out, &import::scenario_name(stem), &task, None)?;
+            println!(
+                "{}: {} obstacle(s), {} duplicate(s) dropped, {} element(s) skipped; wrote {}",
+                world.display(),
+                w.obstacles.len(),
+                w.duplicates,
+                w.skipped.len(),
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Import::Barn {
+            dir,
+            out,
+            occlusion,
+        } => {
+            let task = import::Task::barn(occlusion);
+            let worlds = import::barn_worlds(&dir)?;
+            for (index, file, reference) in &worlds {
+                let reference = reference
+                    .as_ref()
+                    .map(|r| std::fs::canonicalize(r).unwrap_or_else(|_| r.clone()));
+                let target = out.join(format!("barn-{index}.toml"));
+                let w = import::import_one(
+                    file,
+                    &target,
+                    &format!("barn-{index}"),
+                    &task,
+                    reference.as_deref(),
+                )?;
+                tracing::debug!("{}: {} cylinders", file.display(), w.obstacles.len());
+            }
+            println!(
+                "wrote {} BARN scenario(s) to {} (occlusion {})",
+                worlds.len(),
+                out.display(),
+                if occlusion { "on" } else { "off" }
+            );
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -226,6 +226,129 @@ pub fn clutter(seed: u64, index: u32) -> String {
     }
 }
 
+/// Columns of the BARN-like lattice (the outer two are side walls).
+pub const BARN_LIKE_COLUMNS: usize = 30;
+/// Rows of the BARN-like lattice (row 0 is the back wall; the field is rows 33 to 63).
+pub const BARN_LIKE_ROWS: usize = 64;
+
+/// The TOML text of BARN-like instance `index` of the suite seeded with `seed`: a world of
+/// 0.075 m cylinders on BARN's 0.15 m lattice (side walls, a back wall, and a field in rows 33
+/// to 63 grown by a cellular automaton as Perille et al. grow BARN's: cells filled at random
+/// with a probability of 0.15 to 0.30, then 1 to 4 smoothing passes where a cell is filled
+/// when at least 5 of its 8 neighbours are and cleared when at most 1 is), with the challenge's task;
+/// drawn again (from the same random stream) until the 0.2 m disc can reach the goal. Fresh
+/// instances of the class for testing on worlds the planners were never run on.
+pub fn barn_like(seed: u64, index: u32) -> String {
+    use crate::world::barn;
+    use rand::Rng;
+    let mut rng = ChaCha8Rng::seed_from_u64(
+        seed.wrapping_mul(3_000_017)
+            .wrapping_add(u64::from(index))
+            .wrapping_add(0xba27),
+    );
+    let (cols, rows) = (BARN_LIKE_COLUMNS, BARN_LIKE_ROWS);
+    let at = |c: usize, r: usize| DVec2::new(-4.425 + 0.15 * c as f64, 0.075 + 0.15 * r as f64);
+    let field = 33..rows;
+    let mut draws = 0;
+    loop {
+        draws += 1;
+        let fill: f64 = rng.random_range(0.15..0.30);
+        let passes: u32 = rng.random_range(1..=4);
+        let cell = |r: usize, c: usize| r * cols + c;
+        let mut filled = vec![false; rows * cols];
+        for r in field.clone() {
+            for c in 1..cols - 1 {
+                filled[cell(r, c)] = rng.random_bool(fill);
+            }
+        }
+        for _ in 0..passes {
+            let old = filled.clone();
+            for r in field.clone() {
+                for c in 1..cols - 1 {
+                    let mut n = 0;
+                    for dr in [-1i64, 0, 1] {
+                        for dc in [-1i64, 0, 1] {
+                            if (dr, dc) == (0, 0) {
+                                continue;
+                            }
+                            let (rr, cc) = (r as i64 + dr, c as i64 + dc);
+                            if field.contains(&(rr as usize))
+                                && (1..cols as i64 - 1).contains(&cc)
+                                && old[cell(rr as usize, cc as usize)]
+                            {
+                                n += 1;
+                            }
+                        }
+                    }
+                    if n >= 5 {
+                        filled[cell(r, c)] = true;
+                    } else if n <= 1 {
+                        filled[cell(r, c)] = false;
+                    }
+                }
+            }
+        }
+        let mut centres = Vec::new();
+        for r in 0..rows {
+            for c in 0..cols {
+                let wall = r == 0 || c == 0 || c == cols - 1;
+                if wall || filled[cell(r, c)] {
+                    centres.push(at(c, r));
+                }
+            }
+        }
+        let shapes: Vec<Shape> = centres
+            .iter()
+            .map(|&center| Shape::Circle {
+                center,
+                radius: 0.075,
+            })
+            .collect();
+        let bounds = Bounds {
+            min: DVec2::new(-5.5, -1.0),
+            max: DVec2::new(1.0, 14.0),
+        };
+        let solvable =
+            crate::world::shortest_path(&bounds, &shapes, barn::RADIUS, barn::START, barn::GOAL);
+        if solvable.is_none() {
+            continue;
+        }
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "# BARN-like instance {index} of seed {seed} (planner generate barn-like): fill {fill:.3}, {passes} smoothing pass(es), draw {draws}."
+        );
+        let _ = writeln!(s, "name = \"barn-like-{index:03}\"");
+        let _ = writeln!(
+            s,
+            "\n[world]\nmin = [{:?}, {:?}]\nmax = [{:?}, {:?}]",
+            bounds.min.x, bounds.min.y, bounds.max.x, bounds.max.y
+        );
+        let _ = writeln!(
+            s,
+            "\n[robot]\nstart = [{:?}, {:?}]\ngoal = [{:?}, {:?}]\nradius = {:?}\nmax_speed = {:?}\ngoal_tolerance = {:?}",
+            barn::START.x,
+            barn::START.y,
+            barn::GOAL.x,
+            barn::GOAL.y,
+            barn::RADIUS,
+            barn::MAX_SPEED,
+            barn::GOAL_TOLERANCE
+        );
+        let _ = writeln!(s, "\n[sim]\nmax_time = {:?}", barn::MAX_TIME);
+        let _ = writeln!(s, "\n[sensor]\nrange = {:?}", barn::SENSOR_RANGE);
+        for c in &centres {
+            let _ = writeln!(
+                s,
+                "\n[[obstacle]]\nshape = \"circle\"\ncenter = [{:?}, {:?}]\nradius = 0.075",
+                (c.x * 1000.0).round() / 1000.0,
+                (c.y * 1000.0).round() / 1000.0
+            );
+        }
+        return s;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

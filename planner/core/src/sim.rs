@@ -17,7 +17,7 @@ use crate::params::Params;
 use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, StepOutput};
 use crate::world::Scenario;
 use crate::world::SensedObstacle;
-use crate::world::{Aabb, Geom, GridIndex};
+use crate::world::{Aabb, Geom, GridIndex, Shape};
 
 /// Standard gravity (m/s^2), for the energy model.
 pub const GRAVITY: f64 = 9.81;
@@ -85,6 +85,8 @@ pub struct RunReport {
     pub min_clearance: f64,
     /// Wall-clock time spent in the planner (s).
     pub compute_s: f64,
+    /// The longest single control step of the planner (s, wall clock).
+    pub max_step_s: f64,
     /// Local-minimum detections.
     pub local_minima: u32,
     /// Global replans (A*-based planners; 0 for purely local ones).
@@ -95,6 +97,8 @@ pub struct RunReport {
     pub virtual_targets: u32,
     /// Final distance from the robot's centre to the goal (m).
     pub final_distance: f64,
+    /// Where the robot's centre ended (after a collision: where its disc first touched).
+    pub final_position: DVec2,
     pub seed: u64,
 }
 
@@ -167,6 +171,62 @@ impl<'a> World<'a> {
         }
     }
 
+    /// The clearance of the robot's disc over a whole step from `a` to `b`, while the
+    /// obstacles move from `before` to `after` (each along its own straight motion in the
+    /// step): the least distance from the swept disc to any obstacle (checked as the disc
+    /// swept along the motion relative to each obstacle, exactly, with parry capsules) and to
+    /// the walls (the world is convex: its ends suffice). 0 means the disc touched or
+    /// overlapped something; then the second value is the share of the step at the first
+    /// contact.
+    pub fn sweep(&self, a: DVec2, b: DVec2, before: &Truth, after: &Truth) -> (f64, Option<f64>) {
+        let r = self.scenario.robot.radius;
+        let walls = self
+            .scenario
+            .bounds
+            .separation(a)
+            .distance
+            .min(self.scenario.bounds.separation(b).distance)
+            - r;
+        let mut best = walls.max(0.0);
+        let mut first: Option<f64> = (walls <= 0.0).then(|| {
+            // The first point of the segment where the disc meets a wall.
+            bisect(|s| self.scenario.bounds.separation(a.lerp(b, s)).distance - r <= 0.0)
+        });
+        let contact = |best: &mut f64, first: &mut Option<f64>, g: &Geom, to: DVec2| {
+            let d = g.sweep_distance(a, to, r);
+            *best = best.min(d);
+            if d <= 0.0 {
+                let s = bisect(|s| g.sweep_distance(a, a.lerp(to, s), r) <= 0.0);
+                *first = Some(first.map_or(s, |f: f64| f.min(s)));
+            }
+        };
+        // Static obstacles near the step (their clearance beyond `best` does not matter).
+        let q = Aabb::around(&[a, b]).inflated(best + r);
+        let mut near = Vec::new();
+        self.index.for_each_overlapping(&q, |i| near.push(i));
+        for i in near {
+            contact(&mut best, &mut first, &self.statics[i], b);
+        }
+        for ((o0, g0), o1) in before
+            .obstacles
+            .iter()
+            .zip(&before.geoms)
+            .zip(&after.obstacles)
+        {
+            let Some(g0) = g0 else { continue };
+            // In the obstacle's frame at the step's start, the robot moves from a to b - d.
+            let moved = o1.shape.center() - o0.shape.center();
+            let rel = b - moved;
+            if g0.aabb().distance_to(a).min(g0.aabb().distance_to(rel)) - r
+                > (rel - a).length() + best
+            {
+                continue;
+            }
+            contact(&mut best, &mut first, g0, rel);
+        }
+        (best, first)
+    }
+
     /// The clearance between the robot's disc at `x` and everything (negative: overlap).
     pub fn clearance(&self, x: DVec2, truth: &Truth) -> f64 {
         let r = self.scenario.robot.radius;
@@ -184,12 +244,122 @@ impl<'a> World<'a> {
     }
 }
 
+/// The smallest share `s` of a step in [0, 1] with `hit(s)`, for a `hit` that stays true
+/// once true (the swept disc only grows with `s`); 1 when only the end hits.
+fn bisect(hit: impl Fn(f64) -> bool) -> f64 {
+    let (mut lo, mut hi) = (0.0, 1.0);
+    if hit(0.0) {
+        return 0.0;
+    }
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if hit(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
 /// The sensor: what the planner is told of the obstacles.
 #[derive(Debug)]
 pub struct Sensor {
     range: Option<f64>,
     noise: Option<Normal<f64>>,
     rng: ChaCha8Rng,
+    occlusion: Option<Occlusion>,
+}
+
+/// Beams of the line-of-sight test (`[sensor] occlusion`): a 360 degree scan at 0.25 degrees.
+pub const OCCLUSION_BEAMS: usize = 1440;
+
+/// The line-of-sight test: a scan of [`OCCLUSION_BEAMS`] beams from the robot's centre; an
+/// obstacle is seen when it is the first thing some beam hits.
+#[derive(Debug, Clone)]
+struct Occlusion {
+    depth: Vec<f64>,
+    owner: Vec<usize>,
+    seen: Vec<bool>,
+}
+
+impl Occlusion {
+    fn new() -> Occlusion {
+        Occlusion {
+            depth: vec![f64::INFINITY; OCCLUSION_BEAMS],
+            owner: vec![usize::MAX; OCCLUSION_BEAMS],
+            seen: Vec::new(),
+        }
+    }
+
+    /// Marks in `seen` (indexed like `candidates`' first element) which candidates some beam
+    /// hits first.
+    fn scan(&mut self, x: DVec2, candidates: &[(usize, &Geom, &Shape)], n: usize) {
+        use std::f64::consts::TAU;
+        self.depth.fill(f64::INFINITY);
+        self.owner.fill(usize::MAX);
+        self.seen.clear();
+        self.seen.resize(n, false);
+        let width = TAU / OCCLUSION_BEAMS as f64;
+        for (i, g, shape) in candidates {
+            let c = shape.center();
+            let to = c - x;
+            let d = to.length();
+            // The obstacle's angular extent seen from x (convex shapes, x outside).
+            let (lo, hi) = match shape {
+                Shape::Circle { radius, .. } if d > *radius => {
+                    let half = (radius / d).asin();
+                    (to.to_angle() - half, to.to_angle() + half)
+                }
+                Shape::Circle { .. } => {
+                    self.seen[*i] = true;
+                    continue;
+                }
+                _ => {
+                    if g.separation(x).distance <= 0.0 {
+                        self.seen[*i] = true;
+                        continue;
+                    }
+                    let axis = to.normalize_or(DVec2::X);
+                    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+                    for p in shape.outline(8) {
+                        let a = axis.angle_to(p - x);
+                        lo = lo.min(a);
+                        hi = hi.max(a);
+                    }
+                    (to.to_angle() + lo, to.to_angle() + hi)
+                }
+            };
+            let first = (lo / width).floor() as i64;
+            let last = ((hi / width).ceil() as i64).max(first);
+            let max = d + shape.aabb().half_extents().length() + 1.0;
+            for k in first..=last {
+                let beam = k.rem_euclid(OCCLUSION_BEAMS as i64) as usize;
+                let angle = (k as f64 + 0.5) * width;
+                let Some(t) = g.ray_hit(x, DVec2::from_angle(angle), max) else {
+                    continue;
+                };
+                if t < self.depth[beam] {
+                    self.depth[beam] = t;
+                    self.owner[beam] = *i;
+                }
+            }
+            // Narrower than a beam: its centre line is a beam of its own.
+            if let Some(t) = g.ray_hit(x, to.normalize_or(DVec2::X), max) {
+                let beam = ((to.to_angle() / width).floor() as i64)
+                    .rem_euclid(OCCLUSION_BEAMS as i64) as usize;
+                if t < self.depth[beam] && self.owner[beam] == usize::MAX {
+                    self.depth[beam] = t;
+                    self.owner[beam] = *i;
+                }
+            }
+        }
+        for &o in &self.owner {
+            if o != usize::MAX {
+                self.seen[o] = true;
+            }
+        }
+    }
 }
 
 impl Sensor {
@@ -202,13 +372,39 @@ impl Sensor {
                 .then(|| Normal::new(0.0, s.noise_std))
                 .and_then(Result::ok),
             rng: ChaCha8Rng::seed_from_u64(s.seed),
+            occlusion: s.occlusion.then(Occlusion::new),
         }
     }
 
     /// Reports the obstacles within range of the robot's disc at `x`, with noise on positions.
     pub fn sense(&mut self, x: DVec2, radius: f64, truth: &Truth, out: &mut Vec<SensedObstacle>) {
         out.clear();
-        for (o, g) in truth.obstacles.iter().zip(&truth.geoms) {
+        let visible: Option<&[bool]> = match self.occlusion.as_mut() {
+            None => None,
+            Some(occ) => {
+                let range = self.range;
+                let candidates: Vec<(usize, &Geom, &Shape)> = truth
+                    .obstacles
+                    .iter()
+                    .zip(&truth.geoms)
+                    .enumerate()
+                    .filter_map(|(i, (o, g))| {
+                        let g = g.as_ref()?;
+                        let near = range.is_none_or(|r| {
+                            g.aabb().distance_to(x) - radius <= r
+                                && g.separation(x).distance - radius <= r
+                        });
+                        near.then_some((i, g, &o.shape))
+                    })
+                    .collect();
+                occ.scan(x, &candidates, truth.obstacles.len());
+                Some(&occ.seen)
+            }
+        };
+        for (i, (o, g)) in truth.obstacles.iter().zip(&truth.geoms).enumerate() {
+            if visible.is_some_and(|v| !v[i]) {
+                continue;
+            }
             if let Some(range) = self.range {
                 let Some(g) = g else {
                     continue;
@@ -256,6 +452,7 @@ pub struct Metrics {
     pub energy_j: f64,
     pub min_clearance: f64,
     pub compute_s: f64,
+    pub max_step_s: f64,
     pub local_minima: u32,
     pub mode_switches: u32,
     pub virtual_targets: u32,
@@ -272,6 +469,7 @@ impl Metrics {
             energy_j: 0.0,
             min_clearance: f64::INFINITY,
             compute_s: 0.0,
+            max_step_s: 0.0,
             local_minima: 0,
             mode_switches: 0,
             virtual_targets: 0,
@@ -325,6 +523,8 @@ pub struct ClosedLoop<'a> {
     pub step: u64,
     max_steps: u64,
     truth: Truth,
+    /// The obstacles at the end of the step being finished (swapped into `truth`).
+    next: Truth,
     /// What the sensor reports this step (after [`ClosedLoop::begin`]).
     pub sensed: Vec<SensedObstacle>,
     pub metrics: Metrics,
@@ -346,6 +546,7 @@ impl<'a> ClosedLoop<'a> {
             step: 0,
             max_steps: (scenario.sim.max_time / scenario.sim.dt).ceil() as u64,
             truth,
+            next: Truth::default(),
             sensed: Vec::new(),
             metrics,
             scenario,
@@ -402,22 +603,36 @@ impl<'a> ClosedLoop<'a> {
         }
         self.v = velocity.clamp_length_max(robot.max_speed);
         let dx = self.v * dt;
-        self.x += dx;
-        self.metrics.add_motion(dx, self.v);
+        let a = self.x;
         self.world
-            .obstacles_at(self.step as f64 * dt, &mut self.truth);
-        let c = self.world.clearance(self.x, &self.truth);
-        self.metrics.min_clearance = self.metrics.min_clearance.min(c);
-        if c < 0.0 {
-            return Some((
-                Outcome::Collision,
-                format!(
-                    "the robot's disc overlaps an obstacle by {:.3} m at ({:.3}, {:.3})",
-                    -c, self.x.x, self.x.y
-                ),
-            ));
-        }
-        None
+            .obstacles_at(self.step as f64 * dt, &mut self.next);
+        // The whole step is checked, not only where it ends: a fast robot cannot jump through
+        // a thin wall, nor graze an obstacle between two steps unseen.
+        let (swept, contact) = self.world.sweep(a, a + dx, &self.truth, &self.next);
+        std::mem::swap(&mut self.truth, &mut self.next);
+        let Some(s) = contact else {
+            self.x = a + dx;
+            self.metrics.add_motion(dx, self.v);
+            self.metrics.min_clearance = self.metrics.min_clearance.min(swept);
+            return None;
+        };
+        // The robot stops where its disc first touched; the report says how deep the
+        // commanded step would have gone.
+        let end = self.world.clearance(a + dx, &self.truth);
+        self.x = a + dx * s;
+        self.metrics.add_motion(dx * s, self.v);
+        self.metrics.min_clearance = self.metrics.min_clearance.min(end.min(0.0));
+        Some((
+            Outcome::Collision,
+            format!(
+                "the robot's disc touches an obstacle at ({:.3}, {:.3}), {:.0} % into step {}; the step would overlap it by {:.3} m",
+                self.x.x,
+                self.x.y,
+                100.0 * s,
+                self.step - 1,
+                (-end).max(0.0)
+            ),
+        ))
     }
 
     /// The report of the run, ended with `outcome`.
@@ -434,11 +649,13 @@ impl<'a> ClosedLoop<'a> {
             energy_j: m.energy_j,
             min_clearance: m.min_clearance,
             compute_s: m.compute_s,
+            max_step_s: m.max_step_s,
             local_minima: m.local_minima,
             replans: m.replans,
             mode_switches: m.mode_switches,
             virtual_targets: m.virtual_targets,
             final_distance: (self.x - self.scenario.robot.goal).length(),
+            final_position: self.x,
             seed: self.scenario.sensor.seed,
         }
     }
@@ -467,7 +684,9 @@ pub fn run(
         };
         let started = Instant::now();
         planner.step_into(&obs, &mut out);
-        cl.metrics.compute_s += started.elapsed().as_secs_f64();
+        let took = started.elapsed().as_secs_f64();
+        cl.metrics.compute_s += took;
+        cl.metrics.max_step_s = cl.metrics.max_step_s.max(took);
         cl.metrics.count_events(&out.events);
         observe(&StepRecord {
             step: cl.step,
@@ -482,4 +701,124 @@ pub fn run(
         }
     };
     cl.report(algorithm.name(), outcome, reason)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn scenario(text: &str) -> Scenario {
+        Scenario::parse(text, Path::new("t.toml")).expect("a valid scenario")
+    }
+
+    const OCCLUDED: &str = r#"
+name = "occlusion"
+[world]
+min = [0.0, 0.0]
+max = [20.0, 10.0]
+[robot]
+start = [1.0, 5.0]
+goal = [19.0, 5.0]
+radius = 0.2
+[sensor]
+range = 8.0
+occlusion = OCC
+[[obstacle]]
+shape = "circle"
+center = [3.0, 5.0]
+radius = 0.5
+[[obstacle]]
+shape = "circle"
+center = [6.0, 5.0]
+radius = 0.3
+[[obstacle]]
+shape = "rect"
+center = [4.0, 8.0]
+half_extents = [0.3, 0.3]
+angle_deg = 20.0
+"#;
+
+    fn sensed_ids(occlusion: bool) -> Vec<u32> {
+        let s = scenario(&OCCLUDED.replace("OCC", &occlusion.to_string()));
+        let mut cl = ClosedLoop::new(&s);
+        assert!(cl.begin().is_none());
+        cl.sensed.iter().map(|o| o.id).collect()
+    }
+
+    #[test]
+    fn occlusion_hides_what_is_behind_a_cylinder() {
+        assert_eq!(sensed_ids(false), vec![0, 1, 2]);
+        // The disc at (6, 5) is behind the larger one at (3, 5), seen from (1, 5).
+        assert_eq!(sensed_ids(true), vec![0, 2]);
+    }
+
+    /// A robot driven straight along +x at `speed` through `obstacle` (TOML), `steps` times.
+    fn drive(obstacle: &str, speed: f64, steps: usize) -> (Option<(Outcome, String)>, DVec2) {
+        let text = format!(
+            "name = \"fast\"\n[world]\nmin = [0.0, 0.0]\nmax = [20.0, 10.0]\n[robot]\nstart = [1.0, 5.0]\ngoal = [19.0, 5.0]\nradius = 0.1\nmax_speed = {speed}\n[sim]\ndt = 0.1\n{obstacle}"
+        );
+        let s = scenario(&text);
+        let mut cl = ClosedLoop::new(&s);
+        for _ in 0..steps {
+            if let Some(end) = cl.begin() {
+                return (Some(end), cl.x);
+            }
+            if let Some(end) = cl.finish(DVec2::new(speed, 0.0), None) {
+                return (Some(end), cl.x);
+            }
+        }
+        (None, cl.x)
+    }
+
+    #[test]
+    fn a_fast_robot_cannot_jump_through_a_thin_wall() {
+        // 5 m/s at dt 0.1: 0.5 m a step, the wall 0.02 m thick between two step ends.
+        // The step ends at x = 5.0 and 5.5 are both clear of the wall (faces 5.24 and 5.26).
+        let wall =
+            "[[obstacle]]\nshape = \"rect\"\ncenter = [5.25, 5.0]\nhalf_extents = [0.01, 3.0]\n";
+        let (end, x) = drive(wall, 5.0, 40);
+        let (outcome, reason) = end.expect("the run ends");
+        assert_eq!(outcome, Outcome::Collision, "{reason}");
+        // It stops where its disc first touches the wall's face at x = 5.24.
+        assert!((x.x - 5.14).abs() < 1e-6, "{x} ({reason})");
+    }
+
+    #[test]
+    fn a_mover_crossing_between_two_steps_is_a_collision() {
+        // A disc moving down across the robot's line: at the step ends it is above or below
+        // the robot, in between it sweeps through it.
+        // The robot passes x = 3.25 at t = 0.45, between its steps at t = 0.4 and 0.5; the
+        // mover crosses y = 5 there at the same time, 0.36 m clear of the robot at both ends.
+        let mover = "[[obstacle]]\nshape = \"circle\"\ncenter = [3.25, 9.5]\nradius = 0.1\nvelocity = [0.0, -10.0]\n";
+        let (end, _) = drive(mover, 5.0, 6);
+        let (outcome, reason) = end.expect("the run ends");
+        assert_eq!(outcome, Outcome::Collision, "{reason}");
+        // Without the mover's motion in the check the run would go on.
+        let still = "[[obstacle]]\nshape = \"circle\"\ncenter = [3.25, 9.5]\nradius = 0.1\n";
+        assert_eq!(drive(still, 5.0, 6).0, None);
+    }
+
+    #[test]
+    fn the_report_ends_where_the_robot_ended() {
+        let wall =
+            "[[obstacle]]\nshape = \"rect\"\ncenter = [5.25, 5.0]\nhalf_extents = [0.01, 3.0]\n";
+        let text = format!(
+            "name = \"fast\"\n[world]\nmin = [0.0, 0.0]\nmax = [20.0, 10.0]\n[robot]\nstart = [1.0, 5.0]\ngoal = [19.0, 5.0]\nradius = 0.1\nmax_speed = 5.0\n[sim]\ndt = 0.1\n{wall}"
+        );
+        let s = scenario(&text);
+        let mut cl = ClosedLoop::new(&s);
+        let end = loop {
+            if let Some(end) = cl.begin() {
+                break end;
+            }
+            if let Some(end) = cl.finish(DVec2::new(5.0, 0.0), None) {
+                break end;
+            }
+        };
+        let r = cl.report("test", end.0, end.1);
+        assert_eq!(r.final_position, cl.x);
+        assert!((r.path_length - (cl.x.x - 1.0)).abs() < 1e-9);
+        assert!(r.min_clearance <= 0.0);
+    }
 }

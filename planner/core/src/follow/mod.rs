@@ -102,7 +102,14 @@ impl Follower {
             Algorithm::AStar => self.follow_key_points(setup, x),
             Algorithm::Fusion | Algorithm::FusionDd => self.fusion_field(setup, env, x, rep, out),
             Algorithm::FusionLookahead => self.lookahead_field(setup, env, x, rep, out),
-            _ => self.hybrid_velocity(setup, env, obs, out),
+            _ => {
+                let v = self.hybrid_velocity(setup, env, obs, out);
+                let safe = shield(setup, env, x, v);
+                if safe != v {
+                    out.f_total = safe;
+                }
+                safe
+            }
         };
         out.path_segment = Some(self.plan.segment);
         Ok(v)
@@ -434,6 +441,51 @@ impl Follower {
         out.f_total = v;
         v
     }
+}
+
+/// Clearance the hybrid's shield keeps over the next step (m).
+pub const SHIELD_MARGIN: f64 = 0.005;
+
+/// The hybrid's safety shield: the commanded velocity `v` if the robot's disc swept along it
+/// for one step stays [`SHIELD_MARGIN`] clear of everything it knows (walls, the static map,
+/// the sensed obstacles where they are now); otherwise the nearest velocity that does
+/// (headings every 11.25 degrees around `v`, four speeds), or standing still. A plan that
+/// grazes an obstacle, a look-ahead point that cuts a corner, or an obstacle sensed since the
+/// last plan can then slow or bend the robot, never run it into what it knows.
+fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 {
+    let (r, dt) = (setup.radius, setup.dt);
+    let free = |u: DVec2| env.sweep_free(x, x + u * dt, r, SHIELD_MARGIN);
+    if v.length_squared() < 1e-18 || free(v) {
+        return v;
+    }
+    let speed = v.length();
+    let heading = v.to_angle();
+    let mut best: Option<(DVec2, f64)> = None;
+    for k in 1..=16i32 {
+        for sign in [1.0, -1.0] {
+            let dir =
+                DVec2::from_angle(heading + sign * f64::from(k) * std::f64::consts::PI / 16.0);
+            for share in [1.0, 0.6, 0.3, 0.1] {
+                let u = dir * speed * share;
+                let cost = (u - v).length_squared();
+                if best.is_some_and(|b| cost >= b.1) {
+                    continue;
+                }
+                if free(u) {
+                    best = Some((u, cost));
+                }
+            }
+        }
+    }
+    // Slower along the same heading is the other choice.
+    for share in [0.6, 0.3, 0.1] {
+        let u = v * share;
+        let cost = (u - v).length_squared();
+        if best.is_none_or(|b| cost < b.1) && free(u) {
+            best = Some((u, cost));
+        }
+    }
+    best.map_or(DVec2::ZERO, |b| b.0)
 }
 
 /// The polyline of `path` from arc length `s` (on segment `seg`) to `distance` farther.

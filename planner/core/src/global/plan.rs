@@ -211,32 +211,66 @@ impl GlobalPlanner {
         );
         // Line-of-sight checks (pruning, and the hybrid's look-ahead) see all of it.
         self.env.set_sensed(&extra);
-        if any_angle && self.env.static_shapes().len() + extra.len() <= VISIBILITY_GRAPH_LIMIT {
-            let mut shapes = self.env.static_shapes().to_vec();
-            shapes.extend(extra.iter().map(|o| o.shape.clone()));
-            // The full margin first; a robot already closer than that to an obstacle (it
-            // swerved) plans with a thinner one; failing both, the grid.
-            for margin in [p.inflation_margin, 0.1 * p.inflation_margin] {
-                if let Some(opt) = crate::world::shortest_path(
-                    &self.env.bounds,
-                    &shapes,
-                    self.radius + margin,
-                    start,
-                    goal,
-                ) {
-                    let waypoints = resample(&opt.points, p.waypoint_spacing);
-                    return Ok(GlobalPath {
-                        key_points: opt.points,
-                        waypoints,
-                        grid_cost: opt.length,
-                        length: opt.length,
-                        method: PlanMethod::VisibilityGraph,
-                    });
-                }
+        let few = self.env.static_shapes().len() + extra.len() <= VISIBILITY_GRAPH_LIMIT;
+        if any_angle
+            && few
+            && let Some(path) = self.visibility_plan(start, goal, &extra, p)
+        {
+            return Ok(path);
+        }
+        match self.grid_plan(start, goal, &extra, p) {
+            // More obstacles than the visibility graph is tried on first, and none of the
+            // grid's cells lead through (its cells close passages narrower than about two
+            // cells plus the inflation): the exact plan, slower, rather than no plan.
+            Err(e) if any_angle && !few => self.visibility_plan(start, goal, &extra, p).ok_or(e),
+            planned => planned,
+        }
+    }
+
+    /// The exact any-angle plan on the visibility graph of what is known, or `None`.
+    fn visibility_plan(
+        &self,
+        start: DVec2,
+        goal: DVec2,
+        extra: &[SensedObstacle],
+        p: &Params,
+    ) -> Option<GlobalPath> {
+        let mut shapes = self.env.static_shapes().to_vec();
+        shapes.extend(extra.iter().map(|o| o.shape.clone()));
+        // The full margin first; a robot already closer than that to an obstacle (it
+        // swerved, or the hybrid's shield let it pass closer) plans with a thinner one, down to
+        // none (the shield keeps the robot clear of what the plan grazes).
+        for margin in [p.inflation_margin, 0.1 * p.inflation_margin, 0.0] {
+            if let Some(opt) = crate::world::shortest_path(
+                &self.env.bounds,
+                &shapes,
+                self.radius + margin,
+                start,
+                goal,
+            ) {
+                let waypoints = resample(&opt.points, p.waypoint_spacing);
+                return Some(GlobalPath {
+                    key_points: opt.points,
+                    waypoints,
+                    grid_cost: opt.length,
+                    length: opt.length,
+                    method: PlanMethod::VisibilityGraph,
+                });
             }
         }
+        None
+    }
+
+    /// The exact A* plan on the inflated grid of what is known, pruned to key points.
+    fn grid_plan(
+        &mut self,
+        start: DVec2,
+        goal: DVec2,
+        extra: &[SensedObstacle],
+        p: &Params,
+    ) -> Result<GlobalPath, PlanError> {
         let mut grid = self.base.clone();
-        for o in &extra {
+        for o in extra {
             if let Some(g) = Geom::new(&o.shape) {
                 grid.block_inflated(&g, self.radius + p.inflation_margin);
             }

@@ -76,7 +76,9 @@ pub fn parse_npy(bytes: &[u8], file: &Path) -> Result<Vec<DVec2>, NpyError> {
         v => return Err(bad(format!("format version {v} is not supported (1 or 2)"))),
     };
     let Some(header) = bytes.get(start..start + header_len) else {
-        return Err(bad(format!("the header is cut short ({header_len} bytes announced)")));
+        return Err(bad(format!(
+            "the header is cut short ({header_len} bytes announced)"
+        )));
     };
     let header = std::str::from_utf8(header).map_err(|_| bad("the header is not text".into()))?;
     let value = |key: &str| -> Option<&str> {
@@ -127,7 +129,9 @@ pub fn parse_npy(bytes: &[u8], file: &Path) -> Result<Vec<DVec2>, NpyError> {
         b.copy_from_slice(&data[8 * i..8 * i + 8]);
         i64::from_le_bytes(b)
     };
-    Ok((0..n).map(|k| cell_to_world(int(2 * k), int(2 * k + 1))).collect())
+    Ok((0..n)
+        .map(|k| cell_to_world(int(2 * k), int(2 * k + 1)))
+        .collect())
 }
 
 /// `L`: the length from `start` through `points` to `goal`.
@@ -155,7 +159,7 @@ mod tests {
 
     fn npy(header: &str, cells: &[[i64; 2]]) -> Vec<u8> {
         let mut h = header.to_string();
-        while (10 + h.len() + 1) % 64 != 0 {
+        while !(10 + h.len() + 1).is_multiple_of(64) {
             h.push(' ');
         }
         h.push('\n');
@@ -188,30 +192,48 @@ mod tests {
         let cases: Vec<(Vec<u8>, &str)> = vec![
             (b"hello world".to_vec(), "magic"),
             (
-                npy("{'descr': '<f8', 'fortran_order': False, 'shape': (1, 2), }", &[[0, 0]]),
+                npy(
+                    "{'descr': '<f8', 'fortran_order': False, 'shape': (1, 2), }",
+                    &[[0, 0]],
+                ),
                 "'<i8'",
             ),
             (
-                npy("{'descr': '<i8', 'fortran_order': False, 'shape': (1, 3), }", &[[0, 0]]),
+                npy(
+                    "{'descr': '<i8', 'fortran_order': False, 'shape': (1, 3), }",
+                    &[[0, 0]],
+                ),
                 "(K, 2)",
             ),
             (
-                npy("{'descr': '<i8', 'fortran_order': False, 'shape': (3, 2), }", &[[0, 0]]),
+                npy(
+                    "{'descr': '<i8', 'fortran_order': False, 'shape': (3, 2), }",
+                    &[[0, 0]],
+                ),
                 "data bytes",
             ),
         ];
         for (bytes, needle) in cases {
             let e = parse_npy(&bytes, Path::new("bad.npy")).expect_err(needle);
             assert!(e.to_string().starts_with("bad.npy: "), "{e}");
-            assert!(e.to_string().contains(needle), "{e} should contain {needle}");
+            assert!(
+                e.to_string().contains(needle),
+                "{e} should contain {needle}"
+            );
         }
     }
 
     #[test]
     fn the_metric_clips_the_time() {
         assert_eq!(metric(false, 10.0, 5.0), 0.0);
-        assert!((metric(true, 1.0, 5.0) - 0.5).abs() < 1e-12, "faster than 2 t_opt");
+        assert!(
+            (metric(true, 1.0, 5.0) - 0.5).abs() < 1e-12,
+            "faster than 2 t_opt"
+        );
         assert!((metric(true, 20.0, 5.0) - 0.25).abs() < 1e-12);
-        assert!((metric(true, 100.0, 5.0) - 0.125).abs() < 1e-12, "slower than 8 t_opt");
+        assert!(
+            (metric(true, 100.0, 5.0) - 0.125).abs() < 1e-12,
+            "slower than 8 t_opt"
+        );
     }
 }

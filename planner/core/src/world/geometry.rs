@@ -255,6 +255,36 @@ impl Geom {
             .unwrap_or(0.0)
     }
 
+    /// The distance along the ray from `origin` in the unit direction `dir` to this shape's
+    /// boundary, up to `max`; `Some(0)` when `origin` is inside.
+    pub fn ray_hit(&self, origin: DVec2, dir: DVec2, max: f64) -> Option<f64> {
+        use parry2d::query::{Ray, RayCast};
+        let ray = Ray::new(origin, dir);
+        match &self.kind {
+            GeomKind::Ball(b) => b.cast_ray(&self.pose, &ray, max, true),
+            GeomKind::Cuboid(c) => c.cast_ray(&self.pose, &ray, max, true),
+            GeomKind::Polygon(p) => p.cast_ray(&self.pose, &ray, max, true),
+        }
+    }
+
+    /// The distance between a disc of radius `r` swept from `a` to `b` and this shape: the
+    /// clearance of the whole step (negative is not reported: overlapping is 0).
+    pub fn sweep_distance(&self, a: DVec2, b: DVec2, r: f64) -> f64 {
+        if (a - b).length_squared() < 1e-18 {
+            return (self.separation(a).distance - r).max(0.0);
+        }
+        let capsule = Capsule::new(a, b, r);
+        parry2d::query::distance(&Pose::IDENTITY, &capsule, &self.pose, self.shape())
+            .map(|d| d.distance)
+            .unwrap_or_else(|_| {
+                let n = ((b - a).length() / (0.25 * r.max(1e-3))).ceil().max(1.0) as usize;
+                (0..=n)
+                    .map(|i| self.separation(a.lerp(b, i as f64 / n as f64)).distance - r)
+                    .fold(f64::INFINITY, f64::min)
+                    .max(0.0)
+            })
+    }
+
     /// Whether a disc of radius `r` swept from `a` to `b` stays at least `margin` away from
     /// this shape.
     pub fn sweep_clear(&self, a: DVec2, b: DVec2, r: f64, margin: f64) -> bool {

@@ -8,20 +8,24 @@
 //! | scenario files (`../shared/SCENARIOS.md`), validated | `scenario` | [`Scenario`], [`ScenarioError`] |
 //! | MovingAI `.map` and `.scen` files | `movingai` | [`GridMap`], [`ScenProblem`], [`load_scen`] |
 //! | the exact optimum: the tangent visibility graph of the disc robot | `optimal` | [`shortest_path`] |
+//! | Gazebo SDF worlds as obstacles | [`sdf`] | [`sdf::load`], [`sdf::SdfWorld`] |
+//! | the BARN benchmark: task, reference paths (`.npy`), metric | [`barn`] | [`barn::metric`] |
 //!
 //! This is the bottom layer of the crate: it depends on nothing else in it.
 
+pub mod barn;
 mod env;
 mod geometry;
 mod movingai;
 mod optimal;
 mod scenario;
+pub mod sdf;
 
 pub use env::{Environment, ObstacleRef, SensedObstacle};
 pub use geometry::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 pub use movingai::{GridFileError, GridMap, SCEN_TOLERANCE, ScenProblem, load_scen};
 pub use optimal::{OptimalPath, shortest_path};
 pub use scenario::{
-    GridSpec, MAX_POLYGON_VERTICES, MAX_WORLD_EXTENT, Motion, ObstacleSpec, RobotSpec, Scenario,
-    ScenarioError, SensorSpec, SimSpec, convex_ccw,
+    BarnSpec, GridSpec, MAX_POLYGON_VERTICES, MAX_WORLD_EXTENT, Motion, ObstacleSpec, RobotSpec,
+    Scenario, ScenarioError, SensorSpec, SimSpec, convex_ccw,
 };

@@ -88,7 +88,16 @@ pub fn shortest_path(
     goal: DVec2,
 ) -> Option<OptimalPath> {
     let geoms: Vec<Geom> = obstacles.iter().filter_map(Geom::new).collect();
-    let index = GridIndex::new(geoms.iter().map(Geom::aabb).collect(), 2.0);
+    // Cells of a few obstacle sizes: a segment check then looks at the obstacles near the
+    // segment, not at a whole dense field (BARN's 0.15 m cylinders).
+    let mut sizes: Vec<f64> = geoms
+        .iter()
+        .map(|g| g.aabb().half_extents().max_element())
+        .collect();
+    sizes.sort_by(f64::total_cmp);
+    let typical = sizes.get(sizes.len() / 2).copied().unwrap_or(1.0);
+    let cell = (8.0 * (typical + radius)).clamp(0.5, 2.0);
+    let index = GridIndex::new(geoms.iter().map(Geom::aabb).collect(), cell);
     let obs = Obstacles {
         geoms,
         index,

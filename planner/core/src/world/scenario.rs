@@ -69,6 +69,26 @@ pub struct SensorSpec {
     pub range: Option<f64>,
     pub noise_std: f64,
     pub seed: u64,
+    /// An extension: report only the obstacles in line of sight from the robot's centre (a
+    /// laser cannot see behind a cylinder). Default false.
+    pub occlusion: bool,
+}
+
+/// An extension: the BARN benchmark's reference path of this world (`[barn]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarnSpec {
+    /// The `path_N.npy` file, resolved against the scenario's folder.
+    pub reference_path: PathBuf,
+    /// Its cells as world points.
+    pub reference: Vec<DVec2>,
+}
+
+impl BarnSpec {
+    /// `t_opt` of the BARN metric: the reference length from start to goal at 2 m/s.
+    pub fn optimal_time(&self, start: DVec2, goal: DVec2) -> f64 {
+        crate::world::barn::reference_length(start, &self.reference, goal)
+            / crate::world::barn::MAX_SPEED
+    }
 }
 
 /// How an obstacle moves.
@@ -229,6 +249,8 @@ pub struct Scenario {
     pub sensor: SensorSpec,
     pub obstacles: Vec<ObstacleSpec>,
     pub grid: Option<GridSpec>,
+    /// The BARN reference path, for the benchmark's metric.
+    pub barn: Option<BarnSpec>,
 }
 
 impl Scenario {
@@ -342,6 +364,13 @@ struct RawScenario {
     #[serde(default)]
     obstacle: Vec<RawObstacle>,
     grid: Option<RawGrid>,
+    barn: Option<RawBarn>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBarn {
+    reference_path: String,
 }
 
 #[derive(Debug, Deserialize)]
@@ -375,6 +404,7 @@ struct RawSensor {
     range: Option<f64>,
     noise_std: Option<f64>,
     seed: Option<u64>,
+    occlusion: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -586,6 +616,27 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
             .transpose()?
             .unwrap_or(0.0),
         seed: raw.sensor.as_ref().and_then(|s| s.seed).unwrap_or(1),
+        occlusion: raw
+            .sensor
+            .as_ref()
+            .and_then(|s| s.occlusion)
+            .unwrap_or(false),
+    };
+
+    let barn = match &raw.barn {
+        None => None,
+        Some(b) => {
+            let reference_path = file
+                .parent()
+                .unwrap_or(Path::new("."))
+                .join(&b.reference_path);
+            let reference = crate::world::barn::read_reference(&reference_path)
+                .map_err(|e| ck.err("barn.reference_path", format!("{e}")))?;
+            Some(BarnSpec {
+                reference_path,
+                reference,
+            })
+        }
     };
 
     let mut obstacles = Vec::with_capacity(raw.obstacle.len());
@@ -603,6 +654,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         sensor,
         obstacles,
         grid,
+        barn,
     };
     check_free(&ck, &scenario)?;
     Ok(scenario)

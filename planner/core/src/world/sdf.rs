@@ -152,7 +152,9 @@ impl Reader<'_> {
         for include in children(model, "include") {
             self.out.skipped.push(format!(
                 "{path}/include: included models are not resolved ({})",
-                child(include, "uri").and_then(|u| u.text()).unwrap_or("no uri")
+                child(include, "uri")
+                    .and_then(|u| u.text())
+                    .unwrap_or("no uri")
             ));
         }
         let links: Vec<_> = children(model, "link").collect();
@@ -186,11 +188,7 @@ impl Reader<'_> {
                 };
                 let at = lpose.then(cpose);
                 let Some(geometry) = child(collision, "geometry") else {
-                    return Err(self.err(
-                        collision,
-                        &cpath,
-                        "has no `<geometry>`".into(),
-                    ));
+                    return Err(self.err(collision, &cpath, "has no `<geometry>`".into()));
                 };
                 let gpath = format!("{cpath}/geometry");
                 let Some(shape) = geometry.children().find(|n| n.is_element()) else {
@@ -331,7 +329,9 @@ pub fn parse(text: &str, file: &Path) -> Result<SdfWorld, SdfError> {
     for include in children(world, "include") {
         reader.out.skipped.push(format!(
             "include: included models are not resolved ({})",
-            child(include, "uri").and_then(|u| u.text()).unwrap_or("no uri")
+            child(include, "uri")
+                .and_then(|u| u.text())
+                .unwrap_or("no uri")
         ));
     }
     Ok(reader.out)
@@ -377,7 +377,10 @@ mod tests {
             panic!("a rect");
         };
         // The link's 1 m along x is rotated by the model's 90 degrees: +y.
-        assert!((center - DVec2::new(10.0, 1.0)).length() < 1e-12, "{center}");
+        assert!(
+            (center - DVec2::new(10.0, 1.0)).length() < 1e-12,
+            "{center}"
+        );
         assert_eq!(half_extents, DVec2::new(1.0, 0.5));
         assert!((angle - (std::f64::consts::FRAC_PI_2 + 0.5)).abs() < 1e-12);
         assert_eq!(w.skipped.len(), 2, "{:?}", w.skipped);
