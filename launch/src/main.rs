@@ -530,6 +530,35 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             );
         }
     }
+    // The optimum where the map allows it (static obstacles only; moving ones are ignored).
+    if report.outcome == Outcome::Reached
+        && let Some(best) = scenario.optimal_bound()
+        && best > 0.0
+    {
+        println!(
+            "  path {:.2} m against the true shortest path's {best:.2} m (ratio {:.3})",
+            report.path_length,
+            report.path_length / best
+        );
+    }
+    // What to do next: open the run in the viewer.
+    let mut recordings: Vec<PathBuf> = std::fs::read_dir(&run_dir)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "rrd"))
+                .collect()
+        })
+        .unwrap_or_default();
+    recordings.sort();
+    if !recordings.is_empty() {
+        let files: Vec<String> = recordings.iter().map(|p| p.display().to_string()).collect();
+        println!("  open it in the viewer: rerun {}", files.join(" "));
+        if !on_path("rerun") {
+            println!(
+                "  (the viewer is the Rerun 0.36.3 command: python3 -m pip install rerun-sdk==0.36.3)"
+            );
+        }
+    }
     Ok(
         if report.outcome == Outcome::Reached && clean && failure.is_none() {
             ExitCode::SUCCESS
@@ -537,6 +566,12 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             ExitCode::from(1)
         },
     )
+}
+
+/// Whether an executable of this name is on PATH.
+fn on_path(name: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join(name).is_file()))
 }
 
 /// Where iceoryx2 keeps its files: shared memory, and its node and service folders.

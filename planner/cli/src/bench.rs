@@ -77,7 +77,14 @@ pub fn run(
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let jobs: Vec<(usize, u64, Algorithm)> = (0..scenarios.len())
-        .flat_map(|i| (0..seeds).flat_map(move |k| algorithms.iter().map(move |a| (i, k, *a))))
+        .flat_map(|i| {
+            let n = if scenarios[i].sensor.noise_std > 0.0 {
+                seeds
+            } else {
+                1
+            };
+            (0..n).flat_map(move |k| algorithms.iter().map(move |a| (i, k, *a)))
+        })
         .collect();
     let bar = ProgressBar::with_draw_target(
         Some((jobs.len() + scenarios.len()) as u64),
@@ -199,12 +206,20 @@ pub fn run(
 
     // results.md: one table per suite.
     let mut md = String::from("# Benchmark results\n\n");
+    let noisy = scenarios
+        .iter()
+        .filter(|s| s.sensor.noise_std > 0.0)
+        .count();
+    let seeds_note = if seeds > 1 {
+        format!(", {seeds} sensor seeds of each of the {noisy} with sensor noise")
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         md,
-        "{} scenario(s) x {} algorithm(s) x {} seed(s) = {} runs. Means are over the reached runs; the ratio is the path length over the true shortest path (less the goal tolerance).\n",
+        "{} scenario(s) x {} algorithm(s){seeds_note} = {} runs. Means are over the reached runs; the ratio is the path length over the true shortest path (less the goal tolerance).\n",
         scenarios.len(),
         algorithms.len(),
-        seeds,
         runs.len()
     );
     let mut suites: BTreeMap<String, Vec<usize>> = BTreeMap::new();

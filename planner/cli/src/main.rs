@@ -170,7 +170,9 @@ enum Command {
         /// The output folder.
         #[arg(long, value_name = "DIR", default_value = "bench-out")]
         out: PathBuf,
-        /// Runs per scenario and algorithm, with sensor seeds seed, seed + 1, ...
+        /// Runs per scenario and algorithm of the scenarios with sensor noise, with sensor
+        /// seeds seed, seed + 1, ... (the only thing a seed varies; noise-free scenarios run
+        /// once, and a suite with no noise refuses more than one).
         #[arg(long, default_value_t = 1)]
         seeds: u64,
         /// Write figures only for the scenarios where some algorithm failed.
@@ -401,6 +403,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 print_report(&report);
             }
             recorded?;
+            if let Some(path) = &rrd {
+                tracing::info!("open it in the viewer: rerun {}", path.display());
+            }
             Ok(outcome_code(report.outcome))
         }
         Command::Run {
@@ -505,6 +510,25 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 return Err(bad("--seeds: must be at least 1"));
             }
             let (files, scenarios) = load_suite(&suite)?;
+            // A seed varies the sensor noise and nothing else: more seeds than one only for
+            // the scenarios that have noise, and none asked for where nothing would vary.
+            let noisy = scenarios
+                .iter()
+                .filter(|s| s.sensor.noise_std > 0.0)
+                .count();
+            if seeds > 1 && noisy == 0 {
+                return Err(bad(format!(
+                    "--seeds {seeds}: no scenario of {} has sensor noise (`sensor.noise_std`), the only thing a seed varies: every seed would repeat the same runs",
+                    suite.display()
+                )));
+            }
+            if seeds > 1 && noisy < scenarios.len() {
+                tracing::info!(
+                    "--seeds {seeds}: the seeds vary the sensor noise of {noisy} of {} scenarios; the {} without noise run once",
+                    scenarios.len(),
+                    scenarios.len() - noisy
+                );
+            }
             let started = std::time::Instant::now();
             bench::run(
                 &suite,
@@ -516,9 +540,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 &out,
                 svg_only_failures,
             )?;
+            let runs = (noisy * seeds as usize + scenarios.len() - noisy) * algorithms.len();
             println!(
                 "{} runs in {:.1} s; wrote {}/results.csv, results.md, timings.csv and svg/",
-                files.len() * algorithms.len() * seeds as usize,
+                runs,
                 started.elapsed().as_secs_f64(),
                 out.display()
             );

@@ -62,8 +62,6 @@ pub struct Params {
     pub contour_lookahead: f64,
     /// Contour tracing: longest trace before the goal is declared unreachable (m).
     pub contour_max_length: f64,
-    /// Obstacles farther than this are never considered by the local planner (m of clearance).
-    pub sense_limit: f64,
     /// A* planners: side of an occupancy-grid cell (m).
     pub grid_resolution: f64,
     /// A* planners: clearance demanded beyond the robot's radius when inflating obstacles (m).
@@ -120,7 +118,6 @@ impl Default for Params {
             contour_gain: 4.0,
             contour_lookahead: 60.0,
             contour_max_length: 400.0,
-            sense_limit: 8.0,
             grid_resolution: 0.25,
             inflation_margin: 0.1,
             waypoint_spacing: 0.5,
@@ -239,7 +236,6 @@ impl Params {
             ("contour_gain", self.contour_gain),
             ("contour_lookahead", self.contour_lookahead),
             ("contour_max_length", self.contour_max_length),
-            ("sense_limit", self.sense_limit),
             ("grid_resolution", self.grid_resolution),
             ("waypoint_spacing", self.waypoint_spacing),
             ("detection_radius", self.detection_radius),
