@@ -73,8 +73,8 @@ fn main() -> ExitCode {
     exit_code(run(&cli).map(outcome_code))
 }
 
-/// The map sample of a scenario, or why the bus cannot carry it.
-fn map_sample(s: &Scenario) -> Result<Box<MapSample>> {
+/// The static map of a scenario as the bus carries it, or why it cannot.
+fn map_rects(s: &Scenario) -> Result<Vec<MapRect>> {
     let shapes = s.static_map();
     if shapes.len() > bus::MAP_CAPACITY {
         return Err(bad(format!(
@@ -84,41 +84,43 @@ fn map_sample(s: &Scenario) -> Result<Box<MapSample>> {
             bus::MAP_CAPACITY
         )));
     }
-    let mut m = Box::new(MapSample {
-        min: s.bounds.min.to_array(),
-        max: s.bounds.max.to_array(),
-        start: s.robot.start.to_array(),
-        goal: s.robot.goal.to_array(),
-        radius: s.robot.radius,
-        max_speed: s.robot.max_speed,
-        goal_tolerance: s.robot.goal_tolerance,
-        dt: s.sim.dt,
-        seed: s.sensor.seed,
-        count: shapes.len() as u32,
-        overflow: 0,
-        rects: [MapRect::default(); bus::MAP_CAPACITY],
-    });
-    for (slot, shape) in m.rects.iter_mut().zip(&shapes) {
-        if let Shape::Rect {
-            center,
-            half_extents,
-            ..
-        } = shape
-        {
-            *slot = MapRect {
+    Ok(shapes
+        .iter()
+        .filter_map(|shape| match shape {
+            Shape::Rect {
+                center,
+                half_extents,
+                ..
+            } => Some(MapRect {
                 cx: center.x,
                 cy: center.y,
                 hx: half_extents.x,
                 hy: half_extents.y,
-            };
-        }
-    }
-    Ok(m)
+            }),
+            _ => None,
+        })
+        .collect())
+}
+
+/// Writes the map sample of a scenario in place (`m` starts zeroed).
+fn write_map(m: &mut MapSample, s: &Scenario, rects: &[MapRect]) {
+    m.min = s.bounds.min.to_array();
+    m.max = s.bounds.max.to_array();
+    m.start = s.robot.start.to_array();
+    m.goal = s.robot.goal.to_array();
+    m.radius = s.robot.radius;
+    m.max_speed = s.robot.max_speed;
+    m.goal_tolerance = s.robot.goal_tolerance;
+    m.dt = s.sim.dt;
+    m.seed = s.sensor.seed;
+    m.count = rects.len() as u32;
+    m.overflow = 0;
+    m.rects[..rects.len()].copy_from_slice(rects);
 }
 
 fn run(cli: &Cli) -> Result<Outcome> {
     let scenario = Scenario::load(&cli.scenario).map_err(|e| BadInput(e.to_string()))?;
-    let map = map_sample(&scenario)?;
+    let rects = map_rects(&scenario)?;
     std::fs::create_dir_all(&cli.run_dir)
         .with_context(|| format!("{}: cannot create the run folder", cli.run_dir.display()))?;
     let bus = Bus::open(&cli.run_id, ProcessName::SensorSim)?;
@@ -134,7 +136,8 @@ fn run(cli: &Cli) -> Result<Outcome> {
         .attach_notification(commands.listener())
         .context("cannot attach the command listener to the wait set")?;
 
-    maps.send(*map)?;
+    // Written in place in shared memory, like the obstacles every step.
+    maps.send_in_place(|m| write_map(m, &scenario, &rects))?;
     std::fs::write(cli.run_dir.join("sensor-sim.ready"), b"ready\n").context("ready marker")?;
     let mut heartbeat = Heartbeat::new(&cli.run_dir, ProcessName::SensorSim.as_str());
 
@@ -142,7 +145,6 @@ fn run(cli: &Cli) -> Result<Outcome> {
     let started = Instant::now();
     let mut cl = ClosedLoop::new(&scenario);
     let mut rows = String::from("step,time,x,y,vx,vy,mode\n");
-    let mut obstacles = Box::<ObstacleSample>::default();
     let mut latest: Option<CommandSample> = None;
     let mut next_tick = Instant::now();
     let period = Duration::from_secs_f64(dt);
@@ -160,7 +162,6 @@ fn run(cli: &Cli) -> Result<Outcome> {
             break end;
         }
         let step = cl.step;
-        obstacles.fill(step, cl.time(), &cl.sensed);
         let heading = if cl.v.length_squared() > 0.0 {
             cl.v.y.atan2(cl.v.x)
         } else {
@@ -178,7 +179,9 @@ fn run(cli: &Cli) -> Result<Outcome> {
             _reserved: 0,
         };
         // The obstacles go out before the pose that wakes the readers.
-        obstacle_samples.send_quietly(*obstacles)?;
+        let (time, sensed) = (cl.time(), &cl.sensed);
+        obstacle_samples
+            .send_in_place_quietly(|o: &mut ObstacleSample| o.fill(step, time, sensed))?;
         poses.send(pose)?;
 
         let command = match cli.mode {

@@ -18,7 +18,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use planner::ids::{ProcessName, RunId};
 use planner_app::{Heartbeat, exit_code};
-use planner_bus::{self as bus, Bus, ObstacleSample, PoseSample};
+use planner_bus::{self as bus, Bus, PoseSample};
 use planner_record::outline;
 use re_sdk::RecordingStreamBuilder;
 use re_sdk_types::archetypes::{Arrows2D, Boxes2D, LineStrips2D, Points2D, TextLog};
@@ -81,7 +81,6 @@ fn run(cli: &Cli) -> Result<()> {
     let mut map_logged = false;
     let mut trail: Vec<[f32; 2]> = Vec::new();
     let mut radius = 0.25f32;
-    let mut obstacles: Box<ObstacleSample> = Box::default();
     let mut sensed = Vec::new();
     let mut last_pose: Option<PoseSample> = None;
     let result = loop {
@@ -114,10 +113,10 @@ fn run(cli: &Cli) -> Result<()> {
             map_logged = true;
         }
         while let Some(o) = obstacle_samples.receive()? {
-            *obstacles = *o;
-            if obstacles.decode(&mut sensed).is_ok() {
-                rec.set_time_sequence("step", obstacles.sequence as i64);
-                rec.set_duration_secs("sim_time", obstacles.sim_time);
+            // Decoded where it lies in shared memory.
+            if o.decode(&mut sensed).is_ok() {
+                rec.set_time_sequence("step", o.sequence as i64);
+                rec.set_duration_secs("sim_time", o.sim_time);
                 rec.log(
                     "world/obstacles",
                     &LineStrips2D::new(sensed.iter().map(|s| outline(&s.shape))),

@@ -42,7 +42,7 @@ pub const MAX_KEY_POINTS: usize = 64;
 
 /// The robot's state, published by `sensor-sim` every step (after the obstacles of the step).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::PoseSample")]
 pub struct PoseSample {
     /// The control step (0, 1, ...); a command answers it.
@@ -117,7 +117,7 @@ pub fn mode_of(code: u32) -> Option<Mode> {
 
 /// One obstacle: shape, pose, extents and velocity.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::WireObstacle")]
 pub struct WireObstacle {
     pub id: u32,
@@ -141,7 +141,7 @@ pub struct WireObstacle {
 
 /// The obstacles sensed at one step.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::ObstacleSample")]
 pub struct ObstacleSample {
     pub sequence: u64,
@@ -167,7 +167,7 @@ impl Default for ObstacleSample {
 
 /// A static-map rectangle (axis-aligned).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::MapRect")]
 pub struct MapRect {
     pub cx: f64,
@@ -179,7 +179,7 @@ pub struct MapRect {
 /// What the planner is set up with: world, robot, task and the static map. Published once by
 /// `sensor-sim` with history, so a late or restarted planner gets it.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::MapSample")]
 pub struct MapSample {
     pub min: [f64; 2],
@@ -199,7 +199,7 @@ pub struct MapSample {
 
 /// A velocity command, answering the pose of `answers`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::CommandSample")]
 pub struct CommandSample {
     pub answers: u64,
@@ -220,7 +220,7 @@ pub struct CommandSample {
 
 /// The planner's view, for the viewer.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::StatusSample")]
 pub struct StatusSample {
     pub sequence: u64,

@@ -247,6 +247,46 @@ impl<T: Debug + ZeroCopySend + 'static> Sender<T> {
         self.notify()
     }
 
+    /// Writes a sample in place in shared memory and sends it, without notifying (a sample
+    /// that goes out just before another one that wakes the same readers): the loaned memory
+    /// is zeroed, `write` fills it, nothing is built elsewhere and copied in.
+    pub fn send_in_place_quietly(&self, write: impl FnOnce(&mut T)) -> Result<(), SendError>
+    where
+        T: bytemuck::Zeroable,
+    {
+        let mut sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|source| SendError::Loan {
+                service: self.topic.name(),
+                source,
+            })?;
+        let slot = sample.payload_mut().as_mut_ptr();
+        #[allow(unsafe_code)]
+        // SAFETY: `slot` points at the loaned payload, valid for one `T` and not aliased
+        // while the sample is borrowed here; all-zero bytes are a valid `T` (`Zeroable`, which
+        // the derive checks field by field), so after `write_bytes` the payload is
+        // initialized and `assume_init` is sound.
+        let mut sample = unsafe {
+            std::ptr::write_bytes(slot, 0, 1);
+            sample.assume_init()
+        };
+        write(sample.payload_mut());
+        sample.send().map(|_| ()).map_err(|source| SendError::Send {
+            service: self.topic.name(),
+            source,
+        })
+    }
+
+    /// Like [`Sender::send_in_place_quietly`], and wakes the readers.
+    pub fn send_in_place(&self, write: impl FnOnce(&mut T)) -> Result<(), SendError>
+    where
+        T: bytemuck::Zeroable,
+    {
+        self.send_in_place_quietly(write)?;
+        self.notify()
+    }
+
     /// Sends without notifying (a sample that goes out just before another one that wakes the
     /// same readers).
     pub fn send_quietly(&self, value: T) -> Result<(), SendError> {

@@ -128,7 +128,6 @@ struct Session {
     obstacle_pub: Sender<ObstacleSample>,
     command_sub: Receiver<CommandSample>,
     sensed: Vec<SensedObstacle>,
-    sample: Box<ObstacleSample>,
     step: u64,
     x: DVec2,
     v: DVec2,
@@ -167,7 +166,6 @@ impl Session {
             obstacle_pub,
             command_sub,
             sensed: obstacles(),
-            sample: Box::default(),
             step: 0,
             x: DVec2::new(2.0, 10.0),
             v: DVec2::ZERO,
@@ -191,10 +189,11 @@ impl Session {
         for _ in 0..steps {
             let step = self.step;
             let t = step as f64 * 0.05;
-            self.sample.fill(step, t, &self.sensed);
             let started = Instant::now();
+            // As sensor-sim does: written in place in shared memory.
+            let sensed = &self.sensed;
             self.obstacle_pub
-                .send_quietly(*self.sample)
+                .send_in_place_quietly(|o: &mut ObstacleSample| o.fill(step, t, sensed))
                 .expect("send obstacles");
             self.pose_pub
                 .send(PoseSample {
@@ -270,10 +269,11 @@ fn echo(run_id: &str) {
     let _guard = waitset
         .attach_notification(pose_sub.listener())
         .expect("attach");
-    let mut obstacles: Box<ObstacleSample> = Box::default();
+    let mut count = 0;
     loop {
-        while let Some(o) = obstacle_sub.receive().expect("receive") {
-            *obstacles = *o;
+        // Read where it lies, as the planner does (no copy out of shared memory).
+        if let Some(o) = obstacle_sub.latest().expect("receive") {
+            count = o.count;
         }
         let mut pose = None;
         while let Some(p) = pose_sub.receive().expect("receive") {
@@ -284,7 +284,6 @@ fn echo(run_id: &str) {
                 return;
             }
             // Touch the obstacles as the planner would before answering.
-            let count = obstacles.count;
             command_pub
                 .send(CommandSample {
                     answers: p.sequence,

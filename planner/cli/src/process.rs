@@ -14,8 +14,7 @@ use planner::ids::{ProcessName, RunId};
 use planner::{Algorithm, Observation, Outcome, Params, Planner, PlannerSetup, StepOutput};
 use planner_app::Heartbeat;
 use planner_bus::{
-    self as bus, Bus, CommandSample, GiveUpCode, InvalidSample, ObstacleSample, PoseSample,
-    StatusSample,
+    self as bus, Bus, CommandSample, GiveUpCode, InvalidSample, PoseSample, StatusSample,
 };
 use planner_record::{RecordError, Recorder};
 
@@ -113,7 +112,9 @@ pub fn run(
     let mut planner = Planner::new(algorithm, setup);
     let mut out = StepOutput::default();
     let mut sensed = Vec::new();
-    let mut obstacles: Box<ObstacleSample> = Box::default();
+    // The newest obstacle sample, decoded where it lies in shared memory (nothing copied
+    // out of it first), and whether it was valid.
+    let mut obstacles_valid: Result<(), InvalidSample> = Ok(());
     let mut answered: Option<u64> = None;
     let mut rejected = 0u32;
     let mut last_time: Option<f64> = None;
@@ -123,8 +124,8 @@ pub fn run(
         while let Some(p) = poses.receive()? {
             pose = Some(*p);
         }
-        while let Some(o) = obstacle_samples.receive()? {
-            *obstacles = *o;
+        if let Some(o) = obstacle_samples.latest()? {
+            obstacles_valid = o.decode(&mut sensed);
         }
         if let Some(pose) = pose {
             if pose.ended != 0 {
@@ -147,7 +148,7 @@ pub fn run(
                         }),
                         _ => Ok(()),
                     })
-                    .and_then(|()| obstacles.decode(&mut sensed));
+                    .and_then(|()| obstacles_valid.clone());
                 if let Err(e) = valid {
                     // Keep the last good state, count the reject, never command garbage.
                     rejected += 1;
