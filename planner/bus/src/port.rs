@@ -127,7 +127,10 @@ impl Bus {
             )
     }
 
-    fn notifier<T>(&self, topic: Topic<T>) -> Result<Notifier<ipc::Service>, PortError> {
+    fn event<T>(
+        &self,
+        topic: Topic<T>,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, PortError> {
         let name = Self::service_name(topic.name())?;
         self.node
             .service_builder(&name)
@@ -138,24 +141,18 @@ impl Bus {
             .map_err(|e| PortError::Service {
                 service: format!("{} (event)", topic.name()),
                 source: Box::new(e),
-            })?
+            })
+    }
+
+    fn notifier<T>(&self, topic: Topic<T>) -> Result<Notifier<ipc::Service>, PortError> {
+        self.event(topic)?
             .notifier_builder()
             .create()
             .map_err(|e| port_error("notifier", topic, e))
     }
 
     fn listener<T>(&self, topic: Topic<T>) -> Result<Listener<ipc::Service>, PortError> {
-        let name = Self::service_name(topic.name())?;
-        self.node
-            .service_builder(&name)
-            .event()
-            .max_notifiers(MAX_NOTIFIERS)
-            .max_listeners(MAX_SUBSCRIBERS)
-            .open_or_create()
-            .map_err(|e| PortError::Service {
-                service: format!("{} (event)", topic.name()),
-                source: Box::new(e),
-            })?
+        self.event(topic)?
             .listener_builder()
             .create()
             .map_err(|e| port_error("listener", topic, e))

@@ -236,33 +236,8 @@ enum Import {
         /// The scenario file to write.
         #[arg(long, value_name = "FILE.toml")]
         out: PathBuf,
-        /// The robot's start, `X,Y`.
-        #[arg(long, value_name = "X,Y", value_parser = parse_point)]
-        start: glam::DVec2,
-        /// The goal, `X,Y`.
-        #[arg(long, value_name = "X,Y", value_parser = parse_point)]
-        goal: glam::DVec2,
-        /// The robot disc's radius (m).
-        #[arg(long, default_value_t = 0.25)]
-        radius: f64,
-        /// Top speed (m/s).
-        #[arg(long, default_value_t = 1.0)]
-        max_speed: f64,
-        /// Success: the centre within this distance of the goal (m).
-        #[arg(long, default_value_t = 0.1)]
-        goal_tolerance: f64,
-        /// The time limit (s).
-        #[arg(long, default_value_t = 300.0)]
-        max_time: f64,
-        /// Obstacles farther than this are not sensed (m; default: all).
-        #[arg(long, value_name = "M")]
-        sensor_range: Option<f64>,
-        /// Sense only obstacles in line of sight.
-        #[arg(long)]
-        occlusion: bool,
-        /// Free space kept around the obstacles, the start and the goal inside the walls (m).
-        #[arg(long, default_value_t = 1.0)]
-        margin: f64,
+        #[command(flatten)]
+        task: TaskArgs,
     },
     /// Every `world_N.world` of a BARN folder, with the challenge's task and its reference path
     /// (`path_N.npy`), as `barn-N.toml` in `--out`.
@@ -277,6 +252,60 @@ enum Import {
         #[arg(long)]
         occlusion: bool,
     },
+}
+
+/// The task of an imported world.
+#[derive(Debug, clap::Args)]
+struct TaskArgs {
+    /// The robot's start, `X,Y`.
+    #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+    start: glam::DVec2,
+    /// The goal, `X,Y`.
+    #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+    goal: glam::DVec2,
+    /// The robot disc's radius (m).
+    #[arg(long, default_value_t = 0.25)]
+    radius: f64,
+    /// Top speed (m/s).
+    #[arg(long, default_value_t = 1.0)]
+    max_speed: f64,
+    /// Success: the centre within this distance of the goal (m).
+    #[arg(long, default_value_t = 0.1)]
+    goal_tolerance: f64,
+    /// The time limit (s).
+    #[arg(long, default_value_t = 300.0)]
+    max_time: f64,
+    /// Obstacles farther than this are not sensed (m; default: all).
+    #[arg(long, value_name = "M")]
+    sensor_range: Option<f64>,
+    /// Sense only obstacles in line of sight.
+    #[arg(long)]
+    occlusion: bool,
+    /// Free space kept around the obstacles, the start and the goal inside the walls (m).
+    #[arg(long, default_value_t = 1.0)]
+    margin: f64,
+}
+
+impl TaskArgs {
+    fn task(&self) -> Result<import::Task> {
+        if !(self.margin.is_finite() && self.margin >= 0.0) {
+            return Err(bad(format!(
+                "--margin: must be a number >= 0, found {}",
+                self.margin
+            )));
+        }
+        Ok(import::Task {
+            start: self.start,
+            goal: self.goal,
+            radius: self.radius,
+            max_speed: self.max_speed,
+            goal_tolerance: self.goal_tolerance,
+            max_time: self.max_time,
+            sensor_range: self.sensor_range,
+            occlusion: self.occlusion,
+            margin: self.margin,
+        })
+    }
 }
 
 /// `X,Y` as a point.
@@ -626,35 +655,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
 
 fn run_import(what: Import) -> Result<ExitCode> {
     match what {
-        Import::Sdf {
-            world,
-            out,
-            start,
-            goal,
-            radius,
-            max_speed,
-            goal_tolerance,
-            max_time,
-            sensor_range,
-            occlusion,
-            margin,
-        } => {
-            if !(margin.is_finite() && margin >= 0.0) {
-                return Err(bad(format!(
-                    "--margin: must be a number >= 0, found {margin}"
-                )));
-            }
-            let task = import::Task {
-                start,
-                goal,
-                radius,
-                max_speed,
-                goal_tolerance,
-                max_time,
-                sensor_range,
-                occlusion,
-                margin,
-            };
+        Import::Sdf { world, out, task } => {
+            let task = task.task()?;
             let stem = world
                 .file_stem()
                 .and_then(|s| s.to_str())

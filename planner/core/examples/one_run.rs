@@ -5,40 +5,17 @@ use std::process::ExitCode;
 use planner::sim::{self, StepRecord};
 use planner::{Algorithm, Outcome, Params, Scenario};
 
-fn main() -> ExitCode {
+fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let path = args
         .next()
         .unwrap_or("launch/scenarios/local-minima/u-trap.toml".into());
-    let algorithm = args.next().unwrap_or("contour".into());
-    let (scenario, algorithm) = match (
-        Scenario::load(path.as_ref()),
-        algorithm.parse::<Algorithm>(),
-    ) {
-        (Ok(s), Ok(a)) => (s, a),
-        (Err(e), _) => return fail(&e),
-        (_, Err(e)) => return fail(&e),
-    };
+    let algorithm: Algorithm = args.next().unwrap_or("contour".into()).parse()?;
+    let scenario = Scenario::load(path.as_ref())?;
     let mut steps = 0;
-    let report = sim::run(
-        &scenario,
-        algorithm,
-        &Params::default(),
-        |_: &StepRecord| steps += 1,
-    );
-    println!(
-        "{algorithm} on {path}: {} after {steps} steps, {:.2} m",
-        report.outcome.label(),
-        report.path_length
-    );
-    if report.outcome == Outcome::Reached {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    }
-}
-
-fn fail(e: &dyn std::error::Error) -> ExitCode {
-    eprintln!("error: {e}");
-    ExitCode::from(2)
+    let count = |_: &StepRecord| steps += 1;
+    let report = sim::run(&scenario, algorithm, &Params::default(), count);
+    let (outcome, length) = (report.outcome.label(), report.path_length);
+    println!("{algorithm} on {path}: {outcome} after {steps} steps, {length:.2} m");
+    Ok(ExitCode::from(u8::from(report.outcome != Outcome::Reached)))
 }
