@@ -24,6 +24,10 @@ use planner_bus::{
 
 const ECHO_ENV: &str = "APF_ROUNDTRIP_ECHO";
 
+#[path = "../../bench_json.rs"]
+mod bench_json;
+use bench_json::write_json;
+
 fn main() {
     planner_app::init_logging();
     if let Ok(run_id) = std::env::var(ECHO_ENV) {
@@ -95,6 +99,19 @@ fn main() {
         "stack / raw: {:.2}x; stack minus planning / raw: {:.2}x",
         stack.mean / raw.mean,
         (stack.mean - stack.compute) / raw.mean
+    );
+    write_json(
+        "roundtrip",
+        &serde_json::json!({
+            "steps": steps,
+            "raw_mean_us": raw.mean,
+            "raw_p50_us": raw.median,
+            "raw_p99_us": raw.p99,
+            "stack_mean_us": stack.mean,
+            "stack_p50_us": stack.median,
+            "stack_p99_us": stack.p99,
+            "planning_us": stack.compute,
+        }),
     );
 }
 

@@ -45,6 +45,10 @@ fn successors(map: &GridMap, (x, y): (usize, usize)) -> Vec<((usize, usize), Ord
     out
 }
 
+#[path = "../../bench_json.rs"]
+mod bench_json;
+use bench_json::write_json;
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     println!(
@@ -52,6 +56,7 @@ fn main() {
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     let (mut ours_all, mut theirs_all) = (0.0, 0.0);
+    let mut json_maps = Vec::new();
     for map_path in maps() {
         let map = GridMap::load(&map_path).expect("shipped map");
         let scen = PathBuf::from(format!("{}.scen", map_path.display()));
@@ -103,6 +108,11 @@ fn main() {
             .collect();
         let theirs_s = started.elapsed().as_secs_f64();
         let mut max_diff: f64 = 0.0;
+        let mismatches = ours
+            .iter()
+            .zip(&problems)
+            .filter(|(a, p)| a.is_none_or(|a| (a - p.optimal_length).abs() >= 1e-4))
+            .count();
         for (((a, b), c), p) in ours.iter().zip(&theirs).zip(&plain).zip(&problems) {
             let (a, b, c) = (
                 a.expect("solvable"),
@@ -125,6 +135,15 @@ fn main() {
         let n = problems.len() as f64;
         ours_all += ours_s;
         theirs_all += theirs_s;
+        json_maps.push(serde_json::json!({
+            "map": map_path.file_name().map(|f| f.to_string_lossy().into_owned()),
+            "problems": problems.len(),
+            "ours_us": ours_s * 1e6 / n,
+            "plain_us": plain_s * 1e6 / n,
+            "pathfinding_us": theirs_s * 1e6 / n,
+            "speedup": theirs_s / ours_s,
+            "mismatches": mismatches,
+        }));
         println!(
             "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
             map_path
@@ -142,4 +161,8 @@ fn main() {
         );
     }
     println!("| all | | | | | {:.1}x | | |", theirs_all / ours_all);
+    write_json(
+        "astar",
+        &serde_json::json!({"maps": json_maps, "speedup_all": theirs_all / ours_all}),
+    );
 }

@@ -12,6 +12,10 @@ use planner::sim;
 use planner::world::Scenario;
 use planner_record::Recorder;
 
+#[path = "../../bench_json.rs"]
+mod bench_json;
+use bench_json::write_json;
+
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/scenarios");
     let cases = [
@@ -45,6 +49,7 @@ fn main() {
     );
     println!("|---|---|---:|---:|---:|---:|---:|---:|");
     let (mut plain_all, mut rec_all) = (0.0, 0.0);
+    let mut json_scenes = Vec::new();
     for (file, algorithm) in cases {
         let scenario = Scenario::load(&root.join(file)).expect("shipped scenario");
         let repeats = 5;
@@ -71,6 +76,14 @@ fn main() {
         }
         plain_all += plain;
         rec_all += recorded;
+        json_scenes.push(serde_json::json!({
+            "name": scenario.name,
+            "algorithm": algorithm.name(),
+            "steps": steps,
+            "unrecorded_us_per_step": plain / steps as f64 * 1e6,
+            "recording_us_per_step": ((recorded - plain - fixed) / steps as f64 * 1e6).max(0.0),
+            "file_bytes": size,
+        }));
         println!(
             "| {} | {} | {steps} | {:.1} | {:.1} | {:.2}x | {:.1} | {} |",
             scenario.name,
@@ -94,4 +107,8 @@ fn main() {
         fixed * 1e3
     );
     let _ = std::fs::remove_dir_all(&dir);
+    write_json(
+        "record",
+        &serde_json::json!({"scenes": json_scenes, "fixed_ms": fixed * 1e3}),
+    );
 }
