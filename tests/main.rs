@@ -5,6 +5,7 @@ mod barn;
 mod bench;
 mod global;
 mod outcomes;
+mod python_bus;
 mod record;
 mod stack;
 mod suite;

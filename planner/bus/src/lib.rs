@@ -21,9 +21,11 @@ use planner::sim::Metrics;
 use planner::world::{Bounds, SensedObstacle, Shape};
 use planner::{GiveUp, Mode, StepOutput};
 
+mod layout;
 mod port;
 mod topic;
 
+pub use layout::{SampleLayout, layouts};
 pub use port::{Bus, ConnectError, PortError, ReceiveError, Receiver, SendError, Sender};
 pub use topic::{
     BUFFER, COMMAND, DEEP_BUFFER, HISTORY, MAP, MAX_NOTIFIERS, MAX_PUBLISHERS, MAX_SUBSCRIBERS,
