@@ -15,6 +15,7 @@ mod shutdown;
 mod spec;
 
 use std::fs::File;
+use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, ExitStatus, Stdio};
 use std::sync::Arc;
@@ -339,6 +340,7 @@ fn run(cli: &Cli) -> Result<ExitCode> {
     let mut failure: Option<String> = start_error.as_ref().map(|e| format!("{e:#}"));
     let mut interrupted = false;
     let mut ended_at: Option<Instant> = None;
+    let mut progress_shown: Option<Instant> = None;
     let hard_deadline = cli
         .stop_after
         .map(|s| Instant::now() + Duration::from_secs_f64(s + 10.0));
@@ -460,6 +462,18 @@ fn run(cli: &Cli) -> Result<ExitCode> {
         if all_done {
             break;
         }
+        // Realtime on a terminal: a line of progress, from sensor-sim's heartbeat.
+        if progress_shown.is_none_or(|t: Instant| now.duration_since(t) >= Duration::from_secs(1))
+            && spec.mode == spec::StackMode::Realtime
+            && std::io::stdout().is_terminal()
+            && !shutdown.stopping()
+            && let Some(line) =
+                Heartbeat::progress(&Heartbeat::path(&run_dir, ProcessName::SensorSim.as_str()))
+        {
+            print!("\r  {line}    ");
+            let _ = std::io::stdout().flush();
+            progress_shown = Some(now);
+        }
         std::thread::sleep(Duration::from_millis(5));
     }
 
@@ -502,6 +516,9 @@ fn run(cli: &Cli) -> Result<ExitCode> {
             s.success() || (p.spec.name == ProcessName::SensorSim && s.code() == Some(1))
         })
     });
+    if progress_shown.is_some() {
+        println!();
+    }
     println!(
         "run {run_id}: {} ({}) after {} steps, path {:.2} m; {} processes {}; folder {}",
         report.outcome.label(),

@@ -157,7 +157,8 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 format!("--stop-after {limit} s passed"),
             );
         }
-        heartbeat.beat();
+        let (time, left) = (cl.time(), (cl.x - scenario.robot.goal).length());
+        heartbeat.beat_with(|| format!("t = {time:.1} s, {left:.2} m to the goal"));
         if let Some(end) = cl.begin() {
             break end;
         }

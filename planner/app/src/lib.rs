@@ -134,13 +134,27 @@ impl Heartbeat {
     /// Beats if a second has passed since the last beat (I/O errors are ignored: a missing
     /// heartbeat is what `launch` acts on).
     pub fn beat(&mut self) {
+        self.beat_with(|| "alive".to_string());
+    }
+
+    /// Beats like [`Heartbeat::beat`], with a line of progress for `launch` to show
+    /// (`sensor-sim`: the sim time and the distance to the goal); `line` is only called when
+    /// the beat is due.
+    pub fn beat_with(&mut self, line: impl FnOnce() -> String) {
         if self
             .last
             .is_none_or(|t| t.elapsed() >= Duration::from_secs(1))
         {
-            let _ = std::fs::write(&self.path, b"alive\n");
+            let _ = std::fs::write(&self.path, format!("{}\n", line()));
             self.last = Some(Instant::now());
         }
+    }
+
+    /// The progress line of a heartbeat file, if it carries one.
+    pub fn progress(path: &Path) -> Option<String> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let line = text.lines().next()?.trim();
+        (line != "alive" && !line.is_empty()).then(|| line.to_string())
     }
 }
 
