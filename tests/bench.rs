@@ -72,6 +72,28 @@ fn bench_writes_deterministic_results_tables_and_figures() {
             && one.contains("contour: reached")
             && one.contains("apf: local_minimum")
     );
+    // Axes in metres, and the true shortest path dashed.
+    assert!(
+        one.contains(">x (m)</text>") && one.contains(">y (m)</text>"),
+        "axes"
+    );
+    assert!(one.contains(r#"stroke-dasharray="6 4""#), "the optimum");
+    // A scene with movers draws their tracks.
+    let o = planner(&[
+        "bench",
+        "--suite",
+        "launch/scenarios/dynamic",
+        "--algorithms",
+        "hybrid",
+        "--out",
+        &b.display().to_string(),
+    ]);
+    assert!(o.status.success());
+    let crossing = std::fs::read_to_string(b.join("svg/crossing.svg")).expect("figure");
+    assert!(
+        crossing.contains(r#"stroke-dasharray="1 3""#),
+        "mover tracks"
+    );
 }
 
 #[test]

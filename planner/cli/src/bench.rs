@@ -264,6 +264,26 @@ pub fn run(
     Ok(())
 }
 
+/// A grid step of 1, 2 or 5 times a power of ten, at least `raw`.
+fn nice_step(raw: f64) -> f64 {
+    let raw = raw.max(1e-9);
+    let base = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * base)
+        .find(|s| *s >= raw - 1e-12)
+        .unwrap_or(10.0 * base)
+}
+
+/// A tick label: an integer when it is one, else two decimals.
+fn tick(v: f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{}", v.round() as i64)
+    } else {
+        format!("{v:.2}")
+    }
+}
+
 /// The BARN metric of a run, for a scenario with a reference path.
 fn barn_metric(s: &Scenario, r: &RunReport) -> Option<f64> {
     let b = s.barn.as_ref()?;
@@ -402,11 +422,14 @@ fn barn_table(scenarios: &[Scenario], algorithms: &[Algorithm], runs: &[Run]) ->
 fn figure(s: &Scenario, runs: &[&Run]) -> String {
     let (min, max) = (s.bounds.min, s.bounds.max);
     let size = max - min;
-    let width = 900.0;
-    let scale = width / size.x.max(1e-9);
-    let height = size.y * scale;
-    let legend_h = 20.0 * (runs.len() as f64 + 1.0);
-    let px = |p: DVec2| ((p.x - min.x) * scale, (max.y - p.y) * scale);
+    // The plot, with room for the axes' labels on the left and below.
+    let (left, bottom, top, right) = (52.0, 34.0, 8.0, 12.0);
+    let plot_w = 860.0;
+    let scale = plot_w / size.x.max(1e-9);
+    let plot_h = size.y * scale;
+    let (width, height) = (left + plot_w + right, top + plot_h + bottom);
+    let legend_h = 20.0 * (runs.len() as f64 + 2.0);
+    let px = |p: DVec2| (left + (p.x - min.x) * scale, top + (max.y - p.y) * scale);
     let mut o = String::new();
     let _ = writeln!(
         o,
@@ -416,7 +439,43 @@ fn figure(s: &Scenario, runs: &[&Run]) -> String {
     );
     let _ = writeln!(
         o,
-        r##"<rect x="0" y="0" width="{width:.0}" height="{height:.1}" fill="#ffffff" stroke="#000000"/>"##
+        r##"<rect x="0" y="0" width="{width:.0}" height="{:.0}" fill="#ffffff"/>"##,
+        height + legend_h
+    );
+    // A grid in metres, every 1, 2 or 5 times a power of ten (about ten lines across).
+    let step = nice_step(size.x.max(size.y) / 10.0);
+    let mut gx = (min.x / step).ceil() * step;
+    while gx <= max.x + 1e-9 {
+        let (x, _) = px(DVec2::new(gx, min.y));
+        let _ = writeln!(
+            o,
+            r##"<line x1="{x:.1}" y1="{top:.1}" x2="{x:.1}" y2="{:.1}" stroke="#e4e4e4"/><text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"##,
+            top + plot_h,
+            top + plot_h + 15.0,
+            tick(gx)
+        );
+        gx += step;
+    }
+    let mut gy = (min.y / step).ceil() * step;
+    while gy <= max.y + 1e-9 {
+        let (_, y) = px(DVec2::new(min.x, gy));
+        let _ = writeln!(
+            o,
+            r##"<line x1="{left:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#e4e4e4"/><text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"##,
+            left + plot_w,
+            left - 5.0,
+            y + 4.0,
+            tick(gy)
+        );
+        gy += step;
+    }
+    let _ = writeln!(
+        o,
+        r##"<rect x="{left:.1}" y="{top:.1}" width="{plot_w:.1}" height="{plot_h:.1}" fill="none" stroke="#000000"/><text x="{:.1}" y="{:.1}" text-anchor="middle">x (m)</text><text x="12" y="{:.1}" text-anchor="middle" transform="rotate(-90 12 {:.1})">y (m)</text>"##,
+        left + plot_w / 2.0,
+        top + plot_h + 30.0,
+        top + plot_h / 2.0,
+        top + plot_h / 2.0
     );
     let shape_path = |shape: &Shape| -> String {
         let mut d = String::new();
@@ -438,6 +497,40 @@ fn figure(s: &Scenario, runs: &[&Run]) -> String {
             shape_path(&ob.shape),
             if moving { "#c8c8ff" } else { "#a0a0a0" },
             if moving { "4 2" } else { "none" }
+        );
+    }
+    // The moving obstacles' tracks (their centres over the longest run), dotted.
+    let horizon = runs.iter().map(|r| r.report.sim_time).fold(0.0, f64::max);
+    for ob in s.obstacles.iter().filter(|o| o.is_moving()) {
+        let c = ob.shape.center();
+        let n = 200;
+        let mut d = String::new();
+        for k in 0..=n {
+            let (shift, _) = ob.motion_at(horizon * k as f64 / n as f64, &s.bounds);
+            let (x, y) = px(c + shift);
+            let _ = write!(d, "{}{x:.1},{y:.1} ", if k == 0 { "M" } else { "L" });
+        }
+        let _ = writeln!(
+            o,
+            r##"<path d="{d}" fill="none" stroke="#6060c0" stroke-width="1" stroke-dasharray="1 3"/>"##
+        );
+    }
+    // The true shortest path of the disc around the static obstacles, dashed.
+    if let Some(best) = planner::world::shortest_path(
+        &s.bounds,
+        &s.static_obstacles(),
+        s.robot.radius,
+        s.robot.start,
+        s.robot.goal,
+    ) {
+        let mut d = String::new();
+        for (k, p) in best.points.iter().enumerate() {
+            let (x, y) = px(*p);
+            let _ = write!(d, "{}{x:.1},{y:.1} ", if k == 0 { "M" } else { "L" });
+        }
+        let _ = writeln!(
+            o,
+            r##"<path d="{d}" fill="none" stroke="#000000" stroke-width="1.5" stroke-dasharray="6 4"/>"##
         );
     }
     for r in runs {
@@ -487,7 +580,7 @@ fn figure(s: &Scenario, runs: &[&Run]) -> String {
     );
     let _ = writeln!(
         o,
-        r##"<text x="6" y="{:.1}">{} (start green, goal red; x virtual target, o replan)</text>"##,
+        r##"<text x="6" y="{:.1}">{} (start green, goal red; x virtual target, o replan; dashed: the true shortest path; dotted: moving obstacles' tracks)</text>"##,
         height + 15.0,
         s.name
     );
