@@ -466,7 +466,9 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
         loop {
             // A planner that connected after the map was sent gets it from history now.
             map_pub.update_connections();
-            obstacle_pub.send_quietly(*sample).expect("obstacles");
+            obstacle_pub
+                .send_in_place_quietly(|o| *o = *sample)
+                .expect("obstacles");
             pose_pub
                 .send(PoseSample {
                     sequence: seq,

@@ -284,18 +284,6 @@ impl<T: Debug + ZeroCopySend + 'static> Sender<T> {
         self.notify()
     }
 
-    /// Sends without notifying (a sample that goes out just before another one that wakes the
-    /// same readers).
-    pub fn send_quietly(&self, value: T) -> Result<(), SendError> {
-        self.publisher
-            .send_copy(value)
-            .map(|_| ())
-            .map_err(|source| SendError::Send {
-                service: self.topic.name(),
-                source,
-            })
-    }
-
     /// Wakes the topic's readers.
     pub fn notify(&self) -> Result<(), SendError> {
         self.notifier
@@ -313,11 +301,6 @@ impl<T: Debug + ZeroCopySend + 'static> Sender<T> {
         if let Err(e) = self.publisher.update_connections() {
             tracing::debug!("`{}`: updating connections failed: {e}", self.topic.name());
         }
-    }
-
-    /// The topic.
-    pub fn topic(&self) -> Topic<T> {
-        self.topic
     }
 }
 
@@ -355,10 +338,5 @@ impl<T: Debug + ZeroCopySend + 'static> Receiver<T> {
     /// Consumes the pending notifications (after a wake-up), without blocking.
     pub fn clear_events(&self) {
         let _ = self.listener.try_wait(|_| {});
-    }
-
-    /// The topic.
-    pub fn topic(&self) -> Topic<T> {
-        self.topic
     }
 }

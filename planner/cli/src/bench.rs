@@ -329,9 +329,11 @@ fn dwa_runs(s: &Scenario) -> Option<BTreeMap<u32, Vec<DwaRun>>> {
     Some(out)
 }
 
-/// The BARN index of a scenario named `barn-N`.
+/// The BARN world of a scenario: N of its reference path `path_N.npy` (whatever the
+/// scenario is called).
 fn barn_index(s: &Scenario) -> Option<u32> {
-    s.name.strip_prefix("barn-")?.parse().ok()
+    let stem = s.barn.as_ref()?.reference_path.file_stem()?.to_str()?;
+    stem.strip_prefix("path_")?.parse().ok()
 }
 
 /// The BARN table: per algorithm, success, collisions, timeouts, other ends, the mean metric,

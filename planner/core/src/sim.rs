@@ -202,11 +202,9 @@ impl<'a> World<'a> {
         };
         // Static obstacles near the step (their clearance beyond `best` does not matter).
         let q = Aabb::around(&[a, b]).inflated(best + r);
-        let mut near = Vec::new();
-        self.index.for_each_overlapping(&q, |i| near.push(i));
-        for i in near {
+        self.index.for_each_overlapping(&q, |i| {
             contact(&mut best, &mut first, &self.statics[i], b);
-        }
+        });
         for ((o0, g0), o1) in before
             .obstacles
             .iter()
@@ -281,6 +279,8 @@ struct Occlusion {
     depth: Vec<f64>,
     owner: Vec<usize>,
     seen: Vec<bool>,
+    /// The obstacles within range this step (indices into the truth), reused.
+    candidates: Vec<usize>,
 }
 
 impl Occlusion {
@@ -289,19 +289,23 @@ impl Occlusion {
             depth: vec![f64::INFINITY; OCCLUSION_BEAMS],
             owner: vec![usize::MAX; OCCLUSION_BEAMS],
             seen: Vec::new(),
+            candidates: Vec::new(),
         }
     }
 
-    /// Marks in `seen` (indexed like `candidates`' first element) which candidates some beam
-    /// hits first.
-    fn scan(&mut self, x: DVec2, candidates: &[(usize, &Geom, &Shape)], n: usize) {
+    /// Marks in `seen` (indexed like the truth's obstacles) which of the `candidates` some
+    /// beam hits first.
+    fn scan(&mut self, x: DVec2, truth: &Truth) {
         use std::f64::consts::TAU;
         self.depth.fill(f64::INFINITY);
         self.owner.fill(usize::MAX);
         self.seen.clear();
-        self.seen.resize(n, false);
+        self.seen.resize(truth.obstacles.len(), false);
         let width = TAU / OCCLUSION_BEAMS as f64;
-        for (i, g, shape) in candidates {
+        for &i in &self.candidates {
+            let (shape, Some(g)) = (&truth.obstacles[i].shape, &truth.geoms[i]) else {
+                continue;
+            };
             let c = shape.center();
             let to = c - x;
             let d = to.length();
@@ -312,12 +316,12 @@ impl Occlusion {
                     (to.to_angle() - half, to.to_angle() + half)
                 }
                 Shape::Circle { .. } => {
-                    self.seen[*i] = true;
+                    self.seen[i] = true;
                     continue;
                 }
                 _ => {
                     if g.separation(x).distance <= 0.0 {
-                        self.seen[*i] = true;
+                        self.seen[i] = true;
                         continue;
                     }
                     let axis = to.normalize_or(DVec2::X);
@@ -341,7 +345,7 @@ impl Occlusion {
                 };
                 if t < self.depth[beam] {
                     self.depth[beam] = t;
-                    self.owner[beam] = *i;
+                    self.owner[beam] = i;
                 }
             }
             // Narrower than a beam: its centre line is a beam of its own.
@@ -350,7 +354,7 @@ impl Occlusion {
                     .rem_euclid(OCCLUSION_BEAMS as i64) as usize;
                 if t < self.depth[beam] && self.owner[beam] == usize::MAX {
                     self.depth[beam] = t;
-                    self.owner[beam] = *i;
+                    self.owner[beam] = i;
                 }
             }
         }
@@ -383,21 +387,18 @@ impl Sensor {
             None => None,
             Some(occ) => {
                 let range = self.range;
-                let candidates: Vec<(usize, &Geom, &Shape)> = truth
-                    .obstacles
-                    .iter()
-                    .zip(&truth.geoms)
-                    .enumerate()
-                    .filter_map(|(i, (o, g))| {
+                occ.candidates.clear();
+                occ.candidates
+                    .extend(truth.geoms.iter().enumerate().filter_map(|(i, g)| {
                         let g = g.as_ref()?;
-                        let near = range.is_none_or(|r| {
-                            g.aabb().distance_to(x) - radius <= r
-                                && g.separation(x).distance - radius <= r
-                        });
-                        near.then_some((i, g, &o.shape))
-                    })
-                    .collect();
-                occ.scan(x, &candidates, truth.obstacles.len());
+                        range
+                            .is_none_or(|r| {
+                                g.aabb().distance_to(x) - radius <= r
+                                    && g.separation(x).distance - radius <= r
+                            })
+                            .then_some(i)
+                    }));
+                occ.scan(x, truth);
                 Some(&occ.seen)
             }
         };

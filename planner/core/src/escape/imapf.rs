@@ -7,7 +7,7 @@
 
 use glam::DVec2;
 
-use super::{Budget, Ctx, Decision, Escape, Target};
+use super::{BLOCKED_AT_MINIMUM, Budget, Ctx, Decision, Escape, Target, chained_target};
 use crate::field::{self, Risk, inflated_outline};
 use crate::params::Params;
 use crate::step::GiveUp;
@@ -29,12 +29,7 @@ impl Escape for ImApf {
                 })
             }
             Risk::Blocked(blockers) => self
-                .chain(
-                    ctx,
-                    budget,
-                    &blockers,
-                    "local minimum with collision risk on the direct line",
-                )
+                .chain(ctx, budget, &blockers, BLOCKED_AT_MINIMUM)
                 .map(Decision::Target),
         }
     }
@@ -46,18 +41,8 @@ impl Escape for ImApf {
         blockers: &[ObstacleRef],
         why: &str,
     ) -> Result<Target, GiveUp> {
-        budget.spend()?;
-        let Some((point, reason)) = evaluate_targets(ctx, blockers, ctx.minima) else {
-            return Err(GiveUp::LocalMinimum(format!(
-                "im-apf: no feasible virtual target ({why})"
-            )));
-        };
-        Ok(Target {
-            point,
-            reason: format!("{why}; {reason}"),
-            conical: false,
-            chain: true,
-            then_group: None,
+        chained_target(budget, "im-apf", why, false, || {
+            evaluate_targets(ctx, blockers, ctx.minima).map(|(p, r)| (p, r, None))
         })
     }
 

@@ -9,7 +9,7 @@
 
 use glam::DVec2;
 
-use super::{Budget, Ctx, Decision, Escape, Target};
+use super::{BLOCKED_AT_MINIMUM, Budget, Ctx, Decision, Escape, Target, chained_target};
 use crate::field::{self, Risk, inflated_outline};
 use crate::step::GiveUp;
 use crate::world::ObstacleRef;
@@ -42,12 +42,7 @@ impl Escape for Li {
                     .map(Decision::Target)
             }
             Risk::Blocked(blockers) => self
-                .chain(
-                    ctx,
-                    budget,
-                    &blockers,
-                    "local minimum with collision risk on the direct line",
-                )
+                .chain(ctx, budget, &blockers, BLOCKED_AT_MINIMUM)
                 .map(Decision::Target),
         }
     }
@@ -59,18 +54,8 @@ impl Escape for Li {
         blockers: &[ObstacleRef],
         why: &str,
     ) -> Result<Target, GiveUp> {
-        budget.spend()?;
-        let Some((point, reason, then_group)) = place(ctx, blockers, ctx.minima) else {
-            return Err(GiveUp::LocalMinimum(format!(
-                "li-vtp: no feasible virtual target ({why})"
-            )));
-        };
-        Ok(Target {
-            point,
-            reason: format!("{why}; {reason}"),
-            conical: true,
-            chain: true,
-            then_group,
+        chained_target(budget, "li-vtp", why, true, || {
+            place(ctx, blockers, ctx.minima)
         })
     }
 }

@@ -84,6 +84,33 @@ pub struct Target {
     pub then_group: Option<Vec<ObstacleRef>>,
 }
 
+/// Why a target is placed when the direct line is blocked at a minimum.
+pub(crate) const BLOCKED_AT_MINIMUM: &str = "local minimum with collision risk on the direct line";
+
+/// Spends one escape and makes the target `placed` found (point, reason, way-out group), or
+/// gives up saying `who` found none; `conical` and chained as Li's and IM-APF's targets are.
+pub(crate) fn chained_target(
+    budget: &mut Budget,
+    who: &str,
+    why: &str,
+    conical: bool,
+    place: impl FnOnce() -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)>,
+) -> Result<Target, GiveUp> {
+    budget.spend()?;
+    let Some((point, reason, then_group)) = place() else {
+        return Err(GiveUp::LocalMinimum(format!(
+            "{who}: no feasible virtual target ({why})"
+        )));
+    };
+    Ok(Target {
+        point,
+        reason: format!("{why}; {reason}"),
+        conical,
+        chain: true,
+        then_group,
+    })
+}
+
 /// An escape's decision on a local minimum.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Decision {
