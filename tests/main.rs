@@ -7,5 +7,6 @@ mod global;
 mod outcomes;
 mod python_bus;
 mod record;
+mod rosmap;
 mod stack;
 mod suite;

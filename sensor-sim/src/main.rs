@@ -78,8 +78,9 @@ fn map_rects(s: &Scenario) -> Result<Vec<MapRect>> {
     let shapes = s.static_map();
     if shapes.len() > bus::MAP_CAPACITY {
         return Err(bad(format!(
-            "{}: `grid`: the static map has {} rectangles; the bus carries at most {}",
+            "{}: `{}`: the static map has {} rectangles; the bus carries at most {}",
             s.path.display(),
+            s.grid.as_ref().map_or("grid", |g| g.key),
             shapes.len(),
             bus::MAP_CAPACITY
         )));

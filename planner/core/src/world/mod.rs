@@ -7,6 +7,7 @@
 //! | what the planner knows: walls, static map, sensed obstacles | `env` | [`Environment`], [`SensedObstacle`], [`ObstacleRef`] |
 //! | scenario files (`../shared/SCENARIOS.md`), validated | `scenario` | [`Scenario`], [`ScenarioError`] |
 //! | MovingAI `.map` and `.scen` files | `movingai` | [`GridMap`], [`ScenProblem`], [`load_scen`] |
+//! | ROS map_server occupancy grids (YAML + PGM/PNG), Nav2's loading rules | [`rosmap`] | [`rosmap::OccupancyGrid`] |
 //! | the exact optimum: the tangent visibility graph of the disc robot | `optimal` | [`shortest_path`] |
 //! | Gazebo SDF worlds as obstacles | [`sdf`] | [`sdf::load`], [`sdf::SdfWorld`] |
 //! | the BARN benchmark: task, reference paths (`.npy`), metric | [`barn`] | [`barn::metric`] |
@@ -18,6 +19,7 @@ mod env;
 mod geometry;
 mod movingai;
 mod optimal;
+pub mod rosmap;
 mod scenario;
 pub mod sdf;
 

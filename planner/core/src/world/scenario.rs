@@ -9,6 +9,7 @@ use glam::DVec2;
 use serde::Deserialize;
 
 use crate::world::GridMap;
+use crate::world::rosmap::{OccupancyGrid, Unknown};
 use crate::world::{Bounds, Geom, Shape};
 
 /// Most vertices a polygon obstacle may have (the wire format carries a fixed array).
@@ -198,22 +199,37 @@ fn fold(x0: f64, v: f64, t: f64, lo: f64, hi: f64) -> (f64, f64) {
     }
 }
 
-/// A `[grid]`: static obstacles from a MovingAI map.
+/// A static map of grid cells: a MovingAI map (`[grid]`) or a ROS map_server map
+/// (`[map] ros`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridSpec {
     pub map_path: PathBuf,
     pub cell_size: f64,
     pub map: GridMap,
+    /// The world position of the map's lower-left corner (zero for MovingAI maps).
+    pub origin: DVec2,
+    /// The scenario key that names the map (`grid.map` or `map.ros`), for errors.
+    pub key: &'static str,
 }
 
 impl GridSpec {
     /// The world point at the center of map cell (column `x`, row `y`).
     pub fn cell_center(&self, x: usize, y: usize) -> DVec2 {
         let s = self.cell_size;
-        DVec2::new(
-            (x as f64 + 0.5) * s,
-            (self.map.height as f64 - 1.0 - y as f64 + 0.5) * s,
-        )
+        self.origin
+            + DVec2::new(
+                (x as f64 + 0.5) * s,
+                (self.map.height as f64 - 1.0 - y as f64 + 0.5) * s,
+            )
+    }
+
+    /// The map's extent in the world.
+    pub fn extent(&self) -> Bounds {
+        Bounds {
+            min: self.origin,
+            max: self.origin
+                + DVec2::new(self.map.width as f64, self.map.height as f64) * self.cell_size,
+        }
     }
 
     /// The blocked cells as axis-aligned rectangles in world coordinates.
@@ -224,8 +240,8 @@ impl GridSpec {
             .blocked_rects()
             .into_iter()
             .map(|(x0, y0, x1, y1)| {
-                let min = DVec2::new(x0 as f64 * s, (h - 1.0 - y1 as f64) * s);
-                let max = DVec2::new((x1 + 1) as f64 * s, (h - y0 as f64) * s);
+                let min = self.origin + DVec2::new(x0 as f64 * s, (h - 1.0 - y1 as f64) * s);
+                let max = self.origin + DVec2::new((x1 + 1) as f64 * s, (h - y0 as f64) * s);
                 Shape::Rect {
                     center: (min + max) * 0.5,
                     half_extents: (max - min) * 0.5,
@@ -364,7 +380,16 @@ struct RawScenario {
     #[serde(default)]
     obstacle: Vec<RawObstacle>,
     grid: Option<RawGrid>,
+    map: Option<RawMap>,
     barn: Option<RawBarn>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMap {
+    ros: String,
+    #[serde(default)]
+    unknown: Unknown,
 }
 
 #[derive(Debug, Deserialize)]
@@ -511,9 +536,30 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         ));
     }
 
-    let grid = match &raw.grid {
-        None => None,
-        Some(g) => {
+    let grid = match (&raw.grid, &raw.map) {
+        (Some(_), Some(_)) => {
+            return Err(ck.err(
+                "map",
+                "a scenario takes its static map from [grid] or from [map], not both",
+            ));
+        }
+        (None, None) => None,
+        (None, Some(m)) => {
+            let yaml = file.parent().unwrap_or(Path::new(".")).join(&m.ros);
+            let og = OccupancyGrid::load(&yaml).map_err(|e| ck.err("map.ros", format!("{e}")))?;
+            let map = og.to_grid_map(m.unknown);
+            if !map.blocked.iter().any(|b| !b) {
+                return Err(ck.err("map.ros", "the map has no free cell"));
+            }
+            Some(GridSpec {
+                map_path: yaml,
+                cell_size: og.resolution,
+                map,
+                origin: og.origin,
+                key: "map.ros",
+            })
+        }
+        (Some(g), None) => {
             let cell_size = ck.positive("grid.cell_size", g.cell_size.unwrap_or(1.0))?;
             let map_path = file.parent().unwrap_or(Path::new(".")).join(&g.map);
             let map = GridMap::load(&map_path).map_err(|e| ck.err("grid.map", format!("{e}")))?;
@@ -524,6 +570,8 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
                 map_path,
                 cell_size,
                 map,
+                origin: DVec2::ZERO,
+                key: "grid.map",
             })
         }
     };
@@ -543,14 +591,11 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
             }
             Bounds { min, max }
         }
-        (None, Some(g)) => Bounds {
-            min: DVec2::ZERO,
-            max: DVec2::new(g.map.width as f64, g.map.height as f64) * g.cell_size,
-        },
+        (None, Some(g)) => g.extent(),
         (None, None) => {
             return Err(ck.err(
                 "world",
-                "is required unless a [grid] gives the world's extent",
+                "is required unless a [grid] or [map] gives the world's extent",
             ));
         }
     };
@@ -887,8 +932,9 @@ fn check_free(ck: &Checker, s: &Scenario) -> Result<(), ScenarioError> {
                 if aabb.distance_to(p) < r {
                     let gm = Geom::new(&shape).ok_or_else(|| ck.err("grid", "degenerate cell"))?;
                     if gm.separation(p).distance < r {
-                        let cx = (p.x / g.cell_size).floor();
-                        let cy = g.map.height as f64 - 1.0 - (p.y / g.cell_size).floor();
+                        let q = p - g.origin;
+                        let cx = (q.x / g.cell_size).floor();
+                        let cy = g.map.height as f64 - 1.0 - (q.y / g.cell_size).floor();
                         return Err(ck.err(
                             name,
                             format!(
