@@ -49,6 +49,16 @@ pub fn launch_cmd(args: &[&str]) -> Command {
     c
 }
 
+/// Starts a stack with the `launch` library (the binaries of this test's profile), waiting
+/// nothing: the test drives it through [`launch::Stack`], which stops and cleans up when
+/// dropped, even when the test panics.
+pub fn start_stack(options: launch::StackOptions) -> launch::Stack {
+    for name in ["planner", "sensor-sim", "viewer-bridge"] {
+        let _ = bin(name);
+    }
+    launch::Stack::start(options.bin_dir(profile_dir())).expect("start the stack")
+}
+
 /// Writes `stack.toml` in `dir`: a launch file for `scene` (relative to the workspace) with the
 /// hybrid planner and `body` (mode, `[[process]]` tables); returns its path.
 pub fn write_launch_file(dir: &Path, scene: &str, body: &str) -> PathBuf {
@@ -94,8 +104,12 @@ pub fn report(out: &Output) -> serde_json::Value {
 
 /// The independent readers the tests check our output with, pinned to the versions of the Rust
 /// crates: the official iceoryx2 Python package and the Rerun SDK (its `rerun` command and
-/// `RrdReader`).
-pub const PYTHON_REQUIREMENTS: [&str; 2] = ["iceoryx2==0.10.0", "rerun-sdk[datafusion]==0.36.3"];
+/// `RrdReader`); and pytest, for the documented Python test pattern.
+pub const PYTHON_REQUIREMENTS: [&str; 3] = [
+    "iceoryx2==0.10.0",
+    "rerun-sdk[datafusion]==0.36.3",
+    "pytest==9.2.0",
+];
 
 /// A virtual environment with [`PYTHON_REQUIREMENTS`], made on first use under the target
 /// folder (`target/py-venv`) and reused from then on; only `python3` (with `venv` and `pip`)

@@ -5,7 +5,13 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use stack_tests::{bin, launch_cmd, planner, report, root, scratch, write_launch_file};
+use launch::StackOptions;
+use planner::Algorithm;
+use planner::ids::RunId;
+use planner::sim::Outcome;
+use stack_tests::{
+    bin, launch_cmd, planner, report, root, scratch, start_stack, write_launch_file,
+};
 
 fn launch(args: &[&str]) -> Output {
     // Every binary the launcher starts is built beside it.
@@ -72,28 +78,36 @@ fn the_embedded_default_reaches_the_goal_with_every_process_clean() {
 #[test]
 fn lockstep_runs_equal_planner_plan_bit_for_bit() {
     let cases = [
-        ("launch/scenarios/dynamic/crossing.toml", "hybrid"),
-        ("launch/scenarios/dynamic/hidden-wall.toml", "fusion-dd"),
-        ("launch/scenarios/local-minima/u-trap.toml", "contour"),
-        ("launch/scenarios/local-minima/fig4-pocket.toml", "im-apf"),
-        ("launch/scenarios/movingai/arena2-detour.toml", "hybrid"),
+        ("launch/scenarios/dynamic/crossing.toml", Algorithm::Hybrid),
+        (
+            "launch/scenarios/dynamic/hidden-wall.toml",
+            Algorithm::FusionDd,
+        ),
+        (
+            "launch/scenarios/local-minima/u-trap.toml",
+            Algorithm::Contour,
+        ),
+        (
+            "launch/scenarios/local-minima/fig4-pocket.toml",
+            Algorithm::ImApf,
+        ),
+        (
+            "launch/scenarios/movingai/arena2-detour.toml",
+            Algorithm::Hybrid,
+        ),
     ];
     for (scene, algorithm) in cases {
-        let dir = scratch(&format!("bitwise-{algorithm}"));
-        let d = dir.display().to_string();
-        let out = launch(&[
-            "--scenario",
-            scene,
-            "--algorithm",
-            algorithm,
-            "--run-dir",
-            &d,
-        ]);
+        let dir = scratch(&format!("bitwise-{}", algorithm.name()));
+        // The launch library, as another project's integration test would drive it.
+        let mut stack =
+            start_stack(StackOptions::scenario(root().join(scene), algorithm).run_dir(&dir));
+        let done = stack.wait(Duration::from_secs(120)).expect("the run ends");
         assert_eq!(
-            out.status.code(),
-            Some(0),
-            "{scene} {algorithm}: {}",
-            String::from_utf8_lossy(&out.stdout)
+            done.exit_code(),
+            0,
+            "{scene} {}: {:?}",
+            algorithm.name(),
+            done.summary_lines()
         );
         let inproc = dir.join("in-process.csv");
         let plan = planner(&[
@@ -101,7 +115,7 @@ fn lockstep_runs_equal_planner_plan_bit_for_bit() {
             "--scenario",
             scene,
             "--algorithm",
-            algorithm,
+            algorithm.name(),
             "--json",
             "--trajectory",
             &inproc.display().to_string(),
@@ -110,8 +124,14 @@ fn lockstep_runs_equal_planner_plan_bit_for_bit() {
         let a = std::fs::read_to_string(&inproc).expect("in-process trajectory");
         let b = std::fs::read_to_string(dir.join("trajectory.csv")).expect("stack trajectory");
         assert!(a.lines().count() > 100, "{scene}: a real run");
-        assert!(a == b, "{scene} {algorithm}: the trajectories differ");
+        assert!(
+            a == b,
+            "{scene} {}: the trajectories differ",
+            algorithm.name()
+        );
         let (s, r) = (summary(&dir), report(&plan));
+        // The library's report is the one in summary.json.
+        assert_eq!(s["iterations"].as_u64(), Some(done.report.iterations));
         for k in [
             "outcome",
             "path_length",
@@ -124,7 +144,7 @@ fn lockstep_runs_equal_planner_plan_bit_for_bit() {
             "virtual_targets",
             "final_distance",
         ] {
-            assert_eq!(s[k], r[k], "{scene} {algorithm}: `{k}`");
+            assert_eq!(s[k], r[k], "{scene} {}: `{k}`", algorithm.name());
         }
     }
 }
@@ -132,25 +152,21 @@ fn lockstep_runs_equal_planner_plan_bit_for_bit() {
 #[test]
 fn two_stacks_side_by_side_do_not_see_each_other() {
     let dirs = [scratch("side-a"), scratch("side-b")];
-    let _ = bin("planner");
-    let spawned: Vec<_> = dirs
+    let mut stacks: Vec<_> = dirs
         .iter()
-        .enumerate()
-        .map(|(i, d)| {
-            launch_cmd(&[
-                "--scenario",
-                "launch/scenarios/dynamic/crowd.toml",
-                "--run-id",
-                &format!("both-{i}-{}", std::process::id()),
-                "--run-dir",
-                &d.join("together").display().to_string(),
-            ])
-            .spawn()
-            .expect("spawn launch")
+        .map(|d| {
+            start_stack(
+                StackOptions::embedded_default()
+                    .with_scenario(root().join("launch/scenarios/dynamic/crowd.toml"))
+                    .run_dir(d.join("together")),
+            )
         })
         .collect();
-    for mut c in spawned {
-        assert_eq!(c.wait().expect("wait").code(), Some(0));
+    for s in &mut stacks {
+        assert_eq!(
+            s.wait(Duration::from_secs(120)).expect("ends").exit_code(),
+            0
+        );
     }
     let t =
         |d: &Path| std::fs::read_to_string(d.join("together/trajectory.csv")).expect("trajectory");
@@ -169,17 +185,12 @@ fn an_independent_python_client_reads_the_pose_topic() {
     let dir = scratch("python-client");
     let run_id = format!("py-{}", std::process::id());
     let _ = bin("planner");
-    let mut stack = launch_cmd(&[
-        "launch/stacks/realtime.toml",
-        "--run-id",
-        &run_id,
-        "--run-dir",
-        &dir.display().to_string(),
-        "--stop-after",
-        "6",
-    ])
-    .spawn()
-    .expect("spawn launch");
+    let mut stack = start_stack(
+        StackOptions::launch_file(root().join("launch/stacks/realtime.toml"))
+            .run_id(RunId::new(&run_id).expect("run id"))
+            .run_dir(&dir)
+            .stop_after(6.0),
+    );
     std::thread::sleep(Duration::from_millis(800));
     let client = python
         .python()
@@ -196,7 +207,7 @@ fn an_independent_python_client_reads_the_pose_topic() {
         ])
         .output()
         .expect("run the client");
-    let status = stack.wait().expect("wait launch");
+    let done = stack.wait(Duration::from_secs(60)).expect("the run ends");
     let text = String::from_utf8_lossy(&client.stdout);
     assert_eq!(
         client.status.code(),
@@ -218,7 +229,8 @@ fn an_independent_python_client_reads_the_pose_topic() {
     // Realtime: the robot moves toward the goal (x grows) while the client watches.
     assert!(r["last"]["x"].as_f64() > r["first"]["x"].as_f64(), "{r}");
     // --stop-after ends the run as interrupted: not a success.
-    assert_eq!(status.code(), Some(1));
+    assert_eq!(done.exit_code(), 1);
+    assert_eq!(done.report.outcome, Outcome::Interrupted);
     assert_eq!(summary(&dir)["outcome"], "interrupted");
 }
 
@@ -332,16 +344,11 @@ fn a_killed_planner_is_restarted_the_robot_waits_and_nothing_is_left_behind() {
         "launch/scenarios/local-minima/fig2-offline.toml",
         "mode = \"realtime\"\n[[process]]\nname = \"planner\"\nrestart = { policy = \"on-failure\", max_restarts = 2, delay_s = 1.0 }\n[[process]]\nname = \"sensor-sim\"\n",
     );
-    let stack = launch_cmd(&[
-        &file.display().to_string(),
-        "--run-id",
-        &run_id,
-        "--run-dir",
-        &dir.display().to_string(),
-    ])
-    .stdout(std::process::Stdio::piped())
-    .spawn()
-    .expect("launch");
+    let mut stack = start_stack(
+        StackOptions::launch_file(&file)
+            .run_id(RunId::new(&run_id).expect("run id"))
+            .run_dir(&dir),
+    );
     std::thread::sleep(Duration::from_millis(2500));
     // While it runs: the run's shared memory and iceoryx2 files are its user's alone.
     let during = iceoryx2_files(&prefix);
@@ -354,9 +361,9 @@ fn a_killed_planner_is_restarted_the_robot_waits_and_nothing_is_left_behind() {
         .status()
         .expect("pkill");
     assert!(killed.success());
-    let out = stack.wait_with_output().expect("wait");
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(0), "restarted and reached: {text}");
+    let done = stack.wait(Duration::from_secs(120)).expect("the run ends");
+    let text = done.summary_lines().join("\n");
+    assert_eq!(done.exit_code(), 0, "restarted and reached: {text}");
     assert!(
         text.contains("planner: exit status: 0, restarted 1 time(s)"),
         "{text}"
@@ -394,8 +401,13 @@ fn a_killed_planner_is_restarted_the_robot_waits_and_nothing_is_left_behind() {
 fn a_normal_run_leaves_no_iceoryx2_files() {
     let dir = scratch("hygiene");
     let run_id = format!("hygiene-{}", std::process::id());
-    let out = launch(&["--run-id", &run_id, "--run-dir", &dir.display().to_string()]);
-    assert_eq!(out.status.code(), Some(0));
+    let mut stack = start_stack(
+        StackOptions::embedded_default()
+            .run_id(RunId::new(&run_id).expect("run id"))
+            .run_dir(&dir),
+    );
+    let done = stack.wait(Duration::from_secs(120)).expect("the run ends");
+    assert_eq!(done.exit_code(), 0, "{:?}", done.summary_lines());
     let after = iceoryx2_files(&format!("apf_{run_id}_"));
     assert!(after.is_empty(), "left behind: {after:?}");
 }
@@ -511,7 +523,7 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
     pose_pub
         .send(PoseSample {
             sequence: 5,
-            ended: planner::Outcome::Interrupted.into(),
+            ended: Outcome::Interrupted.into(),
             ..PoseSample::default()
         })
         .expect("the last pose");
@@ -553,27 +565,22 @@ fn four_stacks_at_once_lose_nothing_and_leave_nothing() {
     );
     let expected = std::fs::read_to_string(&reference).expect("reference");
     assert!(expected.lines().count() > 1000, "a sustained run");
-    let _ = bin("planner");
-    let runs: Vec<(String, std::path::PathBuf, std::process::Child)> = (0..4)
+    let runs: Vec<(String, std::path::PathBuf, launch::Stack)> = (0..4)
         .map(|i| {
             let run_id = format!("load-{i}-{}", std::process::id());
             let dir = scratch(&format!("load-{i}"));
-            let child = launch_cmd(&[
-                "--scenario",
-                scene,
-                "--run-id",
-                &run_id,
-                "--run-dir",
-                &dir.display().to_string(),
-            ])
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .expect("launch");
-            (run_id, dir, child)
+            let stack = start_stack(
+                StackOptions::embedded_default()
+                    .with_scenario(root().join(scene))
+                    .run_id(RunId::new(&run_id).expect("run id"))
+                    .run_dir(&dir),
+            );
+            (run_id, dir, stack)
         })
         .collect();
-    for (run_id, dir, mut child) in runs {
-        assert_eq!(child.wait().expect("wait").code(), Some(0), "{run_id}");
+    for (run_id, dir, mut stack) in runs {
+        let done = stack.wait(Duration::from_secs(300)).expect("the run ends");
+        assert_eq!(done.exit_code(), 0, "{run_id}");
         let got = std::fs::read_to_string(dir.join("trajectory.csv")).expect("trajectory");
         assert!(
             got == expected,
@@ -593,18 +600,11 @@ fn a_hung_planner_is_killed_and_restarted() {
         "launch/scenarios/local-minima/fig2-offline.toml",
         "mode = \"realtime\"\n[[process]]\nname = \"planner\"\nhang_timeout_s = 2.0\nrestart = { policy = \"on-failure\", max_restarts = 2, delay_s = 0.2 }\n[[process]]\nname = \"sensor-sim\"\n",
     );
-    let _ = bin("planner");
-    let stack = launch_cmd(&[
-        &file.display().to_string(),
-        "--run-id",
-        &run_id,
-        "--run-dir",
-        &dir.display().to_string(),
-    ])
-    .stdout(std::process::Stdio::piped())
-    .stderr(std::process::Stdio::piped())
-    .spawn()
-    .expect("launch");
+    let mut stack = start_stack(
+        StackOptions::launch_file(&file)
+            .run_id(RunId::new(&run_id).expect("run id"))
+            .run_dir(&dir),
+    );
     std::thread::sleep(Duration::from_millis(2500));
     // Freeze the planner: alive to the kernel, silent to everyone else.
     let stopped = Command::new("pkill")
@@ -612,52 +612,41 @@ fn a_hung_planner_is_killed_and_restarted() {
         .status()
         .expect("pkill");
     assert!(stopped.success());
-    let out = stack.wait_with_output().expect("wait");
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
-    );
+    let done = stack.wait(Duration::from_secs(120)).expect("the run ends");
+    // Frozen, the planner can end only by the heartbeat watch's kill: one restart.
+    let text = done.summary_lines().join("\n");
     assert!(
-        stderr.contains("planner sent no heartbeat for 2 s: hung, killing it"),
-        "{stderr}"
+        text.contains("planner: exit status: 0, restarted 1 time(s)"),
+        "{text}"
     );
-    assert!(
-        stdout.contains("planner: exit status: 0, restarted 1 time(s)"),
-        "{stdout}"
-    );
-    assert_eq!(out.status.code(), Some(0), "{stdout}{stderr}");
+    assert_eq!(done.exit_code(), 0, "{text}");
     assert_eq!(summary(&dir)["outcome"], "reached");
     assert!(iceoryx2_files(&format!("apf_{run_id}_")).is_empty());
 }
 
 #[test]
 fn four_realtime_stacks_keep_their_control_rate() {
-    let _ = bin("planner");
-    let runs: Vec<(String, std::path::PathBuf, std::process::Child)> = (0..4)
+    let runs: Vec<(String, std::path::PathBuf, launch::Stack)> = (0..4)
         .map(|i| {
             let run_id = format!("rate-{i}-{}", std::process::id());
             let dir = scratch(&format!("rate-{i}"));
-            let child = launch_cmd(&[
-                "launch/stacks/realtime.toml",
-                "--scenario",
-                "launch/scenarios/dynamic/many-movers.toml",
-                "--run-id",
-                &run_id,
-                "--run-dir",
-                &dir.display().to_string(),
-                "--stop-after",
-                "5",
-            ])
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .expect("launch");
-            (run_id, dir, child)
+            let stack = start_stack(
+                StackOptions::launch_file(root().join("launch/stacks/realtime.toml"))
+                    .with_scenario(root().join("launch/scenarios/dynamic/many-movers.toml"))
+                    .run_id(RunId::new(&run_id).expect("run id"))
+                    .run_dir(&dir)
+                    .stop_after(5.0),
+            );
+            (run_id, dir, stack)
         })
         .collect();
-    for (run_id, dir, mut child) in runs {
+    for (run_id, dir, mut stack) in runs {
         assert_eq!(
-            child.wait().expect("wait").code(),
-            Some(1),
+            stack
+                .wait(Duration::from_secs(60))
+                .expect("ends")
+                .exit_code(),
+            1,
             "{run_id}: interrupted by --stop-after"
         );
         let s = summary(&dir);
@@ -685,7 +674,7 @@ fn a_planner_that_keeps_failing_stops_the_run_with_a_clear_report() {
     let file = write_launch_file(
         &dir,
         "launch/scenarios/dynamic/crossing.toml",
-        "[[process]]\nname = \"planner\"\nargs = [\"--set\", \"eta=-1\"]\nrestart = { policy = \"on-failure\", max_restarts = 2, delay_s = 0.1 }\n[[process]]\nname = \"sensor-sim\"\n",
+        "[[process]]\nname = \"planner\"\nargs = [\"--set\", \"eta=-1\"]\nrestart = { policy = \"on-failure\", max_restarts = 3, delay_s = 0.1, delay_growth = 3.0, max_delay_s = 0.5 }\n[[process]]\nname = \"sensor-sim\"\n",
     );
     let out = launch_cmd(&[
         &file.display().to_string(),
@@ -699,14 +688,187 @@ fn a_planner_that_keeps_failing_stops_the_run_with_a_clear_report() {
         String::from_utf8_lossy(&out.stderr),
     );
     assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
-    // Retried per its policy (2 restarts), then the run stops with a clear report.
-    assert_eq!(stderr.matches("restarting (").count(), 2, "{stderr}");
+    // Retried per its policy (3 restarts, each delay 3 times the last, at most 0.5 s), then
+    // the run stops with a clear report.
+    for (n, delay) in [(1, "0.1"), (2, "0.3"), (3, "0.5")] {
+        assert!(
+            stderr.contains(&format!("restarting in {delay} s ({n} of 3)")),
+            "{stderr}"
+        );
+    }
+    assert_eq!(stderr.matches("restarting in").count(), 3, "{stderr}");
     assert!(
-        stdout.contains("failed (failed for good after 2 restart(s): planner exited"),
+        stdout.contains("failed (failed for good after 3 restart(s): planner exited"),
         "{stdout}"
     );
     let s = summary(&dir.join("run"));
     assert_eq!(s["outcome"], "failed", "{s}");
     let log = std::fs::read_to_string(dir.join("run/planner.log")).expect("planner log");
     assert!(log.contains("`eta`: must be a finite number > 0"), "{log}");
+}
+
+/// The pids of this run's processes still alive (their command lines name the run id).
+fn alive(run_id: &str) -> Vec<String> {
+    let out = Command::new("pgrep")
+        .args(["-f", &format!("--run-id {run_id}")])
+        .output()
+        .expect("pgrep");
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// A frozen process ignores SIGINT and SIGTERM (they stay pending): the stop goes on to
+/// SIGKILL after the launch file's two timeouts, while the others leave on SIGINT.
+#[test]
+fn a_process_that_ignores_sigint_and_sigterm_is_killed_after_the_launch_files_timeouts() {
+    let dir = scratch("escalate");
+    let run_id = format!("escalate-{}", std::process::id());
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/local-minima/fig2-offline.toml",
+        "mode = \"realtime\"\n[[process]]\nname = \"planner\"\n[[process]]\nname = \"viewer-bridge\"\nhang_timeout_s = 0\nsigterm_timeout_s = 1.0\nsigkill_timeout_s = 1.5\n[[process]]\nname = \"sensor-sim\"\n",
+    );
+    let stack = start_stack(
+        StackOptions::launch_file(&file)
+            .run_id(RunId::new(&run_id).expect("run id"))
+            .run_dir(&dir),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let frozen = Command::new("pkill")
+        .args(["-STOP", "-f", &format!("viewer-bridge --run-id {run_id}")])
+        .status()
+        .expect("pkill");
+    assert!(frozen.success());
+    let asked = std::time::Instant::now();
+    let done = stack.stop().expect("stopped");
+    let took = asked.elapsed();
+    let end = |name: &str| {
+        done.processes
+            .iter()
+            .find(|p| p.name.as_str() == name)
+            .unwrap_or_else(|| panic!("{name} in {:?}", done.processes))
+            .clone()
+    };
+    let viewer = end("viewer-bridge");
+    assert_eq!(
+        viewer.status.as_deref(),
+        Some("signal: 9 (SIGKILL)"),
+        "{viewer:?}"
+    );
+    // SIGINT, 1 s, SIGTERM, 1.5 s, SIGKILL: no sooner, and not the 10 s of the defaults.
+    assert!(
+        took >= Duration::from_millis(2500) && took < Duration::from_secs(8),
+        "{took:?}"
+    );
+    // The others left on SIGINT alone, cleanly.
+    assert!(end("planner").clean, "{:?}", end("planner"));
+    assert!(end("sensor-sim").clean, "{:?}", end("sensor-sim"));
+    assert_eq!(done.report.outcome, Outcome::Interrupted);
+    assert!(alive(&run_id).is_empty(), "{:?}", alive(&run_id));
+    assert!(iceoryx2_files(&format!("apf_{run_id}_")).is_empty());
+}
+
+/// `required`: a viewer bridge that dies leaves the robot driving (it is not required by
+/// default); one marked `required = true` ends the run with it.
+#[test]
+fn only_a_required_process_ends_the_run_when_it_dies() {
+    for required in [false, true] {
+        let dir = scratch(&format!("required-{required}"));
+        let run_id = format!("required-{required}-{}", std::process::id());
+        let file = write_launch_file(
+            &dir,
+            "launch/scenarios/local-minima/fig2-offline.toml",
+            &format!(
+                "mode = \"realtime\"\n[[process]]\nname = \"planner\"\n[[process]]\nname = \"viewer-bridge\"\nrequired = {required}\n[[process]]\nname = \"sensor-sim\"\n"
+            ),
+        );
+        let mut stack = start_stack(
+            StackOptions::launch_file(&file)
+                .run_id(RunId::new(&run_id).expect("run id"))
+                .run_dir(&dir),
+        );
+        std::thread::sleep(Duration::from_millis(1500));
+        let killed = Command::new("pkill")
+            .args(["-KILL", "-f", &format!("viewer-bridge --run-id {run_id}")])
+            .status()
+            .expect("pkill");
+        assert!(killed.success());
+        let done = stack.wait(Duration::from_secs(120)).expect("the run ends");
+        let text = done.summary_lines().join("\n");
+        if required {
+            assert_eq!(done.report.outcome, Outcome::Failed, "{text}");
+            assert!(
+                done.report
+                    .reason
+                    .contains("viewer-bridge failed for good (signal: 9 (SIGKILL))"),
+                "{text}"
+            );
+            assert_eq!(done.exit_code(), 1);
+        } else {
+            assert_eq!(done.report.outcome, Outcome::Reached, "{text}");
+            assert!(
+                text.contains("viewer-bridge (not required): signal: 9 (SIGKILL)"),
+                "{text}"
+            );
+            assert_eq!(done.exit_code(), 0, "{text}");
+        }
+        assert!(iceoryx2_files(&format!("apf_{run_id}_")).is_empty());
+    }
+}
+
+/// A test that panics while its stack runs: dropping the [`launch::Stack`] during the unwind
+/// stops every process and removes the run's files.
+#[test]
+fn a_panicking_test_leaves_no_process_and_no_file_behind() {
+    let dir = scratch("panic");
+    let run_id = format!("panic-{}", std::process::id());
+    let id = run_id.clone();
+    let d = dir.clone();
+    let result = std::panic::catch_unwind(move || {
+        let _stack = start_stack(
+            StackOptions::launch_file(root().join("launch/stacks/realtime.toml"))
+                .run_id(RunId::new(&id).expect("run id"))
+                .run_dir(&d),
+        );
+        std::thread::sleep(Duration::from_millis(1500));
+        assert_eq!(alive(&id).len(), 3, "three processes run");
+        panic!("the test fails while the stack runs");
+    });
+    assert!(result.is_err());
+    assert!(alive(&run_id).is_empty(), "{:?}", alive(&run_id));
+    assert!(iceoryx2_files(&format!("apf_{run_id}_")).is_empty());
+    assert_eq!(summary(&dir)["outcome"], "interrupted");
+}
+
+/// The documented pattern for a Python integration test: pytest runs `launch` and reads
+/// `summary.json` (`clients/python/test_launch_example.py`).
+#[test]
+fn the_documented_pytest_pattern_runs() {
+    let python = stack_tests::python_env();
+    let _ = launch_cmd(&[]);
+    let dir = scratch("pytest");
+    let out = python
+        .python()
+        .current_dir(root())
+        .env("APF_LAUNCH", bin("launch"))
+        .env("APF_RUNS", &dir)
+        .args([
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "clients/python/test_launch_example.py",
+        ])
+        .output()
+        .expect("pytest");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("2 passed"), "{text}");
 }

@@ -1,72 +1,90 @@
-//! The Ctrl-C / SIGTERM state machine of `launch`: the first signal asks every process to stop
-//! (SIGTERM), the second forces (SIGKILL); a stop that takes longer than the grace period is
-//! forced too. Pure: time is passed in, actions come out.
+//! How a process is stopped, as ROS 2 launch stops one: SIGINT first; SIGTERM if it is still
+//! there after its `sigterm_timeout_s`; SIGKILL if it is still there `sigkill_timeout_s` after
+//! that. A second stop request (a second Ctrl-C) forces SIGKILL at once. Pure: time is passed
+//! in, the signal to send comes out.
 
 use std::time::{Duration, Instant};
 
-/// How long processes get to stop after SIGTERM before SIGKILL.
-pub const GRACE: Duration = Duration::from_secs(5);
-
+/// The signals of the sequence.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum State {
-    Running,
-    /// Asked to stop at this instant.
-    Stopping(Instant),
-    Forcing,
-}
-
-/// What the supervisor must do now.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Action {
-    Nothing,
-    /// Send SIGTERM to every process still running.
-    Terminate,
-    /// Send SIGKILL to every process still running.
+pub enum Sig {
+    Int,
+    Term,
     Kill,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shutdown {
-    pub state: State,
-    grace: Duration,
+impl Sig {
+    pub fn name(self) -> &'static str {
+        match self {
+            Sig::Int => "SIGINT",
+            Sig::Term => "SIGTERM",
+            Sig::Kill => "SIGKILL",
+        }
+    }
 }
 
-impl Shutdown {
-    pub fn new(grace: Duration) -> Shutdown {
-        Shutdown {
-            state: State::Running,
-            grace,
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Running,
+    /// SIGINT sent at this instant.
+    Interrupted(Instant),
+    /// SIGTERM sent at this instant.
+    Terminated(Instant),
+    Killed,
+}
+
+/// One process's way from running to gone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StopSequence {
+    pub stage: Stage,
+    sigterm_after: Duration,
+    sigkill_after: Duration,
+}
+
+impl StopSequence {
+    pub fn new(sigterm_after: Duration, sigkill_after: Duration) -> StopSequence {
+        StopSequence {
+            stage: Stage::Running,
+            sigterm_after,
+            sigkill_after,
         }
     }
 
-    /// A stop request: a signal, a failed process, or the run's end.
-    pub fn request(&mut self, now: Instant) -> Action {
-        match self.state {
-            State::Running => {
-                self.state = State::Stopping(now);
-                Action::Terminate
+    /// Asks the process to stop: SIGINT, once.
+    pub fn request(&mut self, now: Instant) -> Option<Sig> {
+        match self.stage {
+            Stage::Running => {
+                self.stage = Stage::Interrupted(now);
+                Some(Sig::Int)
             }
-            State::Stopping(_) => {
-                self.state = State::Forcing;
-                Action::Kill
-            }
-            State::Forcing => Action::Nothing,
+            _ => None,
         }
     }
 
-    /// Called periodically: a stop past its grace period is forced.
-    pub fn tick(&mut self, now: Instant) -> Action {
-        match self.state {
-            State::Stopping(since) if now.duration_since(since) >= self.grace => {
-                self.state = State::Forcing;
-                Action::Kill
+    /// Forces it: SIGKILL now, once.
+    pub fn force(&mut self) -> Option<Sig> {
+        match self.stage {
+            Stage::Killed => None,
+            _ => {
+                self.stage = Stage::Killed;
+                Some(Sig::Kill)
             }
-            _ => Action::Nothing,
         }
     }
 
-    pub fn stopping(&self) -> bool {
-        self.state != State::Running
+    /// Called periodically: a stop past its timeout goes one signal further.
+    pub fn tick(&mut self, now: Instant) -> Option<Sig> {
+        match self.stage {
+            Stage::Interrupted(at) if now.duration_since(at) >= self.sigterm_after => {
+                self.stage = Stage::Terminated(now);
+                Some(Sig::Term)
+            }
+            Stage::Terminated(at) if now.duration_since(at) >= self.sigkill_after => {
+                self.stage = Stage::Killed;
+                Some(Sig::Kill)
+            }
+            _ => None,
+        }
     }
 }
 
@@ -74,31 +92,41 @@ impl Shutdown {
 mod tests {
     use super::*;
 
-    #[test]
-    fn first_signal_asks_second_forces() {
-        let t0 = Instant::now();
-        let mut s = Shutdown::new(GRACE);
-        assert_eq!(s.tick(t0), Action::Nothing);
-        assert!(!s.stopping());
-        assert_eq!(s.request(t0), Action::Terminate);
-        assert_eq!(s.state, State::Stopping(t0));
-        assert_eq!(s.tick(t0 + Duration::from_secs(1)), Action::Nothing);
-        assert_eq!(s.request(t0 + Duration::from_secs(2)), Action::Kill);
-        assert_eq!(s.state, State::Forcing);
-        assert_eq!(
-            s.request(t0 + Duration::from_secs(3)),
-            Action::Nothing,
-            "once forced, done"
-        );
+    fn ms(n: u64) -> Duration {
+        Duration::from_millis(n)
     }
 
     #[test]
-    fn a_slow_stop_is_forced_after_the_grace_period() {
+    fn sigint_then_sigterm_then_sigkill_each_after_its_timeout() {
         let t0 = Instant::now();
-        let mut s = Shutdown::new(Duration::from_secs(5));
-        s.request(t0);
-        assert_eq!(s.tick(t0 + Duration::from_millis(4999)), Action::Nothing);
-        assert_eq!(s.tick(t0 + Duration::from_secs(5)), Action::Kill);
-        assert_eq!(s.tick(t0 + Duration::from_secs(6)), Action::Nothing);
+        let mut s = StopSequence::new(ms(2000), ms(1000));
+        assert_eq!(s.tick(t0 + ms(10_000)), None, "nothing while running");
+        assert_eq!(s.request(t0), Some(Sig::Int));
+        assert_eq!(s.request(t0 + ms(10)), None, "SIGINT once");
+        assert_eq!(s.tick(t0 + ms(1999)), None);
+        assert_eq!(s.tick(t0 + ms(2000)), Some(Sig::Term));
+        assert_eq!(s.tick(t0 + ms(2999)), None);
+        assert_eq!(s.tick(t0 + ms(3000)), Some(Sig::Kill));
+        assert_eq!(s.tick(t0 + ms(9000)), None, "once killed, done");
+        assert_eq!(s.force(), None);
+    }
+
+    #[test]
+    fn a_second_request_forces_at_once() {
+        let t0 = Instant::now();
+        let mut s = StopSequence::new(ms(5000), ms(5000));
+        assert_eq!(s.request(t0), Some(Sig::Int));
+        assert_eq!(s.force(), Some(Sig::Kill));
+        assert_eq!(s.stage, Stage::Killed);
+        assert_eq!(s.tick(t0 + ms(20_000)), None);
+    }
+
+    #[test]
+    fn zero_timeouts_escalate_on_each_tick() {
+        let t0 = Instant::now();
+        let mut s = StopSequence::new(Duration::ZERO, Duration::ZERO);
+        assert_eq!(s.request(t0), Some(Sig::Int));
+        assert_eq!(s.tick(t0), Some(Sig::Term));
+        assert_eq!(s.tick(t0), Some(Sig::Kill));
     }
 }

@@ -65,25 +65,83 @@ pub struct ProcessSpec {
     pub env: BTreeMap<String, String>,
     #[serde(default)]
     pub restart: Restart,
+    /// Whether the end of this process ends the run (ROS launch's `required`): when it ends
+    /// before the run's end and is not restarted, every other process is stopped. `planner`
+    /// and `sensor-sim` are always required (the default for them; `false` is refused); a
+    /// `viewer-bridge` is not by default, so a viewer that dies leaves the robot driving.
+    pub required: Option<bool>,
     /// A process whose heartbeat (`<name>.alive` in the run folder) is older than this is
     /// killed and handled like a failure (s; 0 turns the watch off).
     #[serde(default = "hang_timeout")]
     pub hang_timeout_s: f64,
+    /// Stopping: SIGINT first; SIGTERM if the process is still there after this (s) ...
+    #[serde(default = "stop_timeout")]
+    pub sigterm_timeout_s: f64,
+    /// ... and SIGKILL if it is still there this long after SIGTERM (s). The names and the
+    /// sequence are ROS 2 launch's.
+    #[serde(default = "stop_timeout")]
+    pub sigkill_timeout_s: f64,
 }
 
 fn hang_timeout() -> f64 {
     5.0
 }
 
+fn stop_timeout() -> f64 {
+    5.0
+}
+
+impl ProcessSpec {
+    /// Whether its end ends the run ([`ProcessSpec::required`] with its default).
+    pub fn is_required(&self) -> bool {
+        self.required
+            .unwrap_or(self.name != ProcessName::ViewerBridge)
+    }
+
+    /// The delay before restart number `attempt` (1 for the first), or `None` when the
+    /// policy has no restart left.
+    pub fn restart_delay(&self, attempt: u32) -> Option<std::time::Duration> {
+        match self.restart {
+            Restart::Never => None,
+            Restart::OnFailure {
+                max_restarts,
+                delay_s,
+                delay_growth,
+                max_delay_s,
+            } => (attempt >= 1 && attempt <= max_restarts).then(|| {
+                let d = delay_s * delay_growth.powi(attempt as i32 - 1);
+                std::time::Duration::from_secs_f64(d.min(max_delay_s.max(delay_s)))
+            }),
+        }
+    }
+}
+
 /// What to do when a process fails before the run ends.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Default)]
 #[serde(deny_unknown_fields, tag = "policy", rename_all = "kebab-case")]
 pub enum Restart {
-    /// The run stops (the other processes are stopped).
+    /// The process is not restarted: if it is required, the run stops.
     #[default]
     Never,
-    /// Restart it after `delay_s`, at most `max_restarts` times.
-    OnFailure { max_restarts: u32, delay_s: f64 },
+    /// Restart it at most `max_restarts` times (ROS's `respawn` with `respawn_delay`): the
+    /// first after `delay_s`, each next one `delay_growth` times later than the one before,
+    /// never later than `max_delay_s`.
+    OnFailure {
+        max_restarts: u32,
+        delay_s: f64,
+        #[serde(default = "growth")]
+        delay_growth: f64,
+        #[serde(default = "max_delay")]
+        max_delay_s: f64,
+    },
+}
+
+fn growth() -> f64 {
+    2.0
+}
+
+fn max_delay() -> f64 {
+    10.0
 }
 
 /// A launch file error: the file, the field and the rule.
@@ -118,12 +176,41 @@ impl LaunchFile {
                     format!("`{}` is listed twice", p.name),
                 ));
             }
-            if let Restart::OnFailure { delay_s, .. } = p.restart
-                && !(delay_s.is_finite() && (0.0..=60.0).contains(&delay_s))
+            if let Restart::OnFailure {
+                delay_s,
+                delay_growth,
+                max_delay_s,
+                ..
+            } = p.restart
             {
+                if !(delay_s.is_finite() && (0.0..=60.0).contains(&delay_s)) {
+                    return Err(err(
+                        &format!("process[{i}].restart.delay_s"),
+                        format!("must be from 0 to 60 s, found {delay_s}"),
+                    ));
+                }
+                if !(delay_growth.is_finite() && (1.0..=10.0).contains(&delay_growth)) {
+                    return Err(err(
+                        &format!("process[{i}].restart.delay_growth"),
+                        format!(
+                            "must be a factor from 1 (constant delay) to 10, found {delay_growth}"
+                        ),
+                    ));
+                }
+                if !(max_delay_s.is_finite() && (delay_s..=600.0).contains(&max_delay_s)) {
+                    return Err(err(
+                        &format!("process[{i}].restart.max_delay_s"),
+                        format!("must be from delay_s ({delay_s}) to 600 s, found {max_delay_s}"),
+                    ));
+                }
+            }
+            if p.required == Some(false) && p.name != ProcessName::ViewerBridge {
                 return Err(err(
-                    &format!("process[{i}].restart.delay_s"),
-                    "must be from 0 to 60 s".into(),
+                    &format!("process[{i}].required"),
+                    format!(
+                        "`{}` is always required: the stack cannot run without it",
+                        p.name
+                    ),
                 ));
             }
         }
@@ -133,6 +220,17 @@ impl LaunchFile {
                     &format!("process[{i}].hang_timeout_s"),
                     "must be from 0 (off) to 3600 s".into(),
                 ));
+            }
+            for (field, v) in [
+                ("sigterm_timeout_s", p.sigterm_timeout_s),
+                ("sigkill_timeout_s", p.sigkill_timeout_s),
+            ] {
+                if !(v.is_finite() && (0.0..=600.0).contains(&v)) {
+                    return Err(err(
+                        &format!("process[{i}].{field}"),
+                        format!("must be from 0 to 600 s, found {v}"),
+                    ));
+                }
             }
         }
         for required in [ProcessName::Planner, ProcessName::SensorSim] {
@@ -160,6 +258,31 @@ impl LaunchFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn restart_delays_grow_up_to_their_maximum_and_stop_after_the_last() {
+        let spec = LaunchFile::parse(
+            "scenario = \"s.toml\"\nalgorithm = \"hybrid\"\n[[process]]\nname = \"planner\"\nrestart = { policy = \"on-failure\", max_restarts = 4, delay_s = 0.5, delay_growth = 3.0, max_delay_s = 2.0 }\n[[process]]\nname = \"sensor-sim\"\n[[process]]\nname = \"viewer-bridge\"\n",
+            "t.toml",
+        )
+        .expect("valid");
+        let p = &spec.processes[0];
+        let delays: Vec<Option<f64>> = (0..=5)
+            .map(|k| p.restart_delay(k).map(|d| d.as_secs_f64()))
+            .collect();
+        assert_eq!(
+            delays,
+            [None, Some(0.5), Some(1.5), Some(2.0), Some(2.0), None]
+        );
+        assert!(p.is_required() && spec.processes[1].is_required());
+        assert!(!spec.processes[2].is_required(), "a viewer is optional");
+        assert_eq!(spec.processes[2].restart_delay(1), None);
+        assert_eq!(
+            (p.sigterm_timeout_s, p.sigkill_timeout_s),
+            (5.0, 5.0),
+            "ROS 2 launch's defaults"
+        );
+    }
 
     #[test]
     fn the_shipped_launch_files_are_valid() {
@@ -211,6 +334,36 @@ mod tests {
                     "{base}[[process]]\nname = \"planner\"\nrestart = {{ policy = \"sometimes\" }}\n"
                 ),
                 "unknown variant",
+            ),
+            (
+                format!(
+                    "{base}[[process]]\nname = \"planner\"\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 1.0, delay_growth = 0.5 }}\n[[process]]\nname = \"sensor-sim\"\n"
+                ),
+                "`process[0].restart.delay_growth`: must be a factor from 1",
+            ),
+            (
+                format!(
+                    "{base}[[process]]\nname = \"planner\"\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 1.0, max_delay_s = 0.5 }}\n[[process]]\nname = \"sensor-sim\"\n"
+                ),
+                "`process[0].restart.max_delay_s`: must be from delay_s (1)",
+            ),
+            (
+                format!(
+                    "{base}[[process]]\nname = \"planner\"\n[[process]]\nname = \"sensor-sim\"\nrequired = false\n"
+                ),
+                "`process[1].required`: `sensor-sim` is always required",
+            ),
+            (
+                format!(
+                    "{base}[[process]]\nname = \"planner\"\nsigterm_timeout_s = -2\n[[process]]\nname = \"sensor-sim\"\n"
+                ),
+                "`process[0].sigterm_timeout_s`: must be from 0 to 600 s",
+            ),
+            (
+                format!(
+                    "{base}[[process]]\nname = \"planner\"\nsigkill_timeout_s = \"soon\"\n[[process]]\nname = \"sensor-sim\"\n"
+                ),
+                "process[0].sigkill_timeout_s",
             ),
         ];
         for (text, needle) in cases {

@@ -158,6 +158,12 @@ impl Heartbeat {
     }
 }
 
+/// Whether an executable of this name is on PATH (to say how to get the viewer when not).
+pub fn on_path(name: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join(name).is_file()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
