@@ -4,6 +4,7 @@ mod bad_input;
 mod barn;
 mod bench;
 mod global;
+mod live;
 mod outcomes;
 mod python_bus;
 mod record;

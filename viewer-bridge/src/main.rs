@@ -4,6 +4,8 @@
 //! and mode. It leaves when the pose says the run ended, or on Ctrl-C / SIGTERM; either way it
 //! flushes and drops the recording, so the file is complete.
 //!
+//! With `--connect [URL]` or `--spawn` it streams to a live Rerun viewer as well.
+//!
 //! Entity paths (stable): `world/map`, `world/goal`, `world/obstacles`, `world/robot`,
 //! `world/robot/trail`, `world/robot/command`, `world/robot/force`, `status/mode`.
 //! Timelines: `step` (sequence) and `sim_time` (seconds).
@@ -19,8 +21,7 @@ use iceoryx2::waitset::WaitSetRunResult;
 use planner::ids::{ProcessName, RunId};
 use planner_app::{Heartbeat, exit_code};
 use planner_bus::{self as bus, Bus, PoseSample};
-use planner_record::outline;
-use re_sdk::RecordingStreamBuilder;
+use planner_record::{Live, Sinks, outline};
 use re_sdk_types::archetypes::{Arrows2D, Boxes2D, LineStrips2D, Points2D, TextLog};
 
 #[derive(Debug, Parser)]
@@ -39,6 +40,14 @@ struct Cli {
     /// The recording file (default: RUN_DIR/world.rrd).
     #[arg(long, value_name = "FILE")]
     rrd: Option<PathBuf>,
+    /// Also stream live to a Rerun viewer at URL (default: the viewer's own address,
+    /// rerun+http://127.0.0.1:9876/proxy). A viewer that is not there or goes away never
+    /// stops the run: one warning, and the file is written as always.
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = planner_record::DEFAULT_CONNECT_URL, value_parser = planner_record::parse_url)]
+    connect: Option<String>,
+    /// Start a Rerun viewer (the `rerun` command) and stream to it live.
+    #[arg(long, conflicts_with = "connect")]
+    spawn: bool,
 }
 
 fn main() -> ExitCode {
@@ -71,9 +80,16 @@ fn run(cli: &Cli) -> Result<()> {
         .rrd
         .clone()
         .unwrap_or_else(|| cli.run_dir.join("world.rrd"));
-    let rec = RecordingStreamBuilder::new("apf-stack")
-        .recording_id(cli.run_id.to_string())
-        .save(&path)
+    let sinks = Sinks {
+        file: Some(path.clone()),
+        live: match (&cli.connect, cli.spawn) {
+            (Some(url), _) => Some(Live::Connect(url.clone())),
+            (None, true) => Some(Live::Spawn),
+            (None, false) => None,
+        },
+    };
+    let rec = sinks
+        .open(cli.run_id.as_str())
         .with_context(|| format!("{}: cannot create the recording", path.display()))?;
     std::fs::write(cli.run_dir.join("viewer-bridge.ready"), b"ready\n").context("ready marker")?;
     let mut heartbeat = Heartbeat::new(&cli.run_dir, ProcessName::ViewerBridge.as_str());

@@ -15,8 +15,8 @@ use planner::ids::RunId;
 use planner::sim::{self, Outcome, RunReport};
 use planner::world::{GridMap, load_scen};
 use planner::{Algorithm, Params, Scenario};
-use planner_app::{bad, exit_code, outcome_code};
-use planner_record::Recorder;
+use planner_app::{bad, exit_code, on_path, outcome_code};
+use planner_record::{Live, Recorder, Sinks};
 
 mod bench;
 mod import;
@@ -92,6 +92,32 @@ struct ParamArgs {
     set: Vec<String>,
 }
 
+/// Live viewing: the recording also streams to a Rerun viewer. A viewer that is not there or
+/// goes away never stops the robot: one warning, and the file (`--rrd`) is written as always.
+#[derive(Debug, Clone, clap::Args)]
+struct ViewerArgs {
+    /// Stream the recording live to a Rerun viewer at URL (default: the viewer's own
+    /// address, rerun+http://127.0.0.1:9876/proxy), besides the --rrd file if given.
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = planner_record::DEFAULT_CONNECT_URL, value_parser = planner_record::parse_url)]
+    connect: Option<String>,
+    /// Start a Rerun viewer (the `rerun` command) and stream the recording to it live.
+    #[arg(long, conflicts_with = "connect")]
+    spawn: bool,
+}
+
+impl ViewerArgs {
+    fn sinks(&self, file: Option<&Path>) -> Sinks {
+        Sinks {
+            file: file.map(Path::to_path_buf),
+            live: match (&self.connect, self.spawn) {
+                (Some(url), _) => Some(Live::Connect(url.clone())),
+                (None, true) => Some(Live::Spawn),
+                (None, false) => None,
+            },
+        }
+    }
+}
+
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run one closed-loop run in-process and print its metrics.
@@ -118,6 +144,8 @@ enum Command {
         #[arg(long, value_name = "ID")]
         recording_id: Option<String>,
         #[command(flatten)]
+        viewer: ViewerArgs,
+        #[command(flatten)]
         params: ParamArgs,
     },
     /// Run as the planner process of the stack (started by `launch`): plan from the bus.
@@ -134,6 +162,8 @@ enum Command {
         /// Record to this Rerun file (the recording id is the run id).
         #[arg(long, value_name = "FILE.rrd")]
         rrd: Option<PathBuf>,
+        #[command(flatten)]
+        viewer: ViewerArgs,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -360,20 +390,21 @@ fn run(cli: Cli) -> Result<ExitCode> {
             trajectory,
             rrd,
             recording_id,
+            viewer,
             params,
         } => {
             let params = load_params(&params)?;
             let scenario = load_scenario(&scenario)?;
             let mut rows = String::from("step,time,x,y,vx,vy,mode\n");
-            let mut recorder = match &rrd {
-                Some(path) => {
-                    let id = recording_id
-                        .clone()
-                        .unwrap_or_else(|| format!("{}-{}", scenario.name, algorithm.name()));
-                    let setup = sim::planner_setup(&scenario, &params);
-                    Some(Recorder::create(path, &id, &setup, algorithm)?)
-                }
-                None => None,
+            let sinks = viewer.sinks(rrd.as_deref());
+            let mut recorder = if sinks.any() {
+                let id = recording_id
+                    .clone()
+                    .unwrap_or_else(|| format!("{}-{}", scenario.name, algorithm.name()));
+                let setup = sim::planner_setup(&scenario, &params);
+                Some(Recorder::open(&sinks, &id, &setup, algorithm)?)
+            } else {
+                None
             };
             let mut record_error = None;
             let report = sim::run(&scenario, algorithm, &params, |s| {
@@ -434,6 +465,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             recorded?;
             if let Some(path) = &rrd {
                 tracing::info!("open it in the viewer: rerun {}", path.display());
+                if !on_path("rerun") {
+                    tracing::info!(
+                        "(the viewer is the Rerun 0.36.3 command: python3 -m pip install rerun-sdk==0.36.3)"
+                    );
+                }
             }
             Ok(outcome_code(report.outcome))
         }
@@ -442,10 +478,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
             run_dir,
             algorithm,
             rrd,
+            viewer,
             params,
         } => {
             let params = load_params(&params)?;
-            match process::run(&run_id, &run_dir, algorithm, params, rrd.as_deref())? {
+            let sinks = viewer.sinks(rrd.as_deref());
+            match process::run(&run_id, &run_dir, algorithm, params, &sinks)? {
                 process::ProcessEnd::RunEnded => tracing::info!("the run ended"),
                 process::ProcessEnd::Signalled => tracing::info!("stopped by a signal"),
             }

@@ -16,7 +16,7 @@ use planner_app::Heartbeat;
 use planner_bus::{
     self as bus, Bus, CommandSample, GiveUpCode, InvalidSample, PoseSample, StatusSample,
 };
-use planner_record::{RecordError, Recorder};
+use planner_record::{RecordError, Recorder, Sinks};
 
 /// How the process ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,7 +33,7 @@ pub fn run(
     run_dir: &Path,
     algorithm: Algorithm,
     params: Params,
-    rrd: Option<&Path>,
+    sinks: &Sinks,
 ) -> Result<ProcessEnd> {
     let bus = Bus::open(run_id, ProcessName::Planner)?;
     let maps = bus.receiver(bus::MAP)?;
@@ -95,7 +95,9 @@ pub fn run(
     };
     // A recording that fails (a full disk, a bad path) never stops the robot: the planner
     // says so once and plans on without it.
-    let recording = rrd.map(|path| Recorder::create(path, run_id.as_str(), &setup, algorithm));
+    let recording = sinks
+        .any()
+        .then(|| Recorder::open(sinks, run_id.as_str(), &setup, algorithm));
     drop(map);
     let mut recorder = match recording {
         Some(Ok(r)) => Some(r),

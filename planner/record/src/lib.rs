@@ -17,15 +17,19 @@
 //! - `plots/force/attractive`, `plots/force/repulsive`, `plots/force/resultant`,
 //!   `plots/clearance`, `plots/speed`, `plots/distance_to_goal` (scalars)
 
+mod live;
+
 use std::path::Path;
 
+pub use live::{BadUrl, CONNECT_GRACE, DEFAULT_CONNECT_URL, Live, LiveSink, Sinks, parse_url};
+
 use glam::DVec2;
+use re_sdk::RecordingStream;
 use re_sdk::blueprint::{
     Blueprint, BlueprintActivation, BlueprintOpts, Horizontal, Spatial2DView, TextLogView,
     TimeSeriesView, Vertical,
 };
 use re_sdk::log::TimeColumn;
-use re_sdk::{RecordingStream, RecordingStreamBuilder};
 use re_sdk_types::archetypes::{
     Arrows2D, Boxes2D, Ellipses2D, LineStrips2D, Points2D, Scalars, TextLog,
 };
@@ -49,6 +53,8 @@ pub enum RecordError {
     },
     #[error("cannot write to the recording")]
     Write(#[source] Box<dyn std::error::Error + Send + Sync>),
+    #[error(transparent)]
+    Url(#[from] BadUrl),
 }
 
 fn write_err(e: impl std::error::Error + Send + Sync + 'static) -> RecordError {
@@ -193,13 +199,18 @@ impl Recorder {
         setup: &PlannerSetup,
         algorithm: Algorithm,
     ) -> Result<Recorder, RecordError> {
-        let rec = RecordingStreamBuilder::new("apf-stack")
-            .recording_id(recording_id.to_string())
-            .save(path)
-            .map_err(|source| RecordError::Create {
-                path: path.to_path_buf(),
-                source,
-            })?;
+        Recorder::open(&Sinks::file(path), recording_id, setup, algorithm)
+    }
+
+    /// Opens the sinks (a file, a live viewer, or both), logs the static world and sends the
+    /// default layout.
+    pub fn open(
+        sinks: &Sinks,
+        recording_id: &str,
+        setup: &PlannerSetup,
+        algorithm: Algorithm,
+    ) -> Result<Recorder, RecordError> {
+        let rec = sinks.open(recording_id)?;
         let rects: Vec<(&DVec2, &DVec2)> = setup
             .static_map
             .iter()
