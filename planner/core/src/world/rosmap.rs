@@ -142,13 +142,7 @@ impl OccupancyGrid {
         if !three || o.len() != 3 || o.iter().any(|v| !v.is_finite()) {
             return Err(err(
                 "origin",
-                format!(
-                    "must be three numbers [x, y, yaw], found {}",
-                    serde_norway::to_string(&origin)
-                        .unwrap_or_default()
-                        .trim()
-                        .replace('\n', " ")
-                ),
+                format!("must be three numbers [x, y, yaw], found {}", show(&origin)),
             ));
         }
         let negate = match raw.negate {
@@ -243,6 +237,20 @@ impl OccupancyGrid {
                 .map(|&v| self.blocks(v, unknown))
                 .collect(),
         }
+    }
+}
+
+/// A YAML value as it would be written inline (`[2.0, x]`), for error messages.
+fn show(v: &serde_norway::Value) -> String {
+    match v {
+        serde_norway::Value::Sequence(items) => {
+            let parts: Vec<String> = items.iter().map(show).collect();
+            format!("[{}]", parts.join(", "))
+        }
+        other => serde_norway::to_string(other)
+            .unwrap_or_default()
+            .trim()
+            .to_string(),
     }
 }
 
