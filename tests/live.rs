@@ -213,3 +213,37 @@ fn a_viewer_that_goes_away_mid_run_never_stops_the_robot() {
         done.report.iterations
     );
 }
+
+/// `--spawn` with no `rerun` on PATH: one warning saying how to get the viewer, and the run
+/// and its file as always.
+#[test]
+fn spawn_without_a_viewer_on_path_says_how_to_get_one_and_records_the_file() {
+    let dir = scratch("live-spawn");
+    let file = dir.join("u-trap.rrd");
+    let out = Command::new(stack_tests::bin("planner"))
+        .current_dir(root())
+        .env("PATH", dir.join("empty"))
+        .args([
+            "plan",
+            "--scenario",
+            "launch/scenarios/local-minima/u-trap.toml",
+            "--algorithm",
+            "contour",
+            "--json",
+            "--spawn",
+            "--rrd",
+            &file.display().to_string(),
+        ])
+        .output()
+        .expect("planner");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert_eq!(
+        err.matches("cannot start a Rerun viewer").count(),
+        1,
+        "{err}"
+    );
+    assert!(err.contains("pip install rerun-sdk==0.36.3"), "{err}");
+    let steps = report(&out)["iterations"].as_u64().expect("iterations");
+    assert_eq!(rows(&read(&file), "/planner/robot"), steps);
+}

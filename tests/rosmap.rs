@@ -309,3 +309,33 @@ fn a_map_too_large_for_the_bus_is_refused_by_sensor_sim_naming_the_key() {
         "{err}"
     );
 }
+
+/// The process stack on a ROS map: the map crosses the bus (its rectangles fit the map
+/// sample), and the lockstep run equals `planner plan` bit for bit.
+#[test]
+fn the_stack_runs_on_a_ros_map_as_planner_plan_does() {
+    let dir = scratch("rosmap-stack");
+    let (map, body) = DEMOS[1];
+    let file = scenario_on(&dir, map, body);
+    let mut stack = stack_tests::start_stack(
+        launch::StackOptions::scenario(&file, planner::Algorithm::Hybrid).run_dir(dir.join("run")),
+    );
+    let done = stack
+        .wait(std::time::Duration::from_secs(120))
+        .expect("the run ends");
+    assert_eq!(done.exit_code(), 0, "{:?}", done.summary_lines());
+    let inproc = dir.join("in-process.csv");
+    let plan = planner(&[
+        "plan",
+        "--scenario",
+        &file.display().to_string(),
+        "--algorithm",
+        "hybrid",
+        "--trajectory",
+        &inproc.display().to_string(),
+    ]);
+    assert_eq!(plan.status.code(), Some(0));
+    let a = std::fs::read_to_string(&inproc).expect("in-process trajectory");
+    let b = std::fs::read_to_string(dir.join("run/trajectory.csv")).expect("stack trajectory");
+    assert!(a == b, "the stack's trajectory differs from planner plan's");
+}
