@@ -197,3 +197,25 @@ fn provision(dir: &Path, marker: &Path, wanted: &str) {
         .output();
     std::fs::write(marker, wanted).expect("write the venv marker");
 }
+
+/// What the official reader (`rerun.experimental.RrdReader`, `tests/clients/check_rrd.py`)
+/// sees in a recording: ids, rows per entity, static entities, timelines, texts.
+pub fn read_rrd(file: &Path) -> serde_json::Value {
+    let out = python_env()
+        .python()
+        .current_dir(root())
+        .args(["tests/clients/check_rrd.py", &file.display().to_string()])
+        .output()
+        .expect("the pinned Python with rerun-sdk");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).expect("JSON")
+}
+
+/// Rows of one entity in a [`read_rrd`] result.
+pub fn rrd_rows(r: &serde_json::Value, entity: &str) -> u64 {
+    r["entities"][entity].as_u64().unwrap_or(0)
+}

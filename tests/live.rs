@@ -10,7 +10,9 @@ use std::time::{Duration, Instant};
 
 use launch::StackOptions;
 use planner::sim::Outcome;
-use stack_tests::{planner, python_env, report, root, scratch, start_stack, write_launch_file};
+use stack_tests::{
+    planner, python_env, read_rrd, report, root, rrd_rows, scratch, start_stack, write_launch_file,
+};
 
 /// A headless Rerun server saving to a file; stopped (SIGINT) when dropped.
 struct Server {
@@ -68,26 +70,6 @@ impl Drop for Server {
     }
 }
 
-/// What the official reader sees in a recording (`tests/clients/check_rrd.py`).
-fn read(file: &Path) -> serde_json::Value {
-    let out = python_env()
-        .python()
-        .current_dir(root())
-        .args(["tests/clients/check_rrd.py", &file.display().to_string()])
-        .output()
-        .expect("the pinned Python with rerun-sdk");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).expect("JSON")
-}
-
-fn rows(r: &serde_json::Value, entity: &str) -> u64 {
-    r["entities"][entity].as_u64().unwrap_or(0)
-}
-
 #[test]
 fn planner_plan_streams_live_to_a_rerun_server_and_to_its_file_at_once() {
     let dir = scratch("live-plan");
@@ -111,8 +93,8 @@ fn planner_plan_streams_live_to_a_rerun_server_and_to_its_file_at_once() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!err.contains("live view off"), "{err}");
     let steps = report(&out)["iterations"].as_u64().expect("iterations");
-    let live = read(&server.stop());
-    let saved = read(&file);
+    let live = read_rrd(&server.stop());
+    let saved = read_rrd(&file);
     for r in [&live, &saved] {
         assert_eq!(r["recording_id"], "live-u-trap");
         assert_eq!(r["application_id"], "apf-stack");
@@ -122,9 +104,9 @@ fn planner_plan_streams_live_to_a_rerun_server_and_to_its_file_at_once() {
             "/planner/mode",
             "/plots/distance_to_goal",
         ] {
-            assert_eq!(rows(r, e), steps, "{e}: {r}");
+            assert_eq!(rrd_rows(r, e), steps, "{e}: {r}");
         }
-        assert!(rows(r, "/planner/contour") > 0, "{r}");
+        assert!(rrd_rows(r, "/planner/contour") > 0, "{r}");
         assert!(r["static"].as_array().is_some_and(|s| s.len() >= 3), "{r}");
     }
 }
@@ -154,7 +136,7 @@ fn no_viewer_at_the_url_is_one_warning_and_the_file_is_complete() {
     assert_eq!(err.matches("live view off").count(), 1, "{err}");
     assert!(err.contains("the file recording goes on"), "{err}");
     let steps = report(&out)["iterations"].as_u64().expect("iterations");
-    assert_eq!(rows(&read(&file), "/planner/robot"), steps);
+    assert_eq!(rrd_rows(&read_rrd(&file), "/planner/robot"), steps);
     // A URL that is not a viewer's is bad input, before anything runs.
     let bad = planner(&[
         "plan",
@@ -187,10 +169,10 @@ fn a_viewer_that_goes_away_mid_run_never_stops_the_robot() {
             .connect(server.url()),
     );
     std::thread::sleep(Duration::from_millis(2500));
-    let live = read(&server.stop());
+    let live = read_rrd(&server.stop());
     // While it ran, both processes streamed: the planner's robot, the bridge's world.
-    assert!(rows(&live, "/planner/robot") > 10, "{live}");
-    assert!(rows(&live, "/world/robot") > 10, "{live}");
+    assert!(rrd_rows(&live, "/planner/robot") > 10, "{live}");
+    assert!(rrd_rows(&live, "/world/robot") > 10, "{live}");
     let done = stack.wait(Duration::from_secs(120)).expect("the run ends");
     assert_eq!(
         done.report.outcome,
@@ -203,10 +185,10 @@ fn a_viewer_that_goes_away_mid_run_never_stops_the_robot() {
         let log = std::fs::read_to_string(dir.join(format!("run/{name}.log"))).expect("log");
         assert_eq!(log.matches("live view off").count(), 1, "{name}: {log}");
     }
-    let planner_file = read(&dir.join("run/planner.rrd"));
+    let planner_file = read_rrd(&dir.join("run/planner.rrd"));
     // Every step the planner answered (realtime: sensor-sim's count, give or take the one
     // in flight at the end).
-    let recorded = rows(&planner_file, "/planner/robot");
+    let recorded = rrd_rows(&planner_file, "/planner/robot");
     assert!(
         recorded + 2 >= done.report.iterations && recorded <= done.report.iterations + 2,
         "the file holds every step: {recorded} of {}",
@@ -245,5 +227,5 @@ fn spawn_without_a_viewer_on_path_says_how_to_get_one_and_records_the_file() {
     );
     assert!(err.contains("pip install rerun-sdk==0.36.3"), "{err}");
     let steps = report(&out)["iterations"].as_u64().expect("iterations");
-    assert_eq!(rows(&read(&file), "/planner/robot"), steps);
+    assert_eq!(rrd_rows(&read_rrd(&file), "/planner/robot"), steps);
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use stack_tests::{bin, launch_cmd, planner, python_env, report, root, scratch};
+use stack_tests::{bin, launch_cmd, planner, python_env, read_rrd, report, rrd_rows, scratch};
 
 fn verify(files: &[&Path]) {
     let out = python_env()
@@ -21,25 +21,6 @@ fn verify(files: &[&Path]) {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-}
-
-fn read(file: &Path) -> serde_json::Value {
-    let out = python_env()
-        .python()
-        .current_dir(root())
-        .args(["tests/clients/check_rrd.py", &file.display().to_string()])
-        .output()
-        .expect("the pinned Python with rerun-sdk");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).expect("JSON")
-}
-
-fn rows(r: &serde_json::Value, entity: &str) -> u64 {
-    r["entities"][entity].as_u64().unwrap_or(0)
 }
 
 fn texts(r: &serde_json::Value) -> String {
@@ -73,7 +54,7 @@ fn an_in_process_recording_holds_every_step_and_event() {
     assert_eq!(out.status.code(), Some(0));
     let steps = report(&out)["iterations"].as_u64().expect("iterations");
     verify(&[&file]);
-    let r = read(&file);
+    let r = read_rrd(&file);
     assert_eq!(r["recording_id"], "u-trap-test");
     assert_eq!(r["application_id"], "apf-stack");
     // One row per control step for the pose, the forces, the mode and every scalar series.
@@ -91,7 +72,7 @@ fn an_in_process_recording_holds_every_step_and_event() {
         "/plots/distance_to_goal",
         "/planner/sensed",
     ] {
-        assert_eq!(rows(&r, e), steps, "{e}: {r}");
+        assert_eq!(rrd_rows(&r, e), steps, "{e}: {r}");
     }
     for e in ["/world/bounds", "/world/goal", "/world/map"] {
         assert!(
@@ -102,7 +83,7 @@ fn an_in_process_recording_holds_every_step_and_event() {
         );
     }
     assert!(
-        rows(&r, "/planner/contour") > 10,
+        rrd_rows(&r, "/planner/contour") > 10,
         "the influence contour while tracing: {r}"
     );
     let timelines = r["timelines"]["/planner/robot"]
@@ -137,12 +118,12 @@ fn replans_are_recorded_with_their_reason() {
     let replans = r0["replans"].as_u64().expect("replans");
     assert!(replans >= 1);
     verify(&[&file]);
-    let r = read(&file);
+    let r = read_rrd(&file);
     // One plan row at the start and one per replan; the detection circle every step.
-    assert_eq!(rows(&r, "/planner/path"), 1 + replans, "{r}");
-    assert_eq!(rows(&r, "/planner/waypoints"), 1 + replans, "{r}");
+    assert_eq!(rrd_rows(&r, "/planner/path"), 1 + replans, "{r}");
+    assert_eq!(rrd_rows(&r, "/planner/waypoints"), 1 + replans, "{r}");
     assert_eq!(
-        rows(&r, "/planner/detection_circle"),
+        rrd_rows(&r, "/planner/detection_circle"),
         r0["iterations"].as_u64().expect("steps")
     );
     let t = texts(&r);
@@ -168,7 +149,7 @@ fn a_failed_planner_still_leaves_a_complete_recording() {
     ]);
     assert_eq!(out.status.code(), Some(1), "T-APF fails here");
     verify(&[&file]);
-    let t = texts(&read(&file));
+    let t = texts(&read_rrd(&file));
     assert!(t.contains("run ended: local_minimum"), "{t}");
 }
 
@@ -192,7 +173,7 @@ fn a_stack_run_leaves_two_files_of_one_recording() {
     );
     let (p, w) = (dir.join("planner.rrd"), dir.join("world.rrd"));
     verify(&[&p, &w]);
-    let (rp, rw) = (read(&p), read(&w));
+    let (rp, rw) = (read_rrd(&p), read_rrd(&w));
     assert_eq!(
         rp["recording_id"], rw["recording_id"],
         "one recording id: the files merge in the viewer"
@@ -208,15 +189,15 @@ fn a_stack_run_leaves_two_files_of_one_recording() {
         .as_u64()
         .expect("steps");
     assert_eq!(
-        rows(&rp, "/planner/robot"),
+        rrd_rows(&rp, "/planner/robot"),
         steps,
         "the planner records every step"
     );
     assert!(
-        rows(&rw, "/world/robot") >= steps / 2,
+        rrd_rows(&rw, "/world/robot") >= steps / 2,
         "the bridge keeps up with most of a fast lockstep run: {rw}"
     );
-    assert!(rows(&rw, "/world/obstacles") > 0);
+    assert!(rrd_rows(&rw, "/world/obstacles") > 0);
 }
 
 #[test]
@@ -240,7 +221,7 @@ fn sigterm_leaves_complete_recordings() {
     );
     assert_eq!(stack.wait().expect("wait").code(), Some(1));
     verify(&[&dir.join("planner.rrd"), &dir.join("world.rrd")]);
-    let t = texts(&read(&dir.join("planner.rrd")));
+    let t = texts(&read_rrd(&dir.join("planner.rrd")));
     assert!(t.contains("run ended: interrupted"), "{t}");
 }
 
@@ -274,21 +255,21 @@ fn a_killed_planner_loses_at_most_the_last_batch_and_its_successor_records_anew(
     // The killed planner's file has no footer but keeps its rows but the last batch: at 20
     // steps a second for about 3.5 s, some 60-70 steps, of which at most one batch (1 s of
     // wall-clock time, 20 steps) is lost.
-    let old = read(&dir.join("planner.rrd"));
+    let old = read_rrd(&dir.join("planner.rrd"));
     assert_eq!(old["complete"], false, "SIGKILL leaves no footer");
     assert!(
-        rows(&old, "/world/map") == 1,
+        rrd_rows(&old, "/world/map") == 1,
         "the static world was written at once: {old}"
     );
     assert!(
-        rows(&old, "/planner/robot") >= 20,
+        rrd_rows(&old, "/planner/robot") >= 20,
         "at most the last batch is lost: {old}"
     );
     // Its successor (restarted by launch, map from the bus's history) writes a whole file.
     let new = dir.join("planner.1.rrd");
     verify(&[&new]);
-    let r = read(&new);
-    assert!(rows(&r, "/planner/robot") > 10, "{r}");
+    let r = read_rrd(&new);
+    assert!(rrd_rows(&r, "/planner/robot") > 10, "{r}");
     assert!(texts(&r).contains("run ended: interrupted"));
 }
 
