@@ -44,6 +44,11 @@ pub struct LaunchFile {
     /// Whether the planner records its run (`planner.rrd` in the run folder).
     #[serde(default = "yes")]
     pub record: bool,
+    /// Low-latency mode: the planner and (in lockstep) `sensor-sim` spin on their
+    /// subscribers for up to this many microseconds before blocking (0, the default: block at
+    /// once). Cuts the round trip to a few microseconds; costs up to that CPU time per step.
+    #[serde(default)]
+    pub spin_us: u32,
     #[serde(rename = "process", default)]
     pub processes: Vec<ProcessSpec>,
 }
@@ -233,6 +238,12 @@ impl LaunchFile {
                 }
             }
         }
+        if spec.spin_us > 100_000 {
+            return Err(err(
+                "spin_us",
+                format!("must be from 0 (off) to 100000 us, found {}", spec.spin_us),
+            ));
+        }
         for required in [ProcessName::Planner, ProcessName::SensorSim] {
             if !spec.processes.iter().any(|p| p.name == required) {
                 return Err(err(
@@ -352,6 +363,12 @@ mod tests {
                     "{base}[[process]]\nname = \"planner\"\n[[process]]\nname = \"sensor-sim\"\nrequired = false\n"
                 ),
                 "`process[1].required`: `sensor-sim` is always required",
+            ),
+            (
+                format!(
+                    "{base}spin_us = 500000\n[[process]]\nname = \"planner\"\n[[process]]\nname = \"sensor-sim\"\n"
+                ),
+                "`spin_us`: must be from 0 (off) to 100000 us",
             ),
             (
                 format!(

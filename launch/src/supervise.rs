@@ -192,6 +192,10 @@ impl Plan {
                     v.push("--connect".into());
                     v.push(url.clone());
                 }
+                if self.spec.spin_us > 0 {
+                    v.push("--spin-us".into());
+                    v.push(self.spec.spin_us.to_string());
+                }
                 v
             }
             ProcessName::ViewerBridge => {
@@ -218,6 +222,10 @@ impl Plan {
                 if let Some(s) = self.stop_after {
                     v.push("--stop-after".into());
                     v.push(s.to_string());
+                }
+                if self.spec.spin_us > 0 {
+                    v.push("--spin-us".into());
+                    v.push(self.spec.spin_us.to_string());
                 }
                 v
             }

@@ -65,6 +65,10 @@ struct Cli {
     /// End the run as interrupted after this many seconds of wall-clock time.
     #[arg(long, value_name = "SECONDS")]
     stop_after: Option<f64>,
+    /// Low-latency mode (lockstep): after sending a pose, spin on the command subscriber for
+    /// up to this many microseconds before blocking (0: block at once). Costs that CPU time.
+    #[arg(long, value_name = "US", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    spin_us: u32,
 }
 
 fn main() -> ExitCode {
@@ -149,6 +153,9 @@ fn run(cli: &Cli) -> Result<Outcome> {
     let mut latest: Option<CommandSample> = None;
     let mut next_tick = Instant::now();
     let period = Duration::from_secs_f64(dt);
+    let spin = Duration::from_micros(u64::from(cli.spin_us));
+    // The notification of a command found by spinning, read once the next pose is out.
+    let mut unread_event = false;
     let (outcome, reason) = 'run: loop {
         if let Some(limit) = cli.stop_after
             && started.elapsed().as_secs_f64() >= limit
@@ -185,6 +192,10 @@ fn run(cli: &Cli) -> Result<Outcome> {
         obstacle_samples
             .send_in_place_quietly(|o: &mut ObstacleSample| o.fill(step, time, sensed))?;
         poses.send(pose)?;
+        if unread_event {
+            commands.clear_events();
+            unread_event = false;
+        }
 
         let command = match cli.mode {
             Mode::Lockstep => {
@@ -200,6 +211,16 @@ fn run(cli: &Cli) -> Result<Outcome> {
                     }
                     if let Some(c) = found {
                         break c;
+                    }
+                    // Low-latency mode: spin for the answer first; block only when none came.
+                    if !spin.is_zero()
+                        && let Some(c) = commands.spin_receive(spin)?
+                    {
+                        unread_event = true;
+                        if c.answers == step {
+                            break *c;
+                        }
+                        continue;
                     }
                     if Instant::now() >= deadline {
                         break 'run (

@@ -339,4 +339,26 @@ impl<T: Debug + ZeroCopySend + 'static> Receiver<T> {
     pub fn clear_events(&self) {
         let _ = self.listener.try_wait(|_| {});
     }
+
+    /// The low-latency mode's wait: spins on the subscriber for at most `budget` and returns
+    /// the first sample that arrives. Spinning keeps the CPU awake, so a sample is seen within
+    /// a microsecond of its publication instead of after a wake-up through the kernel (and,
+    /// on a virtual machine, through the hypervisor); it costs that CPU time.
+    pub fn spin_receive(
+        &self,
+        budget: std::time::Duration,
+    ) -> Result<Option<Sample<ipc::Service, T, ()>>, ReceiveError> {
+        let started = std::time::Instant::now();
+        loop {
+            if let Some(s) = self.receive()? {
+                return Ok(Some(s));
+            }
+            if started.elapsed() >= budget {
+                return Ok(None);
+            }
+            for _ in 0..16 {
+                std::hint::spin_loop();
+            }
+        }
+    }
 }

@@ -164,6 +164,10 @@ enum Command {
         rrd: Option<PathBuf>,
         #[command(flatten)]
         viewer: ViewerArgs,
+        /// Low-latency mode: after each answer, spin on the pose subscriber for up to this
+        /// many microseconds before blocking (0: block at once). Costs that CPU time.
+        #[arg(long, value_name = "US", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=100_000))]
+        spin_us: u32,
         #[command(flatten)]
         params: ParamArgs,
     },
@@ -479,11 +483,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
             algorithm,
             rrd,
             viewer,
+            spin_us,
             params,
         } => {
             let params = load_params(&params)?;
             let sinks = viewer.sinks(rrd.as_deref());
-            match process::run(&run_id, &run_dir, algorithm, params, &sinks)? {
+            let spin = std::time::Duration::from_micros(u64::from(spin_us));
+            match process::run(&run_id, &run_dir, algorithm, params, &sinks, spin)? {
                 process::ProcessEnd::RunEnded => tracing::info!("the run ended"),
                 process::ProcessEnd::Signalled => tracing::info!("stopped by a signal"),
             }

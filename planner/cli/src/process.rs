@@ -34,6 +34,7 @@ pub fn run(
     algorithm: Algorithm,
     params: Params,
     sinks: &Sinks,
+    spin: Duration,
 ) -> Result<ProcessEnd> {
     let bus = Bus::open(run_id, ProcessName::Planner)?;
     let maps = bus.receiver(bus::MAP)?;
@@ -41,48 +42,37 @@ pub fn run(
     let obstacle_samples = bus.receiver(bus::OBSTACLES)?;
     let commands = bus.sender(bus::COMMAND)?;
     let statuses = bus.sender(bus::STATUS)?;
-    let waitset = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<ipc::Service>()
-        .context("cannot create the wait set")?;
-    let _pose_guard = waitset
-        .attach_notification(poses.listener())
-        .context("cannot attach the pose listener to the wait set")?;
-    let _map_guard = waitset
-        .attach_notification(maps.listener())
-        .context("cannot attach the map listener to the wait set")?;
     std::fs::create_dir_all(run_dir)
         .with_context(|| format!("{}: cannot create the run folder", run_dir.display()))?;
     std::fs::write(run_dir.join("planner.ready"), b"ready\n").context("ready marker")?;
     let mut heartbeat = Heartbeat::new(run_dir, ProcessName::Planner.as_str());
     heartbeat.beat();
 
-    let wait = |timeout: Duration| -> Result<bool> {
-        match waitset.wait_and_process_once_with_timeout(
-            |_| {
-                poses.clear_events();
-                maps.clear_events();
-                CallbackProgression::Continue
-            },
-            timeout,
-        ) {
-            Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => Ok(false),
-            Ok(_) => Ok(true),
-            Err(e) => Err(anyhow::Error::new(e).context("waiting on the bus")),
+    // The map first (from history if it was published before this process started), waiting
+    // on the map's listener alone.
+    let map = {
+        let waitset = wait_set()?;
+        let _map_guard = waitset
+            .attach_notification(maps.listener())
+            .context("cannot attach the map listener to the wait set")?;
+        loop {
+            if let Some(m) = maps.receive()? {
+                m.validate()?;
+                break m;
+            }
+            heartbeat.beat();
+            if !wait_on(&waitset, || maps.clear_events(), Duration::from_millis(100))? {
+                return Ok(ProcessEnd::Signalled);
+            }
         }
     };
-
-    // The map first (from history if it was published before this process started).
-    let map = loop {
-        if let Some(m) = maps.receive()? {
-            m.validate()?;
-            break m;
-        }
-        heartbeat.beat();
-        if !wait(Duration::from_millis(100))? {
-            return Ok(ProcessEnd::Signalled);
-        }
-    };
+    // Then one listener, the pose's: a step costs one wake-up (none when spinning) and the
+    // reads of that one notification, nothing for a map that no longer comes.
+    let waitset = wait_set()?;
+    let _pose_guard = waitset
+        .attach_notification(poses.listener())
+        .context("cannot attach the pose listener to the wait set")?;
+    let wait = |timeout: Duration| wait_on(&waitset, || poses.clear_events(), timeout);
     let setup = PlannerSetup {
         bounds: map.bounds(),
         static_map: map.shapes(),
@@ -120,9 +110,12 @@ pub fn run(
     let mut answered: Option<u64> = None;
     let mut rejected = 0u32;
     let mut last_time: Option<f64> = None;
+    let mut unread_event = false;
+    // A pose received while spinning, planned on at the top of the loop.
+    let mut spun: Option<PoseSample> = None;
     loop {
         // The newest pose; obstacles are published before their pose, so they are here.
-        let mut pose: Option<PoseSample> = None;
+        let mut pose: Option<PoseSample> = spun.take();
         while let Some(p) = poses.receive()? {
             pose = Some(*p);
         }
@@ -187,18 +180,34 @@ pub fn run(
                     {
                         give_up_recording(&mut recorder, err);
                     }
-                    let command = CommandSample::from_output(pose.sequence, &out, compute);
-                    commands.send(command)?;
-                    answered = Some(pose.sequence);
+                    // The status first (for observers: losing one never stops the robot),
+                    // the command last: answering is the last thing a step does before the
+                    // planner blocks, so the scheduler wakes the sensor on this same CPU
+                    // instead of waking another, idle one (see the README's round trip).
                     let status = status_of(pose.sequence, &out, rejected);
-                    // The status is for observers: losing one never stops the robot.
                     if let Err(e) = statuses.send(status) {
                         tracing::debug!("status not sent: {e}");
                     }
+                    let command = CommandSample::from_output(pose.sequence, &out, compute);
+                    commands.send(command)?;
+                    answered = Some(pose.sequence);
                 }
             }
         }
+        // The notification of a pose found by spinning, read after the answer went out.
+        if unread_event {
+            poses.clear_events();
+            unread_event = false;
+        }
         heartbeat.beat();
+        // Low-latency mode: spin for the next pose first; block only when none came.
+        if !spin.is_zero()
+            && let Some(p) = poses.spin_receive(spin)?
+        {
+            spun = Some(*p);
+            unread_event = true;
+            continue;
+        }
         if !wait(Duration::from_secs(1))? {
             // Ctrl-C / SIGTERM: leave the loop, flush and close the recording.
             if let Some(r) = recorder.take()
@@ -208,6 +217,28 @@ pub fn run(
             }
             return Ok(ProcessEnd::Signalled);
         }
+    }
+}
+
+fn wait_set() -> Result<WaitSet<ipc::Service>> {
+    WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .context("cannot create the wait set")
+}
+
+/// Waits for a notification (then `clear`s it) or the timeout; `false` on Ctrl-C / SIGTERM.
+fn wait_on(waitset: &WaitSet<ipc::Service>, clear: impl Fn(), timeout: Duration) -> Result<bool> {
+    match waitset.wait_and_process_once_with_timeout(
+        |_| {
+            clear();
+            CallbackProgression::Continue
+        },
+        timeout,
+    ) {
+        Ok(WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt) => Ok(false),
+        Ok(_) => Ok(true),
+        Err(e) => Err(anyhow::Error::new(e).context("waiting on the bus")),
     }
 }
 
