@@ -872,3 +872,82 @@ fn the_documented_pytest_pattern_runs() {
     assert_eq!(out.status.code(), Some(0), "{text}");
     assert!(text.contains("2 passed"), "{text}");
 }
+
+/// `cpus` pins a process (`sched_setaffinity`), as the kernel reports it while the run goes
+/// on; `spin_us` reaches the planner and sensor-sim as their low-latency mode, and the run is
+/// the same run (lockstep: equal to `planner plan` bit for bit).
+#[test]
+fn cpus_pin_processes_and_spin_us_keeps_the_run_bit_for_bit() {
+    let dir = scratch("pinned");
+    let run_id = format!("pinned-{}", std::process::id());
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/local-minima/fig2-offline.toml",
+        "mode = \"realtime\"\n[[process]]\nname = \"planner\"\ncpus = [0]\n[[process]]\nname = \"sensor-sim\"\ncpus = [0]\n[[process]]\nname = \"viewer-bridge\"\n",
+    );
+    let stack = start_stack(
+        StackOptions::launch_file(&file)
+            .run_id(RunId::new(&run_id).expect("run id"))
+            .run_dir(&dir),
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let allowed = |name: &str| -> String {
+        let out = Command::new("pgrep")
+            .args(["-f", &format!("{name}.*--run-id {run_id}")])
+            .output()
+            .expect("pgrep");
+        let pid = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .next()
+            .unwrap_or_else(|| panic!("{name} runs"))
+            .to_string();
+        std::fs::read_to_string(format!("/proc/{pid}/status"))
+            .expect("status")
+            .lines()
+            .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+            .expect("Cpus_allowed_list")
+            .trim()
+            .to_string()
+    };
+    assert_eq!(allowed("planner run"), "0");
+    assert_eq!(allowed("sensor-sim"), "0");
+    let all = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if all > 1 {
+        assert_ne!(allowed("viewer-bridge"), "0", "not pinned: any CPU");
+    }
+    drop(stack.stop().expect("stopped"));
+
+    // Lockstep with the spin mode: the same trajectory as in-process.
+    let dir = scratch("spin");
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/dynamic/crossing.toml",
+        "spin_us = 200\n[[process]]\nname = \"planner\"\n[[process]]\nname = \"sensor-sim\"\n",
+    );
+    let mut stack = start_stack(StackOptions::launch_file(&file).run_dir(dir.join("run")));
+    let done = stack.wait(Duration::from_secs(120)).expect("ends");
+    assert_eq!(done.exit_code(), 0, "{:?}", done.summary_lines());
+    for name in ["planner", "sensor-sim"] {
+        let log = std::fs::read_to_string(dir.join(format!("run/{name}.log"))).unwrap_or_default();
+        assert!(
+            log.contains("low-latency mode: spinning up to 200 us"),
+            "{name}: {log}"
+        );
+    }
+    let inproc = dir.join("in-process.csv");
+    let plan = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/dynamic/crossing.toml",
+        "--algorithm",
+        "hybrid",
+        "--trajectory",
+        &inproc.display().to_string(),
+    ]);
+    assert_eq!(plan.status.code(), Some(0));
+    assert!(
+        std::fs::read_to_string(&inproc).expect("in-process")
+            == std::fs::read_to_string(dir.join("run/trajectory.csv")).expect("stack"),
+        "spinning changes the timing, never the run"
+    );
+}

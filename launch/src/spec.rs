@@ -79,6 +79,11 @@ pub struct ProcessSpec {
     /// killed and handled like a failure (s; 0 turns the watch off).
     #[serde(default = "hang_timeout")]
     pub hang_timeout_s: f64,
+    /// The CPUs the process may run on (`sched_setaffinity`; default: any). Pinning the three
+    /// processes of a lockstep stack to one CPU makes every wake-up a context switch on that
+    /// CPU instead of the wake-up of another, idle one: on a virtual machine that is the
+    /// difference between a round trip of about 10 and about 80 us (see the README).
+    pub cpus: Option<Vec<usize>>,
     /// Stopping: SIGINT first; SIGTERM if the process is still there after this (s) ...
     #[serde(default = "stop_timeout")]
     pub sigterm_timeout_s: f64,
@@ -226,6 +231,21 @@ impl LaunchFile {
                     "must be from 0 (off) to 3600 s".into(),
                 ));
             }
+            if let Some(cpus) = &p.cpus {
+                let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+                if cpus.is_empty() {
+                    return Err(err(
+                        &format!("process[{i}].cpus"),
+                        "must name at least one CPU (or leave it out: any CPU)".into(),
+                    ));
+                }
+                if let Some(c) = cpus.iter().find(|&&c| c >= n) {
+                    return Err(err(
+                        &format!("process[{i}].cpus"),
+                        format!("CPU {c} does not exist: this machine has CPUs 0 to {}", n - 1),
+                    ));
+                }
+            }
             for (field, v) in [
                 ("sigterm_timeout_s", p.sigterm_timeout_s),
                 ("sigkill_timeout_s", p.sigkill_timeout_s),
@@ -297,7 +317,7 @@ mod tests {
 
     #[test]
     fn the_shipped_launch_files_are_valid() {
-        for f in ["default.toml", "realtime.toml"] {
+        for f in ["default.toml", "realtime.toml", "low-latency.toml"] {
             let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("stacks").join(f);
             let spec = LaunchFile::load(&p).expect(f);
             assert!(
@@ -363,6 +383,18 @@ mod tests {
                     "{base}[[process]]\nname = \"planner\"\n[[process]]\nname = \"sensor-sim\"\nrequired = false\n"
                 ),
                 "`process[1].required`: `sensor-sim` is always required",
+            ),
+            (
+                format!(
+                    "{base}[[process]]\nname = \"planner\"\ncpus = [4096]\n[[process]]\nname = \"sensor-sim\"\n"
+                ),
+                "`process[0].cpus`: CPU 4096 does not exist",
+            ),
+            (
+                format!(
+                    "{base}[[process]]\nname = \"planner\"\ncpus = []\n[[process]]\nname = \"sensor-sim\"\n"
+                ),
+                "`process[0].cpus`: must name at least one CPU",
             ),
             (
                 format!(

@@ -252,14 +252,25 @@ impl Plan {
             .map_err(LaunchError::io("opening a log file"))?;
         let _ = std::fs::remove_file(self.run_dir.join(format!("{}.ready", p.name)));
         let exe = self.bin_dir.join(p.name.as_str());
-        Command::new(&exe)
+        let mut child = Command::new(&exe)
             .args(self.args_of(p.name))
             .envs(&p.env)
             .stdin(Stdio::null())
             .stdout(log)
             .stderr(err)
             .spawn()
-            .map_err(LaunchError::io(format!("starting {}", exe.display())))
+            .map_err(LaunchError::io(format!("starting {}", exe.display())))?;
+        if let Some(cpus) = &p.cpus
+            && let Err(e) = pin(&child, cpus)
+        {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(LaunchError::Io {
+                what: format!("{}: cannot pin it to CPUs {cpus:?}", p.name),
+                source: std::io::Error::from(e),
+            });
+        }
+        Ok(child)
     }
 
     /// Waits for the ready marker; an error says why the process is not ready.
@@ -287,6 +298,17 @@ impl Plan {
         }
         Ok(())
     }
+}
+
+/// Restricts a process to these CPUs (it runs a few milliseconds of its start-up unpinned).
+fn pin(child: &Child, cpus: &[usize]) -> nix::Result<()> {
+    use nix::sched::{CpuSet, sched_setaffinity};
+    let mut set = CpuSet::new();
+    for &c in cpus {
+        set.set(c)?;
+    }
+    let pid = i32::try_from(child.id()).map_err(|_| nix::Error::ESRCH)?;
+    sched_setaffinity(Pid::from_raw(pid), &set)
 }
 
 /// One supervised process.

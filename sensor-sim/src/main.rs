@@ -154,6 +154,12 @@ fn run(cli: &Cli) -> Result<Outcome> {
     let mut next_tick = Instant::now();
     let period = Duration::from_secs_f64(dt);
     let spin = Duration::from_micros(u64::from(cli.spin_us));
+    if cli.spin_us > 0 && cli.mode == Mode::Lockstep {
+        tracing::info!(
+            "low-latency mode: spinning up to {} us for each command before blocking",
+            cli.spin_us
+        );
+    }
     // The notification of a command found by spinning, read once the next pose is out.
     let mut unread_event = false;
     let (outcome, reason) = 'run: loop {

@@ -47,6 +47,12 @@ pub fn run(
     std::fs::write(run_dir.join("planner.ready"), b"ready\n").context("ready marker")?;
     let mut heartbeat = Heartbeat::new(run_dir, ProcessName::Planner.as_str());
     heartbeat.beat();
+    if !spin.is_zero() {
+        tracing::info!(
+            "low-latency mode: spinning up to {} us for each pose before blocking",
+            spin.as_micros()
+        );
+    }
 
     // The map first (from history if it was published before this process started), waiting
     // on the map's listener alone.
