@@ -242,7 +242,10 @@ impl LaunchFile {
                 if let Some(c) = cpus.iter().find(|&&c| c >= n) {
                     return Err(err(
                         &format!("process[{i}].cpus"),
-                        format!("CPU {c} does not exist: this machine has CPUs 0 to {}", n - 1),
+                        format!(
+                            "CPU {c} does not exist: this machine has CPUs 0 to {}",
+                            n - 1
+                        ),
                     ));
                 }
             }
