@@ -98,14 +98,12 @@ fn planner_plan_streams_live_to_a_rerun_server_and_to_its_file_at_once() {
     for r in [&live, &saved] {
         assert_eq!(r["recording_id"], "live-u-trap");
         assert_eq!(r["application_id"], "apf-stack");
-        for e in [
-            "/planner/robot",
-            "/planner/forces/resultant",
-            "/planner/mode",
-            "/plots/distance_to_goal",
-        ] {
+        for e in ["/planner/robot", "/planner/forces/resultant"] {
             assert_eq!(rrd_rows(r, e), steps, "{e}: {r}");
         }
+        // A row a step, and the static row naming the three series.
+        assert_eq!(rrd_rows(r, "/plots/motion"), steps + 1, "{r}");
+        assert!(rrd_rows(r, "/planner/mode") >= 2, "{r}");
         assert!(rrd_rows(r, "/planner/contour") > 0, "{r}");
         assert!(r["static"].as_array().is_some_and(|s| s.len() >= 3), "{r}");
     }

@@ -57,24 +57,40 @@ fn an_in_process_recording_holds_every_step_and_event() {
     let r = read_rrd(&file);
     assert_eq!(r["recording_id"], "u-trap-test");
     assert_eq!(r["application_id"], "apf-stack");
-    // One row per control step for the pose, the forces, the mode and every scalar series.
+    // One row per control step for the pose, the forces and the two plots (three series
+    // each, named in one more, static row).
     for e in [
         "/planner/robot",
         "/planner/forces/attractive",
         "/planner/forces/repulsive",
         "/planner/forces/resultant",
-        "/planner/mode",
-        "/plots/force/attractive",
-        "/plots/force/repulsive",
-        "/plots/force/resultant",
-        "/plots/clearance",
-        "/plots/speed",
-        "/plots/distance_to_goal",
-        "/planner/sensed",
     ] {
         assert_eq!(rrd_rows(&r, e), steps, "{e}: {r}");
     }
-    for e in ["/world/bounds", "/world/goal", "/world/map"] {
+    for e in ["/plots/force", "/plots/motion"] {
+        assert_eq!(rrd_rows(&r, e), steps + 1, "{e}: {r}");
+    }
+    let t = texts(&r);
+    // The mode and the sensed obstacles: a row where they change, no more (the viewer shows
+    // the latest row). The mode's first row, then one per mode change.
+    let changes = t.lines().filter(|l| l.starts_with("mode ")).count() as u64;
+    let mode_rows = rrd_rows(&r, "/planner/mode");
+    assert!(
+        changes >= 1 && mode_rows >= 2 && mode_rows <= 2 * changes + 1 && mode_rows < steps / 10,
+        "{mode_rows} mode rows for {changes} mode changes in {steps} steps: {r}"
+    );
+    let sensed_rows = rrd_rows(&r, "/planner/sensed/outlines");
+    assert!(
+        sensed_rows >= 1 && sensed_rows < steps,
+        "{sensed_rows} rows of a static scene's sensed outlines in {steps} steps: {r}"
+    );
+    for e in [
+        "/world/bounds",
+        "/world/goal",
+        "/world/map",
+        "/plots/force",
+        "/plots/motion",
+    ] {
         assert!(
             r["static"]
                 .as_array()
@@ -94,7 +110,6 @@ fn an_in_process_recording_holds_every_step_and_event() {
         timelines.iter().any(|t| t == "step") && timelines.iter().any(|t| t == "sim_time"),
         "{timelines:?}"
     );
-    let t = texts(&r);
     assert!(t.contains("local minimum (eq"), "{t}");
     assert!(t.contains("mode apf -> contour"), "{t}");
     assert!(t.contains("run ended: reached"), "{t}");

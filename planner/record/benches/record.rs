@@ -32,7 +32,7 @@ fn main() {
     let scenario = Scenario::load(&root.join("local-minima/u-trap.toml")).expect("scenario");
     let setup = sim::planner_setup(&scenario, &params);
     let mut fixed = f64::INFINITY;
-    for i in 0..5 {
+    for i in 0..11 {
         let started = Instant::now();
         let rec = Recorder::create(
             &dir.join(format!("empty-{i}.rrd")),
@@ -52,15 +52,21 @@ fn main() {
     let mut json_scenes = Vec::new();
     for (file, algorithm) in cases {
         let scenario = Scenario::load(&root.join(file)).expect("shipped scenario");
-        let repeats = 5;
+        // Interleaved repeats: an unrecorded run, a recorded run, and an empty recording of
+        // the same scene (create, static world, layout, flush, close, no step); the cost per
+        // step is the median over the repeats of (recorded - unrecorded - empty), which the
+        // noise of a 2-core machine disturbs far less than a difference of minima.
+        let repeats = 15;
         let mut plain = f64::INFINITY;
         let mut recorded = f64::INFINITY;
+        let mut per_step = Vec::new();
         let mut steps = 0;
         let mut size = 0;
         for i in 0..repeats {
             let started = Instant::now();
             let r = sim::run(&scenario, algorithm, &params, |_| {});
-            plain = plain.min(started.elapsed().as_secs_f64());
+            let t_plain = started.elapsed().as_secs_f64();
+            plain = plain.min(t_plain);
             steps = r.iterations;
             let path = dir.join(format!("{}-{i}.rrd", scenario.name));
             let started = Instant::now();
@@ -71,9 +77,18 @@ fn main() {
                     .expect("record");
             });
             rec.finish(r.outcome.label(), &r.reason).expect("finish");
-            recorded = recorded.min(started.elapsed().as_secs_f64());
+            let t_rec = started.elapsed().as_secs_f64();
+            recorded = recorded.min(t_rec);
             size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+            let started = Instant::now();
+            let empty = Recorder::create(&dir.join("empty.rrd"), "bench", &setup, algorithm)
+                .expect("recorder");
+            empty.finish("none", "no step").expect("finish");
+            let t_empty = started.elapsed().as_secs_f64();
+            per_step.push((t_rec - t_plain - t_empty) / steps as f64 * 1e6);
         }
+        per_step.sort_by(f64::total_cmp);
+        let per_step = per_step[per_step.len() / 2].max(0.0);
         plain_all += plain;
         rec_all += recorded;
         json_scenes.push(serde_json::json!({
@@ -81,7 +96,7 @@ fn main() {
             "algorithm": algorithm.name(),
             "steps": steps,
             "unrecorded_us_per_step": plain / steps as f64 * 1e6,
-            "recording_us_per_step": ((recorded - plain - fixed) / steps as f64 * 1e6).max(0.0),
+            "recording_us_per_step": per_step,
             "file_bytes": size,
         }));
         println!(
@@ -91,7 +106,7 @@ fn main() {
             plain * 1e3,
             recorded * 1e3,
             recorded / plain,
-            ((recorded - plain - fixed) / steps as f64 * 1e6).max(0.0),
+            per_step,
             size / 1024
         );
     }
@@ -106,9 +121,57 @@ fn main() {
         "fixed cost of a recording (create, static world, layout, flush, close): {:.1} ms",
         fixed * 1e3
     );
+    // Rerun's own encoding, alone: rows of one scalar (the smallest entity row there is) sent
+    // as columns through a file recording, as the recorder sends them. What a row costs here
+    // is the floor of what a recorded step costs for each entity it writes.
+    println!();
+    println!("Rerun's encoding alone (a file recording, columns of 1000 rows, best of 5):");
+    println!("| entities a row | us per step | us per entity row |");
+    println!("|---:|---:|---:|");
+    let mut floor = Vec::new();
+    let mut empty = 0.0;
+    for entities in [0usize, 1, 4, 16] {
+        let rows = 1000;
+        let mut best = f64::INFINITY;
+        for i in 0..5 {
+            let path = dir.join(format!("floor-{entities}-{i}.rrd"));
+            let started = Instant::now();
+            let rec = re_sdk::RecordingStreamBuilder::new("apf-stack")
+                .save(&path)
+                .expect("recording");
+            for e in 0..entities {
+                let times = [
+                    re_sdk::log::TimeColumn::new_sequence("step", 0..rows as i64),
+                    re_sdk::log::TimeColumn::new_duration_secs(
+                        "sim_time",
+                        (0..rows).map(|r| r as f64 * 0.05),
+                    ),
+                ];
+                let cols = re_sdk_types::archetypes::Scalars::update_fields()
+                    .with_scalars((0..rows).map(|r| r as f64))
+                    .columns_of_unit_batches()
+                    .expect("columns");
+                rec.send_columns(format!("plots/s{e}"), times, cols)
+                    .expect("send");
+            }
+            rec.flush_blocking().expect("flush");
+            drop(rec);
+            best = best.min(started.elapsed().as_secs_f64());
+        }
+        if entities == 0 {
+            empty = best;
+            continue;
+        }
+        let per_step = ((best - empty) / rows as f64 * 1e6).max(0.0);
+        println!(
+            "| {entities} | {per_step:.2} | {:.3} |",
+            per_step / entities as f64
+        );
+        floor.push(serde_json::json!({"entities": entities, "us_per_step": per_step}));
+    }
     let _ = std::fs::remove_dir_all(&dir);
     write_json(
         "record",
-        &serde_json::json!({"scenes": json_scenes, "fixed_ms": fixed * 1e3}),
+        &serde_json::json!({"scenes": json_scenes, "fixed_ms": fixed * 1e3, "encoding_floor": floor}),
     );
 }

@@ -4,18 +4,20 @@
 //!
 //! Entity paths (stable, documented in the README):
 //! - `world/map` (static boxes), `world/bounds`, `world/goal` (static)
-//! - `planner/robot`, `planner/sensed` (the obstacles the planner was told of)
+//! - `planner/robot`; `planner/sensed/circles` and `planner/sensed/outlines` (the obstacles the
+//!   planner was told of: circles as ellipses, other shapes as outlines; a row where they change)
 //! - `planner/forces/attractive`, `planner/forces/repulsive` (one arrow per obstacle, one
 //!   batch), `planner/forces/resultant`: arrows from the robot, drawn `FORCE_SCALE` metres per
-//!   unit and at most `FORCE_MAX_LENGTH` long, labelled with the true magnitude
+//!   unit and at most `FORCE_MAX_LENGTH` long; the repulsive ones labelled with the obstacle
+//!   and the true magnitude (the others' magnitudes are in `plots/force`)
 //! - `planner/virtual_target` (labelled with the reason it was placed), `planner/contour`,
 //!   `planner/path` and `planner/waypoints` (on each plan), `planner/attracting` (fusion:
 //!   the waypoints pulling this step), `planner/detection_circle`, `planner/lookahead`
-//! - `planner/mode` (text, every step), `planner/events` (text log: local minima with the
+//! - `planner/mode` (text, a row where it changes), `planner/events` (text log: local minima with the
 //!   criterion, virtual targets placed and released, mode changes, plans with their reason,
 //!   the run's end)
-//! - `plots/force/attractive`, `plots/force/repulsive`, `plots/force/resultant`,
-//!   `plots/clearance`, `plots/speed`, `plots/distance_to_goal` (scalars)
+//! - `plots/force` (three series: attractive, repulsive, resultant) and `plots/motion` (three
+//!   series: clearance, speed, distance to the goal), one row a step
 
 mod live;
 
@@ -31,7 +33,7 @@ use re_sdk::blueprint::{
 };
 use re_sdk::log::TimeColumn;
 use re_sdk_types::archetypes::{
-    Arrows2D, Boxes2D, Ellipses2D, LineStrips2D, Points2D, Scalars, TextLog,
+    Arrows2D, Boxes2D, Ellipses2D, LineStrips2D, Points2D, Scalars, SeriesLines, TextLog,
 };
 
 use planner::world::{ObstacleRef, SensedObstacle, Shape};
@@ -62,7 +64,7 @@ fn write_err(e: impl std::error::Error + Send + Sync + 'static) -> RecordError {
 }
 
 /// Steps buffered before the per-step entities are sent as columns ...
-pub const BATCH_STEPS: usize = 128;
+pub const BATCH_STEPS: usize = 1024;
 /// ... or this much wall-clock time, whichever comes first: a SIGKILL loses at most one batch.
 pub const BATCH_SECONDS: f64 = 1.0;
 
@@ -108,11 +110,21 @@ impl ArrowRows {
         self.lengths.push(n);
     }
 
+    /// One arrow a row, without a label (its magnitude is plotted in `plots/force`).
+    fn push_one(&mut self, at: [f32; 2], f: DVec2) {
+        self.vectors.push(arrow(f));
+        self.origins.push(at);
+        self.lengths.push(1);
+    }
+
     fn send(&mut self, rec: &RecordingStream, path: &str, t: &Times) -> Result<(), RecordError> {
-        let cols = Arrows2D::update_fields()
+        let mut fields = Arrows2D::update_fields()
             .with_vectors(std::mem::take(&mut self.vectors))
-            .with_origins(std::mem::take(&mut self.origins))
-            .with_labels(std::mem::take(&mut self.labels))
+            .with_origins(std::mem::take(&mut self.origins));
+        if !self.labels.is_empty() {
+            fields = fields.with_labels(std::mem::take(&mut self.labels));
+        }
+        let cols = fields
             .columns(std::mem::take(&mut self.lengths))
             .map_err(write_err)?;
         rec.send_columns(path, t.columns(), cols).map_err(write_err)
@@ -124,13 +136,38 @@ impl ArrowRows {
 struct Columns {
     times: Times,
     robot: Vec<[f32; 2]>,
+    /// Sensed circles (centre, half size) and the other sensed shapes (outlines), a row each
+    /// where the sensed set changed.
+    /// (A kind gets a row only where it has shapes or had some in its last row.)
+    circles_times: Times,
+    sensed_circles: Vec<[f32; 2]>,
+    sensed_radii: Vec<[f32; 2]>,
+    sensed_circle_lengths: Vec<usize>,
+    outlines_times: Times,
     sensed: Vec<Vec<[f32; 2]>>,
     sensed_lengths: Vec<usize>,
+    had_circles: bool,
+    had_outlines: bool,
     attractive: ArrowRows,
     repulsive: ArrowRows,
     resultant: ArrowRows,
+    /// The mode's rows: only where it changed (the viewer shows the latest row, so a row a step
+    /// would say the same thing again), with their own times.
+    mode_times: Times,
     mode: Vec<String>,
-    scalars: [Vec<f64>; 6],
+    /// The force magnitudes (attractive, repulsive, resultant) and the motion series
+    /// (clearance, speed, distance to the goal): three values a row each.
+    forces: Vec<f64>,
+    motion: Vec<f64>,
+    /// The virtual target's rows (one labelled point, or none when it is released).
+    target_times: Times,
+    target: Vec<[f32; 2]>,
+    target_labels: Vec<String>,
+    target_lengths: Vec<usize>,
+    /// The contour's rows (one strip, or none on leaving contour tracing).
+    contour_times: Times,
+    contour: Vec<Vec<[f32; 2]>>,
+    contour_lengths: Vec<usize>,
     /// Rows of the entities not logged every step, with their own times.
     circle_times: Times,
     circle: Vec<[f32; 2]>,
@@ -138,13 +175,14 @@ struct Columns {
     lookahead: Vec<[f32; 2]>,
 }
 
-const SCALARS: [&str; 6] = [
-    "plots/force/attractive",
-    "plots/force/repulsive",
-    "plots/force/resultant",
-    "plots/clearance",
-    "plots/speed",
-    "plots/distance_to_goal",
+/// The plotted series: an entity each, three series a row (one entity row a step instead of
+/// three: what a step costs to record is mostly per entity row).
+const PLOTS: [(&str, [&str; 3]); 2] = [
+    ("plots/force", ["attractive", "repulsive", "resultant"]),
+    (
+        "plots/motion",
+        ["clearance (m)", "speed (m/s)", "distance to goal (m)"],
+    ),
 ];
 
 /// The planner's recording of one run.
@@ -158,6 +196,9 @@ pub struct Recorder {
     had_contour: bool,
     columns: Columns,
     last_send: std::time::Instant,
+    /// What the last rows of the change-only entities said.
+    last_mode: Option<&'static str>,
+    last_sensed: Option<Vec<SensedObstacle>>,
 }
 
 /// A shape's closed outline as a line strip (circles sampled at 24 points).
@@ -255,11 +296,7 @@ impl Recorder {
                     .with_origin("/plots/force")
                     .into(),
                 TimeSeriesView::new("clearance, speed, distance to goal")
-                    .with_contents([
-                        "/plots/clearance",
-                        "/plots/speed",
-                        "/plots/distance_to_goal",
-                    ])
+                    .with_origin("/plots/motion")
                     .into(),
                 TextLogView::new("events")
                     .with_origin("/planner/events")
@@ -267,6 +304,10 @@ impl Recorder {
             ])
             .into(),
         ]));
+        for (path, names) in PLOTS {
+            rec.log_static(path, &SeriesLines::new().with_names(names))
+                .map_err(write_err)?;
+        }
         rec.send_blueprint_opts(&BlueprintOpts {
             blueprint: layout,
             activation: BlueprintActivation::default(),
@@ -282,6 +323,8 @@ impl Recorder {
             had_contour: false,
             columns: Columns::default(),
             last_send: std::time::Instant::now(),
+            last_mode: None,
+            last_sensed: None,
         })
     }
 
@@ -301,28 +344,64 @@ impl Recorder {
             .map_err(write_err)?;
         rec.send_columns("planner/robot", c.times.columns(), robot)
             .map_err(write_err)?;
-        let sensed = LineStrips2D::update_fields()
-            .with_strips(std::mem::take(&mut c.sensed))
-            .columns(std::mem::take(&mut c.sensed_lengths))
+        if !c.sensed_circle_lengths.is_empty() {
+            let circles = Ellipses2D::update_fields()
+                .with_centers(std::mem::take(&mut c.sensed_circles))
+                .with_half_sizes(std::mem::take(&mut c.sensed_radii))
+                .columns(std::mem::take(&mut c.sensed_circle_lengths))
+                .map_err(write_err)?;
+            rec.send_columns("planner/sensed/circles", c.circles_times.columns(), circles)
+                .map_err(write_err)?;
+        }
+        if !c.sensed_lengths.is_empty() {
+            let outlines = LineStrips2D::update_fields()
+                .with_strips(std::mem::take(&mut c.sensed))
+                .columns(std::mem::take(&mut c.sensed_lengths))
+                .map_err(write_err)?;
+            rec.send_columns(
+                "planner/sensed/outlines",
+                c.outlines_times.columns(),
+                outlines,
+            )
             .map_err(write_err)?;
-        rec.send_columns("planner/sensed", c.times.columns(), sensed)
-            .map_err(write_err)?;
+        }
         c.attractive
             .send(rec, "planner/forces/attractive", &c.times)?;
         c.repulsive
             .send(rec, "planner/forces/repulsive", &c.times)?;
         c.resultant
             .send(rec, "planner/forces/resultant", &c.times)?;
-        let mode = TextLog::update_fields()
-            .with_many_text(std::mem::take(&mut c.mode))
-            .columns_of_unit_batches()
-            .map_err(write_err)?;
-        rec.send_columns("planner/mode", c.times.columns(), mode)
-            .map_err(write_err)?;
-        for (path, values) in SCALARS.iter().zip(c.scalars.iter_mut()) {
+        if !c.mode.is_empty() {
+            let mode = TextLog::update_fields()
+                .with_many_text(std::mem::take(&mut c.mode))
+                .columns_of_unit_batches()
+                .map_err(write_err)?;
+            rec.send_columns("planner/mode", c.mode_times.columns(), mode)
+                .map_err(write_err)?;
+        }
+        if !c.target_lengths.is_empty() {
+            let points = c.target.len();
+            let cols = Points2D::update_fields()
+                .with_positions(std::mem::take(&mut c.target))
+                .with_labels(std::mem::take(&mut c.target_labels))
+                .with_radii(std::iter::repeat_n(0.15f32, points))
+                .columns(std::mem::take(&mut c.target_lengths))
+                .map_err(write_err)?;
+            rec.send_columns("planner/virtual_target", c.target_times.columns(), cols)
+                .map_err(write_err)?;
+        }
+        if !c.contour_lengths.is_empty() {
+            let cols = LineStrips2D::update_fields()
+                .with_strips(std::mem::take(&mut c.contour))
+                .columns(std::mem::take(&mut c.contour_lengths))
+                .map_err(write_err)?;
+            rec.send_columns("planner/contour", c.contour_times.columns(), cols)
+                .map_err(write_err)?;
+        }
+        for ((path, _), values) in PLOTS.iter().zip([&mut c.forces, &mut c.motion]) {
             let cols = Scalars::update_fields()
                 .with_scalars(std::mem::take(values))
-                .columns_of_unit_batches()
+                .columns(std::iter::repeat_n(3, n))
                 .map_err(write_err)?;
             rec.send_columns(*path, c.times.columns(), cols)
                 .map_err(write_err)?;
@@ -351,6 +430,11 @@ impl Recorder {
         c.times = Times::default();
         c.circle_times = Times::default();
         c.lookahead_times = Times::default();
+        c.mode_times = Times::default();
+        c.circles_times = Times::default();
+        c.outlines_times = Times::default();
+        c.target_times = Times::default();
+        c.contour_times = Times::default();
         Ok(())
     }
 
@@ -368,34 +452,53 @@ impl Recorder {
         let c = &mut self.columns;
         c.times.push(step, time);
         c.robot.push(at);
-        c.sensed_lengths.push(sensed.len());
-        c.sensed.extend(sensed.iter().map(|s| outline(&s.shape)));
-        c.attractive.push(
-            at,
-            [(out.f_att, format!("|F_att| = {:.3}", out.f_att.length()))],
-        );
+        if self.last_sensed.as_deref() != Some(sensed) {
+            let (mut circles, mut others) = (0, 0);
+            for s in sensed {
+                if let Shape::Circle { center, radius } = &s.shape {
+                    c.sensed_circles.push(p32(*center));
+                    c.sensed_radii.push([*radius as f32; 2]);
+                    circles += 1;
+                } else {
+                    c.sensed.push(outline(&s.shape));
+                    others += 1;
+                }
+            }
+            if circles > 0 || c.had_circles {
+                c.circles_times.push(step, time);
+                c.sensed_circle_lengths.push(circles);
+                c.had_circles = circles > 0;
+            }
+            if others > 0 || c.had_outlines {
+                c.outlines_times.push(step, time);
+                c.sensed_lengths.push(others);
+                c.had_outlines = others > 0;
+            }
+            let last = self.last_sensed.get_or_insert_with(Vec::new);
+            last.clear();
+            last.extend_from_slice(sensed);
+        }
+        c.attractive.push_one(at, out.f_att);
         c.repulsive.push(
             at,
             out.rep_terms
                 .iter()
                 .map(|(r, f)| (*f, format!("{}: {:.3}", obstacle_label(*r), f.length()))),
         );
-        c.resultant.push(
-            at,
-            [(out.f_total, format!("|F| = {:.3}", out.f_total.length()))],
-        );
-        c.mode
-            .push(out.mode.map_or("none", |m| m.label()).to_string());
-        for (slot, v) in c.scalars.iter_mut().zip([
-            out.f_att.length(),
-            out.f_rep.length(),
-            out.f_total.length(),
+        c.resultant.push_one(at, out.f_total);
+        let mode = out.mode.map_or("none", |m| m.label());
+        if self.last_mode != Some(mode) {
+            c.mode_times.push(step, time);
+            c.mode.push(mode.to_string());
+            self.last_mode = Some(mode);
+        }
+        c.forces
+            .extend([out.f_att.length(), out.f_rep.length(), out.f_total.length()]);
+        c.motion.extend([
             out.clearance,
             out.velocity.length(),
             (self.goal - x).length(),
-        ]) {
-            slot.push(v);
-        }
+        ]);
         if self.detection_radius.is_some() {
             c.circle_times.push(step, time);
             c.circle.push(at);
@@ -403,6 +506,34 @@ impl Recorder {
         if let Some(l) = out.lookahead {
             c.lookahead_times.push(step, time);
             c.lookahead.push(p32(l));
+        }
+        // The virtual target and the contour: a row each step while there is one, and an
+        // empty row when it goes.
+        match &out.virtual_target {
+            Some(vt) => {
+                c.target_times.push(step, time);
+                c.target.push(p32(vt.point));
+                c.target_labels.push(vt.reason.clone());
+                c.target_lengths.push(1);
+                self.had_target = true;
+            }
+            None if self.had_target => {
+                c.target_times.push(step, time);
+                c.target_lengths.push(0);
+                self.had_target = false;
+            }
+            None => {}
+        }
+        if !out.contour.is_empty() {
+            c.contour_times.push(step, time);
+            c.contour
+                .push(out.contour.iter().map(|p| p32(*p)).collect());
+            c.contour_lengths.push(1);
+            self.had_contour = true;
+        } else if self.had_contour {
+            c.contour_times.push(step, time);
+            c.contour_lengths.push(0);
+            self.had_contour = false;
         }
         if c.times.steps.len() >= BATCH_STEPS
             || self.last_send.elapsed().as_secs_f64() >= BATCH_SECONDS
@@ -412,55 +543,13 @@ impl Recorder {
         }
         // The rare entities are logged as they happen (the batcher groups them), at this
         // step's time, which is set only when one is.
-        let rare = out.virtual_target.is_some()
-            || self.had_target
-            || !out.contour.is_empty()
-            || self.had_contour
-            || out.path.is_some()
-            || !out.attracting.is_empty()
-            || !out.events.is_empty();
+        let rare = out.path.is_some() || !out.attracting.is_empty() || !out.events.is_empty();
         if !rare {
             return Ok(());
         }
         let rec = &self.rec;
         rec.set_time_sequence("step", step as i64);
         rec.set_duration_secs("sim_time", time);
-        match &out.virtual_target {
-            Some(vt) => {
-                rec.log(
-                    "planner/virtual_target",
-                    &Points2D::new([p32(vt.point)])
-                        .with_radii([0.15f32])
-                        .with_labels([vt.reason.clone()]),
-                )
-                .map_err(write_err)?;
-                self.had_target = true;
-            }
-            None if self.had_target => {
-                rec.log(
-                    "planner/virtual_target",
-                    &Points2D::new(Vec::<[f32; 2]>::new()),
-                )
-                .map_err(write_err)?;
-                self.had_target = false;
-            }
-            None => {}
-        }
-        if !out.contour.is_empty() {
-            rec.log(
-                "planner/contour",
-                &LineStrips2D::new([out.contour.iter().map(|p| p32(*p)).collect::<Vec<_>>()]),
-            )
-            .map_err(write_err)?;
-            self.had_contour = true;
-        } else if self.had_contour {
-            rec.log(
-                "planner/contour",
-                &LineStrips2D::new(Vec::<Vec<[f32; 2]>>::new()),
-            )
-            .map_err(write_err)?;
-            self.had_contour = false;
-        }
         if let Some(path) = &out.path {
             rec.log(
                 "planner/path",
