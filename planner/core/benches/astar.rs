@@ -52,9 +52,9 @@ use bench_json::write_json;
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     println!(
-        "| map | problems | ours: jump points (us/search) | ours: plain A* (us/search) | pathfinding::astar (us/search) | speed-up vs pathfinding | expanded: jump points / plain | max cost difference |"
+        "| map | problems | ours: jump points, scanning (us/search) | ours: jump points, precomputed jumps (us/search; table) | ours: plain A* (us/search) | pathfinding::astar (us/search) | speed-up vs pathfinding | expanded: jump points / plain | max cost difference |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     let (mut ours_all, mut theirs_all) = (0.0, 0.0);
     let mut json_maps = Vec::new();
     for map_path in maps() {
@@ -67,9 +67,20 @@ fn main() {
             .filter(|(i, _)| !quick || i % 10 == 0)
             .map(|(_, p)| p)
             .collect();
-        let grid = Grid::from_map(&map);
+        let scanning = Grid::from_map(&map);
         let mut astar = AStar::new();
-        // Warm up both (page faults, buffer sizing) on the first problem.
+        // Warm up (page faults, buffer sizing) on the first problem.
+        let _ = astar.search(&scanning, problems[0].start, problems[0].goal);
+        let started = Instant::now();
+        for p in &problems {
+            let _ = astar.search(&scanning, p.start, p.goal);
+        }
+        let scan_s = started.elapsed().as_secs_f64();
+        // As `planner movingai` searches a map: with the straight jumps precomputed once.
+        let started = Instant::now();
+        let mut grid = scanning.clone();
+        grid.precompute_jumps();
+        let table_ms = started.elapsed().as_secs_f64() * 1e3;
         let _ = astar.search(&grid, problems[0].start, problems[0].goal);
         let started = Instant::now();
         let ours: Vec<Option<f64>> = problems
@@ -139,18 +150,21 @@ fn main() {
             "map": map_path.file_name().map(|f| f.to_string_lossy().into_owned()),
             "problems": problems.len(),
             "ours_us": ours_s * 1e6 / n,
+            "ours_scanning_us": scan_s * 1e6 / n,
+            "jump_table_ms": table_ms,
             "plain_us": plain_s * 1e6 / n,
             "pathfinding_us": theirs_s * 1e6 / n,
             "speedup": theirs_s / ours_s,
             "mismatches": mismatches,
         }));
         println!(
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
+            "| {} | {} | {:.1} | {:.1} ({table_ms:.1} ms once) | {:.1} | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
             map_path
                 .file_name()
                 .map(|f| f.to_string_lossy())
                 .unwrap_or_default(),
             problems.len(),
+            scan_s * 1e6 / n,
             ours_s * 1e6 / n,
             plain_s * 1e6 / n,
             theirs_s * 1e6 / n,
@@ -160,7 +174,7 @@ fn main() {
             max_diff
         );
     }
-    println!("| all | | | | | {:.1}x | | |", theirs_all / ours_all);
+    println!("| all | | | | | | {:.1}x | | |", theirs_all / ours_all);
     write_json(
         "astar",
         &serde_json::json!({"maps": json_maps, "speedup_all": theirs_all / ours_all}),

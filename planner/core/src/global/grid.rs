@@ -29,6 +29,18 @@ pub struct Grid {
     /// ... and per padded column (`col_words` words each), for scans 64 cells at a time.
     cols: Vec<u64>,
     col_words: usize,
+    /// Precomputed straight jumps (JPS+), when [`Grid::precompute_jumps`] made them; any change
+    /// of a cell drops them.
+    jumps: Option<Box<JumpTable>>,
+}
+
+/// The stop of a straight scan from every padded cell in each straight direction (codes 0-3
+/// of [`DIRECTIONS`]): the position along the line, shifted left once, with the lowest bit set
+/// when the stop is a jump point (a free cell with a forced neighbour) rather than a blocked
+/// cell.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct JumpTable {
+    stops: [Vec<u32>; 4],
 }
 
 impl Grid {
@@ -46,6 +58,7 @@ impl Grid {
             row_words,
             cols: vec![0; col_words * stride],
             col_words,
+            jumps: None,
         };
         for x in 0..stride {
             g.mark(x, 0, true);
@@ -99,8 +112,37 @@ impl Grid {
         }
     }
 
+    /// Precomputes every straight jump (JPS+ style): [`AStar::search`] then looks a straight
+    /// jump up instead of scanning for it. Worth it for a grid searched many times (a MovingAI
+    /// map and its problems); any later change of a cell drops the table. Costs four `u32` a
+    /// cell.
+    pub fn precompute_jumps(&mut self) {
+        let n = self.blocked.len();
+        let mut stops: [Vec<u32>; 4] = std::array::from_fn(|_| vec![0u32; n]);
+        let h = self.height + 2;
+        for py in 1..h - 1 {
+            for px in 1..self.stride - 1 {
+                let i = py * self.stride + px;
+                if self.blocked[i] {
+                    continue;
+                }
+                for (d, stop) in stops.iter_mut().enumerate() {
+                    let (dx, dy) = DIRECTIONS[d];
+                    let (q, forced) = if dx != 0 {
+                        scan(self.row(py), self.row(py - 1), self.row(py + 1), px, dx > 0)
+                    } else {
+                        scan(self.col(px), self.col(px - 1), self.col(px + 1), py, dy > 0)
+                    };
+                    stop[i] = ((q as u32) << 1) | u32::from(forced);
+                }
+            }
+        }
+        self.jumps = Some(Box::new(JumpTable { stops }));
+    }
+
     /// Sets padded cell `(px, py)` in all three layouts.
     fn mark(&mut self, px: usize, py: usize, blocked: bool) {
+        self.jumps = None;
         self.blocked[py * self.stride + px] = blocked;
         let (rw, rb) = (py * self.row_words + px / 64, px % 64);
         let (cw, cb) = (px * self.col_words + py / 64, py % 64);
@@ -581,7 +623,19 @@ fn jump_straight(
             t.1,
         )
     };
-    let (q, forced) = scan(line, side_a, side_b, pos, forward);
+    let (q, forced) = match &grid.jumps {
+        Some(table) => {
+            let d = match (dx, dy) {
+                (1, _) => 0,
+                (-1, _) => 1,
+                (_, 1) => 2,
+                _ => 3,
+            };
+            let stop = table.stops[d][y * grid.stride + x];
+            ((stop >> 1) as usize, stop & 1 == 1)
+        }
+        None => scan(line, side_a, side_b, pos, forward),
+    };
     let index = |p: usize| {
         if dx != 0 {
             y * grid.stride + p
@@ -747,7 +801,9 @@ pub struct ScenCheck {
 
 /// Runs every problem with the exact A* of this module, timing each search.
 pub fn check_scen(map: &GridMap, problems: &[ScenProblem]) -> ScenCheck {
-    let grid = Grid::from_map(map);
+    let mut grid = Grid::from_map(map);
+    // Many searches on one map: the precomputed jumps pay for themselves.
+    grid.precompute_jumps();
     let mut astar = AStar::new();
     let mut out = ScenCheck {
         problems: problems.len(),
@@ -889,6 +945,24 @@ mod tests {
             let t = (rng.random_range(0..w), rng.random_range(0..h));
             let a = jps.search(&g, s, t);
             let b = plain.search_plain(&g, s, t);
+            // With the precomputed jumps (JPS+): the same cost, the same path; and a change
+            // of a cell drops the table.
+            let mut gp = g.clone();
+            gp.precompute_jumps();
+            let ap = jps.search(&gp, s, t);
+            match (a, ap) {
+                (Some(a), Some(ap)) => {
+                    assert_eq!(a.to_bits(), ap.to_bits(), "case {case}: table");
+                    assert_eq!(jps.path(&gp, t), {
+                        jps.search(&g, s, t);
+                        jps.path(&g, t)
+                    });
+                }
+                (None, None) => {}
+                other => panic!("case {case}: with and without the table: {other:?}"),
+            }
+            gp.set_blocked(0, 0, gp.is_free(0, 0));
+            assert!(gp.jumps.is_none(), "a changed cell drops the table");
             match (a, b) {
                 (Some(a), Some(b)) => {
                     assert!((a - b).abs() < 1e-9, "case {case}: jps {a} plain {b}");
