@@ -40,7 +40,8 @@ pub struct Grid {
 /// cell.
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct JumpTable {
-    stops: [Vec<u32>; 4],
+    /// Per padded cell, the stops in the four directions together (one cache line for all).
+    stops: Vec<[u32; 4]>,
 }
 
 impl Grid {
@@ -118,7 +119,7 @@ impl Grid {
     /// cell.
     pub fn precompute_jumps(&mut self) {
         let n = self.blocked.len();
-        let mut stops: [Vec<u32>; 4] = std::array::from_fn(|_| vec![0u32; n]);
+        let mut stops = vec![[0u32; 4]; n];
         let h = self.height + 2;
         for py in 1..h - 1 {
             for px in 1..self.stride - 1 {
@@ -126,14 +127,14 @@ impl Grid {
                 if self.blocked[i] {
                     continue;
                 }
-                for (d, stop) in stops.iter_mut().enumerate() {
+                for (d, stop) in stops[i].iter_mut().enumerate() {
                     let (dx, dy) = DIRECTIONS[d];
                     let (q, forced) = if dx != 0 {
                         scan(self.row(py), self.row(py - 1), self.row(py + 1), px, dx > 0)
                     } else {
                         scan(self.col(px), self.col(px - 1), self.col(px + 1), py, dy > 0)
                     };
-                    stop[i] = ((q as u32) << 1) | u32::from(forced);
+                    *stop = ((q as u32) << 1) | u32::from(forced);
                 }
             }
         }
@@ -232,21 +233,44 @@ impl OpenList {
     }
 }
 
+/// The search state of one cell.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    /// The cost so far ...
+    g: f64,
+    /// ... and, in jump point search, exactly, as counts of straight and diagonal moves (the
+    /// cost `a + b sqrt 2`); see [`AStar::search`].
+    moves: [u32; 2],
+    parent: u32,
+    /// The diagonal cell a jump point was reached through (`u32::MAX`: straight from its
+    /// parent).
+    via: u32,
+    /// `generation` when the cell is open, `generation + 1` when closed; anything else: unseen.
+    state: u32,
+    /// The direction code a cell was reached in (jump point search).
+    dir: u8,
+}
+
+const UNSEEN: Node = Node {
+    g: 0.0,
+    moves: [0; 2],
+    parent: u32::MAX,
+    via: u32::MAX,
+    state: 0,
+    dir: NO_DIRECTION,
+};
+
 /// A reusable A* search: buffers are sized on first use for a grid and kept.
 #[derive(Debug, Default, Clone)]
 pub struct AStar {
-    g: Vec<f64>,
-    parent: Vec<u32>,
-    /// `generation` when the cell is open, `generation + 1` when closed; anything else: unseen.
-    state: Vec<u32>,
+    /// What the search knows of each cell, together: one cache line holds a cell's all.
+    nodes: Vec<Node>,
     generation: u32,
-    /// The direction code a cell was reached in (jump point search).
-    dir: Vec<u8>,
-    /// The diagonal cell a jump point was reached through (`u32::MAX`: straight from its
-    /// parent).
-    via: Vec<u32>,
     /// The open list: least `f` first, then greatest `g` (deepest first among ties).
     heap: OpenList,
+    /// Cells opened at the `f` of the cell being expanded: expanded next, before the heap,
+    /// last in first out (deepest first), without a heap operation.
+    level: Vec<u32>,
     /// Cells expanded by the last search.
     pub expanded: usize,
 }
@@ -267,20 +291,17 @@ impl AStar {
             "grids of more than 4 billion cells are not supported"
         );
         let n = grid.blocked.len();
-        if self.state.len() != n {
-            self.g = vec![0.0; n];
-            self.parent = vec![u32::MAX; n];
-            self.state = vec![0; n];
-            self.via = vec![u32::MAX; n];
-            self.dir = vec![NO_DIRECTION; n];
+        if self.nodes.len() != n {
+            self.nodes = vec![UNSEEN; n];
             self.generation = 0;
         }
         if self.generation >= u32::MAX - 3 {
-            self.state.fill(0);
+            self.nodes.fill(UNSEEN);
             self.generation = 0;
         }
         self.generation += 2;
         self.heap.clear();
+        self.level.clear();
         self.expanded = 0;
         true
     }
@@ -310,35 +331,35 @@ impl AStar {
             let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
             (hi - lo) + SQRT2 * lo
         };
-        self.g[s] = 0.0;
-        self.parent[s] = u32::MAX;
-        self.state[s] = open;
+        self.nodes[s].g = 0.0;
+        self.nodes[s].parent = u32::MAX;
+        self.nodes[s].state = open;
         self.heap.push(h(s), 0.0, s as u32);
         let straight = [1isize, -1, stride, -stride];
         let diagonal = [(1isize, stride), (1, -stride), (-1, stride), (-1, -stride)];
         let blocked = &grid.blocked;
         while let Some(c) = self.heap.pop() {
             let c = c as usize;
-            if self.state[c] == closed {
+            if self.nodes[c].state == closed {
                 continue;
             }
-            self.state[c] = closed;
+            self.nodes[c].state = closed;
             self.expanded += 1;
             if c == t {
-                return Some(self.g[c]);
+                return Some(self.nodes[c].g);
             }
-            let gc = self.g[c];
+            let gc = self.nodes[c].g;
             let relax = |n: usize, cost: f64, this: &mut AStar| {
-                let st = this.state[n];
+                let st = this.nodes[n].state;
                 if st == closed {
                     return;
                 }
                 let gn = gc + cost;
-                if st != open || gn < this.g[n] {
-                    this.g[n] = gn;
-                    this.parent[n] = c as u32;
-                    this.via[n] = u32::MAX;
-                    this.state[n] = open;
+                if st != open || gn < this.nodes[n].g {
+                    this.nodes[n].g = gn;
+                    this.nodes[n].parent = c as u32;
+                    this.nodes[n].via = u32::MAX;
+                    this.nodes[n].state = open;
                     this.heap.push(gn + h(n), gn, n as u32);
                 }
             };
@@ -374,37 +395,47 @@ impl AStar {
         if !self.begin(grid, start, goal) {
             return None;
         }
-        let (open, closed) = (self.generation, self.generation + 1);
+        let closed = self.generation + 1;
         let stride = grid.stride;
         let s = grid.index(start.0, start.1);
         let t = grid.index(goal.0, goal.1);
         let (gx, gy) = (goal.0 as isize + 1, goal.1 as isize + 1);
-        let h = |x: isize, y: isize| {
-            let dx = (x - gx).unsigned_abs() as f64;
-            let dy = (y - gy).unsigned_abs() as f64;
+        // The octile heuristic as move counts: (straight, diagonal).
+        let h = |x: isize, y: isize| -> [u32; 2] {
+            let dx = (x - gx).unsigned_abs() as u32;
+            let dy = (y - gy).unsigned_abs() as u32;
             let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-            (hi - lo) + SQRT2 * lo
+            [hi - lo, lo]
         };
-        self.g[s] = 0.0;
-        self.parent[s] = u32::MAX;
-        self.dir[s] = NO_DIRECTION;
-        self.state[s] = open;
-        self.heap
-            .push(h(start.0 as isize + 1, start.1 as isize + 1), 0.0, s as u32);
+        self.nodes[s].moves = [0, 0];
+        self.nodes[s].g = 0.0;
+        self.nodes[s].parent = u32::MAX;
+        self.nodes[s].dir = NO_DIRECTION;
+        self.nodes[s].state = self.generation;
+        let hs = h(start.0 as isize + 1, start.1 as isize + 1);
+        self.heap.push(cost(hs), 0.0, s as u32);
         let mut dirs = [0u8; 8];
-        while let Some(c) = self.heap.pop() {
-            let c = c as usize;
-            if self.state[c] == closed {
+        loop {
+            // Cells opened at the current f first (they are the least there is), then the heap.
+            let c = match self.level.pop() {
+                Some(c) => c as usize,
+                None => match self.heap.pop() {
+                    Some(c) => c as usize,
+                    None => return None,
+                },
+            };
+            if self.nodes[c].state == closed {
                 continue;
             }
-            self.state[c] = closed;
+            self.nodes[c].state = closed;
             self.expanded += 1;
             if c == t {
-                return Some(self.g[c]);
+                return Some(self.nodes[c].g);
             }
-            let nd = pruned_directions(grid, c, self.dir[c], &mut dirs);
-            let gc = self.g[c];
+            let nd = pruned_directions(grid, c, self.nodes[c].dir, &mut dirs);
+            let gc = self.nodes[c].moves;
             let (cx, cy) = ((c % stride) as isize, (c / stride) as isize);
+            let fc = cost(add(gc, h(cx, cy)));
             let tp = (t % stride, t / stride);
             for &d in &dirs[..nd] {
                 let (dx, dy) = DIRECTIONS[d as usize];
@@ -413,16 +444,17 @@ impl AStar {
                         jump_straight(grid, cx as usize, cy as usize, dx, dy, tp)
                     {
                         let hj = h(cx + steps as isize * dx, cy + steps as isize * dy);
-                        self.relax(j, gc + steps as f64, hj, c, u32::MAX, d);
+                        let gj = add(gc, [steps as u32, 0]);
+                        self.open(j, gj, hj, fc, c, u32::MAX, d);
                     }
                     continue;
                 }
                 // Diagonally, with intermediate pruning: every straight jump point found from
-                // a diagonal cell is pushed at once (through that cell), and the diagonal goes
-                // on, instead of pushing the diagonal cell and expanding it later.
+                // a diagonal cell is opened at once (through that cell), and the diagonal goes
+                // on, instead of opening the diagonal cell and expanding it later.
                 let st = stride as isize;
                 let bl = &grid.blocked;
-                let (mut k, mut cc, mut x, mut y) = (0isize, c as isize, cx, cy);
+                let (mut k, mut cc, mut x, mut y) = (0u32, c as isize, cx, cy);
                 let (h_code, v_code) = (direction_code(dx, 0), direction_code(0, dy));
                 loop {
                     if bl[(cc + dx) as usize]
@@ -435,59 +467,82 @@ impl AStar {
                     x += dx;
                     y += dy;
                     k += 1;
-                    let gd = gc + k as f64 * SQRT2;
+                    let gd = add(gc, [0, k]);
                     if cc as usize == t {
-                        self.relax(t, gd, 0.0, c, u32::MAX, d);
+                        self.open(t, gd, [0, 0], fc, c, u32::MAX, d);
                         break;
                     }
                     let (xu, yu) = (x as usize, y as usize);
                     if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
                         let hj = h(x + m as isize * dx, y);
-                        self.relax(j, gd + m as f64, hj, c, cc as u32, h_code);
+                        self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, h_code);
                     }
                     if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
                         let hj = h(x, y + m as isize * dy);
-                        self.relax(j, gd + m as f64, hj, c, cc as u32, v_code);
+                        self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, v_code);
                     }
                 }
             }
         }
-        None
     }
 
-    /// Opens `j` at cost `gj` (heuristic `hj`) from `parent` (through the diagonal cell
-    /// `via`, or `u32::MAX`), arriving in direction `dir`, unless it is closed or already open
-    /// at a cost no higher.
-    fn relax(&mut self, j: usize, gj: f64, hj: f64, parent: usize, via: u32, dir: u8) {
-        let st = self.state[j];
-        if st == self.generation + 1 || (st == self.generation && gj >= self.g[j]) {
+    /// Opens `j` at the exact cost `gj` (move counts; heuristic `hj`) from `parent` (through
+    /// the diagonal cell `via`, or `u32::MAX`), arriving in direction `dir`, unless it is
+    /// closed or already open at a cost no higher. A cell whose `f` equals `fc`, the `f` of
+    /// the cell being expanded, goes on the level stack instead of the heap: with a
+    /// consistent heuristic nothing open has a lower `f`, so it may be expanded next.
+    ///
+    /// Costs are exact: `a + b sqrt 2` for counts below 2^20 is computed the same way every
+    /// time, and two different counts differ by far more than a rounding error (`|p - q sqrt
+    /// 2| > 1 / (3 q)`), so comparing the `f64`s orders the costs exactly and equal costs
+    /// compare equal, however the moves were summed.
+    #[allow(clippy::too_many_arguments)]
+    fn open(
+        &mut self,
+        j: usize,
+        gj: [u32; 2],
+        hj: [u32; 2],
+        fc: f64,
+        parent: usize,
+        via: u32,
+        dir: u8,
+    ) {
+        let st = self.nodes[j].state;
+        let g = cost(gj);
+        if st == self.generation + 1 || (st == self.generation && g >= self.nodes[j].g) {
             return;
         }
-        self.g[j] = gj;
-        self.parent[j] = parent as u32;
-        self.via[j] = via;
-        self.dir[j] = dir;
-        self.state[j] = self.generation;
-        self.heap.push(gj + hj, gj, j as u32);
+        self.nodes[j].g = g;
+        self.nodes[j].moves = gj;
+        self.nodes[j].parent = parent as u32;
+        self.nodes[j].via = via;
+        self.nodes[j].dir = dir;
+        self.nodes[j].state = self.generation;
+        let f = cost(add(gj, hj));
+        if f == fc {
+            self.level.push(j as u32);
+        } else {
+            self.heap.push(f, g, j as u32);
+        }
     }
 
     /// The cells of the path found by the last successful search, from start to `goal`.
     pub fn path(&self, grid: &Grid, goal: (usize, usize)) -> Vec<(usize, usize)> {
         let mut out = Vec::new();
         let mut i = grid.index(goal.0, goal.1);
-        if self.state.get(i) != Some(&(self.generation + 1)) {
+        if self.nodes.get(i).map(|n| n.state) != Some(self.generation + 1) {
             return out;
         }
         out.push(grid.coords(i));
         loop {
-            let p = self.parent[i];
+            let p = self.nodes[i].parent;
             if p == u32::MAX {
                 break;
             }
             // Jump point search links jump points (through a diagonal cell, with intermediate
             // pruning): fill in the straight and diagonal runs.
             let mut from = grid.coords(i);
-            let via = self.via[i];
+            let via = self.nodes[i].via;
             let stops = if via == u32::MAX {
                 [grid.coords(p as usize), grid.coords(p as usize)]
             } else {
@@ -508,6 +563,15 @@ impl AStar {
         out.reverse();
         out
     }
+}
+
+/// The cost of `[a, b]` straight and diagonal moves, `a + b sqrt 2`.
+fn cost(m: [u32; 2]) -> f64 {
+    f64::from(m[0]) + f64::from(m[1]) * SQRT2
+}
+
+fn add(a: [u32; 2], b: [u32; 2]) -> [u32; 2] {
+    [a[0] + b[0], a[1] + b[1]]
 }
 
 /// The eight moves `(dx, dy)`, by direction code; straight ones first.
@@ -631,7 +695,7 @@ fn jump_straight(
                 (_, 1) => 2,
                 _ => 3,
             };
-            let stop = table.stops[d][y * grid.stride + x];
+            let stop = table.stops[y * grid.stride + x][d];
             ((stop >> 1) as usize, stop & 1 == 1)
         }
         None => scan(line, side_a, side_b, pos, forward),
