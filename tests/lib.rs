@@ -219,3 +219,22 @@ pub fn read_rrd(file: &Path) -> serde_json::Value {
 pub fn rrd_rows(r: &serde_json::Value, entity: &str) -> u64 {
     r["entities"][entity].as_u64().unwrap_or(0)
 }
+
+/// A realtime stack on `fig2-offline` (a run of a few seconds, long enough to act on its
+/// processes) with these `[[process]]` tables, started in a fresh scratch folder under a fresh
+/// run id: the folder, the run id, the stack.
+pub fn realtime_stack(name: &str, processes: &str) -> (PathBuf, String, launch::Stack) {
+    let dir = scratch(name);
+    let run_id = format!("{name}-{}", std::process::id());
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/local-minima/fig2-offline.toml",
+        &format!("mode = \"realtime\"\n{processes}"),
+    );
+    let stack = start_stack(
+        launch::StackOptions::launch_file(&file)
+            .run_id(planner::ids::RunId::new(&run_id).expect("a valid run id"))
+            .run_dir(&dir),
+    );
+    (dir, run_id, stack)
+}

@@ -10,7 +10,7 @@ use planner::Algorithm;
 use planner::ids::RunId;
 use planner::sim::Outcome;
 use stack_tests::{
-    bin, launch_cmd, planner, report, root, scratch, start_stack, write_launch_file,
+    bin, launch_cmd, planner, realtime_stack, report, root, scratch, start_stack, write_launch_file,
 };
 
 fn launch(args: &[&str]) -> Output {
@@ -723,17 +723,9 @@ fn alive(run_id: &str) -> Vec<String> {
 /// SIGKILL after the launch file's two timeouts, while the others leave on SIGINT.
 #[test]
 fn a_process_that_ignores_sigint_and_sigterm_is_killed_after_the_launch_files_timeouts() {
-    let dir = scratch("escalate");
-    let run_id = format!("escalate-{}", std::process::id());
-    let file = write_launch_file(
-        &dir,
-        "launch/scenarios/local-minima/fig2-offline.toml",
-        "mode = \"realtime\"\n[[process]]\nname = \"planner\"\n[[process]]\nname = \"viewer-bridge\"\nhang_timeout_s = 0\nsigterm_timeout_s = 1.0\nsigkill_timeout_s = 1.5\n[[process]]\nname = \"sensor-sim\"\n",
-    );
-    let stack = start_stack(
-        StackOptions::launch_file(&file)
-            .run_id(RunId::new(&run_id).expect("run id"))
-            .run_dir(&dir),
+    let (_dir, run_id, stack) = realtime_stack(
+        "escalate",
+        "[[process]]\nname = \"planner\"\n[[process]]\nname = \"viewer-bridge\"\nhang_timeout_s = 0\nsigterm_timeout_s = 1.0\nsigkill_timeout_s = 1.5\n[[process]]\nname = \"sensor-sim\"\n",
     );
     std::thread::sleep(Duration::from_millis(1500));
     let frozen = Command::new("pkill")
@@ -775,19 +767,11 @@ fn a_process_that_ignores_sigint_and_sigterm_is_killed_after_the_launch_files_ti
 #[test]
 fn only_a_required_process_ends_the_run_when_it_dies() {
     for required in [false, true] {
-        let dir = scratch(&format!("required-{required}"));
-        let run_id = format!("required-{required}-{}", std::process::id());
-        let file = write_launch_file(
-            &dir,
-            "launch/scenarios/local-minima/fig2-offline.toml",
+        let (_dir, run_id, mut stack) = realtime_stack(
+            &format!("required-{required}"),
             &format!(
-                "mode = \"realtime\"\n[[process]]\nname = \"planner\"\n[[process]]\nname = \"viewer-bridge\"\nrequired = {required}\n[[process]]\nname = \"sensor-sim\"\n"
+                "[[process]]\nname = \"planner\"\n[[process]]\nname = \"viewer-bridge\"\nrequired = {required}\n[[process]]\nname = \"sensor-sim\"\n"
             ),
-        );
-        let mut stack = start_stack(
-            StackOptions::launch_file(&file)
-                .run_id(RunId::new(&run_id).expect("run id"))
-                .run_dir(&dir),
         );
         std::thread::sleep(Duration::from_millis(1500));
         let killed = Command::new("pkill")
@@ -878,17 +862,9 @@ fn the_documented_pytest_pattern_runs() {
 /// the same run (lockstep: equal to `planner plan` bit for bit).
 #[test]
 fn cpus_pin_processes_and_spin_us_keeps_the_run_bit_for_bit() {
-    let dir = scratch("pinned");
-    let run_id = format!("pinned-{}", std::process::id());
-    let file = write_launch_file(
-        &dir,
-        "launch/scenarios/local-minima/fig2-offline.toml",
-        "mode = \"realtime\"\n[[process]]\nname = \"planner\"\ncpus = [0]\n[[process]]\nname = \"sensor-sim\"\ncpus = [0]\n[[process]]\nname = \"viewer-bridge\"\n",
-    );
-    let stack = start_stack(
-        StackOptions::launch_file(&file)
-            .run_id(RunId::new(&run_id).expect("run id"))
-            .run_dir(&dir),
+    let (_dir, run_id, stack) = realtime_stack(
+        "pinned",
+        "[[process]]\nname = \"planner\"\ncpus = [0]\n[[process]]\nname = \"sensor-sim\"\ncpus = [0]\n[[process]]\nname = \"viewer-bridge\"\n",
     );
     std::thread::sleep(Duration::from_millis(1500));
     let allowed = |name: &str| -> String {
