@@ -130,6 +130,26 @@ impl PythonEnv {
     pub fn rerun(&self) -> Command {
         Command::new(self.dir.join("bin").join("rerun"))
     }
+
+    /// The Rerun binary itself, not the Python script that `bin/rerun` is (which runs the
+    /// binary as its child, so that a signal sent to it would not reach the server).
+    pub fn rerun_binary(&self) -> Command {
+        let out = self
+            .python()
+            .args([
+                "-c",
+                "import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun'))",
+            ])
+            .output()
+            .expect("the pinned Python");
+        let path = String::from_utf8_lossy(&out.stdout).trim().to_string();
+        assert!(
+            out.status.success() && Path::new(&path).is_file(),
+            "the rerun binary of the pinned rerun-sdk: {path:?} {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        Command::new(path)
+    }
 }
 
 /// The pinned Python environment, provisioned once per test process (and once per target

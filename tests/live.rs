@@ -30,7 +30,7 @@ impl Server {
             .port();
         let file = dir.join(format!("live-{port}.rrd"));
         let child = python_env()
-            .rerun()
+            .rerun_binary()
             .args(["--port", &port.to_string(), "--save"])
             .arg(&file)
             .stdout(Stdio::null())
@@ -58,7 +58,17 @@ impl Server {
         let _ = Command::new("kill")
             .args(["-INT", &self.child.id().to_string()])
             .status();
-        let _ = self.child.wait();
+        // It saves and leaves on SIGINT; a server that does not is killed, never waited for
+        // without end.
+        let t0 = Instant::now();
+        while self.child.try_wait().ok().flatten().is_none() {
+            if t0.elapsed() > Duration::from_secs(10) {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         self.file.clone()
     }
 }
