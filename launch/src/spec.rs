@@ -154,14 +154,35 @@ fn max_delay() -> f64 {
     10.0
 }
 
-/// A launch file error: the file, the field and the rule.
+/// A launch file error: the file, the field (and the process it belongs to) and the rule.
 #[derive(Debug, thiserror::Error)]
-#[error("{file}: {}{rule}", if field.is_empty() { String::new() } else { format!("`{field}`: ") })]
+#[error("{file}: {}{}{rule}",
+    if field.is_empty() { String::new() } else { format!("`{field}`") },
+    match (process, field.is_empty()) {
+        (Some(p), _) => format!(" (process `{p}`): "),
+        (None, false) => ": ".to_string(),
+        (None, true) => String::new(),
+    })]
 pub struct SpecError {
     pub file: String,
     /// The field path (`process[0].restart.delay_s`); empty for the file as a whole.
     pub field: String,
+    /// The name of the process the field belongs to, when the file names one there.
+    pub process: Option<String>,
     pub rule: String,
+}
+
+/// The `name` of the process a field path (`process[2].…`) points into, read leniently from
+/// the text (the file may not deserialize).
+fn process_of(field: &str, text: &str) -> Option<String> {
+    let rest = field.strip_prefix("process[")?;
+    let i: usize = rest.split(']').next()?.parse().ok()?;
+    let v: toml::Value = toml::from_str(text).ok()?;
+    v.get("process")?
+        .get(i)?
+        .get("name")?
+        .as_str()
+        .map(str::to_string)
 }
 
 impl LaunchFile {
@@ -170,6 +191,7 @@ impl LaunchFile {
         let err = |field: &str, rule: String| SpecError {
             file: name.to_string(),
             field: field.to_string(),
+            process: process_of(field, text),
             rule,
         };
         let de = toml::de::Deserializer::parse(text)
@@ -283,6 +305,7 @@ impl LaunchFile {
         let text = std::fs::read_to_string(path).map_err(|e| SpecError {
             file: path.display().to_string(),
             field: String::new(),
+            process: None,
             rule: format!("cannot read the launch file: {e}"),
         })?;
         LaunchFile::parse(&text, &path.display().to_string())
@@ -373,31 +396,31 @@ mod tests {
                 format!(
                     "{base}[[process]]\nname = \"planner\"\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 1.0, delay_growth = 0.5 }}\n[[process]]\nname = \"sensor-sim\"\n"
                 ),
-                "`process[0].restart.delay_growth`: must be a factor from 1",
+                "`process[0].restart.delay_growth` (process `planner`): must be a factor from 1",
             ),
             (
                 format!(
                     "{base}[[process]]\nname = \"planner\"\nrestart = {{ policy = \"on-failure\", max_restarts = 2, delay_s = 1.0, max_delay_s = 0.5 }}\n[[process]]\nname = \"sensor-sim\"\n"
                 ),
-                "`process[0].restart.max_delay_s`: must be from delay_s (1)",
+                "`process[0].restart.max_delay_s` (process `planner`): must be from delay_s (1)",
             ),
             (
                 format!(
                     "{base}[[process]]\nname = \"planner\"\n[[process]]\nname = \"sensor-sim\"\nrequired = false\n"
                 ),
-                "`process[1].required`: `sensor-sim` is always required",
+                "`process[1].required` (process `sensor-sim`): `sensor-sim` is always required",
             ),
             (
                 format!(
                     "{base}[[process]]\nname = \"planner\"\ncpus = [4096]\n[[process]]\nname = \"sensor-sim\"\n"
                 ),
-                "`process[0].cpus`: CPU 4096 does not exist",
+                "`process[0].cpus` (process `planner`): CPU 4096 does not exist",
             ),
             (
                 format!(
                     "{base}[[process]]\nname = \"planner\"\ncpus = []\n[[process]]\nname = \"sensor-sim\"\n"
                 ),
-                "`process[0].cpus`: must name at least one CPU",
+                "`process[0].cpus` (process `planner`): must name at least one CPU",
             ),
             (
                 format!(
@@ -409,13 +432,13 @@ mod tests {
                 format!(
                     "{base}[[process]]\nname = \"planner\"\nsigterm_timeout_s = -2\n[[process]]\nname = \"sensor-sim\"\n"
                 ),
-                "`process[0].sigterm_timeout_s`: must be from 0 to 600 s",
+                "`process[0].sigterm_timeout_s` (process `planner`): must be from 0 to 600 s",
             ),
             (
                 format!(
                     "{base}[[process]]\nname = \"planner\"\nsigkill_timeout_s = \"soon\"\n[[process]]\nname = \"sensor-sim\"\n"
                 ),
-                "process[0].sigkill_timeout_s",
+                "`process[0].sigkill_timeout_s` (process `planner`): ",
             ),
         ];
         for (text, needle) in cases {
