@@ -666,26 +666,10 @@ fn jump_straight(
     dy: isize,
     t: (usize, usize),
 ) -> Option<(usize, usize)> {
-    let (line, side_a, side_b, pos, forward, on_line, t_pos) = if dx != 0 {
-        (
-            grid.row(y),
-            grid.row(y - 1),
-            grid.row(y + 1),
-            x,
-            dx > 0,
-            t.1 == y,
-            t.0,
-        )
+    let (pos, forward, on_line, t_pos) = if dx != 0 {
+        (x, dx > 0, t.1 == y, t.0)
     } else {
-        (
-            grid.col(x),
-            grid.col(x - 1),
-            grid.col(x + 1),
-            y,
-            dy > 0,
-            t.0 == x,
-            t.1,
-        )
+        (y, dy > 0, t.0 == x, t.1)
     };
     let (q, forced) = match &grid.jumps {
         Some(table) => {
@@ -698,7 +682,8 @@ fn jump_straight(
             let stop = table.stops[y * grid.stride + x][d];
             ((stop >> 1) as usize, stop & 1 == 1)
         }
-        None => scan(line, side_a, side_b, pos, forward),
+        None if dx != 0 => scan(grid.row(y), grid.row(y - 1), grid.row(y + 1), x, forward),
+        None => scan(grid.col(x), grid.col(x - 1), grid.col(x + 1), y, forward),
     };
     let index = |p: usize| {
         if dx != 0 {
