@@ -295,6 +295,10 @@ fn bad_launch_input_exits_2_naming_the_problem() {
             "unknown-field.toml",
         ),
         (vec!["--stop-after=-3".into()], "--stop-after"),
+        (
+            vec!["--connect".into(), "rerun+http://127.0.0.1:9/nope".into()],
+            "--connect: must be a Rerun gRPC URL",
+        ),
     ];
     for (args, needle) in cases {
         let mut a: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -62,6 +62,20 @@ fn run_id_now() -> RunId {
     RunId::new(&id).expect("digits make a valid run id")
 }
 
+/// Whether `url` has the shape of a Rerun viewer's gRPC address,
+/// `rerun[+http|+https]://HOST[:PORT]/proxy`: checked here, before anything starts, so that a
+/// typo is bad input of `launch` and not a planner failing at every restart. (The planner and
+/// the viewer bridge parse it fully with the Rerun SDK; `launch` does not link Rerun.)
+fn is_viewer_url(url: &str) -> bool {
+    ["rerun://", "rerun+http://", "rerun+https://"]
+        .iter()
+        .find_map(|scheme| url.strip_prefix(scheme))
+        .and_then(|rest| rest.strip_suffix("/proxy"))
+        .is_some_and(|host| {
+            !host.is_empty() && !host.contains('/') && !host.chars().any(char::is_whitespace)
+        })
+}
+
 /// The binaries' folder: beside the executable, or one up (a test in `target/<profile>/deps`).
 fn default_bin_dir() -> Result<PathBuf, LaunchError> {
     let exe = std::env::current_exe().map_err(LaunchError::io("locating the executable"))?;
@@ -109,9 +123,7 @@ impl Plan {
             )));
         }
         if let Some(url) = &o.connect
-            && !(url.starts_with("rerun://")
-                || url.starts_with("rerun+http://")
-                || url.starts_with("rerun+https://"))
+            && !is_viewer_url(url)
         {
             return Err(LaunchError::BadInput(format!(
                 "--connect: must be a Rerun gRPC URL (rerun+http://HOST:PORT/proxy), found {url:?}"
