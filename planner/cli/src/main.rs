@@ -63,6 +63,14 @@ enum Suite {
     /// BARN-like worlds: cylinders on BARN's lattice grown by a cellular automaton, with the
     /// BARN task (fresh instances of the benchmark's class).
     BarnLike,
+    /// Goals within rho0 of obstacles: in a corner, in front of a wall, between two
+    /// obstacles, inside a niche open toward the robot.
+    NearGoal,
+    /// A robot at 3-5 m/s with dt 0.1 among walls 0.02-0.05 m thick.
+    FastThin,
+    /// The survey's Fig. 8: a moving disc pushes the robot off its A* path before a slanted
+    /// wall.
+    Deviation,
 }
 
 impl Suite {
@@ -71,6 +79,9 @@ impl Suite {
             Suite::Grid15 => "grid15",
             Suite::Clutter => "clutter",
             Suite::BarnLike => "barn-like",
+            Suite::NearGoal => "near-goal",
+            Suite::FastThin => "fast-thin",
+            Suite::Deviation => "deviation",
         }
     }
 }
@@ -674,6 +685,9 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 Suite::Grid15 => planner::generate::grid15,
                 Suite::Clutter => planner::generate::clutter,
                 Suite::BarnLike => planner::generate::barn_like,
+                Suite::NearGoal => planner::generate::near_goal,
+                Suite::FastThin => planner::generate::fast_thin,
+                Suite::Deviation => planner::generate::deviation,
             };
             let suite = suite.name();
             std::fs::create_dir_all(&out)
