@@ -29,6 +29,20 @@ struct Run {
     replans: Vec<DVec2>,
 }
 
+/// The farthest the robot was from where it ended over the last `window` seconds of a
+/// trajectory sampled every `dt` (its final position last): how much a run that timed out
+/// was still moving.
+fn last_displacement(trajectory: &[DVec2], dt: f64, window: f64) -> f64 {
+    let Some(end) = trajectory.last() else {
+        return 0.0;
+    };
+    let n = ((window / dt).round() as usize + 1).min(trajectory.len());
+    trajectory[trajectory.len() - n..]
+        .iter()
+        .map(|p| (*p - *end).length())
+        .fold(0.0, f64::max)
+}
+
 /// The colours of the algorithms in the figures (by position in [`Algorithm::ALL`]).
 const COLOURS: [&str; 10] = [
     "#7f7f7f", "#e377c2", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#1f77b4",
@@ -151,7 +165,7 @@ pub fn run(
     });
 
     let mut csv = String::from(
-        "suite,file,scenario,algorithm,seed,outcome,reason,path_length,iterations,sim_time,energy_j,min_clearance,local_minima,replans,mode_switches,virtual_targets,final_distance,optimal_length,length_ratio,barn_metric\n",
+        "suite,file,scenario,algorithm,seed,outcome,reason,path_length,iterations,sim_time,energy_j,min_clearance,local_minima,replans,mode_switches,virtual_targets,final_distance,optimal_length,length_ratio,barn_metric,last_10s_displacement\n",
     );
     let mut timings = String::from("file,algorithm,seed,compute_s,steps,max_step_s\n");
     for r in &runs {
@@ -169,9 +183,10 @@ pub fn run(
             None => (String::new(), String::new()),
         };
         let barn = barn_metric(&scenarios[r.scenario], p).map_or(String::new(), |m| m.to_string());
+        let recent = last_displacement(&r.trajectory, scenarios[r.scenario].sim.dt, 10.0);
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{opt},{ratio},{barn}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{opt},{ratio},{barn},{recent}",
             csv_field(&suite_of(root, &files[r.scenario])),
             csv_field(&file),
             csv_field(&p.scenario),

@@ -9,7 +9,7 @@
 use glam::DVec2;
 
 use crate::escape::{self, Budget, Ctx, Decision, Escape, Target, Traced};
-use crate::field::{self as apf, MinimumDetector, Repulsion, Risk};
+use crate::field::{self as apf, Criterion, MinimumDetector, Repulsion, Risk};
 use crate::follow::Follower;
 use crate::global::ReplanReason;
 use crate::step::{
@@ -61,7 +61,15 @@ pub struct Planner {
     /// Obstacles bypassed in contour tracing mode, whose repulsion is disregarded while they
     /// stay off the direct line.
     ignored: Vec<ObstacleRef>,
+    /// Minima in a row at one place ([`Planner::note_stall`]).
+    stalls: u32,
 }
+
+/// Minima in a row at one place, the last a stall, at which a local planner gives up.
+const STALLS_IN_A_ROW: u32 = 5;
+/// Minima in a row at one place (any criterion) at which a local planner gives up: more
+/// than B-APF's escalation needs to leave the U trap (7).
+const MINIMA_IN_A_ROW: u32 = 8;
 
 impl Planner {
     /// A planner for `algorithm`.
@@ -87,6 +95,7 @@ impl Planner {
             driver,
             minima: Vec::new(),
             ignored: Vec::new(),
+            stalls: 0,
         }
     }
 
@@ -141,16 +150,17 @@ impl Planner {
             }
         }
         let ignored = &self.ignored;
-        let rep = apf::repulsion(&self.env, x, r, &p, |o| !ignored.contains(&o));
+        // Ge and Cui's goal-scaled repulsion for every improved planner; `apf` stays T-APF.
+        let scale_at = (self.algorithm != Algorithm::Apf).then_some(goal);
+        let rep = apf::repulsion(&self.env, x, r, &p, scale_at, |o| !ignored.contains(&o));
         out.f_att = apf::attractive_force(p.k_att, x, goal);
         out.clearance = rep.min_clearance;
 
         // A minimum changes the state, and the new state steers this very step.
-        let near_goal = (x - goal).length() <= p.goal_guard.max(self.setup.goal_tolerance);
         let result = if matches!(self.driver, Driver::Global(_)) {
-            self.global_step(obs, &rep, near_goal, out)
+            self.global_step(obs, &rep, out)
         } else {
-            self.local_step(obs, &rep, near_goal, out)
+            self.local_step(obs, &rep, out)
         };
         let velocity = match result {
             Ok(v) => v,
@@ -170,11 +180,18 @@ impl Planner {
         if let State::Target { vt, .. } = &self.state {
             out.virtual_target = Some(vt.clone());
         }
-        // Never command a non-finite or over-speed velocity.
-        out.velocity = if velocity.is_finite() {
+        // Never command a non-finite or over-speed velocity, nor a step into a known obstacle
+        // (but for the `astar` baseline, which follows its plan blindly, and the hybrid).
+        let velocity = if velocity.is_finite() {
             velocity.clamp_length_max(self.setup.max_speed)
         } else {
             DVec2::ZERO
+        };
+        out.velocity = if matches!(self.algorithm, Algorithm::AStar | Algorithm::Hybrid) {
+            // The hybrid's own safety shield does the guard's work (and more).
+            velocity
+        } else {
+            step_guard(&self.env, x, velocity, r, self.setup.dt)
         };
     }
 
@@ -185,14 +202,13 @@ impl Planner {
         &mut self,
         obs: &Observation,
         rep: &Repulsion,
-        near_goal: bool,
         out: &mut StepOutput,
     ) -> Result<DVec2, GiveUp> {
         let Driver::Global(follower) = &mut self.driver else {
             return Err(GiveUp::Unreachable("internal: no plan follower".into()));
         };
         let v = follower.step(&self.setup, &self.env, obs, rep, out)?;
-        if near_goal || self.algorithm == Algorithm::AStar {
+        if self.algorithm == Algorithm::AStar {
             return Ok(v);
         }
         let Some(criterion) = self.detector.update(obs.position, out.f_total.length()) else {
@@ -220,18 +236,27 @@ impl Planner {
         &mut self,
         obs: &Observation,
         rep: &Repulsion,
-        near_goal: bool,
         out: &mut StepOutput,
     ) -> Result<DVec2, GiveUp> {
         let x = obs.position;
         self.steer(obs, rep, out).and_then(|v| {
-            if near_goal || matches!(self.state, State::Trace) {
-                return Ok(v);
-            }
-            let Some(criterion) = self.detector.update(x, out.f_total.length()) else {
+            // Contour tracing has no field to balance (eq. 5) and turns by design (eq. 6),
+            // but a robot that stalls on the contour is stuck all the same.
+            let tracing = matches!(self.state, State::Trace);
+            let force = if tracing {
+                f64::INFINITY
+            } else {
+                out.f_total.length()
+            };
+            let Some(criterion) = self
+                .detector
+                .update(x, force)
+                .filter(|c| !tracing || *c == Criterion::Stall)
+            else {
                 return Ok(v);
             };
             self.detector.reset();
+            self.note_stall(criterion, x)?;
             self.minima.push(x);
             out.events.push(Event::LocalMinimum {
                 criterion,
@@ -240,6 +265,33 @@ impl Planner {
             self.on_minimum(obs, rep, out)?;
             self.steer(obs, rep, out)
         })
+    }
+
+    /// Counts minima in a row at one place (within `min_window_travel`): escapes that did not
+    /// get the robot away. At [`STALLS_IN_A_ROW`] when the last is a stall, or at
+    /// [`MINIMA_IN_A_ROW`], the run ends as a local minimum with the criterion, rather than
+    /// standing or rocking in place until `max_time`.
+    fn note_stall(&mut self, criterion: Criterion, x: DVec2) -> Result<(), GiveUp> {
+        let here = self
+            .minima
+            .last()
+            .is_some_and(|m| (*m - x).length() < self.setup.params.min_window_travel.max(0.1));
+        self.stalls = if here { self.stalls + 1 } else { 1 };
+        let limit = if criterion == Criterion::Stall {
+            STALLS_IN_A_ROW
+        } else {
+            MINIMA_IN_A_ROW
+        };
+        if self.stalls >= limit {
+            return Err(GiveUp::LocalMinimum(format!(
+                "stuck at ({:.3}, {:.3}): {} escapes in a row did not get the robot away ({})",
+                x.x,
+                x.y,
+                limit - 1,
+                criterion.label()
+            )));
+        }
+        Ok(())
     }
 
     /// The escape of a local algorithm and its context (split borrows of `self`).
@@ -492,6 +544,39 @@ impl Planner {
         }
         Ok(())
     }
+}
+
+/// Clearance the step guard keeps from every known obstacle (m).
+const GUARD_MARGIN: f64 = 0.01;
+
+/// Shortens a step that would run the robot's disc into a known obstacle (a wall 0.02 m thin
+/// lies inside one step of a robot at 5 m/s with `dt` 0.1): the swept disc of the step is
+/// checked against every obstacle and wall, and the step stops `GUARD_MARGIN` short of the
+/// first contact (found by bisection). A robot the guard holds still is then a stall for
+/// local-minimum detection, never a collision.
+fn step_guard(env: &Environment, x: DVec2, v: DVec2, r: f64, dt: f64) -> DVec2 {
+    let step = v * dt;
+    let len = step.length();
+    if len < 1e-12 {
+        return v;
+    }
+    let margin = GUARD_MARGIN.min(
+        env.nearest(x, r + GUARD_MARGIN)
+            .map_or(GUARD_MARGIN, |(_, s)| 0.5 * (s.distance - r).max(0.0)),
+    );
+    if env.nearest(x, r + len + margin).is_none() || env.sweep_free(x, x + step, r, margin) {
+        return v;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..12 {
+        let mid = 0.5 * (lo + hi);
+        if env.sweep_free(x, x + step * mid, r, margin) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    v * lo
 }
 
 #[cfg(test)]

@@ -26,8 +26,12 @@ pub struct Params {
     pub window_s: f64,
     /// Eq. 6 is judged only once the robot travelled at least this far in the window (m).
     pub min_window_travel: f64,
-    /// Minimum detection is off within this distance of the goal (m).
-    pub goal_guard: f64,
+    /// Ge and Cui (2000): the repulsive potential is scaled by `(|x - x_d| / goal_radius)^n`
+    /// near the goal, so that goals within `rho0` of obstacles stay reachable; this is `n`
+    /// (0 switches it off). Every algorithm but `apf` (the traditional method) uses it.
+    pub goal_power: f64,
+    /// Ge and Cui: the distance from the goal within which the repulsion is scaled (m).
+    pub goal_radius: f64,
     /// Local-minimum escapes allowed per run before the planner gives up (`local_minimum`).
     pub max_escapes: u32,
     /// Extra clearance demanded by the collision-risk judgement's corridor test (m).
@@ -38,7 +42,8 @@ pub struct Params {
     pub vt_gain: f64,
     /// A virtual target counts as reached within this distance (m).
     pub vt_reach: f64,
-    /// A virtual target is released after this long even if not reached (s).
+    /// A safety net: a virtual target not reached after this long is released anyway, and the
+    /// release event says "timed out" (s). Li et al.'s goal pull stays suspended until then.
     pub vt_timeout_s: f64,
     /// IM-APF: angle beyond an obstacle boundary angle at which candidates are placed (deg).
     pub boundary_margin_deg: f64,
@@ -86,6 +91,10 @@ pub struct Params {
     pub replan_interval_s: f64,
     /// How far along the path ahead a blocking obstacle triggers a replan (m).
     pub path_check_distance: f64,
+    /// Whether `fusion-dd` and `hybrid` replan when an obstacle blocks the path ahead; with
+    /// `false`, only eq. 11 (deviation) and, for the hybrid, a local minimum replan, so that
+    /// eq. 11 can be measured alone.
+    pub replan_blocked: bool,
 }
 
 impl Default for Params {
@@ -100,7 +109,8 @@ impl Default for Params {
             alpha: 0.25,
             window_s: 3.0,
             min_window_travel: 0.3,
-            goal_guard: 0.3,
+            goal_power: 2.0,
+            goal_radius: 2.0,
             max_escapes: 25,
             risk_margin: 0.15,
             vt_distance: 2.0,
@@ -130,6 +140,7 @@ impl Default for Params {
             prediction_horizon: 2.0,
             replan_interval_s: 1.0,
             path_check_distance: 4.0,
+            replan_blocked: true,
         }
     }
 }
@@ -246,6 +257,7 @@ impl Params {
             ("slow_min", self.slow_min),
             ("prediction_horizon", self.prediction_horizon),
             ("path_check_distance", self.path_check_distance),
+            ("goal_radius", self.goal_radius),
         ];
         for (k, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -254,7 +266,7 @@ impl Params {
         }
         let non_negative = [
             ("min_window_travel", self.min_window_travel),
-            ("goal_guard", self.goal_guard),
+            ("goal_power", self.goal_power),
             ("risk_margin", self.risk_margin),
             ("boundary_margin_deg", self.boundary_margin_deg),
             ("turn_weight", self.turn_weight),

@@ -60,6 +60,10 @@ impl Escape for Li {
     }
 }
 
+/// How eqs. 7-9's `lambda` and `mu` grow, candidate after candidate, when the target they
+/// place is not free or not reachable in a straight line.
+const CANDIDATE_GROWTH: [f64; 5] = [1.0, 1.5, 2.0, 3.0, 4.0];
+
 /// The collision risk of a group, in [0, 1]: closeness within `rho0` and closing speed.
 pub fn risk_level(clearance: f64, rho0: f64, closing_speed: f64, max_speed: f64) -> f64 {
     let near = (1.0 - clearance / rho0).clamp(0.0, 1.0);
@@ -115,12 +119,9 @@ fn place(
                 .dot((ctx.x - centre).normalize_or_zero())
         })
         .fold(0.0, f64::max);
-    let risk = risk_level(clearance, p.rho0, closing, 1.0);
+    let risk = risk_level(clearance, p.rho0, closing, ctx.max_speed);
     let lambda = p.lambda0 * (1.0 + p.risk_gain * risk);
-    // Across, the target must clear the group and the robot's disc with a margin.
-    let mu_min = (0.5 * b + r + 2.0 * p.risk_margin + 0.1) / b;
-    let mu = (p.mu0 * (1.0 + p.risk_gain * risk)).max(mu_min);
-    let (l1, l2, l) = offsets(a, b, lambda, mu);
+    let mu = p.mu0 * (1.0 + p.risk_gain * risk);
 
     let mut best: Option<(DVec2, f64, String, bool)> = None;
     // The placements beside the group first; the centred one behind it only as a way out.
@@ -132,46 +133,54 @@ fn place(
         (0.0, 1.0),
         (0.0, -1.0),
     ];
-    for placements in [&beside[..], &[(-1.0, 0.0)][..]] {
-        for &(s1, s2) in placements {
-            let vt = centre + along * (s1 * l1) + across * (s2 * l2);
-            if (vt - ctx.x).length() < 2.0 * p.vt_reach
-                || !ctx.env.bounds.contains_disc(vt, r, p.risk_margin)
-                || !ctx.env.disc_free(vt, r, p.risk_margin)
-                || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)
-            {
-                continue;
+    // Eqs. 7-9's candidates: `L` as the equations give it, then larger (lambda and mu grown
+    // together) until one is free and in a straight line's reach.
+    'candidates: for (k, grow) in CANDIDATE_GROWTH.iter().enumerate() {
+        let (l1, l2, l) = offsets(a, b, lambda * grow, mu * grow);
+        for placements in [&beside[..], &[(-1.0, 0.0)][..]] {
+            for &(s1, s2) in placements {
+                let vt = centre + along * (s1 * l1) + across * (s2 * l2);
+                if (vt - ctx.x).length() < 2.0 * p.vt_reach
+                    || !ctx.env.bounds.contains_disc(vt, r, p.risk_margin)
+                    || !ctx.env.disc_free(vt, r, p.risk_margin)
+                    || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)
+                {
+                    continue;
+                }
+                let revisit = minima
+                    .iter()
+                    .filter(|m| (**m - vt).length() < p.vt_distance)
+                    .count() as f64;
+                let cost = (vt - ctx.x).length() + (ctx.goal - vt).length() + 5.0 * revisit;
+                if best.as_ref().is_none_or(|b| cost < b.1) {
+                    let label = format!(
+                        "li-vtp: a = {a:.2} m, b = {b:.2} m, risk {risk:.2}, lambda {:.2}, mu {:.2} (candidate {}): L1 = {:.2}, L2 = {:.2}, L = {l:.2} m ({} {})",
+                        lambda * grow,
+                        mu * grow,
+                        k + 1,
+                        s1 * l1,
+                        s2 * l2,
+                        if s1 > 0.0 {
+                            "ahead"
+                        } else if s1 < 0.0 {
+                            "behind"
+                        } else {
+                            "abreast"
+                        },
+                        if s2 > 0.0 {
+                            "left"
+                        } else if s2 < 0.0 {
+                            "right"
+                        } else {
+                            "centred"
+                        }
+                    );
+                    best = Some((vt, cost, label, s2 == 0.0));
+                }
             }
-            let revisit = minima
-                .iter()
-                .filter(|m| (**m - vt).length() < p.vt_distance)
-                .count() as f64;
-            let cost = (vt - ctx.x).length() + (ctx.goal - vt).length() + 5.0 * revisit;
-            if best.as_ref().is_none_or(|b| cost < b.1) {
-                let label = format!(
-                    "li-vtp: a = {a:.2} m, b = {b:.2} m, risk {risk:.2}, lambda {lambda:.2}, mu {mu:.2}: L1 = {:.2}, L2 = {:.2}, L = {l:.2} m ({} {})",
-                    s1 * l1,
-                    s2 * l2,
-                    if s1 > 0.0 {
-                        "ahead"
-                    } else if s1 < 0.0 {
-                        "behind"
-                    } else {
-                        "abreast"
-                    },
-                    if s2 > 0.0 {
-                        "left"
-                    } else if s2 < 0.0 {
-                        "right"
-                    } else {
-                        "centred"
-                    }
-                );
-                best = Some((vt, cost, label, s2 == 0.0));
+            if best.is_some() {
+                break 'candidates;
             }
-        }
-        if best.is_some() {
-            break;
         }
     }
     best.map(|(vt, _, label, way_out)| (vt, label, way_out.then(|| group.clone())))

@@ -37,6 +37,29 @@ pub fn repulsive_magnitude(eta: f64, rho: f64, rho0: f64) -> f64 {
     }
 }
 
+/// Ge and Cui (2000)'s factor on the repulsive potential near the goal: `U_rep` of eq. 2
+/// times `(rho_g / R)^n` while the robot is within `R` of the goal (`rho_g = |x - x_d|`), so
+/// that the repulsion vanishes at the goal and the goal is the field's minimum even when
+/// obstacles lie within `rho0` of it ("target unreachable", the survey's second APF problem).
+/// Ge and Cui use `rho_g^n` everywhere; it is capped at 1 beyond `R` here so that far from
+/// the goal the field is T-APF's and the other tables keep their meaning. Returns the factor
+/// and its gradient with respect to `x`.
+pub fn goal_factor(x: DVec2, goal: DVec2, power: f64, radius: f64) -> (f64, DVec2) {
+    let d = x - goal;
+    let rho_g = d.length();
+    if power <= 0.0 || rho_g >= radius {
+        return (1.0, DVec2::ZERO);
+    }
+    let s = (rho_g / radius).powf(power);
+    let grad = if rho_g > 1e-12 {
+        // d/dx (rho_g / R)^n = n rho_g^(n-1) / R^n * (x - x_d) / rho_g
+        (power * s / rho_g) * (d / rho_g)
+    } else {
+        DVec2::ZERO
+    };
+    (s, grad)
+}
+
 /// The repulsion acting on the robot: the sum and each obstacle's term.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Repulsion {
@@ -47,12 +70,15 @@ pub struct Repulsion {
 }
 
 /// Sums eq. 4 over every obstacle within `rho0` of the robot's disc at `x` for which `keep`
-/// says yes.
+/// says yes. With `goal`, each term is Ge and Cui's ([`goal_factor`], `goal_power` and
+/// `goal_radius`): the eq. 4 force times the factor, plus the eq. 2 potential times the
+/// factor's pull toward the goal (the minus gradient of the product).
 pub fn repulsion(
     env: &Environment,
     x: DVec2,
     robot_radius: f64,
     p: &Params,
+    goal: Option<DVec2>,
     keep: impl Fn(ObstacleRef) -> bool,
 ) -> Repulsion {
     let mut rep = Repulsion {
@@ -60,15 +86,20 @@ pub fn repulsion(
         terms: Vec::new(),
         min_clearance: p.rho0,
     };
+    let (s, grad_s) = match goal {
+        Some(g) => goal_factor(x, g, p.goal_power, p.goal_radius),
+        None => (1.0, DVec2::ZERO),
+    };
     env.for_each_near(x, robot_radius + p.rho0, |r, sep| {
         if !keep(r) {
             return;
         }
         let rho = sep.distance - robot_radius;
         rep.min_clearance = rep.min_clearance.min(rho);
-        let m = repulsive_magnitude(p.eta, rho.max(p.rho_min), p.rho0);
+        let rho = rho.max(p.rho_min);
+        let m = repulsive_magnitude(p.eta, rho, p.rho0);
         if m > 0.0 {
-            let f = m * sep.normal;
+            let f = s * m * sep.normal - repulsive_potential(p.eta, rho, p.rho0) * grad_s;
             rep.total += f;
             rep.terms.push((r, f));
         }
@@ -76,17 +107,24 @@ pub fn repulsion(
     rep
 }
 
-/// The total potential at `x` (eq. 1 plus eq. 2 over all obstacles), for tests and plots.
+/// The total potential at `x` (eq. 1 plus eq. 2 over all obstacles, with Ge and Cui's factor
+/// when `scaled`), for tests and plots.
 pub fn total_potential(
     env: &Environment,
     x: DVec2,
     goal: DVec2,
     robot_radius: f64,
     p: &Params,
+    scaled: bool,
 ) -> f64 {
+    let s = if scaled {
+        goal_factor(x, goal, p.goal_power, p.goal_radius).0
+    } else {
+        1.0
+    };
     let mut u = attractive_potential(p.k_att, x, goal);
     env.for_each_near(x, robot_radius + p.rho0, |_, sep| {
-        u += repulsive_potential(p.eta, (sep.distance - robot_radius).max(p.rho_min), p.rho0);
+        u += s * repulsive_potential(p.eta, (sep.distance - robot_radius).max(p.rho_min), p.rho0);
     });
     u
 }
@@ -162,9 +200,9 @@ mod tests {
             DVec2::new(19.2, 18.9),
         ];
         for x in points {
-            let u = |y: DVec2| total_potential(&e, y, y, r, &p); // goal = x: attraction vanishes
+            let u = |y: DVec2| total_potential(&e, y, y, r, &p, false); // goal = x: no pull
             let grad = fd_gradient(u, x);
-            let rep = repulsion(&e, x, r, &p, |_| true);
+            let rep = repulsion(&e, x, r, &p, None, |_| true);
             assert!(
                 !rep.terms.is_empty(),
                 "{x} should be within rho0 of something"
@@ -180,6 +218,42 @@ mod tests {
     }
 
     #[test]
+    fn goal_scaled_repulsion_is_minus_gradient_and_vanishes_at_the_goal() {
+        let e = env();
+        let p = Params::default();
+        let r = 0.25;
+        // A goal 0.3 m in front of the circle (clearance 0.05 m beyond the disc) and points
+        // around it, inside and outside goal_radius.
+        let goal = DVec2::new(11.8, 10.0);
+        for x in [
+            DVec2::new(12.3, 10.2),
+            DVec2::new(12.0, 11.0),
+            DVec2::new(12.9, 9.4),
+            DVec2::new(13.5, 10.0),
+        ] {
+            let grad = fd_gradient(|y| total_potential(&e, y, goal, r, &p, true), x);
+            let rep = repulsion(&e, x, r, &p, Some(goal), |_| true);
+            let f = attractive_force(p.k_att, x, goal) + rep.total;
+            assert!(
+                (f + grad).length() < 1e-4 * (1.0 + grad.length()),
+                "at {x}: force {f} vs -grad {}",
+                -grad
+            );
+        }
+        let at_goal = repulsion(&e, goal, r, &p, Some(goal), |_| true);
+        assert!(at_goal.total.length() < 1e-12, "{}", at_goal.total);
+        // 0.15 m beyond the goal, away from the circle, the resultant points at the goal: the
+        // traditional field pushes the robot away from it.
+        let x = goal + DVec2::new(0.15, 0.0);
+        let scaled = attractive_force(p.k_att, x, goal)
+            + repulsion(&e, x, r, &p, Some(goal), |_| true).total;
+        let plain =
+            attractive_force(p.k_att, x, goal) + repulsion(&e, x, r, &p, None, |_| true).total;
+        assert!(scaled.x < 0.0, "{scaled}");
+        assert!(plain.x > 0.0, "{plain}");
+    }
+
+    #[test]
     fn repulsion_vanishes_beyond_rho0_and_grows_near_contact() {
         assert_eq!(repulsive_magnitude(1.0, 2.0, 1.5), 0.0);
         assert_eq!(repulsive_magnitude(1.0, 1.5, 1.5), 0.0);
@@ -187,9 +261,14 @@ mod tests {
         // eta (1/rho - 1/rho0) / rho^2 at rho = 0.5, rho0 = 1: 2 * (2 - 1) / 0.25 = 8.
         assert!((repulsive_magnitude(2.0, 0.5, 1.0) - 8.0).abs() < 1e-12);
         let e = env();
-        let far = repulsion(&e, DVec2::new(3.0, 15.0), 0.25, &Params::default(), |_| {
-            true
-        });
+        let far = repulsion(
+            &e,
+            DVec2::new(3.0, 15.0),
+            0.25,
+            &Params::default(),
+            None,
+            |_| true,
+        );
         assert!(far.terms.is_empty());
         assert_eq!(far.total, DVec2::ZERO);
     }

@@ -1,7 +1,11 @@
 //! Local-minimum detection, both criteria of the survey (after Xie et al. via Li et al.):
 //! eq. 5, `|F_att + sum F_rep| < eps` (the forces balance), and eq. 6, `|x - x_a| < alpha s_a`
 //! (over a window of travel, the displacement is a small share of the distance travelled:
-//! the robot oscillates or circles). Either one fires.
+//! the robot oscillates or circles). Either one fires. Eq. 6 has a limit case the ratio
+//! cannot judge: a robot that hardly moves at all (`s_a` near 0, so `alpha s_a` is too). It
+//! is a minimum as well ([`Criterion::Stall`]): over a full window the robot travelled less
+//! than `min_window_travel`. Nothing switches detection off, near the goal or elsewhere, so a
+//! robot that stands still is always detected.
 
 use std::collections::VecDeque;
 
@@ -16,6 +20,10 @@ pub enum Criterion {
     /// Eq. 6: displacement below `alpha` times the distance travelled over the window.
     #[serde(rename = "eq6")]
     Displacement,
+    /// Eq. 6's limit case: over a full window the robot travelled less than
+    /// `min_window_travel` (it stands still or creeps).
+    #[serde(rename = "stall")]
+    Stall,
 }
 
 impl Criterion {
@@ -24,6 +32,7 @@ impl Criterion {
         match self {
             Criterion::ForceBalance => "eq5",
             Criterion::Displacement => "eq6",
+            Criterion::Stall => "stall",
         }
     }
 }
@@ -40,7 +49,8 @@ pub struct MinimumDetector {
 }
 
 impl MinimumDetector {
-    /// `window` in steps; eq. 6 is judged only after `min_travel` metres in the window.
+    /// `window` in steps; eq. 6 is judged once the robot travelled `min_travel` metres in the
+    /// window, and below that travel over a full window the robot has stalled.
     pub fn new(eps: f64, alpha: f64, window: usize, min_travel: f64) -> Self {
         MinimumDetector {
             eps,
@@ -73,7 +83,10 @@ impl MinimumDetector {
         if self.history.len() == self.window + 1 {
             let (xa, ca) = self.history[0];
             let s_a = cum - ca;
-            if s_a >= self.min_travel && (x - xa).length() < self.alpha * s_a {
+            if s_a < self.min_travel {
+                return Some(Criterion::Stall);
+            }
+            if (x - xa).length() < self.alpha * s_a {
                 return Some(Criterion::Displacement);
             }
         }
@@ -111,12 +124,21 @@ mod tests {
     }
 
     #[test]
-    fn eq6_waits_for_enough_travel() {
-        // Tiny jitter (0.001 m) never amounts to min_travel: eq. 6 stays quiet.
+    fn a_robot_that_hardly_moves_has_stalled() {
+        // Tiny jitter (0.001 m) never amounts to min_travel: not eq. 6's ratio, but a stall
+        // once the window is full, whatever the force.
         let mut d = MinimumDetector::new(0.05, 0.25, 10, 0.1);
-        for i in 0..100 {
+        let mut fired = Vec::new();
+        for i in 0..11 {
             let x = DVec2::new(if i % 2 == 0 { 0.0 } else { 0.001 }, 0.0);
-            assert_eq!(d.update(x, 1.0), None);
+            fired.push(d.update(x, 1.0));
+        }
+        assert!(fired[..10].iter().all(Option::is_none), "{fired:?}");
+        assert_eq!(fired[10], Some(Criterion::Stall));
+        // Slow but steady progress (0.011 m a step, 0.11 m over the window) is no stall.
+        d.reset();
+        for i in 0..40 {
+            assert_eq!(d.update(DVec2::new(i as f64 * 0.011, 0.0), 1.0), None);
         }
     }
 }

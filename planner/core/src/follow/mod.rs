@@ -135,7 +135,7 @@ impl Follower {
                 .windows(2)
                 .any(|w| !geom.sweep_clear(w[0], w[1], setup.radius, 0.0))
         };
-        for (o, geom) in env.sensed_geoms() {
+        for (o, geom) in env.sensed_geoms().filter(|_| p.replan_blocked) {
             let candidate = if o.is_moving() {
                 // The hybrid predicts movers and avoids them locally; only slow ones (which
                 // will not clear the path soon) make it replan.
