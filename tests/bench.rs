@@ -51,11 +51,11 @@ fn bench_writes_deterministic_results_tables_and_figures() {
         rows.iter()
             .any(|r| r.contains(",apf,") && r.contains(",local_minimum,"))
     );
-    assert_eq!(header.last(), Some(&"barn_metric"));
+    assert_eq!(header.last(), Some(&"last_10s_displacement"));
     for r in &rows {
-        // The ratio is the last but one column (no reason here contains a comma... quoted
-        // reasons are counted from the end).
-        if let Some(v) = r.rsplit(',').nth(1).filter(|v| !v.is_empty()) {
+        // The ratio is the third column from the end (quoted reasons may hold commas, so
+        // count from the end).
+        if let Some(v) = r.rsplit(',').nth(2).filter(|v| !v.is_empty()) {
             assert!(v.parse::<f64>().expect("ratio") >= 1.0 - 1e-9, "{r}");
         }
     }

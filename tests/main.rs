@@ -3,6 +3,7 @@
 mod bad_input;
 mod barn;
 mod bench;
+mod classes;
 mod global;
 mod live;
 mod outcomes;

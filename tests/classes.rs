@@ -1,0 +1,195 @@
+//! The failure classes beyond the survey's own suites (issue 12): goals near obstacles, a
+//! fast robot among thin walls, the deviation of Fig. 8, and no run that stands still until
+//! `max_time`.
+
+use std::collections::HashMap;
+
+use stack_tests::{planner, scratch};
+
+/// One row of `results.csv`, by column name (quoted fields may hold commas).
+fn rows(csv: &str) -> Vec<HashMap<String, String>> {
+    let split = |line: &str| {
+        let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+        let mut chars = line.chars().peekable();
+        while let Some(c) = chars.next() {
+            match c {
+                '"' if quoted && chars.peek() == Some(&'"') => {
+                    field.push('"');
+                    chars.next();
+                }
+                '"' => quoted = !quoted,
+                ',' if !quoted => fields.push(std::mem::take(&mut field)),
+                c => field.push(c),
+            }
+        }
+        fields.push(field);
+        fields
+    };
+    let mut lines = csv.lines();
+    let header = split(lines.next().expect("a header"));
+    lines
+        .map(|l| {
+            let f = split(l);
+            assert_eq!(f.len(), header.len(), "{l}");
+            header.iter().cloned().zip(f).collect()
+        })
+        .collect()
+}
+
+fn bench(suite: &str, extra: &[&str], name: &str) -> Vec<HashMap<String, String>> {
+    let out = scratch(name);
+    let out_s = out.display().to_string();
+    let mut args = vec!["bench", "--suite", suite, "--out", &out_s];
+    args.extend_from_slice(extra);
+    let o = planner(&args);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    rows(&std::fs::read_to_string(out.join("results.csv")).expect("results.csv"))
+}
+
+fn count(rows: &[HashMap<String, String>], suite: &str, algorithm: &str, outcome: &str) -> usize {
+    rows.iter()
+        .filter(|r| r["suite"] == suite && r["algorithm"] == algorithm && r["outcome"] == outcome)
+        .count()
+}
+
+#[test]
+fn every_shipped_suite_with_every_algorithm_ends_honestly() {
+    let rows = bench("launch/scenarios", &[], "classes-all");
+    assert!(rows.len() > 2000, "{} runs", rows.len());
+    // No silent stall: a run that times out was still moving in its last 10 s.
+    for r in &rows {
+        if r["outcome"] == "timeout" {
+            let moved: f64 = r["last_10s_displacement"].parse().expect("a number");
+            assert!(
+                moved >= 0.1,
+                "{} {}: timed out having moved {moved:.3} m in its last 10 s",
+                r["file"],
+                r["algorithm"]
+            );
+        }
+    }
+    for suite in ["near-goal", "fast-thin", "deviation"] {
+        let n = rows
+            .iter()
+            .filter(|r| r["suite"] == suite && r["algorithm"] == "hybrid")
+            .count();
+        assert!(n >= 20, "{suite}: {n} instances");
+        assert_eq!(
+            count(&rows, suite, "hybrid", "reached"),
+            n,
+            "{suite}: hybrid"
+        );
+    }
+    // The step guard: no algorithm but the blind A* baseline runs into a thin wall.
+    for r in rows
+        .iter()
+        .filter(|r| r["suite"] == "fast-thin" && r["algorithm"] != "astar")
+    {
+        assert_ne!(
+            r["outcome"], "collision",
+            "{} {}",
+            r["file"], r["algorithm"]
+        );
+    }
+    // T-APF at goals near obstacles: caught as a local minimum, never a timeout.
+    let apf: Vec<_> = rows
+        .iter()
+        .filter(|r| r["suite"] == "near-goal" && r["algorithm"] == "apf")
+        .collect();
+    assert!(
+        apf.iter().all(|r| r["outcome"] == "local_minimum"),
+        "{apf:?}"
+    );
+    // Ge and Cui's remedy: the planners of the survey reach goals within rho0 of obstacles
+    // (before it, fusion and fusion-dd reached 2 of 40 such goals, contour 37, im-apf 37).
+    for a in ["im-apf", "contour", "fusion", "fusion-dd"] {
+        let reached = count(&rows, "near-goal", a, "reached");
+        assert!(
+            reached * 100 >= 90 * 40,
+            "{a}: {reached} of 40 near-goal scenes"
+        );
+    }
+}
+
+#[test]
+fn eq11_alone_makes_fusion_dd_reach_more_deviation_scenes_than_fusion() {
+    let rows = bench(
+        "launch/scenarios/deviation",
+        &[
+            "--algorithms",
+            "fusion,fusion-dd",
+            "--set",
+            "replan_blocked=false",
+        ],
+        "classes-deviation",
+    );
+    let plain = count(&rows, "deviation", "fusion", "reached");
+    let dd = count(&rows, "deviation", "fusion-dd", "reached");
+    assert!(dd > plain, "fusion-dd {dd} vs fusion {plain}");
+    // The replans are deviation replans (eq. 11), not blocked-path ones.
+    let o = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/deviation/deviation-000.toml",
+        "--algorithm",
+        "fusion-dd",
+        "--set",
+        "replan_blocked=false",
+        "--events",
+    ]);
+    let events = String::from_utf8_lossy(&o.stderr);
+    let reasons: Vec<&str> = events
+        .lines()
+        .filter(|l| l.contains("\"event\":\"replanned\""))
+        .map(|l| {
+            let at = l.find("\"reason\":{\"reason\":\"").expect("a reason") + 20;
+            let rest = &l[at..];
+            &rest[..rest.find('"').expect("closing quote")]
+        })
+        .collect();
+    assert_eq!(reasons.first(), Some(&"start"), "{events}");
+    assert!(reasons.contains(&"deviation"), "{reasons:?}");
+    assert!(
+        reasons.iter().all(|r| *r == "start" || *r == "deviation"),
+        "{reasons:?}"
+    );
+}
+
+#[test]
+fn the_class_generators_are_deterministic() {
+    for suite in ["near-goal", "fast-thin", "deviation"] {
+        let (a, b) = (
+            scratch(&format!("gen-{suite}-a")),
+            scratch(&format!("gen-{suite}-b")),
+        );
+        for out in [&a, &b] {
+            let o = planner(&[
+                "generate",
+                suite,
+                "--out",
+                &out.display().to_string(),
+                "--count",
+                "3",
+                "--seed",
+                "1",
+            ]);
+            assert_eq!(o.status.code(), Some(0), "{suite}");
+        }
+        for i in 0..3 {
+            let f = format!("{suite}-{i:03}.toml");
+            let x = std::fs::read_to_string(a.join(&f)).expect("written");
+            assert_eq!(x, std::fs::read_to_string(b.join(&f)).expect("again"));
+            // The shipped suite is the seed-1 set of the generator.
+            let shipped = std::fs::read_to_string(
+                stack_tests::root().join(format!("launch/scenarios/{suite}/{f}")),
+            )
+            .expect("shipped");
+            assert_eq!(x, shipped, "{suite} {f}: regenerate with planner generate");
+        }
+    }
+}
