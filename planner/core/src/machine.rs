@@ -61,8 +61,8 @@ pub struct Planner {
     /// Obstacles bypassed in contour tracing mode, whose repulsion is disregarded while they
     /// stay off the direct line.
     ignored: Vec<ObstacleRef>,
-    /// Minima in a row at one place ([`Planner::note_stall`]).
-    stalls: u32,
+    /// Minima in a row at one place ([`Planner::note_minimum`]).
+    minima_here: u32,
 }
 
 /// Minima in a row at one place, the last a stall, at which a local planner gives up.
@@ -95,7 +95,7 @@ impl Planner {
             driver,
             minima: Vec::new(),
             ignored: Vec::new(),
-            stalls: 0,
+            minima_here: 0,
         }
     }
 
@@ -256,7 +256,7 @@ impl Planner {
                 return Ok(v);
             };
             self.detector.reset();
-            self.note_stall(criterion, x)?;
+            self.note_minimum(criterion, x)?;
             self.minima.push(x);
             out.events.push(Event::LocalMinimum {
                 criterion,
@@ -271,18 +271,18 @@ impl Planner {
     /// get the robot away. At [`STALLS_IN_A_ROW`] when the last is a stall, or at
     /// [`MINIMA_IN_A_ROW`], the run ends as a local minimum with the criterion, rather than
     /// standing or rocking in place until `max_time`.
-    fn note_stall(&mut self, criterion: Criterion, x: DVec2) -> Result<(), GiveUp> {
+    fn note_minimum(&mut self, criterion: Criterion, x: DVec2) -> Result<(), GiveUp> {
         let here = self
             .minima
             .last()
             .is_some_and(|m| (*m - x).length() < self.setup.params.min_window_travel.max(0.1));
-        self.stalls = if here { self.stalls + 1 } else { 1 };
+        self.minima_here = if here { self.minima_here + 1 } else { 1 };
         let limit = if criterion == Criterion::Stall {
             STALLS_IN_A_ROW
         } else {
             MINIMA_IN_A_ROW
         };
-        if self.stalls >= limit {
+        if self.minima_here >= limit {
             return Err(GiveUp::LocalMinimum(format!(
                 "stuck at ({:.3}, {:.3}): {} escapes in a row did not get the robot away ({})",
                 x.x,
@@ -560,11 +560,18 @@ fn step_guard(env: &Environment, x: DVec2, v: DVec2, r: f64, dt: f64) -> DVec2 {
     if len < 1e-12 {
         return v;
     }
-    let margin = GUARD_MARGIN.min(
-        env.nearest(x, r + GUARD_MARGIN)
-            .map_or(GUARD_MARGIN, |(_, s)| 0.5 * (s.distance - r).max(0.0)),
-    );
-    if env.nearest(x, r + len + margin).is_none() || env.sweep_free(x, x + step, r, margin) {
+    // Nothing within reach of the step: nothing to check (the common case, one query).
+    let Some((_, near)) = env.nearest(x, r + len + GUARD_MARGIN) else {
+        return v;
+    };
+    // Half the clearance when the robot is already closer than the margin.
+    let clearance = near.distance - r;
+    let margin = if clearance < GUARD_MARGIN {
+        0.5 * clearance.max(0.0)
+    } else {
+        GUARD_MARGIN
+    };
+    if env.sweep_free(x, x + step, r, margin) {
         return v;
     }
     let (mut lo, mut hi) = (0.0, 1.0);

@@ -11,7 +11,7 @@ mod minimum;
 mod risk;
 
 pub use apf::{
-    Repulsion, attractive_force, attractive_potential, goal_factor, repulsion, repulsive_magnitude,
+    Repulsion, attractive_force, attractive_potential, repulsion, repulsive_magnitude,
     repulsive_potential, total_potential,
 };
 pub use minimum::{Criterion, MinimumDetector};

@@ -10,7 +10,7 @@ use glam::DVec2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::world::{Bounds, Geom, Shape};
+use crate::world::{Bounds, Environment, Geom, Shape};
 
 /// Rounds to the millimetre, as the files are written.
 fn mm(v: f64) -> f64 {
@@ -52,29 +52,19 @@ impl Draft {
         ));
     }
 
-    /// Clearance from a disc of radius `r` at `p` to every shape (and the world's walls).
+    /// Clearance from a disc of radius `r` at `p` to every shape and the world's walls.
     fn clearance(&self, bounds: &Bounds, p: DVec2, r: f64) -> f64 {
-        let walls = bounds
-            .walls(p)
-            .iter()
-            .map(|s| s.distance)
-            .fold(f64::INFINITY, f64::min);
-        self.shapes
-            .iter()
-            .filter_map(Geom::new)
-            .map(|g| g.separation(p).distance)
-            .fold(walls, f64::min)
+        Environment::new(*bounds, self.shapes.clone())
+            .nearest(p, bounds.size().length())
+            .map_or(f64::INFINITY, |(_, s)| s.distance)
             - r
     }
 
-    /// Whether every shape lies inside the world with `margin` to spare.
-    fn inside(&self, bounds: &Bounds, margin: f64) -> bool {
+    /// Whether every shape lies inside the world.
+    fn inside(&self, bounds: &Bounds) -> bool {
         self.shapes.iter().all(|s| {
             let b = s.aabb();
-            b.min.x >= bounds.min.x + margin
-                && b.min.y >= bounds.min.y + margin
-                && b.max.x <= bounds.max.x - margin
-                && b.max.y <= bounds.max.y - margin
+            b.min.cmpge(bounds.min).all() && b.max.cmple(bounds.max).all()
         })
     }
 
@@ -289,7 +279,7 @@ pub fn near_goal(seed: u64, index: u32) -> String {
         let c_goal = d.clearance(&bounds, goal, r);
         if !(GOAL_CLEARANCE.start - 0.01..1.5).contains(&c_goal)
             || d.clearance(&bounds, start, r) <= 0.5
-            || !d.inside(&bounds, 0.0)
+            || !d.inside(&bounds)
             || crate::world::shortest_path(&bounds, &d.shapes, r, start, goal).is_none()
         {
             continue;
