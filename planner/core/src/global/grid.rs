@@ -3,10 +3,18 @@
 //! Moves are 8-connected with octile costs (straight 1, diagonal `sqrt 2`) and **no corner
 //! cutting**: a diagonal step needs both orthogonal neighbours free, the MovingAI rule. The
 //! search keeps flat arrays sized once per grid and reused across searches (a generation
-//! counter instead of clearing), a binary heap of packed keys, and a blocked border around
-//! the grid so that neighbour tests need no bounds checks.
+//! counter instead of clearing; a one-byte state per cell apart from the rest, since most
+//! cells a search meets are already open or closed), and a blocked border around the grid so
+//! that neighbour tests need no bounds checks. Plain A* ([`AStar::search_plain`], the
+//! reference) uses a 4-ary heap of packed keys; jump point search ([`AStar::search`]) a
+//! monotone radix heap (the `radix-heap` crate) on `f` as fixed point, and, on a grid with
+//! [`Grid::precompute_jumps`], table look-ups instead of scans for straight jumps and for the
+//! diagonal cells worth a look.
+
+use std::cmp::Reverse;
 
 use glam::DVec2;
+use radix_heap::RadixHeapMap;
 
 use crate::world::{Bounds, Geom};
 use crate::world::{GridMap, SCEN_TOLERANCE, ScenProblem};
@@ -34,15 +42,29 @@ pub struct Grid {
     jumps: Option<Box<JumpTable>>,
 }
 
-/// The stop of a straight scan from every padded cell in each straight direction (codes 0-3
-/// of [`DIRECTIONS`]): the position along the line, shifted left once, with the lowest bit set
-/// when the stop is a jump point (a free cell with a forced neighbour) rather than a blocked
-/// cell.
+/// Precomputed jumps (JPS+) from every padded cell, by direction code (see [`DIRECTIONS`]):
+/// each entry a distance in cells, with [`JUMP`] set when a jump point is there, or [`FAR`]:
+/// nothing within [`FAR_STEP`] cells, look again from the cell that far on.
+///
+/// - Straight (codes 0-3): the distance to the stop of a straight scan, a jump point (a free
+///   cell with a forced neighbour) or, without the flag, the blocked cell that ends the line.
+/// - Diagonal (codes 4-7): the number of diagonal steps to the first cell from which a
+///   straight scan along either component of the diagonal finds a jump point, or, without the
+///   flag, the number of diagonal steps that can be taken at all (0: none).
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct JumpTable {
-    /// Per padded cell, the stops in the four directions together (one cache line for all).
-    stops: Vec<[u32; 4]>,
+    /// Per padded cell, all eight together (8 bytes: eight cells a cache line, the table of a
+    /// 512 x 512 map in 2 MB).
+    stops: Vec<[u8; 8]>,
 }
+
+/// The flag of a [`JumpTable`] entry that ends at a jump point.
+const JUMP: u8 = 1 << 7;
+/// The entry for "nothing within [`FAR_STEP`] cells".
+const FAR: u8 = 0x7f;
+/// How far a [`FAR`] entry sends the look-up on: the cells up to there are free, and none of
+/// them is the stop.
+const FAR_STEP: usize = 126;
 
 impl Grid {
     /// A grid with every cell free.
@@ -113,28 +135,67 @@ impl Grid {
         }
     }
 
-    /// Precomputes every straight jump (JPS+ style): [`AStar::search`] then looks a straight
-    /// jump up instead of scanning for it. Worth it for a grid searched many times (a MovingAI
-    /// map and its problems); any later change of a cell drops the table. Costs four `u32` a
-    /// cell.
+    /// Precomputes every straight and diagonal jump (JPS+ style): [`AStar::search`] then
+    /// looks jumps up instead of scanning for them, and walks a diagonal only where something
+    /// is to be found. Worth it for a grid searched many times (a MovingAI map and its
+    /// problems); any later change of a cell drops the table. Costs 8 bytes a cell.
     pub fn precompute_jumps(&mut self) {
-        let n = self.blocked.len();
-        let mut stops = vec![[0u32; 4]; n];
         let h = self.height + 2;
+        let n = self.blocked.len();
+        let mut stops = vec![[0u8; 8]; n];
         for py in 1..h - 1 {
             for px in 1..self.stride - 1 {
                 let i = py * self.stride + px;
                 if self.blocked[i] {
                     continue;
                 }
-                for (d, stop) in stops[i].iter_mut().enumerate() {
+                for (d, stop) in stops[i].iter_mut().take(4).enumerate() {
                     let (dx, dy) = DIRECTIONS[d];
                     let (q, forced) = if dx != 0 {
                         scan(self.row(py), self.row(py - 1), self.row(py + 1), px, dx > 0)
                     } else {
                         scan(self.col(px), self.col(px - 1), self.col(px + 1), py, dy > 0)
                     };
-                    *stop = ((q as u32) << 1) | u32::from(forced);
+                    let along = if dx != 0 { px } else { py };
+                    let dist = q.abs_diff(along);
+                    *stop = if dist > FAR_STEP {
+                        FAR
+                    } else {
+                        dist as u8 | if forced { JUMP } else { 0 }
+                    };
+                }
+            }
+        }
+        // Diagonals, each from the far end back, so that the next cell's entry is known.
+        let s = self.stride as isize;
+        for d in 4..8 {
+            let (dx, dy) = DIRECTIONS[d];
+            let (hd, vd) = (
+                direction_code(dx, 0) as usize,
+                direction_code(0, dy) as usize,
+            );
+            for ry in 1..h - 1 {
+                let py = if dy > 0 { h - 1 - ry } else { ry };
+                for rx in 1..self.stride - 1 {
+                    let px = if dx > 0 { self.stride - 1 - rx } else { rx };
+                    let i = (py * self.stride + px) as isize;
+                    let free = |j: isize| !self.blocked[j as usize];
+                    if !free(i) {
+                        continue;
+                    }
+                    let next = i + dx + dy * s;
+                    stops[i as usize][d] = if !(free(i + dx) && free(i + dy * s) && free(next)) {
+                        0
+                    } else {
+                        let e = stops[next as usize];
+                        if (e[hd] | e[vd]) & JUMP != 0 {
+                            1 | JUMP
+                        } else if e[d] == FAR || usize::from(e[d] & !JUMP) + 1 > FAR_STEP {
+                            FAR
+                        } else {
+                            e[d] + 1
+                        }
+                    };
                 }
             }
         }
@@ -233,41 +294,56 @@ impl OpenList {
     }
 }
 
-/// The search state of one cell.
+/// What the search knows of an open or closed cell beyond its [`AStar::state`], together:
+/// opening a cell writes one place.
 #[derive(Debug, Clone, Copy)]
 struct Node {
-    /// The cost so far ...
-    g: f64,
-    /// ... and, in jump point search, exactly, as counts of straight and diagonal moves (the
-    /// cost `a + b sqrt 2`); see [`AStar::search`].
+    /// In jump point search, the cost so far exactly, as counts of straight and diagonal moves
+    /// (the cost `a + b sqrt 2`); see [`AStar::search`].
     moves: [u32; 2],
-    parent: u32,
-    /// The diagonal cell a jump point was reached through (`u32::MAX`: straight from its
-    /// parent).
-    via: u32,
-    /// `generation` when the cell is open, `generation + 1` when closed; anything else: unseen.
-    state: u32,
+    link: Link,
     /// The direction code a cell was reached in (jump point search).
     dir: u8,
 }
 
 const UNSEEN: Node = Node {
-    g: 0.0,
     moves: [0; 2],
-    parent: u32::MAX,
-    via: u32::MAX,
-    state: 0,
+    link: Link {
+        parent: u32::MAX,
+        via: u32::MAX,
+    },
     dir: NO_DIRECTION,
 };
+
+/// How a cell was reached, read only when the path is walked back.
+#[derive(Debug, Clone, Copy)]
+struct Link {
+    parent: u32,
+    /// The diagonal cell a jump point was reached through (`u32::MAX`: straight from its
+    /// parent).
+    via: u32,
+}
 
 /// A reusable A* search: buffers are sized on first use for a grid and kept.
 #[derive(Debug, Default, Clone)]
 pub struct AStar {
-    /// What the search knows of each cell, together: one cache line holds a cell's all.
+    /// Per cell, what the search knows of an open or closed one ...
     nodes: Vec<Node>,
-    generation: u32,
-    /// The open list: least `f` first, then greatest `g` (deepest first among ties).
+    /// ... and, in plain A*, the cost so far (valid while open or closed).
+    g: Vec<f64>,
+    /// Per cell, one byte: `generation` when the cell is open, `generation + 1` when closed,
+    /// anything else unseen. Most cells a search meets are already open or closed (three in
+    /// four on `random512-10-0`): this is all it reads of them, and it is small enough (a
+    /// quarter of a megabyte on a 512 x 512 map) to stay in the core's cache.
+    state: Vec<u8>,
+    generation: u8,
+    /// The open list of plain A*: least `f` first, then greatest `g` (deepest first among
+    /// ties).
     heap: OpenList,
+    /// The open list of jump point search: a monotone (radix) heap on `f` as fixed point,
+    /// least first, last in first out among ties. Monotone holds because the heuristic is
+    /// consistent and a cell opened at the `f` being expanded goes on `level` instead.
+    radix: RadixHeapMap<Reverse<u64>, u32>,
     /// Cells opened at the `f` of the cell being expanded: expanded next, before the heap,
     /// last in first out (deepest first), without a heap operation.
     level: Vec<u32>,
@@ -293,14 +369,17 @@ impl AStar {
         let n = grid.blocked.len();
         if self.nodes.len() != n {
             self.nodes = vec![UNSEEN; n];
+            self.g = vec![0.0; n];
+            self.state = vec![0; n];
             self.generation = 0;
         }
-        if self.generation >= u32::MAX - 3 {
-            self.nodes.fill(UNSEEN);
+        if self.generation >= u8::MAX - 2 {
+            self.state.fill(0);
             self.generation = 0;
         }
         self.generation += 2;
         self.heap.clear();
+        self.radix.clear();
         self.level.clear();
         self.expanded = 0;
         true
@@ -331,35 +410,37 @@ impl AStar {
             let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
             (hi - lo) + SQRT2 * lo
         };
-        self.nodes[s].g = 0.0;
-        self.nodes[s].parent = u32::MAX;
-        self.nodes[s].state = open;
+        self.g[s] = 0.0;
+        self.nodes[s].link.parent = u32::MAX;
+        self.state[s] = open;
         self.heap.push(h(s), 0.0, s as u32);
         let straight = [1isize, -1, stride, -stride];
         let diagonal = [(1isize, stride), (1, -stride), (-1, stride), (-1, -stride)];
         let blocked = &grid.blocked;
         while let Some(c) = self.heap.pop() {
             let c = c as usize;
-            if self.nodes[c].state == closed {
+            if self.state[c] == closed {
                 continue;
             }
-            self.nodes[c].state = closed;
+            self.state[c] = closed;
             self.expanded += 1;
             if c == t {
-                return Some(self.nodes[c].g);
+                return Some(self.g[c]);
             }
-            let gc = self.nodes[c].g;
+            let gc = self.g[c];
             let relax = |n: usize, cost: f64, this: &mut AStar| {
-                let st = this.nodes[n].state;
+                let st = this.state[n];
                 if st == closed {
                     return;
                 }
                 let gn = gc + cost;
-                if st != open || gn < this.nodes[n].g {
-                    this.nodes[n].g = gn;
-                    this.nodes[n].parent = c as u32;
-                    this.nodes[n].via = u32::MAX;
-                    this.nodes[n].state = open;
+                if st != open || gn < this.g[n] {
+                    this.g[n] = gn;
+                    this.nodes[n].link = Link {
+                        parent: c as u32,
+                        via: u32::MAX,
+                    };
+                    this.state[n] = open;
                     this.heap.push(gn + h(n), gn, n as u32);
                 }
             };
@@ -407,31 +488,30 @@ impl AStar {
             let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
             [hi - lo, lo]
         };
-        self.nodes[s].moves = [0, 0];
-        self.nodes[s].g = 0.0;
-        self.nodes[s].parent = u32::MAX;
-        self.nodes[s].dir = NO_DIRECTION;
-        self.nodes[s].state = self.generation;
+        self.state[s] = self.generation;
+        self.nodes[s] = UNSEEN;
         let hs = h(start.0 as isize + 1, start.1 as isize + 1);
-        self.heap.push(cost(hs), 0.0, s as u32);
+        self.radix.push(Reverse(fixed(cost(hs))), s as u32);
         let mut dirs = [0u8; 8];
         loop {
             // Cells opened at the current f first (they are the least there is), then the heap.
             let c = match self.level.pop() {
                 Some(c) => c as usize,
-                None => match self.heap.pop() {
-                    Some(c) => c as usize,
+                None => match self.radix.pop() {
+                    Some((_, c)) => c as usize,
                     None => return None,
                 },
             };
-            if self.nodes[c].state == closed {
+            if self.state[c] == closed {
                 continue;
             }
-            self.nodes[c].state = closed;
+            self.state[c] = closed;
             self.expanded += 1;
             if c == t {
-                return Some(self.nodes[c].g);
+                return Some(cost(self.nodes[c].moves));
             }
+            // The cell's jumps, loaded while its node is: the two are independent.
+            let jumps = grid.jumps.as_ref().map(|table| table.stops[c]);
             let nd = pruned_directions(grid, c, self.nodes[c].dir, &mut dirs);
             let gc = self.nodes[c].moves;
             let (cx, cy) = ((c % stride) as isize, (c / stride) as isize);
@@ -440,6 +520,23 @@ impl AStar {
             for &d in &dirs[..nd] {
                 let (dx, dy) = DIRECTIONS[d as usize];
                 if dx == 0 || dy == 0 {
+                    let on_line = if dx != 0 {
+                        tp.1 as isize == cy
+                    } else {
+                        tp.0 as isize == cx
+                    };
+                    if let Some(stop) = jumps.map(|e| e[d as usize])
+                        && stop != FAR
+                        && !on_line
+                    {
+                        if stop & JUMP != 0 {
+                            let m = (stop & !JUMP) as isize;
+                            let j = c as isize + m * (dx + dy * stride as isize);
+                            let hj = h(cx + m * dx, cy + m * dy);
+                            self.open(j as usize, add(gc, [m as u32, 0]), hj, fc, c, u32::MAX, d);
+                        }
+                        continue;
+                    }
                     if let Some((j, steps)) =
                         jump_straight(grid, cx as usize, cy as usize, dx, dy, tp)
                     {
@@ -453,9 +550,85 @@ impl AStar {
                 // a diagonal cell is opened at once (through that cell), and the diagonal goes
                 // on, instead of opening the diagonal cell and expanding it later.
                 let st = stride as isize;
+                let (h_code, v_code) = (direction_code(dx, 0), direction_code(0, dy));
+                if let Some(table) = &grid.jumps {
+                    // Only the diagonal cells where the table finds a straight jump point, and
+                    // the one whose row or column holds the target, need a look.
+                    let (ax, ay) = ((tp.0 as isize - cx) * dx, (tp.1 as isize - cy) * dy);
+                    let kt = if ax > 0 && ay > 0 { ax.min(ay) } else { 0 };
+                    let step = dx + dy * st;
+                    let mut k = 0isize;
+                    loop {
+                        let e = table.stops[(c as isize + k * step) as usize][d as usize];
+                        let far = e == FAR;
+                        let reach = k + if far {
+                            FAR_STEP
+                        } else {
+                            usize::from(e & !JUMP)
+                        } as isize;
+                        let m = if kt > k && kt <= reach { kt } else { reach };
+                        if far && m != kt {
+                            k = m;
+                            continue;
+                        }
+                        if m == k || (e & JUMP == 0 && m != kt) {
+                            break;
+                        }
+                        k = m;
+                        let cc = c as isize + k * step;
+                        let (x, y) = (cx + k * dx, cy + k * dy);
+                        let gd = add(gc, [0, k as u32]);
+                        if cc as usize == t {
+                            self.open(t, gd, [0, 0], fc, c, u32::MAX, d);
+                            break;
+                        }
+                        if k != kt {
+                            // The target is on neither line: the table's stops are the answer.
+                            let e = table.stops[cc as usize];
+                            let (sh, sv) = (e[h_code as usize], e[v_code as usize]);
+                            if sh == FAR || sv == FAR {
+                                // A long line: let the general jump follow it.
+                                let (xu, yu) = (x as usize, y as usize);
+                                if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
+                                    let hj = h(x + m as isize * dx, y);
+                                    let gj = add(gd, [m as u32, 0]);
+                                    self.open(j, gj, hj, fc, c, cc as u32, h_code);
+                                }
+                                if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
+                                    let hj = h(x, y + m as isize * dy);
+                                    let gj = add(gd, [m as u32, 0]);
+                                    self.open(j, gj, hj, fc, c, cc as u32, v_code);
+                                }
+                                continue;
+                            }
+                            if sh & JUMP != 0 {
+                                let m = (sh & !JUMP) as isize;
+                                let (j, hj) = (cc + m * dx, h(x + m * dx, y));
+                                let gj = add(gd, [m as u32, 0]);
+                                self.open(j as usize, gj, hj, fc, c, cc as u32, h_code);
+                            }
+                            if sv & JUMP != 0 {
+                                let m = (sv & !JUMP) as isize;
+                                let (j, hj) = (cc + m * dy * st, h(x, y + m * dy));
+                                let gj = add(gd, [m as u32, 0]);
+                                self.open(j as usize, gj, hj, fc, c, cc as u32, v_code);
+                            }
+                            continue;
+                        }
+                        let (xu, yu) = (x as usize, y as usize);
+                        if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
+                            let hj = h(x + m as isize * dx, y);
+                            self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, h_code);
+                        }
+                        if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
+                            let hj = h(x, y + m as isize * dy);
+                            self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, v_code);
+                        }
+                    }
+                    continue;
+                }
                 let bl = &grid.blocked;
                 let (mut k, mut cc, mut x, mut y) = (0u32, c as isize, cx, cy);
-                let (h_code, v_code) = (direction_code(dx, 0), direction_code(0, dy));
                 loop {
                     if bl[(cc + dx) as usize]
                         || bl[(cc + dy * st) as usize]
@@ -497,6 +670,7 @@ impl AStar {
     /// 2| > 1 / (3 q)`), so comparing the `f64`s orders the costs exactly and equal costs
     /// compare equal, however the moves were summed.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn open(
         &mut self,
         j: usize,
@@ -507,22 +681,25 @@ impl AStar {
         via: u32,
         dir: u8,
     ) {
-        let st = self.nodes[j].state;
+        let st = self.state[j];
         let g = cost(gj);
-        if st == self.generation + 1 || (st == self.generation && g >= self.nodes[j].g) {
+        if st == self.generation + 1 || (st == self.generation && g >= cost(self.nodes[j].moves)) {
             return;
         }
-        self.nodes[j].g = g;
-        self.nodes[j].moves = gj;
-        self.nodes[j].parent = parent as u32;
-        self.nodes[j].via = via;
-        self.nodes[j].dir = dir;
-        self.nodes[j].state = self.generation;
+        self.state[j] = self.generation;
+        self.nodes[j] = Node {
+            moves: gj,
+            link: Link {
+                parent: parent as u32,
+                via,
+            },
+            dir,
+        };
         let f = cost(add(gj, hj));
         if f == fc {
             self.level.push(j as u32);
         } else {
-            self.heap.push(f, g, j as u32);
+            self.radix.push(Reverse(fixed(f)), j as u32);
         }
     }
 
@@ -530,19 +707,19 @@ impl AStar {
     pub fn path(&self, grid: &Grid, goal: (usize, usize)) -> Vec<(usize, usize)> {
         let mut out = Vec::new();
         let mut i = grid.index(goal.0, goal.1);
-        if self.nodes.get(i).map(|n| n.state) != Some(self.generation + 1) {
+        if self.state.get(i) != Some(&(self.generation + 1)) {
             return out;
         }
         out.push(grid.coords(i));
         loop {
-            let p = self.nodes[i].parent;
+            let p = self.nodes[i].link.parent;
             if p == u32::MAX {
                 break;
             }
             // Jump point search links jump points (through a diagonal cell, with intermediate
             // pruning): fill in the straight and diagonal runs.
             let mut from = grid.coords(i);
-            let via = self.nodes[i].via;
+            let via = self.nodes[i].link.via;
             let stops = if via == u32::MAX {
                 [grid.coords(p as usize), grid.coords(p as usize)]
             } else {
@@ -563,6 +740,13 @@ impl AStar {
         out.reverse();
         out
     }
+}
+
+/// A cost as fixed point, `2^-24` a unit, rounded down: distinct costs of fewer than 2^20
+/// moves differ by more than `1 / (3 * 2^20)`, several units, so the order of costs is kept
+/// and equal costs stay equal.
+fn fixed(c: f64) -> u64 {
+    (c * (1u64 << 24) as f64) as u64
 }
 
 /// The cost of `[a, b]` straight and diagonal moves, `a + b sqrt 2`.
@@ -658,6 +842,7 @@ fn pruned_directions(grid: &Grid, c: usize, arrived: u8, out: &mut [u8; 8]) -> u
 /// with a forced neighbour), or `None` when a blocked cell comes first: scans the row (or column) 64
 /// cells at a time for the first cell that is blocked or has a forced neighbour (a free side
 /// cell whose predecessor along the move is blocked). `t` is the padded target.
+#[inline(always)]
 fn jump_straight(
     grid: &Grid,
     x: usize,
@@ -679,8 +864,24 @@ fn jump_straight(
                 (_, 1) => 2,
                 _ => 3,
             };
-            let stop = table.stops[y * grid.stride + x][d];
-            ((stop >> 1) as usize, stop & 1 == 1)
+            let mut q = pos;
+            loop {
+                let at = if dx != 0 {
+                    y * grid.stride + q
+                } else {
+                    q * grid.stride + x
+                };
+                let stop = table.stops[at][d];
+                let dist = if stop == FAR {
+                    FAR_STEP
+                } else {
+                    usize::from(stop & !JUMP)
+                };
+                q = if forward { q + dist } else { q - dist };
+                if stop != FAR {
+                    break (q, stop & JUMP != 0);
+                }
+            }
         }
         None if dx != 0 => scan(grid.row(y), grid.row(y - 1), grid.row(y + 1), x, forward),
         None => scan(grid.col(x), grid.col(x - 1), grid.col(x + 1), y, forward),
@@ -979,11 +1180,18 @@ mod tests {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let (mut jps, mut plain) = (AStar::new(), AStar::new());
-        let mut solved = 0;
+        let (mut solved, mut far_cases) = (0, 0);
         for case in 0..400 {
-            // Up to 140 x 140: bit scans cross several 64-cell words in both directions.
-            let (w, h) = (rng.random_range(1..140), rng.random_range(1..140));
-            let density = rng.random_range(0.0..0.45);
+            // Up to 140 x 140: bit scans cross several 64-cell words in both directions; one
+            // case in four up to 400 x 400 and sparse, so that the table's lines and diagonals
+            // run past `FAR_STEP`.
+            let (size, most) = if case % 4 == 0 {
+                (400, 0.03)
+            } else {
+                (140, 0.45)
+            };
+            let (w, h) = (rng.random_range(1..size), rng.random_range(1..size));
+            let density = rng.random_range(0.0..most);
             let mut g = Grid::new(w, h);
             for y in 0..h {
                 for x in 0..w {
@@ -998,6 +1206,8 @@ mod tests {
             // of a cell drops the table.
             let mut gp = g.clone();
             gp.precompute_jumps();
+            let table = gp.jumps.as_ref().expect("a table");
+            far_cases += usize::from(table.stops.iter().any(|e| e.contains(&FAR)));
             let ap = jps.search(&gp, s, t);
             match (a, ap) {
                 (Some(a), Some(ap)) => {
@@ -1036,6 +1246,7 @@ mod tests {
             solved > 150,
             "too few solvable cases ({solved}) to mean anything"
         );
+        assert!(far_cases > 20, "only {far_cases} tables with a FAR entry");
     }
 
     #[test]
