@@ -240,6 +240,11 @@ pub fn rrd_rows(r: &serde_json::Value, entity: &str) -> u64 {
     r["entities"][entity].as_u64().unwrap_or(0)
 }
 
+/// The rows of `entity` on the timelines (its static rows, such as a fixed radius, left out).
+pub fn rrd_step_rows(r: &serde_json::Value, entity: &str) -> u64 {
+    rrd_rows(r, entity) - r["static_rows"][entity].as_u64().unwrap_or(0)
+}
+
 /// A realtime stack on `fig2-offline` (a run of a few seconds, long enough to act on its
 /// processes) with these `[[process]]` tables, started in a fresh scratch folder under a fresh
 /// run id: the folder, the run id, the stack.

@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 use launch::StackOptions;
 use planner::sim::Outcome;
 use stack_tests::{
-    planner, python_env, read_rrd, report, root, rrd_rows, scratch, start_stack, write_launch_file,
+    planner, python_env, read_rrd, report, root, rrd_rows, rrd_step_rows, scratch, start_stack,
+    write_launch_file,
 };
 
 /// A headless Rerun server saving to a file; stopped (SIGINT) when dropped.
@@ -109,7 +110,7 @@ fn planner_plan_streams_live_to_a_rerun_server_and_to_its_file_at_once() {
         assert_eq!(r["recording_id"], "live-u-trap");
         assert_eq!(r["application_id"], "apf-stack");
         for e in ["/planner/robot", "/planner/forces/resultant"] {
-            assert_eq!(rrd_rows(r, e), steps, "{e}: {r}");
+            assert_eq!(rrd_step_rows(r, e), steps, "{e}: {r}");
         }
         // A row a step, and the static row naming the three series.
         assert_eq!(rrd_rows(r, "/plots/motion"), steps + 1, "{r}");
@@ -144,7 +145,7 @@ fn no_viewer_at_the_url_is_one_warning_and_the_file_is_complete() {
     assert_eq!(err.matches("live view off").count(), 1, "{err}");
     assert!(err.contains("the file recording goes on"), "{err}");
     let steps = report(&out)["iterations"].as_u64().expect("iterations");
-    assert_eq!(rrd_rows(&read_rrd(&file), "/planner/robot"), steps);
+    assert_eq!(rrd_step_rows(&read_rrd(&file), "/planner/robot"), steps);
     // A URL that is not a viewer's is bad input, before anything runs.
     let bad = planner(&[
         "plan",
@@ -235,5 +236,5 @@ fn spawn_without_a_viewer_on_path_says_how_to_get_one_and_records_the_file() {
     );
     assert!(err.contains("pip install rerun-sdk==0.36.3"), "{err}");
     let steps = report(&out)["iterations"].as_u64().expect("iterations");
-    assert_eq!(rrd_rows(&read_rrd(&file), "/planner/robot"), steps);
+    assert_eq!(rrd_step_rows(&read_rrd(&file), "/planner/robot"), steps);
 }

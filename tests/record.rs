@@ -5,7 +5,9 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use stack_tests::{bin, launch_cmd, planner, python_env, read_rrd, report, rrd_rows, scratch};
+use stack_tests::{
+    bin, launch_cmd, planner, python_env, read_rrd, report, rrd_rows, rrd_step_rows, scratch,
+};
 
 fn verify(files: &[&Path]) {
     let out = python_env()
@@ -57,19 +59,27 @@ fn an_in_process_recording_holds_every_step_and_event() {
     let r = read_rrd(&file);
     assert_eq!(r["recording_id"], "u-trap-test");
     assert_eq!(r["application_id"], "apf-stack");
-    // One row per control step for the pose, the forces and the two plots (three series
-    // each, named in one more, static row).
+    // One row per control step for the pose (its radius in one static row), the attractive
+    // and resultant forces and the two plots (three series each, named in one static row).
     for e in [
         "/planner/robot",
         "/planner/forces/attractive",
-        "/planner/forces/repulsive",
         "/planner/forces/resultant",
+        "/plots/force",
+        "/plots/motion",
     ] {
-        assert_eq!(rrd_rows(&r, e), steps, "{e}: {r}");
+        assert_eq!(rrd_step_rows(&r, e), steps, "{e}: {r}");
     }
-    for e in ["/plots/force", "/plots/motion"] {
-        assert_eq!(rrd_rows(&r, e), steps + 1, "{e}: {r}");
+    for e in ["/planner/robot", "/plots/force", "/plots/motion"] {
+        assert_eq!(r["static_rows"][e], 1, "{e}: {r}");
     }
+    // The repulsive arrows: a row where there are some, one empty row after each run of
+    // them; the contour's obstacles push on some steps, not all.
+    let repulsive = rrd_rows(&r, "/planner/forces/repulsive");
+    assert!(
+        repulsive > steps / 10 && repulsive < steps,
+        "{repulsive} repulsive rows in {steps} steps: {r}"
+    );
     let t = texts(&r);
     // The mode and the sensed obstacles: a row where they change, no more (the viewer shows
     // the latest row). The mode's first row, then one per mode change.
@@ -138,7 +148,7 @@ fn replans_are_recorded_with_their_reason() {
     assert_eq!(rrd_rows(&r, "/planner/path"), 1 + replans, "{r}");
     assert_eq!(rrd_rows(&r, "/planner/waypoints"), 1 + replans, "{r}");
     assert_eq!(
-        rrd_rows(&r, "/planner/detection_circle"),
+        rrd_step_rows(&r, "/planner/detection_circle"),
         r0["iterations"].as_u64().expect("steps")
     );
     let t = texts(&r);
@@ -204,7 +214,7 @@ fn a_stack_run_leaves_two_files_of_one_recording() {
         .as_u64()
         .expect("steps");
     assert_eq!(
-        rrd_rows(&rp, "/planner/robot"),
+        rrd_step_rows(&rp, "/planner/robot"),
         steps,
         "the planner records every step"
     );

@@ -26,13 +26,15 @@ def describe(path: str) -> dict:
         # No footer (the writer was killed): read what was written, chunk by chunk.
         chunks = reader.stream().collect().stream()
         complete = False
-    entities, static, timelines, texts = {}, [], {}, []
+    entities, static_rows, static, timelines, texts = {}, {}, [], {}, []
     # Rows are counted chunk by chunk (the batcher may merge many log calls into one chunk).
     for chunk in chunks:
         path_ = str(chunk.entity_path)
         entities[path_] = entities.get(path_, 0) + chunk.num_rows
-        if chunk.is_static and path_ not in static:
-            static.append(path_)
+        if chunk.is_static:
+            static_rows[path_] = static_rows.get(path_, 0) + chunk.num_rows
+            if path_ not in static:
+                static.append(path_)
         names = sorted(set(timelines.get(path_, [])) | set(chunk.timeline_names))
         timelines[path_] = names
         if path_ == "/planner/events":
@@ -47,6 +49,7 @@ def describe(path: str) -> dict:
         "recording_id": getattr(entry, "recording_id", None),
         "application_id": getattr(entry, "application_id", None),
         "entities": entities,
+        "static_rows": static_rows,
         "static": static,
         "timelines": timelines,
         "text": texts,

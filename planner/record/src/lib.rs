@@ -7,7 +7,8 @@
 //! - `planner/robot`; `planner/sensed/circles` and `planner/sensed/outlines` (the obstacles the
 //!   planner was told of: circles as ellipses, other shapes as outlines; a row where they change)
 //! - `planner/forces/attractive`, `planner/forces/repulsive` (one arrow per obstacle, one
-//!   batch), `planner/forces/resultant`: arrows from the robot, drawn `FORCE_SCALE` metres per
+//!   batch; a row where there are some, and one empty row when they end),
+//!   `planner/forces/resultant`: arrows from the robot, drawn `FORCE_SCALE` metres per
 //!   unit and at most `FORCE_MAX_LENGTH` long; the repulsive ones labelled with the obstacle
 //!   and the true magnitude (the others' magnitudes are in `plots/force`)
 //! - `planner/virtual_target` (labelled with the reason it was placed), `planner/contour`,
@@ -149,7 +150,12 @@ struct Columns {
     had_circles: bool,
     had_outlines: bool,
     attractive: ArrowRows,
+    /// The repulsive arrows: a row where there are some, and one empty row after the last
+    /// of a run of them (a row of nothing again and again would say nothing new), with their
+    /// own times.
+    repulsive_times: Times,
     repulsive: ArrowRows,
+    had_repulsive: bool,
     resultant: ArrowRows,
     /// The mode's rows: only where it changed (the viewer shows the latest row, so a row a step
     /// would say the same thing again), with their own times.
@@ -189,7 +195,6 @@ const PLOTS: [(&str, [&str; 3]); 2] = [
 #[derive(Debug)]
 pub struct Recorder {
     rec: RecordingStream,
-    radius: f64,
     goal: DVec2,
     detection_radius: Option<f64>,
     had_target: bool,
@@ -199,7 +204,15 @@ pub struct Recorder {
     /// What the last rows of the change-only entities said.
     last_mode: Option<&'static str>,
     last_sensed: Option<Vec<SensedObstacle>>,
+    /// Whether the static size of the look-ahead point, the virtual target and the detection
+    /// circle went out (with their first rows: entities an algorithm never shows get none).
+    sized: [bool; 3],
 }
+
+/// The fixed sizes of the entities that have one, logged once as static data instead of a
+/// column a row (the viewer combines a static component with the rows' others).
+const LOOKAHEAD_RADIUS: f32 = 0.1;
+const TARGET_RADIUS: f32 = 0.15;
 
 /// A shape's closed outline as a line strip (circles sampled at 24 points).
 pub fn outline(shape: &Shape) -> Vec<[f32; 2]> {
@@ -285,6 +298,11 @@ impl Recorder {
         )
         .map_err(write_err)?;
         rec.log_static(
+            "planner/robot",
+            &Points2D::update_fields().with_radii([setup.radius as f32]),
+        )
+        .map_err(write_err)?;
+        rec.log_static(
             "world/goal",
             &Points2D::new([p32(setup.goal)]).with_radii([setup.goal_tolerance.max(0.05) as f32]),
         )
@@ -316,7 +334,6 @@ impl Recorder {
         let fusion = matches!(algorithm, Algorithm::Fusion | Algorithm::FusionDd);
         Ok(Recorder {
             rec,
-            radius: setup.radius,
             goal: setup.goal,
             detection_radius: fusion.then_some(setup.params.detection_radius),
             had_target: false,
@@ -325,6 +342,7 @@ impl Recorder {
             last_send: std::time::Instant::now(),
             last_mode: None,
             last_sensed: None,
+            sized: [false; 3],
         })
     }
 
@@ -336,10 +354,8 @@ impl Recorder {
         }
         let rec = &self.rec;
         let n = c.times.steps.len();
-        let radius = self.radius as f32;
         let robot = Points2D::update_fields()
             .with_positions(std::mem::take(&mut c.robot))
-            .with_radii(std::iter::repeat_n(radius, n))
             .columns_of_unit_batches()
             .map_err(write_err)?;
         rec.send_columns("planner/robot", c.times.columns(), robot)
@@ -367,8 +383,10 @@ impl Recorder {
         }
         c.attractive
             .send(rec, "planner/forces/attractive", &c.times)?;
-        c.repulsive
-            .send(rec, "planner/forces/repulsive", &c.times)?;
+        if !c.repulsive.lengths.is_empty() {
+            c.repulsive
+                .send(rec, "planner/forces/repulsive", &c.repulsive_times)?;
+        }
         c.resultant
             .send(rec, "planner/forces/resultant", &c.times)?;
         if !c.mode.is_empty() {
@@ -380,11 +398,16 @@ impl Recorder {
                 .map_err(write_err)?;
         }
         if !c.target_lengths.is_empty() {
-            let points = c.target.len();
+            if !std::mem::replace(&mut self.sized[1], true) {
+                rec.log_static(
+                    "planner/virtual_target",
+                    &Points2D::update_fields().with_radii([TARGET_RADIUS]),
+                )
+                .map_err(write_err)?;
+            }
             let cols = Points2D::update_fields()
                 .with_positions(std::mem::take(&mut c.target))
                 .with_labels(std::mem::take(&mut c.target_labels))
-                .with_radii(std::iter::repeat_n(0.15f32, points))
                 .columns(std::mem::take(&mut c.target_lengths))
                 .map_err(write_err)?;
             rec.send_columns("planner/virtual_target", c.target_times.columns(), cols)
@@ -407,21 +430,31 @@ impl Recorder {
                 .map_err(write_err)?;
         }
         if !c.circle.is_empty() {
-            let r = self.detection_radius.unwrap_or(0.0) as f32;
-            let m = c.circle.len();
+            if !std::mem::replace(&mut self.sized[2], true) {
+                let r = self.detection_radius.unwrap_or(0.0) as f32;
+                rec.log_static(
+                    "planner/detection_circle",
+                    &Ellipses2D::update_fields().with_half_sizes([(r, r)]),
+                )
+                .map_err(write_err)?;
+            }
             let cols = Ellipses2D::update_fields()
                 .with_centers(std::mem::take(&mut c.circle))
-                .with_half_sizes(std::iter::repeat_n((r, r), m))
                 .columns_of_unit_batches()
                 .map_err(write_err)?;
             rec.send_columns("planner/detection_circle", c.circle_times.columns(), cols)
                 .map_err(write_err)?;
         }
         if !c.lookahead.is_empty() {
-            let m = c.lookahead.len();
+            if !std::mem::replace(&mut self.sized[0], true) {
+                rec.log_static(
+                    "planner/lookahead",
+                    &Points2D::update_fields().with_radii([LOOKAHEAD_RADIUS]),
+                )
+                .map_err(write_err)?;
+            }
             let cols = Points2D::update_fields()
                 .with_positions(std::mem::take(&mut c.lookahead))
-                .with_radii(std::iter::repeat_n(0.1f32, m))
                 .columns_of_unit_batches()
                 .map_err(write_err)?;
             rec.send_columns("planner/lookahead", c.lookahead_times.columns(), cols)
@@ -432,6 +465,7 @@ impl Recorder {
         c.lookahead_times = Times::default();
         c.mode_times = Times::default();
         c.circles_times = Times::default();
+        c.repulsive_times = Times::default();
         c.outlines_times = Times::default();
         c.target_times = Times::default();
         c.contour_times = Times::default();
@@ -479,12 +513,16 @@ impl Recorder {
             last.extend_from_slice(sensed);
         }
         c.attractive.push_one(at, out.f_att);
-        c.repulsive.push(
-            at,
-            out.rep_terms
-                .iter()
-                .map(|(r, f)| (*f, format!("{}: {:.3}", obstacle_label(*r), f.length()))),
-        );
+        if !out.rep_terms.is_empty() || c.had_repulsive {
+            c.repulsive_times.push(step, time);
+            c.repulsive.push(
+                at,
+                out.rep_terms
+                    .iter()
+                    .map(|(r, f)| (*f, format!("{}: {:.3}", obstacle_label(*r), f.length()))),
+            );
+            c.had_repulsive = !out.rep_terms.is_empty();
+        }
         c.resultant.push_one(at, out.f_total);
         let mode = out.mode.map_or("none", |m| m.label());
         if self.last_mode != Some(mode) {
