@@ -189,6 +189,59 @@ fn place(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::Params;
+
+    /// `place` for a robot at `x` before a disc of radius 1 at (5, 0), the goal at (10, 0), in
+    /// a world `half_height` high either side of the line.
+    fn placed(x: DVec2, half_height: f64) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
+        use crate::world::{Bounds, Environment, Shape};
+        let p = Params::default();
+        let bounds = Bounds {
+            min: DVec2::new(0.0, -half_height),
+            max: DVec2::new(12.0, half_height),
+        };
+        let env = Environment::new(
+            bounds,
+            vec![Shape::Circle {
+                center: DVec2::new(5.0, 0.0),
+                radius: 1.0,
+            }],
+        );
+        let goal = DVec2::new(10.0, 0.0);
+        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
+        let ctx = Ctx {
+            x,
+            goal,
+            radius: 0.25,
+            max_speed: 1.0,
+            dt: 0.05,
+            p: &p,
+            env: &env,
+            rep: &rep,
+            minima: &[x],
+        };
+        place(&ctx, &[ObstacleRef::Static(0)], &[x])
+    }
+
+    #[test]
+    fn a_target_out_of_reach_gives_way_to_the_next_candidate() {
+        let x = DVec2::new(3.2, 0.0);
+        // Room on both sides: the first candidate (eqs. 7-9 as they stand), beside the disc.
+        let (vt, label, _) = placed(x, 6.0).expect("a target");
+        assert!(label.contains("(candidate 1)"), "{label}");
+        assert!(vt.y.abs() > 1.0, "beside the disc: {vt}");
+        // Walls 1.6 m either side of the line: every placement beside the disc is outside the
+        // world at any L, and the centred one behind it is within reach of the robot only from
+        // the second candidate on (L grown 1.5 times): the next candidate, not a give-up.
+        let (vt, label, way_out) = placed(x, 1.6).expect("a later candidate");
+        assert!(!label.contains("(candidate 1)"), "{label}");
+        assert!(label.contains("behind centred"), "{label}");
+        assert!(vt.x < x.x, "behind the robot: {vt}");
+        assert!(
+            way_out.is_some(),
+            "a way out names the group for the next target"
+        );
+    }
 
     #[test]
     fn eqs_7_to_9() {
