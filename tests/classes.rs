@@ -1,6 +1,6 @@
 //! The failure classes beyond the survey's own suites (issue 12): goals near obstacles, a
-//! fast robot among thin walls, the deviation of Fig. 8, and no run that stands still until
-//! `max_time`.
+//! fast robot among thin walls, the deviation of Fig. 8, fast movers (section 4.3), and no run
+//! that stands still until `max_time`.
 
 use std::collections::HashMap;
 
@@ -73,7 +73,7 @@ fn every_shipped_suite_with_every_algorithm_ends_honestly() {
             );
         }
     }
-    for suite in ["near-goal", "fast-thin", "deviation"] {
+    for suite in ["near-goal", "fast-thin", "deviation", "movers"] {
         let n = rows
             .iter()
             .filter(|r| r["suite"] == suite && r["algorithm"] == "hybrid")
@@ -90,6 +90,19 @@ fn every_shipped_suite_with_every_algorithm_ends_honestly() {
         .iter()
         .filter(|r| r["suite"] == "fast-thin" && r["algorithm"] != "astar")
     {
+        assert_ne!(
+            r["outcome"], "collision",
+            "{} {}",
+            r["file"], r["algorithm"]
+        );
+    }
+    // Section 4.3 among fast movers: no local planner (with the predicted speed cap) and not
+    // the hybrid is hit.
+    for r in rows.iter().filter(|r| {
+        r["suite"] == "movers"
+            && ["apf", "b-apf", "im-apf", "li-vtp", "contour", "hybrid"]
+                .contains(&r["algorithm"].as_str())
+    }) {
         assert_ne!(
             r["outcome"], "collision",
             "{} {}",
@@ -162,7 +175,7 @@ fn eq11_alone_makes_fusion_dd_reach_more_deviation_scenes_than_fusion() {
 
 #[test]
 fn the_class_generators_are_deterministic() {
-    for suite in ["near-goal", "fast-thin", "deviation"] {
+    for suite in ["near-goal", "fast-thin", "deviation", "movers"] {
         let (a, b) = (
             scratch(&format!("gen-{suite}-a")),
             scratch(&format!("gen-{suite}-b")),
@@ -192,4 +205,67 @@ fn the_class_generators_are_deterministic() {
             assert_eq!(x, shipped, "{suite} {f}: regenerate with planner generate");
         }
     }
+}
+
+fn mean(rows: &[HashMap<String, String>], column: &str) -> f64 {
+    rows.iter()
+        .map(|r| r[column].parse::<f64>().expect("a number"))
+        .sum::<f64>()
+        / rows.len().max(1) as f64
+}
+
+#[test]
+fn section_4_3_slows_the_local_planners_near_movers_and_keeps_more_margin() {
+    let local = ["--algorithms", "apf,b-apf,im-apf,li-vtp,contour"];
+    let on = bench("launch/scenarios/movers", &local, "movers-cap-on");
+    let off = bench(
+        "launch/scenarios/movers",
+        &[&local[..], &["--set", "slow_min=1"]].concat(),
+        "movers-cap-off",
+    );
+    assert_eq!(on.len(), 150);
+    for r in on.iter().chain(&off) {
+        assert_ne!(
+            r["outcome"], "collision",
+            "{} {}",
+            r["file"], r["algorithm"]
+        );
+    }
+    // The cap slows the robot (longer runs) where slowing gains clearance (more of it).
+    let (c_on, c_off) = (mean(&on, "min_clearance"), mean(&off, "min_clearance"));
+    let (t_on, t_off) = (mean(&on, "sim_time"), mean(&off, "sim_time"));
+    assert!(
+        c_on > c_off + 0.03,
+        "mean least clearance {c_on:.3} with the cap, {c_off:.3} without"
+    );
+    assert!(
+        t_on > t_off,
+        "mean time {t_on:.1} s with the cap, {t_off:.1} s without"
+    );
+}
+
+#[test]
+fn followers_predict_movers_keeps_the_fusions_clear_of_movers() {
+    let fusions = ["--algorithms", "fusion,fusion-dd"];
+    let present = bench(
+        "launch/scenarios/movers",
+        &fusions,
+        "movers-followers-present",
+    );
+    let predicted = bench(
+        "launch/scenarios/movers",
+        &[&fusions[..], &["--set", "followers_predict_movers=true"]].concat(),
+        "movers-followers-predicted",
+    );
+    let hits = |rows: &[HashMap<String, String>]| {
+        rows.iter().filter(|r| r["outcome"] == "collision").count()
+    };
+    // Measured on the shipped seed-1 set: 13 collisions of 60 runs with the clearance now,
+    // none with the prediction.
+    assert!(
+        hits(&present) > 5,
+        "{} with the clearance now",
+        hits(&present)
+    );
+    assert_eq!(hits(&predicted), 0);
 }

@@ -71,6 +71,9 @@ enum Suite {
     /// The survey's Fig. 8: a moving disc pushes the robot off its A* path before a slanted
     /// wall.
     Deviation,
+    /// Section 4.3: a fast robot (1.5-3 m/s) sensing 3-5 m among 5-10 moving discs that cross
+    /// its way, come head-on or chase it.
+    Movers,
 }
 
 impl Suite {
@@ -82,6 +85,7 @@ impl Suite {
             Suite::NearGoal => "near-goal",
             Suite::FastThin => "fast-thin",
             Suite::Deviation => "deviation",
+            Suite::Movers => "movers",
         }
     }
 }
@@ -688,6 +692,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 Suite::NearGoal => planner::generate::near_goal,
                 Suite::FastThin => planner::generate::fast_thin,
                 Suite::Deviation => planner::generate::deviation,
+                Suite::Movers => planner::generate::movers,
             };
             let suite = suite.name();
             std::fs::create_dir_all(&out)

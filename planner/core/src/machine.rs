@@ -10,7 +10,7 @@ use glam::DVec2;
 
 use crate::escape::{self, Budget, Ctx, Decision, Escape, Target, Traced};
 use crate::field::{self as apf, Criterion, MinimumDetector, Repulsion, Risk};
-use crate::follow::Follower;
+use crate::follow::{Follower, MoverClearance};
 use crate::global::ReplanReason;
 use crate::step::{
     Algorithm, Event, GiveUp, Mode, Observation, PlannerSetup, StepOutput, VirtualTarget,
@@ -330,15 +330,28 @@ impl Planner {
         }
     }
 
-    fn follow(&self, f: DVec2, clearance: f64) -> DVec2 {
-        let cap = match &self.driver {
+    /// The velocity along the force `f` at `x`: its speed (`force_to_speed`), capped by the
+    /// escape's own cap (IM-APF's adaptive step) and by section 4.3's predicted cap near
+    /// moving obstacles.
+    fn follow(&self, x: DVec2, f: DVec2, clearance: f64) -> DVec2 {
+        let heading = f.normalize_or_zero();
+        let speed = self.setup.params.force_to_speed * f.length();
+        match &self.driver {
             Driver::Local(escape) => {
-                escape.speed_cap(self.setup.max_speed, clearance, &self.setup.params)
+                let cap = escape.speed_cap(self.setup.max_speed, clearance, &self.setup.params);
+                heading
+                    * Follower::moving_speed_cap(
+                        &self.setup,
+                        &self.env,
+                        x,
+                        heading,
+                        speed.min(cap),
+                        MoverClearance::Predicted,
+                    )
             }
-            Driver::Global(_) => self.setup.max_speed,
-        };
-        let speed = (self.setup.params.force_to_speed * f.length()).min(cap);
-        f.normalize_or_zero() * speed
+            // The followers cap their own motion near movers.
+            Driver::Global(_) => heading * speed.min(self.setup.max_speed),
+        }
     }
 
     /// The velocity of this step in the current state; may change state (targets released,
@@ -358,7 +371,7 @@ impl Planner {
         match &self.state {
             State::Apf | State::Follow => {
                 out.f_total = out.f_att + rep.total;
-                Ok(self.follow(out.f_total, rep.min_clearance))
+                Ok(self.follow(x, out.f_total, rep.static_clearance))
             }
             State::Direct => {
                 if !self.env.sweep_free(x, goal, r, p.risk_margin) {
@@ -367,7 +380,7 @@ impl Planner {
                 } else {
                     out.f_total = out.f_att;
                 }
-                Ok(self.follow(out.f_total, rep.min_clearance))
+                Ok(self.follow(x, out.f_total, rep.static_clearance))
             }
             State::Target {
                 vt,
@@ -402,7 +415,7 @@ impl Planner {
                 } else {
                     out.f_att + p.vt_gain * out.f_att.length().max(p.k_att) * toward + rep.total
                 };
-                Ok(self.follow(out.f_total, rep.min_clearance))
+                Ok(self.follow(x, out.f_total, rep.static_clearance))
             }
             State::Trace => {
                 out.f_total = DVec2::ZERO;
@@ -411,7 +424,11 @@ impl Planner {
                         "internal: tracing without an escape".into(),
                     ));
                 };
-                match escape.trace(&ctx)? {
+                let traced = escape.trace(&ctx)?;
+                if matches!(traced, Traced::Move(_)) {
+                    out.contour.extend_from_slice(escape.preview());
+                }
+                match traced {
                     Traced::Direct { reason } => {
                         self.set_state(State::Direct, &reason, out);
                         self.steer(obs, rep, out)
@@ -420,11 +437,20 @@ impl Planner {
                         self.ignored = group;
                         self.set_state(State::Apf, &reason, out);
                         out.f_total = out.f_att + rep.total;
-                        Ok(self.follow(out.f_total, rep.min_clearance))
+                        Ok(self.follow(x, out.f_total, rep.static_clearance))
                     }
                     Traced::Move(v) => {
-                        out.contour.extend_from_slice(escape.preview());
-                        Ok(v)
+                        // Tracing keeps its own speed, within section 4.3's cap.
+                        let heading = v.normalize_or_zero();
+                        let cap = Follower::moving_speed_cap(
+                            &self.setup,
+                            &self.env,
+                            x,
+                            heading,
+                            v.length(),
+                            MoverClearance::Predicted,
+                        );
+                        Ok(heading * cap)
                     }
                 }
             }

@@ -85,7 +85,8 @@ pub struct Params {
     pub slow_radius: f64,
     /// Section 4.3: the speed cap never shrinks below this share of `max_speed`.
     pub slow_min: f64,
-    /// Hybrid: how far ahead moving obstacles are predicted from their velocities (s).
+    /// How far ahead moving obstacles are predicted from their velocities (s): the hybrid's
+    /// collision course, and section 4.3's speed cap.
     pub prediction_horizon: f64,
     /// Fewest seconds between two replans triggered by deviation or a blocked path.
     pub replan_interval_s: f64,
@@ -95,6 +96,10 @@ pub struct Params {
     /// `false`, only eq. 11 (deviation) and, for the hybrid, a local minimum replan, so that
     /// eq. 11 can be measured alone.
     pub replan_blocked: bool,
+    /// Section 4.3's speed cap near movers goes by the clearance predicted over
+    /// `prediction_horizon` for the local planners; with `true`, for the path followers
+    /// (`astar`, the fusions, `hybrid`) too, which otherwise go by the clearance now.
+    pub followers_predict_movers: bool,
 }
 
 impl Default for Params {
@@ -141,6 +146,7 @@ impl Default for Params {
             replan_interval_s: 1.0,
             path_check_distance: 4.0,
             replan_blocked: true,
+            followers_predict_movers: false,
         }
     }
 }

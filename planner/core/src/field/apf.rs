@@ -65,8 +65,11 @@ pub fn goal_factor(x: DVec2, goal: DVec2, power: f64, radius: f64) -> (f64, DVec
 pub struct Repulsion {
     pub total: DVec2,
     pub terms: Vec<(ObstacleRef, DVec2)>,
-    /// The smallest clearance among the obstacles within `rho0` (or `rho0` if none).
+    /// The smallest clearance among the obstacles within `rho0` (or `rho0` if none) ...
     pub min_clearance: f64,
+    /// ... and among those that do not move (IM-APF's adaptive step: near movers, section
+    /// 4.3's predicted cap decides, which slows down only where that helps).
+    pub static_clearance: f64,
 }
 
 /// Sums eq. 4 over every obstacle within `rho0` of the robot's disc at `x` for which `keep`
@@ -85,6 +88,7 @@ pub fn repulsion(
         total: DVec2::ZERO,
         terms: Vec::new(),
         min_clearance: p.rho0,
+        static_clearance: p.rho0,
     };
     let (s, grad_s) = match goal {
         Some(g) => goal_factor(x, g, p.goal_power, p.goal_radius),
@@ -96,6 +100,9 @@ pub fn repulsion(
         }
         let rho = sep.distance - robot_radius;
         rep.min_clearance = rep.min_clearance.min(rho);
+        if rho < rep.static_clearance && env.velocity(r) == DVec2::ZERO {
+            rep.static_clearance = rho;
+        }
         let rho = rho.max(p.rho_min);
         let m = repulsive_magnitude(p.eta, rho, p.rho0);
         if m > 0.0 {

@@ -21,7 +21,18 @@ use glam::DVec2;
 use crate::field::{self as apf, Repulsion};
 use crate::global::{GlobalPath, GlobalPlanner, ReplanReason};
 use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, StepOutput};
-use crate::world::{Environment, Geom, SensedObstacle};
+use crate::world::{Environment, Geom, SensedObstacle, Shape};
+
+/// Which clearance to a mover section 4.3's speed cap ([`Follower::moving_speed_cap`]) goes
+/// by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MoverClearance {
+    /// The clearance now (the path followers).
+    Present,
+    /// The clearance predicted over `prediction_horizon`, slowing down only where that helps
+    /// (the local planners).
+    Predicted,
+}
 
 /// Time step of the conflict prediction (s).
 const PREDICTION_STEP: f64 = 0.1;
@@ -222,39 +233,141 @@ impl Follower {
         d.normalize_or_zero() * vmax.min(d.length() / dt)
     }
 
-    /// Section 4.3: the speed cap near moving obstacles, for a robot heading along `heading`:
-    /// within `slow_radius` of a mover that is ahead or closing in, the cap shrinks with the
-    /// clearance (never below `slow_min` of `max_speed`); movers left behind and moving away
-    /// do not slow the robot.
+    /// Which clearance the followers' speed cap near movers goes by
+    /// (`followers_predict_movers`).
+    fn mover_clearance(setup: &PlannerSetup) -> MoverClearance {
+        if setup.params.followers_predict_movers {
+            MoverClearance::Predicted
+        } else {
+            MoverClearance::Present
+        }
+    }
+
+    /// The clearance (m) that slowing down near a mover must gain to be worth it.
+    const GAIN: f64 = 0.05;
+
+    /// Section 4.3: the speed cap near moving obstacles for a robot that would go along
+    /// `heading` at `speed`, counting the movers that are ahead or closing in; within
+    /// `slow_radius` the cap shrinks with their clearance, never below `slow_min` of
+    /// `max_speed`; movers left behind and moving away do not slow the robot.
+    ///
+    /// - [`MoverClearance::Present`] (the path followers: `astar`, the fusions, `hybrid`): the
+    ///   clearance now.
+    /// - [`MoverClearance::Predicted`] (the local planners): the least clearance to any
+    ///   mover within `prediction_horizon`, predicted from both velocities (a disc exactly, by
+    ///   its centre; another shape as the least of five instants). When going on at `speed`
+    ///   is within its cap, the robot does; otherwise, of eight speeds down to the floor, the
+    ///   one with the most predicted clearance (the fastest within `GAIN` of it) is taken,
+    ///   no faster than its own prediction allows, and only if it gains more than `GAIN` over
+    ///   going on: a mover crossing ahead is passed, not waited for, one coming from the side
+    ///   is not waited for either, and slowing for one mover never leaves the robot in
+    ///   another's way. `slow_min = 1` switches the cap off.
     pub fn moving_speed_cap(
         setup: &PlannerSetup,
         env: &Environment,
         x: DVec2,
         heading: DVec2,
+        speed: f64,
+        clearance_of: MoverClearance,
     ) -> f64 {
         let p = &setup.params;
         let r = setup.radius;
-        let mut factor: f64 = 1.0;
-        for (o, g) in env.sensed_geoms().filter(|(o, _)| o.is_moving()) {
-            let sep = g.separation(x);
-            let toward = -sep.normal; // from the robot toward the obstacle
-            let ahead = heading.dot(toward) > 0.0;
-            let closing = o.velocity.dot(-toward) > 0.0;
-            if ahead || closing {
-                let c = sep.distance - r;
-                factor = factor.min((c / p.slow_radius).clamp(p.slow_min, 1.0));
+        let top = speed.min(setup.max_speed).max(0.0);
+        if clearance_of == MoverClearance::Present {
+            let mut factor: f64 = 1.0;
+            for (o, g) in env.sensed_geoms().filter(|(o, _)| o.is_moving()) {
+                let sep = g.separation(x);
+                let toward = -sep.normal; // from the robot toward the obstacle
+                let ahead = heading.dot(toward) > 0.0;
+                let closing = o.velocity.dot(-toward) > 0.0;
+                if ahead || closing {
+                    let c = sep.distance - r;
+                    factor = factor.min((c / p.slow_radius).clamp(p.slow_min, 1.0));
+                }
             }
+            return top.min(setup.max_speed * factor);
         }
-        setup.max_speed * factor
+        // Only a mover ahead or closing in slows the robot; whether slowing down helps is
+        // judged against every mover (slowing for one must not leave the robot in another's
+        // way).
+        let movers: Vec<_> = env.sensed_geoms().filter(|(o, _)| o.is_moving()).collect();
+        let concerned = movers.iter().any(|(o, g)| {
+            let toward = -g.separation(x).normal; // from the robot toward the obstacle
+            heading.dot(toward) > 0.0 || o.velocity.dot(-toward) > 0.0
+        });
+        if !concerned {
+            return top;
+        }
+        let horizon = p.prediction_horizon.max(0.0);
+        // The least clearance to any of them within the horizon at speed `s`: a disc's at the
+        // closest approach of the centres; another shape's the least of five instants (the
+        // robot relative to the shape moves along a line).
+        let clearance = |s: f64| -> f64 {
+            let v = heading * s;
+            movers.iter().fold(f64::INFINITY, |least, (o, g)| {
+                let u = o.velocity - v;
+                let c = match o.shape {
+                    Shape::Circle { center, radius } => {
+                        let rel = center - x;
+                        let uu = u.length_squared();
+                        let t = if uu > 1e-18 {
+                            (-rel.dot(u) / uu).clamp(0.0, horizon)
+                        } else {
+                            0.0
+                        };
+                        (rel + u * t).length() - radius
+                    }
+                    _ => (0..5)
+                        .map(|k| g.separation(x - u * (horizon * k as f64 / 4.0)).distance)
+                        .fold(f64::INFINITY, f64::min),
+                };
+                least.min(c - r)
+            })
+        };
+        let allowed = |s: f64, c: f64| {
+            s <= setup.max_speed * (c / p.slow_radius).clamp(p.slow_min, 1.0) + 1e-12
+        };
+        let c_top = clearance(top);
+        if allowed(top, c_top) {
+            return top;
+        }
+        // Slowing down only where it helps: of eight speeds down to the floor, the one with
+        // the most predicted clearance (the fastest of those within `GAIN` of it); only when
+        // it gains more than `GAIN` over going on at `top` (in front of a mover that crosses
+        // the way, slowing down would only wait for it; beside one that comes from the side,
+        // it would change nothing); then no faster than its own prediction allows.
+        let floor = (p.slow_min * setup.max_speed).min(top);
+        let rungs: Vec<(f64, f64)> = (1..8)
+            .map(|k| top * (1.0 - k as f64 / 8.0))
+            .filter(|&s| s > floor)
+            .chain([floor])
+            .map(|s| (s, clearance(s)))
+            .collect();
+        let best = rungs
+            .iter()
+            .map(|&(_, c)| c)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if best <= c_top + Self::GAIN {
+            return top;
+        }
+        let (s, c) = rungs
+            .iter()
+            .copied()
+            .find(|&(_, c)| c >= best - Self::GAIN)
+            .unwrap_or((floor, best));
+        s.min(setup.max_speed * (c / p.slow_radius).clamp(p.slow_min, 1.0))
+            .max(floor)
     }
 
     fn field_velocity(setup: &PlannerSetup, env: &Environment, x: DVec2, f: DVec2) -> DVec2 {
-        let speed = (setup.params.force_to_speed * f.length()).min(Self::moving_speed_cap(
+        let speed = Self::moving_speed_cap(
             setup,
             env,
             x,
             f.normalize_or_zero(),
-        ));
+            setup.params.force_to_speed * f.length(),
+            Self::mover_clearance(setup),
+        );
         f.normalize_or_zero() * speed
     }
 
@@ -357,7 +470,14 @@ impl Follower {
         }
         out.lookahead = Some(carrot);
         let to = carrot - x;
-        let cap = Self::moving_speed_cap(setup, env, x, to.normalize_or_zero());
+        let cap = Self::moving_speed_cap(
+            setup,
+            env,
+            x,
+            to.normalize_or_zero(),
+            setup.max_speed,
+            Self::mover_clearance(setup),
+        );
         let d_goal = (goal - x).length();
         let speed = cap
             .min(d_goal / dt)
@@ -660,7 +780,14 @@ mod tests {
         let mut env = Environment::new(s.bounds, Vec::new());
         let cap = |env: &mut Environment, sensed: &[SensedObstacle]| {
             env.set_sensed(sensed);
-            Follower::moving_speed_cap(&s, env, DVec2::new(5.0, 10.0), DVec2::X)
+            Follower::moving_speed_cap(
+                &s,
+                env,
+                DVec2::new(5.0, 10.0),
+                DVec2::X,
+                s.max_speed,
+                MoverClearance::Present,
+            )
         };
         let ahead = [disc(1, DVec2::new(6.25, 10.0), 0.5, DVec2::new(0.0, 0.3))];
         // Clearance 0.5 m of slow_radius 2 m: a quarter of max_speed, above slow_min.
@@ -672,6 +799,50 @@ mod tests {
         // Behind but closing in: slowed.
         let chasing = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(0.5, 0.0))];
         assert!(cap(&mut env, &chasing) < 1.0);
+    }
+
+    #[test]
+    fn the_speed_cap_predicts_the_closest_approach_over_the_horizon() {
+        let p = Params::default();
+        let x = DVec2::new(5.0, 10.0);
+        let cap = |p: Params, sensed: &[SensedObstacle], speed: f64| {
+            let s = setup(p);
+            let mut env = Environment::new(s.bounds, Vec::new());
+            env.set_sensed(sensed);
+            Follower::moving_speed_cap(&s, &env, x, DVec2::X, speed, MoverClearance::Predicted)
+        };
+        // Head-on, 3.25 m of clearance (beyond slow_radius), closing at 1 m/s: now it does
+        // not slow the robot, but within the 2 s horizon the two would meet.
+        let head_on = [disc(1, DVec2::new(9.0, 10.0), 0.5, DVec2::new(-1.0, 0.0))];
+        let now_only = Params {
+            prediction_horizon: 0.0,
+            ..p
+        };
+        assert_eq!(cap(now_only, &head_on, 1.0), 1.0);
+        let predicted = cap(p, &head_on, 1.0);
+        assert!(predicted < 0.9, "{predicted}");
+        // Slowing down gains clearance here (the two meet later and farther apart), and the
+        // speed taken is no faster than its own prediction allows.
+        let s = setup(p);
+        let clearance = |speed: f64| {
+            let u = DVec2::new(-1.0, 0.0) - DVec2::X * speed;
+            let rel = DVec2::new(4.0, 0.0);
+            let t = (-rel.dot(u) / u.length_squared()).clamp(0.0, p.prediction_horizon);
+            (rel + u * t).length() - 0.5 - s.radius
+        };
+        assert!(clearance(predicted) > clearance(1.0) + Follower::GAIN);
+        let allowed = (clearance(predicted) / p.slow_radius).clamp(p.slow_min, 1.0);
+        assert!(predicted <= allowed + 1e-9, "{predicted} {allowed}");
+        // The same mover crossing far ahead, moving away sideways: no slow-down.
+        let crossing = [disc(1, DVec2::new(9.0, 12.0), 0.5, DVec2::new(0.0, 1.0))];
+        assert_eq!(cap(p, &crossing, 1.0), 1.0);
+        // A slower request is kept when its own prediction allows it.
+        assert_eq!(cap(p, &head_on, 0.2), 0.2);
+        // Never below slow_min of max_speed, whatever the prediction.
+        for v in [-2.0, -0.5, 0.5] {
+            let on_top = [disc(1, DVec2::new(5.8, 10.0), 0.5, DVec2::new(v, 0.0))];
+            assert!(cap(p, &on_top, 1.0) >= p.slow_min - 1e-9);
+        }
     }
 
     #[test]
