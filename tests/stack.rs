@@ -675,10 +675,57 @@ fn four_realtime_stacks_keep_their_control_rate() {
 #[test]
 fn a_planner_that_keeps_failing_stops_the_run_with_a_clear_report() {
     let dir = scratch("always-fails");
+    // A planner that fails at every start with an error of its environment (exit 3, not bad
+    // input): a stand-in script beside the real sensor-sim.
+    let bins = dir.join("bin");
+    std::fs::create_dir_all(&bins).expect("bin folder");
+    let fake = bins.join("planner");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\necho 'planner: cannot reach the bus (a stand-in that always fails)' >&2\nexit 3\n",
+    )
+    .expect("write the stand-in");
+    std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755))
+        .expect("make it executable");
+    for name in ["sensor-sim", "viewer-bridge"] {
+        std::os::unix::fs::symlink(bin(name), bins.join(name)).expect("link");
+    }
     let file = write_launch_file(
         &dir,
         "launch/scenarios/dynamic/crossing.toml",
-        "[[process]]\nname = \"planner\"\nargs = [\"--set\", \"eta=-1\"]\nrestart = { policy = \"on-failure\", max_restarts = 3, delay_s = 0.1, delay_growth = 3.0, max_delay_s = 0.5 }\n[[process]]\nname = \"sensor-sim\"\n",
+        "[[process]]\nname = \"planner\"\nrestart = { policy = \"on-failure\", max_restarts = 3, delay_s = 0.1, delay_growth = 3.0, max_delay_s = 0.5 }\n[[process]]\nname = \"sensor-sim\"\n",
+    );
+    let started = std::time::Instant::now();
+    let done = launch::Stack::start(
+        StackOptions::launch_file(&file)
+            .run_dir(dir.join("run"))
+            .bin_dir(&bins),
+    )
+    .expect("the stack starts its supervision")
+    .wait(Duration::from_secs(60))
+    .expect("the run ends");
+    let text = done.summary_lines().join("\n");
+    // Retried per its policy (3 restarts, 0.1 + 0.3 + 0.5 s of delays: the growth and its
+    // cap are unit-tested), then the run stops with a clear report.
+    assert_eq!(done.exit_code(), 1, "{text}");
+    assert!(started.elapsed() >= Duration::from_millis(900), "{text}");
+    assert!(
+        text.contains("failed for good after 3 restart(s): planner exited"),
+        "{text}"
+    );
+    let s = summary(&dir.join("run"));
+    assert_eq!(s["outcome"], "failed", "{s}");
+    let log = std::fs::read_to_string(dir.join("run/planner.log")).expect("planner log");
+    assert!(log.contains("cannot reach the bus"), "{log}");
+}
+
+#[test]
+fn a_planner_that_refuses_its_input_is_not_restarted_and_launch_exits_2() {
+    let dir = scratch("refuses-input");
+    let file = write_launch_file(
+        &dir,
+        "launch/scenarios/dynamic/crossing.toml",
+        "[[process]]\nname = \"planner\"\nargs = [\"--set\", \"eta=-1\"]\nrestart = { policy = \"on-failure\", max_restarts = 3, delay_s = 0.1 }\n[[process]]\nname = \"sensor-sim\"\n",
     );
     let out = launch_cmd(&[
         &file.display().to_string(),
@@ -691,22 +738,15 @@ fn a_planner_that_keeps_failing_stops_the_run_with_a_clear_report() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr),
     );
-    assert_eq!(out.status.code(), Some(1), "{stdout}{stderr}");
-    // Retried per its policy (3 restarts, each delay 3 times the last, at most 0.5 s), then
-    // the run stops with a clear report.
-    for (n, delay) in [(1, "0.1"), (2, "0.3"), (3, "0.5")] {
-        assert!(
-            stderr.contains(&format!("restarting in {delay} s ({n} of 3)")),
-            "{stderr}"
-        );
-    }
-    assert_eq!(stderr.matches("restarting in").count(), 3, "{stderr}");
+    // Bad input of the launch (the planner's arguments in it): exit 2, no restart, and the
+    // report says so; the planner's log names the parameter and the rule.
+    assert_eq!(out.status.code(), Some(2), "{stdout}{stderr}");
+    assert!(!stderr.contains("restarting in"), "{stderr}");
     assert!(
-        stdout.contains("failed (failed for good after 3 restart(s): planner exited"),
+        stdout.contains("refused its input (exit 2): not restarted"),
         "{stdout}"
     );
-    let s = summary(&dir.join("run"));
-    assert_eq!(s["outcome"], "failed", "{s}");
+    assert_eq!(summary(&dir.join("run"))["outcome"], "failed");
     let log = std::fs::read_to_string(dir.join("run/planner.log")).expect("planner log");
     assert!(log.contains("`eta`: must be a finite number > 0"), "{log}");
 }

@@ -188,6 +188,9 @@ pub struct ProcessEnd {
     pub clean: bool,
     pub restarts: u32,
     pub required: bool,
+    /// Whether it refused its input (exit 2, every process's code for bad input): such a
+    /// process is not restarted, since it would refuse it again.
+    pub refused_input: bool,
 }
 
 /// A run that has ended: its report (also in `summary.json`) and how every process ended.
@@ -218,9 +221,16 @@ impl Finished {
 
     /// `launch`'s exit code: 0 when the robot reached the goal and every required process
     /// ended cleanly, 1 otherwise.
+    /// 0 for a clean run that reached the goal; 2 when a required process refused its input
+    /// (its arguments in the launch file: bad input of the launch, as its own would be); 1
+    /// otherwise.
     pub fn exit_code(&self) -> u8 {
         if self.report.outcome == Outcome::Reached && self.clean() && self.failure.is_none() {
             0
+        } else if self.failure.is_some()
+            && self.processes.iter().any(|p| p.required && p.refused_input)
+        {
+            2
         } else {
             1
         }

@@ -8,8 +8,8 @@
 //! forces SIGKILL.
 //!
 //! Exit codes: 0 the robot reached the goal and every required process ended cleanly; 1 any
-//! other end; 2 bad input (a launch file, a flag, a scenario); 3 the stack could not be
-//! started.
+//! other end; 2 bad input (a launch file, a flag, a scenario, or a process refusing the `args`
+//! the launch file gives it); 3 the stack could not be started.
 
 use std::io::{IsTerminal, Write as _};
 use std::path::PathBuf;

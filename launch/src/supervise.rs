@@ -445,7 +445,15 @@ fn start_all(plan: &Plan) -> (Vec<Proc>, Option<String>) {
                 Err(e) => {
                     let _ = child.kill();
                     let exit = child.wait().ok();
-                    if let Some(delay) = p.restart_delay(attempt + 1) {
+                    let refused = exit.is_some_and(|s| refused_input(&s));
+                    let e = if refused {
+                        format!(
+                            "{e}; it refused its input (exit 2): not restarted, it would refuse it again"
+                        )
+                    } else {
+                        e
+                    };
+                    if let Some(delay) = p.restart_delay(attempt + 1).filter(|_| !refused) {
                         attempt += 1;
                         tracing::warn!(
                             "{e}; restarting in {:.1} s ({attempt} of {})",
@@ -620,10 +628,17 @@ pub(crate) fn run(plan: &Plan, requests: &AtomicUsize) -> Result<Finished, Launc
     finish(plan, &procs, failure, interrupted, &run_prefix)
 }
 
+/// Whether a process ended refusing its input: every process of the stack exits 2 on bad
+/// input (a file, a field, a rule), which a restart would only meet again.
+fn refused_input(status: &ExitStatus) -> bool {
+    status.code() == Some(2)
+}
+
 /// A process (not the world) ended before the run's end and before a stop was asked.
 fn ended_early(p: &mut Proc, status: ExitStatus, now: Instant, failure: &mut Option<String>) {
     let name = p.spec.name;
     if !status.success()
+        && !refused_input(&status)
         && let Some(delay) = p.spec.restart_delay(p.restarts + 1)
     {
         tracing::warn!(
@@ -637,6 +652,10 @@ fn ended_early(p: &mut Proc, status: ExitStatus, now: Instant, failure: &mut Opt
     }
     let why = if status.success() {
         format!("{name} ended ({status}) before the run's end")
+    } else if refused_input(&status) {
+        format!(
+            "{name} refused its input ({status}): not restarted, it would refuse it again (its log says why)"
+        )
     } else {
         format!("{name} failed for good ({status})")
     };
@@ -699,6 +718,7 @@ fn finish(
             }),
             restarts: p.restarts,
             required: p.spec.is_required(),
+            refused_input: p.exit.is_some_and(|s| refused_input(&s)),
         })
         .collect();
     let mut recordings: Vec<PathBuf> = std::fs::read_dir(&plan.run_dir)
