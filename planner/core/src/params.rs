@@ -97,8 +97,8 @@ pub struct Params {
     /// eq. 11 can be measured alone.
     pub replan_blocked: bool,
     /// Section 4.3's speed cap near movers goes by the clearance predicted over
-    /// `prediction_horizon` for the local planners; with `true`, for the path followers
-    /// (`astar`, the fusions, `hybrid`) too, which otherwise go by the clearance now.
+    /// `prediction_horizon` for the local planners and the hybrid; with `true`, for `astar`
+    /// and the fusions too, which otherwise go by the clearance now.
     pub followers_predict_movers: bool,
 }
 

@@ -233,8 +233,8 @@ impl Follower {
         d.normalize_or_zero() * vmax.min(d.length() / dt)
     }
 
-    /// Which clearance the followers' speed cap near movers goes by
-    /// (`followers_predict_movers`).
+    /// Which clearance the speed cap near movers of `astar` and the fusions goes by
+    /// (`followers_predict_movers`; the hybrid always predicts).
     fn mover_clearance(setup: &PlannerSetup) -> MoverClearance {
         if setup.params.followers_predict_movers {
             MoverClearance::Predicted
@@ -251,9 +251,9 @@ impl Follower {
     /// `slow_radius` the cap shrinks with their clearance, never below `slow_min` of
     /// `max_speed`; movers left behind and moving away do not slow the robot.
     ///
-    /// - [`MoverClearance::Present`] (the path followers: `astar`, the fusions, `hybrid`): the
-    ///   clearance now.
-    /// - [`MoverClearance::Predicted`] (the local planners): the least clearance to any
+    /// - [`MoverClearance::Present`] (`astar` and the fusions, unless
+    ///   `followers_predict_movers`): the clearance now.
+    /// - [`MoverClearance::Predicted`] (the local planners and `hybrid`): the least clearance to any
     ///   mover within `prediction_horizon`, predicted from both velocities (a disc exactly, by
     ///   its centre; another shape as the least of five instants). When going on at `speed`
     ///   is within its cap, the robot does; otherwise, of eight speeds down to the floor, the
@@ -476,7 +476,8 @@ impl Follower {
             x,
             to.normalize_or_zero(),
             setup.max_speed,
-            Self::mover_clearance(setup),
+            // The hybrid always goes by the prediction (measured: no cost on any suite).
+            MoverClearance::Predicted,
         );
         let d_goal = (goal - x).length();
         let speed = cap
