@@ -849,26 +849,27 @@ mod tests {
     #[test]
     fn the_hybrid_leaves_the_way_of_a_mover_on_collision_course() {
         let p = Params::default();
-        let mut planner = Planner::new(Algorithm::Hybrid, setup(p));
-        let x = DVec2::new(5.0, 10.0);
+        let s = setup(p);
+        let (dt, r) = (s.dt, s.radius);
+        let mut planner = Planner::new(Algorithm::Hybrid, s);
+        let mut x = DVec2::new(5.0, 10.0);
         planner.step(&observe(0, x, &[]));
-        // A disc 3 m ahead comes straight at the robot at 1 m/s.
-        let mover = [disc(1, DVec2::new(8.0, 10.0), 0.5, DVec2::new(-1.0, 0.0))];
-        let out = planner.step(&observe(1, x, &mover));
-        let v = out.velocity;
-        assert!(v.length() > 0.1, "it moves: {v}");
-        assert!(v.y.abs() > 0.3, "it steps aside, not straight on: {v}");
-        // The chosen velocity has no predicted conflict over the horizon.
-        let g = Geom::new(&mover[0].shape).expect("disc");
-        let n = (p.prediction_horizon / PREDICTION_STEP) as usize;
-        for k in 0..=n {
-            let t = k as f64 * PREDICTION_STEP;
-            let d = g
-                .translated(DVec2::new(-t, 0.0))
-                .separation(x + v * t)
-                .distance;
-            assert!(d >= 0.25, "conflict at t = {t}: {d}");
+        // A disc 3 m ahead comes straight at the robot at 1 m/s, along the robot's way. In a
+        // closed loop of 4 s (the disc moving on, the robot by its commands): never touched,
+        // and the robot leaves the line to let it pass (it may first slow down: the speed cap
+        // near movers; the evasion does the rest).
+        let (mut c, v_o) = (DVec2::new(8.0, 10.0), DVec2::new(-1.0, 0.0));
+        let mut aside: f64 = 0.0;
+        for k in 1..=80u64 {
+            let mover = [disc(1, c, 0.5, v_o)];
+            let out = planner.step(&observe(k, x, &mover));
+            x += out.velocity * dt;
+            c += v_o * dt;
+            assert!((c - x).length() > 0.5 + r, "touched at step {k}: {x} {c}");
+            aside = aside.max((x.y - 10.0).abs());
         }
+        assert!(aside > 0.5, "it steps aside: {aside}");
+        assert!(c.x < x.x, "the disc has passed");
     }
 
     #[test]
