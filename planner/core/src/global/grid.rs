@@ -482,12 +482,7 @@ impl AStar {
         let t = grid.index(goal.0, goal.1);
         let (gx, gy) = (goal.0 as isize + 1, goal.1 as isize + 1);
         // The octile heuristic as move counts: (straight, diagonal).
-        let h = |x: isize, y: isize| -> [u32; 2] {
-            let dx = (x - gx).unsigned_abs() as u32;
-            let dy = (y - gy).unsigned_abs() as u32;
-            let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-            [hi - lo, lo]
-        };
+        let h = |x: isize, y: isize| octile_moves(x, y, (gx, gy));
         self.state[s] = self.generation;
         self.nodes[s] = UNSEEN;
         let hs = h(start.0 as isize + 1, start.1 as isize + 1);
@@ -582,25 +577,11 @@ impl AStar {
                             self.open(t, gd, [0, 0], fc, c, u32::MAX, d);
                             break;
                         }
-                        if k != kt {
-                            // The target is on neither line: the table's stops are the answer.
-                            let e = table.stops[cc as usize];
-                            let (sh, sv) = (e[h_code as usize], e[v_code as usize]);
-                            if sh == FAR || sv == FAR {
-                                // A long line: let the general jump follow it.
-                                let (xu, yu) = (x as usize, y as usize);
-                                if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
-                                    let hj = h(x + m as isize * dx, y);
-                                    let gj = add(gd, [m as u32, 0]);
-                                    self.open(j, gj, hj, fc, c, cc as u32, h_code);
-                                }
-                                if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
-                                    let hj = h(x, y + m as isize * dy);
-                                    let gj = add(gd, [m as u32, 0]);
-                                    self.open(j, gj, hj, fc, c, cc as u32, v_code);
-                                }
-                                continue;
-                            }
+                        let e = table.stops[cc as usize];
+                        let (sh, sv) = (e[h_code as usize], e[v_code as usize]);
+                        if k != kt && sh != FAR && sv != FAR {
+                            // The target is on neither line, and both lines are short: the
+                            // table's stops are the answer.
                             if sh & JUMP != 0 {
                                 let m = (sh & !JUMP) as isize;
                                 let (j, hj) = (cc + m * dx, h(x + m * dx, y));
@@ -615,15 +596,8 @@ impl AStar {
                             }
                             continue;
                         }
-                        let (xu, yu) = (x as usize, y as usize);
-                        if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
-                            let hj = h(x + m as isize * dx, y);
-                            self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, h_code);
-                        }
-                        if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
-                            let hj = h(x, y + m as isize * dy);
-                            self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, v_code);
-                        }
+                        let lines = [(dx, 0, h_code), (0, dy, v_code)];
+                        self.open_beside(grid, cc, (x, y), lines, gd, fc, c, tp, (gx, gy));
                     }
                     continue;
                 }
@@ -645,16 +619,35 @@ impl AStar {
                         self.open(t, gd, [0, 0], fc, c, u32::MAX, d);
                         break;
                     }
-                    let (xu, yu) = (x as usize, y as usize);
-                    if let Some((j, m)) = jump_straight(grid, xu, yu, dx, 0, tp) {
-                        let hj = h(x + m as isize * dx, y);
-                        self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, h_code);
-                    }
-                    if let Some((j, m)) = jump_straight(grid, xu, yu, 0, dy, tp) {
-                        let hj = h(x, y + m as isize * dy);
-                        self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, v_code);
-                    }
+                    let lines = [(dx, 0, h_code), (0, dy, v_code)];
+                    self.open_beside(grid, cc, (x, y), lines, gd, fc, c, tp, (gx, gy));
                 }
+            }
+        }
+    }
+
+    /// Opens the straight jump points found from the diagonal cell `cc` (padded `(x, y)`,
+    /// reached from `c` at the move counts `gd`) along each of `lines` (a direction and its
+    /// code), through that cell; `tp` is the padded target, `goal` the same for the heuristic.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn open_beside(
+        &mut self,
+        grid: &Grid,
+        cc: isize,
+        (x, y): (isize, isize),
+        lines: [(isize, isize, u8); 2],
+        gd: [u32; 2],
+        fc: f64,
+        c: usize,
+        tp: (usize, usize),
+        goal: (isize, isize),
+    ) {
+        for (sx, sy, code) in lines {
+            if let Some((j, m)) = jump_straight(grid, x as usize, y as usize, sx, sy, tp) {
+                let m = m as isize;
+                let hj = octile_moves(x + m * sx, y + m * sy, goal);
+                self.open(j, add(gd, [m as u32, 0]), hj, fc, c, cc as u32, code);
             }
         }
     }
@@ -747,6 +740,14 @@ impl AStar {
 /// and equal costs stay equal.
 fn fixed(c: f64) -> u64 {
     (c * (1u64 << 24) as f64) as u64
+}
+
+/// The octile distance from padded `(x, y)` to `goal` as move counts: (straight, diagonal).
+fn octile_moves(x: isize, y: isize, goal: (isize, isize)) -> [u32; 2] {
+    let dx = (x - goal.0).unsigned_abs() as u32;
+    let dy = (y - goal.1).unsigned_abs() as u32;
+    let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
+    [hi - lo, lo]
 }
 
 /// The cost of `[a, b]` straight and diagonal moves, `a + b sqrt 2`.
