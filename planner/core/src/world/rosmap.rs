@@ -289,9 +289,11 @@ fn decode(path: &Path) -> Result<image::RgbaImage, String> {
             path.display()
         ));
     }
-    let (w, h) = reader
-        .into_dimensions()
+    // One opening: the header's dimensions are checked before any pixel is decoded.
+    let decoder = reader
+        .into_decoder()
         .map_err(|e| format!("{}: not a readable PGM or PNG image: {e}", path.display()))?;
+    let (w, h) = image::ImageDecoder::dimensions(&decoder);
     if u64::from(w) * u64::from(h) > MAX_PIXELS {
         return Err(format!(
             "{}: {w} x {h} pixels is more than the {MAX_PIXELS} accepted",
@@ -301,10 +303,7 @@ fn decode(path: &Path) -> Result<image::RgbaImage, String> {
     if w == 0 || h == 0 {
         return Err(format!("{}: the image is empty", path.display()));
     }
-    let img = image::ImageReader::open(path)
-        .and_then(|r| r.with_guessed_format())
-        .map_err(|e| format!("{}: cannot read the image: {e}", path.display()))?
-        .decode()
+    let img = image::DynamicImage::from_decoder(decoder)
         .map_err(|e| format!("{}: not a readable PGM or PNG image: {e}", path.display()))?;
     Ok(img.to_rgba8())
 }
