@@ -334,8 +334,16 @@ struct Proc {
     restart_at: Option<Instant>,
     /// When the current child was started (for the heartbeat watch).
     started_at: Instant,
+    /// When it left cleanly (exit 0) while the world was still running: the planner and the
+    /// viewer bridge leave when the last pose says the run ended, which may be seen a moment
+    /// before the world's own exit. Judged an early end only if the world does not follow
+    /// within [`LEFT_GRACE`].
+    left_at: Option<Instant>,
     stop: StopSequence,
 }
+
+/// How long a process that left cleanly may precede the world's end (see [`Proc::left_at`]).
+const LEFT_GRACE: Duration = Duration::from_secs(2);
 
 impl Proc {
     fn new(
@@ -355,6 +363,7 @@ impl Proc {
             restarts,
             restart_at: None,
             started_at: Instant::now(),
+            left_at: None,
             stop,
         }
     }
@@ -558,7 +567,11 @@ pub(crate) fn run(plan: &Plan, requests: &AtomicUsize) -> Result<Finished, Launc
                             // The world's end is the run's end.
                             ended_at.get_or_insert(now);
                         } else if ended_at.is_none() && !stopping.requested {
-                            ended_early(p, status, now, &mut failure);
+                            if status.success() {
+                                p.left_at = Some(now);
+                            } else {
+                                ended_early(p, status, now, &mut failure);
+                            }
                         }
                     }
                     Ok(None) => all_done = false,
@@ -569,6 +582,15 @@ pub(crate) fn run(plan: &Plan, requests: &AtomicUsize) -> Result<Finished, Launc
                         all_done = false;
                     }
                 }
+            }
+            // Left cleanly, and the world has not ended since: an early end after all.
+            if let (Some(t), Some(status)) = (p.left_at, p.exit)
+                && ended_at.is_none()
+                && !stopping.requested
+                && now.duration_since(t) > LEFT_GRACE
+            {
+                p.left_at = None;
+                ended_early(p, status, now, &mut failure);
             }
             if let Some(at) = p.restart_at
                 && now >= at
