@@ -206,7 +206,15 @@ pub struct Recorder {
     last_sensed: Option<Vec<SensedObstacle>>,
     /// Whether the static size of the look-ahead point, the virtual target and the detection
     /// circle went out (with their first rows: entities an algorithm never shows get none).
-    sized: [bool; 3],
+    sized: StaticSizes,
+}
+
+/// Which of the entities with a fixed size have had it logged (see [`Recorder`]).
+#[derive(Debug, Default)]
+struct StaticSizes {
+    lookahead: bool,
+    target: bool,
+    circle: bool,
 }
 
 /// The fixed sizes of the entities that have one, logged once as static data instead of a
@@ -342,7 +350,7 @@ impl Recorder {
             last_send: std::time::Instant::now(),
             last_mode: None,
             last_sensed: None,
-            sized: [false; 3],
+            sized: StaticSizes::default(),
         })
     }
 
@@ -398,7 +406,7 @@ impl Recorder {
                 .map_err(write_err)?;
         }
         if !c.target_lengths.is_empty() {
-            if !std::mem::replace(&mut self.sized[1], true) {
+            if !std::mem::replace(&mut self.sized.target, true) {
                 rec.log_static(
                     "planner/virtual_target",
                     &Points2D::update_fields().with_radii([TARGET_RADIUS]),
@@ -430,7 +438,7 @@ impl Recorder {
                 .map_err(write_err)?;
         }
         if !c.circle.is_empty() {
-            if !std::mem::replace(&mut self.sized[2], true) {
+            if !std::mem::replace(&mut self.sized.circle, true) {
                 let r = self.detection_radius.unwrap_or(0.0) as f32;
                 rec.log_static(
                     "planner/detection_circle",
@@ -446,7 +454,7 @@ impl Recorder {
                 .map_err(write_err)?;
         }
         if !c.lookahead.is_empty() {
-            if !std::mem::replace(&mut self.sized[0], true) {
+            if !std::mem::replace(&mut self.sized.lookahead, true) {
                 rec.log_static(
                     "planner/lookahead",
                     &Points2D::update_fields().with_radii([LOOKAHEAD_RADIUS]),

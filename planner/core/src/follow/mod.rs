@@ -290,8 +290,9 @@ impl Follower {
         // Only a mover ahead or closing in slows the robot; whether slowing down helps is
         // judged against every mover (slowing for one must not leave the robot in another's
         // way).
-        let movers: Vec<_> = env.sensed_geoms().filter(|(o, _)| o.is_moving()).collect();
-        let concerned = movers.iter().any(|(o, g)| {
+        // (Iterated afresh each time rather than collected: no allocation in the control step.)
+        let movers = || env.sensed_geoms().filter(|(o, _)| o.is_moving());
+        let concerned = movers().any(|(o, g)| {
             let toward = -g.separation(x).normal; // from the robot toward the obstacle
             heading.dot(toward) > 0.0 || o.velocity.dot(-toward) > 0.0
         });
@@ -304,7 +305,7 @@ impl Follower {
         // robot relative to the shape moves along a line).
         let clearance = |s: f64| -> f64 {
             let v = heading * s;
-            movers.iter().fold(f64::INFINITY, |least, (o, g)| {
+            movers().fold(f64::INFINITY, |least, (o, g)| {
                 let u = o.velocity - v;
                 let c = match o.shape {
                     Shape::Circle { center, radius } => {
