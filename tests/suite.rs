@@ -67,6 +67,9 @@ fn json_report_has_every_documented_key() {
         "energy_j",
         "min_clearance",
         "compute_s",
+        "max_step_s",
+        "replan_s",
+        "max_replan_step_s",
         "local_minima",
         "replans",
     ] {
@@ -84,6 +87,8 @@ fn runs_are_deterministic() {
         let o = v.as_object_mut().expect("object");
         o.remove("compute_s");
         o.remove("max_step_s");
+        o.remove("replan_s");
+        o.remove("max_replan_step_s");
         v
     };
     for algorithm in ["im-apf", "contour"] {

@@ -302,6 +302,10 @@ fn run(cli: &Cli) -> Result<Outcome> {
         m.mode_switches += command.mode_switches;
         m.virtual_targets += command.virtual_targets;
         m.replans += command.replans;
+        if command.replans > 0 {
+            m.replan_s += command.compute_s;
+            m.max_replan_step_s = m.max_replan_step_s.max(command.compute_s);
+        }
         let give_up = match GiveUpCode::try_from(command.give_up) {
             Ok(GiveUpCode::LocalMinimum) => Some(GiveUp::LocalMinimum(
                 "the planner gave up at a local minimum".into(),

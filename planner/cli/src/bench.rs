@@ -167,7 +167,9 @@ pub fn run(
     let mut csv = String::from(
         "suite,file,scenario,algorithm,seed,outcome,reason,path_length,iterations,sim_time,energy_j,min_clearance,local_minima,replans,mode_switches,virtual_targets,final_distance,optimal_length,length_ratio,barn_metric,last_10s_displacement\n",
     );
-    let mut timings = String::from("file,algorithm,seed,compute_s,steps,max_step_s\n");
+    let mut timings = String::from(
+        "file,algorithm,seed,compute_s,steps,max_step_s,replans,replan_s,max_replan_step_s\n",
+    );
     for r in &runs {
         let p = &r.report;
         let file = files[r.scenario]
@@ -207,13 +209,16 @@ pub fn run(
         );
         let _ = writeln!(
             timings,
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{}",
             csv_field(&file),
             p.algorithm,
             p.seed,
             p.compute_s,
             p.iterations,
-            p.max_step_s
+            p.max_step_s,
+            p.replans,
+            p.replan_s,
+            p.max_replan_step_s
         );
     }
     std::fs::write(out.join("results.csv"), csv).context("writing results.csv")?;
@@ -360,12 +365,12 @@ fn barn_table(scenarios: &[Scenario], algorithms: &[Algorithm], runs: &[Run]) ->
         .collect();
     let _ = writeln!(
         md,
-        "## BARN ({} worlds)\n\nSuccess: within 1 m of the goal before 100 s with no collision; the metric is `success * t_opt / clip(t, 2 t_opt, 8 t_opt)` with `t_opt` the reference path at 2 m/s, averaged over the runs. Step times are wall clock, per control step.\n",
+        "## BARN ({} worlds)\n\nSuccess: within 1 m of the goal before 100 s with no collision; the metric is `success * t_opt / clip(t, 2 t_opt, 8 t_opt)` with `t_opt` the reference path at 2 m/s, averaged over the runs. Step times are wall clock, per control step; a replan step is a control step that replanned (the first plan not counted).\n",
         worlds.len()
     );
     let _ = writeln!(
         md,
-        "| algorithm | runs | success | collisions | timeouts | other | mean metric | mean step (ms) | worst step (ms) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "| algorithm | runs | success | collisions | timeouts | other | mean metric | mean step (ms) | worst step (ms) | replans per run | mean replan step (ms) | worst replan step (ms) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for a in algorithms {
         let mine: Vec<&Run> = runs
@@ -390,13 +395,28 @@ fn barn_table(scenarios: &[Scenario], algorithms: &[Algorithm], runs: &[Run]) ->
         let steps: u64 = mine.iter().map(|r| r.report.iterations.max(1)).sum();
         let compute: f64 = mine.iter().map(|r| r.report.compute_s).sum();
         let worst = mine.iter().map(|r| r.report.max_step_s).fold(0.0, f64::max);
+        let replans: u32 = mine.iter().map(|r| r.report.replans).sum();
+        let replanning: f64 = mine.iter().map(|r| r.report.replan_s).sum();
+        let worst_replan = mine
+            .iter()
+            .map(|r| r.report.max_replan_step_s)
+            .fold(0.0, f64::max);
+        let (mean_replan, worst_replan) = if replans > 0 {
+            (
+                format!("{:.3}", 1e3 * replanning / f64::from(replans)),
+                format!("{:.2}", 1e3 * worst_replan),
+            )
+        } else {
+            ("-".into(), "-".into())
+        };
         let _ = writeln!(
             md,
-            "| {a} | {n} | {ok} ({:.0} %) | {hit} | {late} | {} | {metric:.3} | {:.3} | {:.2} |",
+            "| {a} | {n} | {ok} ({:.0} %) | {hit} | {late} | {} | {metric:.3} | {:.3} | {:.2} | {:.1} | {mean_replan} | {worst_replan} |",
             100.0 * ok as f64 / n as f64,
             n - ok - hit - late,
             1e3 * compute / steps as f64,
-            1e3 * worst
+            1e3 * worst,
+            f64::from(replans) / n as f64,
         );
     }
     let dwa = worlds.first().and_then(|&i| dwa_runs(&scenarios[i]));
@@ -423,7 +443,7 @@ fn barn_table(scenarios: &[Scenario], algorithms: &[Algorithm], runs: &[Run]) ->
         if n > 0 {
             let _ = writeln!(
                 md,
-                "| DWA (the organisers' runs in Gazebo, {covered} of these worlds, `dwa_out.txt`) | {n} | {ok} ({:.0} %) | {hit} | {late} | {} | {:.3} | - | - |",
+                "| DWA (the organisers' runs in Gazebo, {covered} of these worlds, `dwa_out.txt`) | {n} | {ok} ({:.0} %) | {hit} | {late} | {} | {:.3} | - | - | - | - | - |",
                 100.0 * ok as f64 / n as f64,
                 n - ok - hit - late,
                 metric / n as f64

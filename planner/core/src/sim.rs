@@ -87,6 +87,11 @@ pub struct RunReport {
     pub compute_s: f64,
     /// The longest single control step of the planner (s, wall clock).
     pub max_step_s: f64,
+    /// Wall-clock time of the control steps that replanned (s; the steps counted by
+    /// `replans`, the first plan not included).
+    pub replan_s: f64,
+    /// The longest of those steps (s, wall clock; 0 without replans).
+    pub max_replan_step_s: f64,
     /// Local-minimum detections.
     pub local_minima: u32,
     /// Global replans (A*-based planners; 0 for purely local ones).
@@ -454,6 +459,8 @@ pub struct Metrics {
     pub min_clearance: f64,
     pub compute_s: f64,
     pub max_step_s: f64,
+    pub replan_s: f64,
+    pub max_replan_step_s: f64,
     pub local_minima: u32,
     pub mode_switches: u32,
     pub virtual_targets: u32,
@@ -471,6 +478,8 @@ impl Metrics {
             min_clearance: f64::INFINITY,
             compute_s: 0.0,
             max_step_s: 0.0,
+            replan_s: 0.0,
+            max_replan_step_s: 0.0,
             local_minima: 0,
             mode_switches: 0,
             virtual_targets: 0,
@@ -651,6 +660,8 @@ impl<'a> ClosedLoop<'a> {
             min_clearance: m.min_clearance,
             compute_s: m.compute_s,
             max_step_s: m.max_step_s,
+            replan_s: m.replan_s,
+            max_replan_step_s: m.max_replan_step_s,
             local_minima: m.local_minima,
             replans: m.replans,
             mode_switches: m.mode_switches,
@@ -688,7 +699,12 @@ pub fn run(
         let took = started.elapsed().as_secs_f64();
         cl.metrics.compute_s += took;
         cl.metrics.max_step_s = cl.metrics.max_step_s.max(took);
+        let replans = cl.metrics.replans;
         cl.metrics.count_events(&out.events);
+        if cl.metrics.replans > replans {
+            cl.metrics.replan_s += took;
+            cl.metrics.max_replan_step_s = cl.metrics.max_replan_step_s.max(took);
+        }
         observe(&StepRecord {
             step: cl.step,
             time: cl.time(),

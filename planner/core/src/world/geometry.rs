@@ -221,6 +221,18 @@ impl Geom {
         }
     }
 
+    /// Whether a disc of radius `r` (at least 0) at `p` keeps clear of this shape: the
+    /// signed distance is at least `r` (closed form for a circle).
+    pub fn point_clear(&self, p: DVec2, r: f64) -> bool {
+        match &self.kind {
+            GeomKind::Ball(ball) => {
+                let gap = ball.radius + r;
+                (p - self.pose.translation).length_squared() >= gap * gap
+            }
+            _ => self.separation(p).distance >= r,
+        }
+    }
+
     /// Signed distance from a point to this shape, with its gradient.
     pub fn separation(&self, p: DVec2) -> Separation {
         let proj = match &self.kind {
@@ -290,6 +302,15 @@ impl Geom {
     pub fn sweep_clear(&self, a: DVec2, b: DVec2, r: f64, margin: f64) -> bool {
         if (a - b).length_squared() < 1e-18 {
             return self.separation(a).distance >= r + margin;
+        }
+        if let GeomKind::Ball(ball) = &self.kind {
+            // Closed form (the hot case of dense cylinder fields): the capsule's distance to
+            // the ball is the centre's distance to the segment less both radii.
+            let c = self.pose.translation;
+            let ab = b - a;
+            let t = ((c - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+            let gap = r + ball.radius + margin.max(0.0);
+            return (c - (a + ab * t)).length_squared() > gap * gap;
         }
         let capsule = Capsule::new(a, b, r);
         match parry2d::query::distance(&Pose::IDENTITY, &capsule, &self.pose, self.shape()) {
@@ -454,6 +475,11 @@ impl GridIndex {
         }
     }
 
+    /// The side of the index's cells.
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
     /// Number of indexed items.
     pub fn len(&self) -> usize {
         self.boxes.len()
@@ -470,6 +496,34 @@ impl GridIndex {
             (q.x.max(0.0) as usize).min(self.nx - 1),
             (q.y.max(0.0) as usize).min(self.ny - 1),
         )
+    }
+
+    /// Whether `pred` holds for every item whose box overlaps `query`; stops at the first
+    /// that fails (an item spanning several cells may be asked more than once).
+    pub fn all_overlapping(&self, query: &Aabb, mut pred: impl FnMut(usize) -> bool) -> bool {
+        if self.boxes.is_empty() {
+            return true;
+        }
+        let all = Aabb {
+            min: self.origin,
+            max: self.origin + DVec2::new(self.nx as f64, self.ny as f64) * self.cell,
+        };
+        if !all.overlaps(query) {
+            return true;
+        }
+        let (x0, y0) = self.cell_of(query.min);
+        let (x1, y1) = self.cell_of(query.max);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let c = y * self.nx + x;
+                for &i in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
+                    if self.boxes[i as usize].overlaps(query) && !pred(i as usize) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
     }
 
     /// Calls `f` once for every item whose box overlaps `query`.
