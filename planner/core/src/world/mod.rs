@@ -26,7 +26,7 @@ pub mod sdf;
 pub use env::{Environment, ObstacleRef, SensedObstacle};
 pub use geometry::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 pub use movingai::{GridFileError, GridMap, SCEN_TOLERANCE, ScenProblem, load_scen};
-pub use optimal::{OptimalPath, shortest_path};
+pub use optimal::{OptimalPath, full_graph_shortest_length, shortest_path};
 pub use scenario::{
     BarnSpec, GridSpec, MAX_POLYGON_VERTICES, MAX_WORLD_EXTENT, Motion, ObstacleSpec, RobotSpec,
     Scenario, ScenarioError, SensorSpec, SimSpec, convex_ccw,

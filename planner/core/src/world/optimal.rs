@@ -8,8 +8,10 @@
 //! or goal) and arcs along them. This module searches that tangent visibility graph (the
 //! bitangents that keep the disc clear of every obstacle and inside the walls, joined by arcs
 //! of one circle traversed in the direction the segments arrive and leave) with A\*, building
-//! it lazily: only nodes that can lie on a path no longer than the optimum are expanded, and a
-//! tangent is checked for collision only when its entry is taken from the queue. The full
+//! it lazily: only nodes that can lie on a path no longer than the optimum are expanded, the
+//! tangents leaving a circle are computed once per direction of travel and sorted by where they
+//! leave it (a node queues only those within its free turn), and a tangent is checked for
+//! collision only when its entry is taken from the queue. The full
 //! graph (every bitangent checked, then Dijkstra; kept in the tests as the reference) cost
 //! 37-68 ms on a BARN world of about 300 cylinders; the lazy search takes about 1 ms.
 //! Segments are checked exactly (closed forms for circles, parry capsule distances
@@ -176,6 +178,8 @@ pub fn shortest_path(
         closed: FxHashSet::default(),
         segments: FxHashMap::default(),
         queue: BinaryHeap::new(),
+        departures: FxHashMap::default(),
+        expanded: FxHashMap::default(),
     }
     .run(start)
 }
@@ -218,6 +222,19 @@ struct TangentSearch<'a> {
     segments: FxHashMap<u64, bool>,
     /// (f, the node it leaves, the circle it goes to, which tangent of the pair).
     queue: BinaryHeap<(Reverse<u64>, u32, u32, u8)>,
+    /// Per circle and direction of travel, the tangents leaving it, by departure angle.
+    departures: FxHashMap<(u32, i8), Vec<Departure>>,
+    /// Per circle and direction of travel, how many nodes were expanded.
+    expanded: FxHashMap<(u32, i8), u32>,
+}
+
+/// A tangent leaving a circle, with the angle of its departure point.
+#[derive(Debug, Clone, Copy)]
+struct Departure {
+    angle: f64,
+    to: u32,
+    line: u8,
+    tangent: Tangent,
 }
 
 impl TangentSearch<'_> {
@@ -265,14 +282,72 @@ impl TangentSearch<'_> {
         None
     }
 
-    /// Queues every tangent that leaves node `k`'s circle in its direction of travel.
+    /// Queues every tangent that leaves node `k`'s circle in its direction of travel within
+    /// its free turn.
     fn expand(&mut self, k: usize) {
         let u = self.nodes[k];
         let (c, rr) = self.circles[u.circle as usize];
         let free_turn = self.free_turn(&u);
+        // The first node on a circle prices the tangents to every other circle directly; a
+        // second one (a search that comes back to the circle: long detours) sorts them once
+        // for every later node.
+        let seen = self.expanded.entry((u.circle, u.sigma)).or_insert(0);
+        *seen += 1;
+        if *seen == 1 {
+            self.expand_directly(k, c, rr, free_turn);
+            return;
+        }
+        self.build_departures(u.circle, u.sigma);
+        let deps = &self.departures[&(u.circle, u.sigma)];
+        // The departures within the free turn, by angle: one or two ranges of the sorted list
+        // (a hair before the arrival too: rounding may put a departure at the arrival point
+        // just behind it).
+        let (lo, hi) = if u.sigma >= 0 {
+            (u.angle - 1e-9, u.angle + free_turn.min(TAU) + 1e-9)
+        } else {
+            (u.angle - free_turn.min(TAU) - 1e-9, u.angle + 1e-9)
+        };
+        let mut ranges = [(0.0, 0.0); 3];
+        let count = if u.sigma == 0 || hi - lo >= TAU {
+            ranges[0] = (f64::NEG_INFINITY, f64::INFINITY);
+            1
+        } else if lo < 0.0 {
+            ranges[0] = (lo + TAU, TAU);
+            ranges[1] = (0.0, hi);
+            2
+        } else if hi > TAU {
+            ranges[0] = (lo, TAU);
+            ranges[1] = (0.0, hi - TAU);
+            2
+        } else {
+            ranges[0] = (lo, hi);
+            1
+        };
+        for &(from, until) in &ranges[..count] {
+            let first = deps.partition_point(|d| d.angle < from);
+            for d in deps[first..].iter().take_while(|d| d.angle <= until) {
+                if self.closed.contains(&d.tangent.key) {
+                    continue;
+                }
+                let t = &d.tangent;
+                let arc = arc_length(&u, self.circles[u.circle as usize], t.depart);
+                if u.sigma != 0 && arc > rr * free_turn {
+                    continue;
+                }
+                let f =
+                    u.g + arc + (t.arrive - t.depart).length() + (self.goal - t.arrive).length();
+                self.queue
+                    .push((Reverse(f.to_bits()), k as u32, d.to, d.line));
+            }
+        }
+    }
+
+    /// Queues the tangents from node `k` (on circle `(c, rr)`) to every other circle that
+    /// leave within its free turn, computing each.
+    fn expand_directly(&mut self, k: usize, c: DVec2, rr: f64, free_turn: f64) {
+        let u = self.nodes[k];
         // A free turn shorter than half a circle is a sector: a departure outside it is
-        // dropped by two cross products, before the angle is computed (most of them, in a
-        // dense field).
+        // dropped by two cross products, before the angle is computed.
         let sigma = f64::from(u.sigma);
         let sector = (u.sigma != 0 && free_turn < std::f64::consts::PI).then(|| {
             (
@@ -300,7 +375,7 @@ impl TangentSearch<'_> {
                 if self.closed.contains(&t.key) {
                     continue;
                 }
-                let arc = arc_length(&u, self.circles[u.circle as usize], t.depart);
+                let arc = arc_length(&u, (c, rr), t.depart);
                 if u.sigma != 0 && arc > rr * free_turn {
                     continue;
                 }
@@ -310,6 +385,42 @@ impl TangentSearch<'_> {
                     .push((Reverse(f.to_bits()), k as u32, to, line as u8));
             }
         }
+    }
+
+    /// Builds (once) the tangents leaving `circle` turning `sigma`, sorted by the angle of
+    /// their departure point: they do not depend on where a node arrived on the circle.
+    fn build_departures(&mut self, circle: u32, sigma: i8) {
+        if self.departures.contains_key(&(circle, sigma)) {
+            return;
+        }
+        let (c, _) = self.circles[circle as usize];
+        let probe = Arrival {
+            circle,
+            pos: c,
+            angle: 0.0,
+            sigma,
+            g: 0.0,
+            parent: u32::MAX,
+            depart: c,
+        };
+        let mut list = Vec::new();
+        for to in 1..self.circles.len() as u32 {
+            if to == circle {
+                continue;
+            }
+            for (line, t) in self.tangents(&probe, to).into_iter().enumerate() {
+                if let Some(tangent) = t {
+                    list.push(Departure {
+                        angle: (tangent.depart - c).to_angle().rem_euclid(TAU),
+                        to,
+                        line: line as u8,
+                        tangent,
+                    });
+                }
+            }
+        }
+        list.sort_by(|a, b| a.angle.total_cmp(&b.angle));
+        self.departures.insert((circle, sigma), list);
     }
 
     /// The tangents of the pair (node `u`'s circle, `to`) travelled from `u`'s circle that
@@ -435,6 +546,150 @@ fn arc_length(u: &Arrival, (c, rr): (DVec2, f64), depart: DVec2) -> f64 {
     rr * delta
 }
 
+/// The same optimum as [`shortest_path`] (its length only) by the whole tangent visibility
+/// graph: every bitangent of every pair of circles checked, then Dijkstra. The reference the
+/// lazy search is tested and benchmarked against; tens of times slower in dense fields.
+pub fn full_graph_shortest_length(
+    bounds: &Bounds,
+    obstacles: &[Shape],
+    radius: f64,
+    start: DVec2,
+    goal: DVec2,
+) -> Option<f64> {
+    #[derive(Debug, Clone, Copy)]
+    struct Node {
+        circle: usize,
+        angle: f64,
+        sigma: i8,
+    }
+    let obs = Obstacles::new(bounds, obstacles, radius);
+    if !obs.point_free(start) || !obs.point_free(goal) {
+        return None;
+    }
+    if obs.segment_free(start, goal) {
+        return Some((goal - start).length());
+    }
+    let circles = corner_circles(&obs, obstacles, start, goal);
+    let mut nodes: Vec<Node> = vec![
+        Node {
+            circle: 0,
+            angle: 0.0,
+            sigma: 0,
+        },
+        Node {
+            circle: 1,
+            angle: 0.0,
+            sigma: 0,
+        },
+    ];
+    let mut edges: Vec<Vec<(usize, f64)>> = vec![Vec::new(), Vec::new()];
+    let add_node = |circle: usize,
+                    pos: DVec2,
+                    sigma: i8,
+                    nodes: &mut Vec<Node>,
+                    edges: &mut Vec<Vec<(usize, f64)>>| {
+        if circle < 2 {
+            return circle;
+        }
+        let c = circles[circle].0;
+        nodes.push(Node {
+            circle,
+            angle: (pos - c).to_angle().rem_euclid(TAU),
+            sigma,
+        });
+        edges.push(Vec::new());
+        nodes.len() - 1
+    };
+    for i in 0..circles.len() {
+        for j in i + 1..circles.len() {
+            let (c1, r1) = circles[i];
+            let (c2, r2) = circles[j];
+            let (lines, count) = bitangents(c1, r1, c2, r2);
+            for &(t1, t2) in &lines[..count] {
+                let d = t2 - t1;
+                let len = d.length();
+                if len < 1e-12
+                    || !obs.point_free(t1)
+                    || !obs.point_free(t2)
+                    || !obs.segment_free(t1, t2)
+                {
+                    continue;
+                }
+                let s1 = sign((t1 - c1).perp_dot(d));
+                let s2 = sign((t2 - c2).perp_dot(d));
+                // Forward t1 -> t2, and backward with both orientations reversed.
+                let a = add_node(i, t1, s1, &mut nodes, &mut edges);
+                let b = add_node(j, t2, s2, &mut nodes, &mut edges);
+                edges[a].push((b, len));
+                let b2 = add_node(j, t2, -s2, &mut nodes, &mut edges);
+                let a2 = add_node(i, t1, -s1, &mut nodes, &mut edges);
+                edges[b2].push((a2, len));
+            }
+        }
+    }
+    // Arcs between consecutive tangent points of a circle, in each direction of travel.
+    let mut by_circle: Vec<Vec<usize>> = vec![Vec::new(); circles.len()];
+    for (k, n) in nodes.iter().enumerate().skip(2) {
+        by_circle[n.circle].push(k);
+    }
+    for (ci, members) in by_circle.iter().enumerate() {
+        let (c, rr) = circles[ci];
+        for sigma in [1i8, -1] {
+            let mut ring: Vec<usize> = members
+                .iter()
+                .copied()
+                .filter(|&k| nodes[k].sigma == sigma)
+                .collect();
+            if ring.len() < 2 {
+                continue;
+            }
+            ring.sort_by(|a, b| nodes[*a].angle.total_cmp(&nodes[*b].angle));
+            if sigma < 0 {
+                ring.reverse();
+            }
+            for w in 0..ring.len() {
+                let (a, b) = (ring[w], ring[(w + 1) % ring.len()]);
+                let delta = (f64::from(sigma) * (nodes[b].angle - nodes[a].angle)).rem_euclid(TAU);
+                let steps = (delta / ARC_STEP).ceil() as usize;
+                let free = (1..steps).all(|s| {
+                    let ang = nodes[a].angle + f64::from(sigma) * delta * s as f64 / steps as f64;
+                    obs.point_free(c + rr * DVec2::from_angle(ang))
+                });
+                if free {
+                    edges[a].push((b, rr * delta));
+                }
+            }
+        }
+    }
+    // Dijkstra from the start (node 0) to the goal (node 1).
+    let mut dist = vec![f64::INFINITY; nodes.len()];
+    let mut prev = vec![usize::MAX; nodes.len()];
+    let mut heap = BinaryHeap::new();
+    dist[0] = 0.0;
+    heap.push((Reverse(0u64), 0usize));
+    while let Some((Reverse(db), u)) = heap.pop() {
+        let du = f64::from_bits(db);
+        if du > dist[u] {
+            continue;
+        }
+        if u == 1 {
+            break;
+        }
+        for &(v, w) in &edges[u] {
+            let nd = du + w;
+            if nd < dist[v] {
+                dist[v] = nd;
+                prev[v] = u;
+                heap.push((Reverse(nd.to_bits()), v));
+            }
+        }
+    }
+    if !dist[1].is_finite() {
+        return None;
+    }
+    dist[1].is_finite().then_some(dist[1])
+}
+
 /// The (up to four) segments tangent to both circles, as (point on the first, point on the
 /// second), and how many there are. A circle of radius 0 is a point.
 fn bitangents(c1: DVec2, r1: f64, c2: DVec2, r2: f64) -> ([(DVec2, DVec2); 4], usize) {
@@ -473,156 +728,6 @@ fn bitangents(c1: DVec2, r1: f64, c2: DVec2, r2: f64) -> ([(DVec2, DVec2); 4], u
         }
     }
     (out, count)
-}
-
-#[cfg(test)]
-mod tests_support {
-    use super::*;
-
-    /// The reference: the whole tangent visibility graph, every bitangent checked, then
-    /// Dijkstra (the algorithm before the lazy search); its length only.
-    pub(super) fn full_graph_length(
-        bounds: &Bounds,
-        obstacles: &[Shape],
-        radius: f64,
-        start: DVec2,
-        goal: DVec2,
-    ) -> Option<f64> {
-        #[derive(Debug, Clone, Copy)]
-        struct Node {
-            circle: usize,
-            angle: f64,
-            sigma: i8,
-        }
-        let obs = Obstacles::new(bounds, obstacles, radius);
-        if !obs.point_free(start) || !obs.point_free(goal) {
-            return None;
-        }
-        if obs.segment_free(start, goal) {
-            return Some((goal - start).length());
-        }
-        let circles = corner_circles(&obs, obstacles, start, goal);
-        let mut nodes: Vec<Node> = vec![
-            Node {
-                circle: 0,
-                angle: 0.0,
-                sigma: 0,
-            },
-            Node {
-                circle: 1,
-                angle: 0.0,
-                sigma: 0,
-            },
-        ];
-        let mut edges: Vec<Vec<(usize, f64)>> = vec![Vec::new(), Vec::new()];
-        let add_node = |circle: usize,
-                        pos: DVec2,
-                        sigma: i8,
-                        nodes: &mut Vec<Node>,
-                        edges: &mut Vec<Vec<(usize, f64)>>| {
-            if circle < 2 {
-                return circle;
-            }
-            let c = circles[circle].0;
-            nodes.push(Node {
-                circle,
-                angle: (pos - c).to_angle().rem_euclid(TAU),
-                sigma,
-            });
-            edges.push(Vec::new());
-            nodes.len() - 1
-        };
-        for i in 0..circles.len() {
-            for j in i + 1..circles.len() {
-                let (c1, r1) = circles[i];
-                let (c2, r2) = circles[j];
-                let (lines, count) = bitangents(c1, r1, c2, r2);
-                for &(t1, t2) in &lines[..count] {
-                    let d = t2 - t1;
-                    let len = d.length();
-                    if len < 1e-12
-                        || !obs.point_free(t1)
-                        || !obs.point_free(t2)
-                        || !obs.segment_free(t1, t2)
-                    {
-                        continue;
-                    }
-                    let s1 = sign((t1 - c1).perp_dot(d));
-                    let s2 = sign((t2 - c2).perp_dot(d));
-                    // Forward t1 -> t2, and backward with both orientations reversed.
-                    let a = add_node(i, t1, s1, &mut nodes, &mut edges);
-                    let b = add_node(j, t2, s2, &mut nodes, &mut edges);
-                    edges[a].push((b, len));
-                    let b2 = add_node(j, t2, -s2, &mut nodes, &mut edges);
-                    let a2 = add_node(i, t1, -s1, &mut nodes, &mut edges);
-                    edges[b2].push((a2, len));
-                }
-            }
-        }
-        // Arcs between consecutive tangent points of a circle, in each direction of travel.
-        let mut by_circle: Vec<Vec<usize>> = vec![Vec::new(); circles.len()];
-        for (k, n) in nodes.iter().enumerate().skip(2) {
-            by_circle[n.circle].push(k);
-        }
-        for (ci, members) in by_circle.iter().enumerate() {
-            let (c, rr) = circles[ci];
-            for sigma in [1i8, -1] {
-                let mut ring: Vec<usize> = members
-                    .iter()
-                    .copied()
-                    .filter(|&k| nodes[k].sigma == sigma)
-                    .collect();
-                if ring.len() < 2 {
-                    continue;
-                }
-                ring.sort_by(|a, b| nodes[*a].angle.total_cmp(&nodes[*b].angle));
-                if sigma < 0 {
-                    ring.reverse();
-                }
-                for w in 0..ring.len() {
-                    let (a, b) = (ring[w], ring[(w + 1) % ring.len()]);
-                    let delta =
-                        (f64::from(sigma) * (nodes[b].angle - nodes[a].angle)).rem_euclid(TAU);
-                    let steps = (delta / ARC_STEP).ceil() as usize;
-                    let free = (1..steps).all(|s| {
-                        let ang =
-                            nodes[a].angle + f64::from(sigma) * delta * s as f64 / steps as f64;
-                        obs.point_free(c + rr * DVec2::from_angle(ang))
-                    });
-                    if free {
-                        edges[a].push((b, rr * delta));
-                    }
-                }
-            }
-        }
-        // Dijkstra from the start (node 0) to the goal (node 1).
-        let mut dist = vec![f64::INFINITY; nodes.len()];
-        let mut prev = vec![usize::MAX; nodes.len()];
-        let mut heap = BinaryHeap::new();
-        dist[0] = 0.0;
-        heap.push((Reverse(0u64), 0usize));
-        while let Some((Reverse(db), u)) = heap.pop() {
-            let du = f64::from_bits(db);
-            if du > dist[u] {
-                continue;
-            }
-            if u == 1 {
-                break;
-            }
-            for &(v, w) in &edges[u] {
-                let nd = du + w;
-                if nd < dist[v] {
-                    dist[v] = nd;
-                    prev[v] = u;
-                    heap.push((Reverse(nd.to_bits()), v));
-                }
-            }
-        }
-        if !dist[1].is_finite() {
-            return None;
-        }
-        dist[1].is_finite().then_some(dist[1])
-    }
 }
 
 #[cfg(test)]
@@ -731,7 +836,6 @@ mod tests {
 
 #[cfg(test)]
 mod lazy_search {
-    use super::tests_support::*;
     use super::*;
     use rand::{Rng, SeedableRng};
 
@@ -783,7 +887,7 @@ mod lazy_search {
             let start = DVec2::new(0.6, rng.random_range(0.6..7.4));
             let goal = DVec2::new(11.4, rng.random_range(0.6..7.4));
             let lazy = shortest_path(&bounds, &shapes, radius, start, goal);
-            let full = full_graph_length(&bounds, &shapes, radius, start, goal);
+            let full = full_graph_shortest_length(&bounds, &shapes, radius, start, goal);
             match (&lazy, full) {
                 (Some(p), Some(l)) => {
                     found += 1;
