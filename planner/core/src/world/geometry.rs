@@ -498,52 +498,49 @@ impl GridIndex {
         )
     }
 
-    /// Whether `pred` holds for every item whose box overlaps `query`; stops at the first
-    /// that fails (an item spanning several cells may be asked more than once).
-    pub fn all_overlapping(&self, query: &Aabb, mut pred: impl FnMut(usize) -> bool) -> bool {
-        if self.boxes.is_empty() {
-            return true;
-        }
+    /// The cells `(x0, y0, x1, y1)` that `query` covers, or `None` when it misses them all.
+    fn cells(&self, query: &Aabb) -> Option<(usize, usize, usize, usize)> {
         let all = Aabb {
             min: self.origin,
             max: self.origin + DVec2::new(self.nx as f64, self.ny as f64) * self.cell,
         };
-        if !all.overlaps(query) {
-            return true;
+        if self.boxes.is_empty() || !all.overlaps(query) {
+            return None;
         }
         let (x0, y0) = self.cell_of(query.min);
         let (x1, y1) = self.cell_of(query.max);
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                let c = y * self.nx + x;
-                for &i in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
-                    if self.boxes[i as usize].overlaps(query) && !pred(i as usize) {
-                        return false;
-                    }
-                }
-            }
-        }
-        true
+        Some((x0, y0, x1, y1))
+    }
+
+    /// The items of cell `(x, y)`.
+    fn cell_items(&self, x: usize, y: usize) -> &[u32] {
+        let c = y * self.nx + x;
+        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+    }
+
+    /// Whether `pred` holds for every item whose box overlaps `query`; stops at the first
+    /// that fails (an item spanning several cells may be asked more than once).
+    pub fn all_overlapping(&self, query: &Aabb, mut pred: impl FnMut(usize) -> bool) -> bool {
+        let Some((x0, y0, x1, y1)) = self.cells(query) else {
+            return true;
+        };
+        (y0..=y1).all(|y| {
+            (x0..=x1).all(|x| {
+                self.cell_items(x, y)
+                    .iter()
+                    .all(|&i| !self.boxes[i as usize].overlaps(query) || pred(i as usize))
+            })
+        })
     }
 
     /// Calls `f` once for every item whose box overlaps `query`.
     pub fn for_each_overlapping(&self, query: &Aabb, mut f: impl FnMut(usize)) {
-        if self.boxes.is_empty() {
+        let Some((x0, y0, x1, y1)) = self.cells(query) else {
             return;
-        }
-        let all = Aabb {
-            min: self.origin,
-            max: self.origin + DVec2::new(self.nx as f64, self.ny as f64) * self.cell,
         };
-        if !all.overlaps(query) {
-            return;
-        }
-        let (x0, y0) = self.cell_of(query.min);
-        let (x1, y1) = self.cell_of(query.max);
         for y in y0..=y1 {
             for x in x0..=x1 {
-                let c = y * self.nx + x;
-                for &i in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
+                for &i in self.cell_items(x, y) {
                     let b = &self.boxes[i as usize];
                     if !b.overlaps(query) {
                         continue;

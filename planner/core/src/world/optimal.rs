@@ -211,6 +211,10 @@ struct Tangent {
     sigma: i8,
 }
 
+/// The queue of the lazy search: (f, the node a tangent leaves, the circle it goes to, which
+/// tangent of the pair).
+type Queue = BinaryHeap<(Reverse<u64>, u32, u32, u8)>;
+
 struct TangentSearch<'a> {
     obs: &'a Obstacles,
     circles: &'a [(DVec2, f64)],
@@ -220,8 +224,7 @@ struct TangentSearch<'a> {
     closed: FxHashSet<u64>,
     /// Segments checked so far: whether each is free.
     segments: FxHashMap<u64, bool>,
-    /// (f, the node it leaves, the circle it goes to, which tangent of the pair).
-    queue: BinaryHeap<(Reverse<u64>, u32, u32, u8)>,
+    queue: Queue,
     /// Per circle and direction of travel, the tangents leaving it, by departure angle.
     departures: FxHashMap<(u32, i8), Vec<Departure>>,
     /// Per circle and direction of travel, how many nodes were expanded.
@@ -323,21 +326,24 @@ impl TangentSearch<'_> {
             ranges[0] = (lo, hi);
             1
         };
+        let leaving = Leaving {
+            node: k as u32,
+            at: u,
+            circle: (c, rr),
+            free_turn,
+        };
         for &(from, until) in &ranges[..count] {
             let first = deps.partition_point(|d| d.angle < from);
             for d in deps[first..].iter().take_while(|d| d.angle <= until) {
-                if self.closed.contains(&d.tangent.key) {
-                    continue;
-                }
-                let t = &d.tangent;
-                let arc = arc_length(&u, self.circles[u.circle as usize], t.depart);
-                if u.sigma != 0 && arc > rr * free_turn {
-                    continue;
-                }
-                let f =
-                    u.g + arc + (t.arrive - t.depart).length() + (self.goal - t.arrive).length();
-                self.queue
-                    .push((Reverse(f.to_bits()), k as u32, d.to, d.line));
+                offer(
+                    &self.closed,
+                    &mut self.queue,
+                    self.goal,
+                    &leaving,
+                    d.to,
+                    d.line,
+                    &d.tangent,
+                );
             }
         }
     }
@@ -356,6 +362,12 @@ impl TangentSearch<'_> {
             )
         });
         let slack = 1e-9 * rr * rr;
+        let leaving = Leaving {
+            node: k as u32,
+            at: u,
+            circle: (c, rr),
+            free_turn,
+        };
         for to in 1..self.circles.len() as u32 {
             if to == u.circle {
                 continue;
@@ -372,17 +384,15 @@ impl TangentSearch<'_> {
                         continue;
                     }
                 }
-                if self.closed.contains(&t.key) {
-                    continue;
-                }
-                let arc = arc_length(&u, (c, rr), t.depart);
-                if u.sigma != 0 && arc > rr * free_turn {
-                    continue;
-                }
-                let f =
-                    u.g + arc + (t.arrive - t.depart).length() + (self.goal - t.arrive).length();
-                self.queue
-                    .push((Reverse(f.to_bits()), k as u32, to, line as u8));
+                offer(
+                    &self.closed,
+                    &mut self.queue,
+                    self.goal,
+                    &leaving,
+                    to,
+                    line as u8,
+                    &t,
+                );
             }
         }
     }
@@ -525,6 +535,36 @@ impl TangentSearch<'_> {
             points,
         }
     }
+}
+
+/// A node being expanded: its index, itself, its circle and its free turn.
+struct Leaving {
+    node: u32,
+    at: Arrival,
+    circle: (DVec2, f64),
+    free_turn: f64,
+}
+
+/// Queues tangent `t` (of the pair to circle `to`, index `line`) from the node being expanded,
+/// unless its arrival is settled or it leaves beyond the node's free turn.
+fn offer(
+    closed: &FxHashSet<u64>,
+    queue: &mut Queue,
+    goal: DVec2,
+    from: &Leaving,
+    to: u32,
+    line: u8,
+    t: &Tangent,
+) {
+    if closed.contains(&t.key) {
+        return;
+    }
+    let arc = arc_length(&from.at, from.circle, t.depart);
+    if from.at.sigma != 0 && arc > from.circle.1 * from.free_turn {
+        return;
+    }
+    let f = from.at.g + arc + (t.arrive - t.depart).length() + (goal - t.arrive).length();
+    queue.push((Reverse(f.to_bits()), from.node, to, line));
 }
 
 fn sign(v: f64) -> i8 {
