@@ -196,8 +196,9 @@ impl Planner {
     }
 
     /// One step of an A*-based planner: (re)plan if needed and follow; then local-minimum
-    /// detection: fusion has no escape (the survey's baseline); the hybrid replans around what
-    /// holds it.
+    /// detection: fusion and fusion-dd head for a waypoint in straight sight
+    /// (`fusion_escape`; without it they end there, as the survey's fusion does); the hybrid
+    /// replans around what holds it.
     fn global_step(
         &mut self,
         obs: &Observation,
@@ -220,6 +221,35 @@ impl Planner {
             criterion,
             position: obs.position,
         });
+        let waypoint_escape = matches!(self.algorithm, Algorithm::Fusion | Algorithm::FusionDd)
+            && self.setup.params.fusion_escape;
+        if waypoint_escape {
+            self.budget.spend()?;
+            let mut found = follower
+                .escape_to_waypoint(&self.setup, &self.env, obs.position, out)
+                .is_some();
+            // fusion-dd restarts the fused algorithm (as eq. 11 does on a deviation) when no
+            // waypoint of its plan is in sight: the new plan's first waypoints are.
+            // A plan that cannot be made here (the grid closes the robot's spot) leaves the
+            // old one.
+            if !found
+                && self.algorithm == Algorithm::FusionDd
+                && follower
+                    .replan(&self.setup, obs, ReplanReason::Stuck, out)
+                    .is_ok()
+            {
+                found = follower
+                    .escape_to_waypoint(&self.setup, &self.env, obs.position, out)
+                    .is_some();
+            }
+            if !found {
+                return Err(GiveUp::LocalMinimum(format!(
+                    "{}: local minimum and no waypoint of the plan in straight sight",
+                    self.algorithm
+                )));
+            }
+            return Ok(v);
+        }
         if self.algorithm != Algorithm::Hybrid {
             return Err(GiveUp::LocalMinimum(format!(
                 "{} has no escape from a local minimum",

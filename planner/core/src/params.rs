@@ -100,6 +100,11 @@ pub struct Params {
     /// `prediction_horizon` for the local planners and the hybrid; with `true`, for `astar`
     /// and the fusions too, which otherwise go by the clearance now.
     pub followers_predict_movers: bool,
+    /// On a local minimum (eq. 5 or 6), `fusion` and `fusion-dd` head for the farthest
+    /// waypoint of their A* path in straight sight with the repulsion ignored (the survey's
+    /// collision-risk judgement and virtual target, section 3.1, on the fused path); with
+    /// `false` they end there, as Ju et al.'s fusion does.
+    pub fusion_escape: bool,
 }
 
 impl Default for Params {
@@ -147,6 +152,7 @@ impl Default for Params {
             path_check_distance: 4.0,
             replan_blocked: true,
             followers_predict_movers: false,
+            fusion_escape: true,
         }
     }
 }

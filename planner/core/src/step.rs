@@ -229,6 +229,13 @@ pub enum Event {
         key_points: usize,
         length: f64,
     },
+    /// A replan found no path; the robot keeps its plan and tries again after
+    /// `replan_interval_s`.
+    ReplanFailed {
+        reason: ReplanReason,
+        position: DVec2,
+        error: String,
+    },
 }
 
 /// The input of one control step.

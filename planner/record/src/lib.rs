@@ -647,6 +647,13 @@ impl Recorder {
                     "INFO",
                     format!("mode {} -> {}: {reason}", from.label(), to.label()),
                 ),
+                Event::ReplanFailed { reason, error, .. } => (
+                    "WARN",
+                    format!(
+                        "replan ({}) failed, the plan is kept: {error}",
+                        reason.describe()
+                    ),
+                ),
                 Event::Replanned {
                     reason,
                     key_points,

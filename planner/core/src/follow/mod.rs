@@ -59,6 +59,9 @@ struct PlanState {
     last_plan_time: f64,
     /// Static obstacles remembered since the last plan (they are not in it).
     unplanned: Vec<u32>,
+    /// `fusion_escape`: the waypoint the robot heads for, repulsion ignored, after a local
+    /// minimum (fusion and fusion-dd), and why it was taken.
+    escape: Option<(DVec2, String)>,
 }
 
 impl Follower {
@@ -79,6 +82,7 @@ impl Follower {
                 next_key: 1,
                 last_plan_time: f64::NEG_INFINITY,
                 unplanned: Vec::new(),
+                escape: None,
             },
         }
     }
@@ -107,7 +111,19 @@ impl Follower {
             None
         };
         if let Some(reason) = reason {
-            self.replan(setup, obs, reason, out)?;
+            match self.replan(setup, obs, reason, out) {
+                // A replan that finds no path (the grid closes a passage the robot is in, a
+                // mover blocks it for now) keeps the plan the robot has.
+                Err(GiveUp::Unreachable(error)) if reason != ReplanReason::Start => {
+                    out.events.push(Event::ReplanFailed {
+                        reason,
+                        position: x,
+                        error,
+                    });
+                    self.plan.last_plan_time = obs.time;
+                }
+                done => done?,
+            }
         }
         let v = match self.algorithm {
             Algorithm::AStar => self.follow_key_points(setup, x),
@@ -213,7 +229,54 @@ impl Follower {
         g.next_key = 1;
         g.last_plan_time = obs.time;
         g.unplanned.clear();
+        if let Some((point, _)) = g.escape.take() {
+            out.events.push(Event::VirtualTargetReleased {
+                point,
+                reason: "replanned".into(),
+            });
+        }
         Ok(())
+    }
+
+    /// `fusion_escape`, on a local minimum of `fusion` or `fusion-dd`: the farthest waypoint
+    /// ahead on the plan that the robot's disc reaches in a straight line keeping
+    /// `risk_margin` from everything sensed (the collision-risk judgement; if none does, the
+    /// farthest with no margin) becomes a virtual target, driven to with the repulsion
+    /// ignored. `None` when no waypoint ahead is in straight sight.
+    pub fn escape_to_waypoint(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        out: &mut StepOutput,
+    ) -> Option<DVec2> {
+        let p = &setup.params;
+        let g = &mut self.plan;
+        let w = &g.path.as_ref()?.waypoints;
+        // With `risk_margin` first; then, so that a robot held close to an obstacle can still
+        // leave along a clear line, with none (the step guard keeps every step clear).
+        let ahead = &w[g.next_waypoint.min(w.len())..];
+        let point = [p.risk_margin, 0.0].iter().find_map(|&margin| {
+            ahead
+                .iter()
+                .rev()
+                .find(|wp| {
+                    (**wp - x).length() > p.vt_reach
+                        && env.sweep_free(x, **wp, setup.radius, margin)
+                })
+                .copied()
+        })?;
+        let reason = format!(
+            "{}: local minimum; waypoint {:.2} m ahead in straight sight, repulsion ignored",
+            self.algorithm,
+            (point - x).length()
+        );
+        out.events.push(Event::VirtualTargetPlaced {
+            point,
+            reason: reason.clone(),
+        });
+        g.escape = Some((point, reason));
+        Some(point)
     }
 
     /// `astar`: straight to the next key point at full speed.
@@ -387,6 +450,35 @@ impl Follower {
         let Some(path) = &g.path else {
             return DVec2::ZERO;
         };
+        if let Some((point, reason)) = &g.escape {
+            let (point, reason) = (*point, reason.clone());
+            // Reached, or no longer in straight sight (something was sensed on the way): the
+            // fused field takes over again.
+            let release = if (point - x).length() < p.vt_reach {
+                Some("reached")
+            } else if !env.sweep_free(x, point, setup.radius, 0.0) {
+                Some("no longer in straight sight")
+            } else {
+                None
+            };
+            if let Some(why) = release {
+                g.escape = None;
+                out.events.push(Event::VirtualTargetReleased {
+                    point,
+                    reason: why.into(),
+                });
+            } else {
+                out.virtual_target = Some(crate::step::VirtualTarget {
+                    point,
+                    reason,
+                    goal_pulls: false,
+                });
+                g.segment = path.project(x, g.segment).0;
+                out.f_att = apf::attractive_force(p.k_att, x, point);
+                out.f_total = out.f_att;
+                return Self::field_velocity(setup, env, x, out.f_total);
+            }
+        }
         let w = &path.waypoints;
         // Waypoints before the nearest one ahead are passed; the nearest one is passed once
         // the robot is within a spacing of it.
