@@ -269,3 +269,50 @@ fn followers_predict_movers_keeps_the_fusions_clear_of_movers() {
     );
     assert_eq!(hits(&predicted), 0);
 }
+
+#[test]
+fn the_fusion_escape_takes_the_fusions_out_of_field_minima() {
+    let fusions = ["--algorithms", "fusion,fusion-dd"];
+    let with = bench("launch/scenarios/grid15", &fusions, "grid15-fusion-escape");
+    let without = bench(
+        "launch/scenarios/grid15",
+        &[&fusions[..], &["--set", "fusion_escape=false"]].concat(),
+        "grid15-no-fusion-escape",
+    );
+    // Measured on the shipped 100 (defaults, whose rho0 makes the one-cell corridors field
+    // minima): fusion 97 and fusion-dd 100 with the escape, 86 each without.
+    for algorithm in ["fusion", "fusion-dd"] {
+        let (a, b) = (
+            count(&with, "grid15", algorithm, "reached"),
+            count(&without, "grid15", algorithm, "reached"),
+        );
+        assert!(
+            a >= 95 && a >= b + 8,
+            "{algorithm}: {a} with the escape, {b} without"
+        );
+    }
+    // Without it a minimum ends the run as the survey's fusion does; with it, the run shows
+    // the waypoint taken as a virtual target.
+    assert!(
+        without
+            .iter()
+            .filter(|r| r["outcome"] == "local_minimum")
+            .all(|r| r["reason"].contains("has no escape"))
+    );
+    let o = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/grid15/grid15-001.toml",
+        "--algorithm",
+        "fusion-dd",
+        "--events",
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    let events = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        events
+            .lines()
+            .any(|l| l.contains("virtual-target-placed") && l.contains("in straight sight")),
+        "{events}"
+    );
+}

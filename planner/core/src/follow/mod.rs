@@ -868,6 +868,44 @@ mod tests {
     }
 
     #[test]
+    fn a_replan_that_finds_no_path_keeps_the_plan() {
+        let p = Params::default();
+        let mut planner = Planner::new(Algorithm::FusionDd, setup(p));
+        let x = DVec2::new(5.0, 10.0);
+        planner.step(&observe(0, x, &[]));
+        let later = (p.replan_interval_s / 0.05) as u64 + 1;
+        // A wall across the whole world appears ahead: the blocked-path replan finds no path.
+        let wall = [SensedObstacle {
+            id: 9,
+            shape: Shape::Rect {
+                center: DVec2::new(7.5, 10.0),
+                half_extents: DVec2::new(0.2, 10.0),
+                angle: 0.0,
+            },
+            velocity: DVec2::ZERO,
+        }];
+        let out = planner.step(&observe(later, x, &wall));
+        assert!(out.give_up.is_none(), "{:?}", out.give_up);
+        assert!(
+            out.events.iter().any(|e| matches!(
+                e,
+                Event::ReplanFailed { reason: ReplanReason::Blocked { obstacle: 9 }, error, .. }
+                    if error.contains("no path")
+            )),
+            "{:?}",
+            out.events
+        );
+        assert!(out.velocity.length() > 0.0, "it keeps following its plan");
+        // Tried again only after replan_interval_s.
+        let out = planner.step(&observe(later + 1, x, &wall));
+        assert!(
+            !out.events
+                .iter()
+                .any(|e| matches!(e, Event::ReplanFailed { .. }))
+        );
+    }
+
+    #[test]
     fn the_speed_cap_shrinks_only_near_movers_ahead_or_closing_in() {
         let p = Params::default();
         let s = setup(p);
