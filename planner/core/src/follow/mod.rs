@@ -3,9 +3,13 @@
 //! local controller per algorithm:
 //! - `astar`: follows the key points straight, at full speed; nothing else.
 //! - `fusion` (Ju et al., steps 1-3): the goal and every waypoint ahead inside the detection
-//!   circle attract (eq. 1 form), obstacles repel as in T-APF (eq. 4).
+//!   circle attract (eq. 1 form), obstacles repel as in T-APF (eq. 4). With `fusion_escape`,
+//!   a local minimum is left for the farthest waypoint in straight sight, repulsion ignored.
 //! - `fusion-dd`: fusion plus the deviation detection formula (eq. 11) and blocked-path
-//!   replans.
+//!   replans; its escape replans first when no waypoint is in sight.
+//!
+//! A replan that finds no path keeps the current plan (`ReplanFailed`); only the first plan's
+//! failure ends a run.
 //! - `fusion-lookahead`: the goal's pull replaced by the pull of a look-ahead point on the
 //!   path (the R1/R2 family of the survey), obstacles repelling as in T-APF.
 //! - `hybrid`: a look-ahead target kept in sight of the robot, moving obstacles predicted from
