@@ -144,7 +144,8 @@ fn eq11_alone_makes_fusion_dd_reach_more_deviation_scenes_than_fusion() {
     let plain = count(&rows, "deviation", "fusion", "reached");
     let dd = count(&rows, "deviation", "fusion-dd", "reached");
     assert!(dd > plain, "fusion-dd {dd} vs fusion {plain}");
-    // The replans are deviation replans (eq. 11), not blocked-path ones.
+    // The replans are deviation replans (eq. 11), not blocked-path ones (nor the stuck
+    // replans of `fusion_escape`, switched off here to see eq. 11 alone).
     let o = planner(&[
         "plan",
         "--scenario",
@@ -153,6 +154,8 @@ fn eq11_alone_makes_fusion_dd_reach_more_deviation_scenes_than_fusion() {
         "fusion-dd",
         "--set",
         "replan_blocked=false",
+        "--set",
+        "fusion_escape=false",
         "--events",
     ]);
     let events = String::from_utf8_lossy(&o.stderr);
@@ -249,18 +252,19 @@ fn followers_predict_movers_keeps_the_fusions_clear_of_movers() {
     let fusions = ["--algorithms", "fusion,fusion-dd"];
     let present = bench(
         "launch/scenarios/movers",
-        &fusions,
+        &[&fusions[..], &["--set", "followers_predict_movers=false"]].concat(),
         "movers-followers-present",
     );
+    // The default predicts.
     let predicted = bench(
         "launch/scenarios/movers",
-        &[&fusions[..], &["--set", "followers_predict_movers=true"]].concat(),
+        &fusions,
         "movers-followers-predicted",
     );
     let hits = |rows: &[HashMap<String, String>]| {
         rows.iter().filter(|r| r["outcome"] == "collision").count()
     };
-    // Measured on the shipped seed-1 set: 13 collisions of 60 runs with the clearance now,
+    // Measured on the shipped seed-1 set: 15 collisions of 60 runs with the clearance now,
     // none with the prediction.
     assert!(
         hits(&present) > 5,

@@ -97,8 +97,8 @@ pub struct Params {
     /// eq. 11 can be measured alone.
     pub replan_blocked: bool,
     /// Section 4.3's speed cap near movers goes by the clearance predicted over
-    /// `prediction_horizon` for the local planners and the hybrid; with `true`, for `astar`
-    /// and the fusions too, which otherwise go by the clearance now.
+    /// `prediction_horizon` for the local planners and the hybrid; with `true` (the default),
+    /// for `astar` and the fusions too, which with `false` go by the clearance now.
     pub followers_predict_movers: bool,
     /// On a local minimum (eq. 5 or 6), `fusion` and `fusion-dd` head for the farthest
     /// waypoint of their A* path in straight sight with the repulsion ignored (the survey's
@@ -151,7 +151,7 @@ impl Default for Params {
             replan_interval_s: 1.0,
             path_check_distance: 4.0,
             replan_blocked: true,
-            followers_predict_movers: false,
+            followers_predict_movers: true,
             fusion_escape: true,
         }
     }

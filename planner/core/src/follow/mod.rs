@@ -318,9 +318,9 @@ impl Follower {
     /// `slow_radius` the cap shrinks with their clearance, never below `slow_min` of
     /// `max_speed`; movers left behind and moving away do not slow the robot.
     ///
-    /// - [`MoverClearance::Present`] (`astar` and the fusions, unless
-    ///   `followers_predict_movers`): the clearance now.
-    /// - [`MoverClearance::Predicted`] (the local planners and `hybrid`): the least clearance to any
+    /// - [`MoverClearance::Present`] (`astar` and the fusions with
+    ///   `followers_predict_movers = false`): the clearance now.
+    /// - [`MoverClearance::Predicted`] (every other planner): the least clearance to any
     ///   mover within `prediction_horizon`, predicted from both velocities (a disc exactly, by
     ///   its centre; another shape as the least of five instants). When going on at `speed`
     ///   is within its cap, the robot does; otherwise, of eight speeds down to the floor, the
