@@ -458,10 +458,19 @@ impl Follower {
             let (point, reason) = (*point, reason.clone());
             // Reached, or no longer in straight sight (something was sensed on the way): the
             // fused field takes over again.
+            // A mover within `slow_radius` hands the robot back to the field too: its
+            // repulsion is what keeps the robot off it.
+            let mover_near = || {
+                env.sensed_geoms().any(|(o, g)| {
+                    o.is_moving() && g.separation(x).distance - setup.radius < p.slow_radius
+                })
+            };
             let release = if (point - x).length() < p.vt_reach {
                 Some("reached")
             } else if !env.sweep_free(x, point, setup.radius, 0.0) {
                 Some("no longer in straight sight")
+            } else if mover_near() {
+                Some("a moving obstacle is near")
             } else {
                 None
             };
