@@ -919,6 +919,49 @@ mod tests {
     }
 
     #[test]
+    fn a_waypoint_escape_gives_way_to_a_mover() {
+        let p = Params::default();
+        let s = setup(p);
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let mut follower = Follower::new(Algorithm::FusionDd, &s);
+        let x = DVec2::new(5.0, 10.0);
+        let rep = Repulsion {
+            total: DVec2::ZERO,
+            terms: Vec::new(),
+            min_clearance: p.rho0,
+            static_clearance: p.rho0,
+        };
+        let mut out = StepOutput::default();
+        follower
+            .step(&s, &env, &observe(0, x, &[]), &rep, &mut out)
+            .expect("a first plan");
+        let mut out = StepOutput::default();
+        let target = follower
+            .escape_to_waypoint(&s, &env, x, &mut out)
+            .expect("the plan's waypoints are in sight in an empty world");
+        assert!((target - x).length() > p.vt_reach);
+        // Nothing near: the robot heads for it, the repulsion ignored.
+        let mut out = StepOutput::default();
+        follower
+            .step(&s, &env, &observe(1, x, &[]), &rep, &mut out)
+            .expect("a step");
+        assert_eq!(out.virtual_target.as_ref().map(|v| v.point), Some(target));
+        // A mover within slow_radius: the field takes over again.
+        // Off the straight line to the target, so that only its nearness counts.
+        let mover = [disc(3, DVec2::new(6.0, 11.5), 0.3, DVec2::new(0.0, 0.5))];
+        env.set_sensed(&mover);
+        let mut out = StepOutput::default();
+        follower
+            .step(&s, &env, &observe(2, x, &mover), &rep, &mut out)
+            .expect("a step");
+        assert!(out.virtual_target.is_none());
+        assert!(out.events.iter().any(|e| matches!(
+            e,
+            Event::VirtualTargetReleased { reason, .. } if reason.contains("moving obstacle")
+        )));
+    }
+
+    #[test]
     fn the_speed_cap_shrinks_only_near_movers_ahead_or_closing_in() {
         let p = Params::default();
         let s = setup(p);
