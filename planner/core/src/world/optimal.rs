@@ -85,7 +85,7 @@ impl Obstacles {
         // in pieces of about one index cell from `a` on, so that a blocked segment (most of
         // them, in a dense field) stops near its first obstacle instead of testing every
         // obstacle in its bounding box.
-        let pieces = ((b - a).length() / self.index_cell()).ceil().max(1.0) as usize;
+        let pieces = ((b - a).length() / self.index.cell()).ceil().max(1.0) as usize;
         let r = self.r - TOLERANCE;
         (0..pieces).all(|k| {
             let (p, q) = (
@@ -96,10 +96,6 @@ impl Obstacles {
             self.index
                 .all_overlapping(&query, |i| self.geoms[i].sweep_clear(a, b, r, 0.0))
         })
-    }
-
-    fn index_cell(&self) -> f64 {
-        self.index.cell()
     }
 }
 
