@@ -131,6 +131,9 @@ fn every_shipped_suite_with_every_algorithm_ends_honestly() {
 
 #[test]
 fn eq11_alone_makes_fusion_dd_reach_more_deviation_scenes_than_fusion() {
+    // Ju et al.'s fusion as the survey has it: no waypoint escape (with it, `fusion` finds
+    // its way back to the plan by itself, 29 of 30), and no slowing beside the bar on the
+    // predicted clearance (with it the push is too soft to matter: 9 and 9).
     let rows = bench(
         "launch/scenarios/deviation",
         &[
@@ -138,12 +141,17 @@ fn eq11_alone_makes_fusion_dd_reach_more_deviation_scenes_than_fusion() {
             "fusion,fusion-dd",
             "--set",
             "replan_blocked=false",
+            "--set",
+            "fusion_escape=false",
+            "--set",
+            "followers_predict_movers=false",
         ],
         "classes-deviation",
     );
     let plain = count(&rows, "deviation", "fusion", "reached");
     let dd = count(&rows, "deviation", "fusion-dd", "reached");
-    assert!(dd > plain, "fusion-dd {dd} vs fusion {plain}");
+    // Measured: 12 against 6.
+    assert!(dd >= plain + 3, "fusion-dd {dd} vs fusion {plain}");
     // The replans are deviation replans (eq. 11), not blocked-path ones (nor the stuck
     // replans of `fusion_escape`, switched off here to see eq. 11 alone).
     let o = planner(&[
@@ -284,7 +292,7 @@ fn the_fusion_escape_takes_the_fusions_out_of_field_minima() {
         "grid15-no-fusion-escape",
     );
     // Measured on the shipped 100 (defaults, whose rho0 makes the one-cell corridors field
-    // minima): fusion 97 and fusion-dd 100 with the escape, 86 each without.
+    // minima): 100 each with the escape, 86 each without.
     for algorithm in ["fusion", "fusion-dd"] {
         let (a, b) = (
             count(&with, "grid15", algorithm, "reached"),

@@ -602,12 +602,9 @@ impl Planner {
     }
 }
 
-/// Clearance the step guard keeps from every known obstacle (m).
-const GUARD_MARGIN: f64 = 0.01;
-
 /// Shortens a step that would run the robot's disc into a known obstacle (a wall 0.02 m thin
 /// lies inside one step of a robot at 5 m/s with `dt` 0.1): the swept disc of the step is
-/// checked against every obstacle and wall, and the step stops `GUARD_MARGIN` short of the
+/// checked against every obstacle and wall, and the step stops [`GUARD_MARGIN`](crate::world::GUARD_MARGIN) short of the
 /// first contact (found by bisection). A robot the guard holds still is then a stall for
 /// local-minimum detection, never a collision.
 fn step_guard(env: &Environment, x: DVec2, v: DVec2, r: f64, dt: f64) -> DVec2 {
@@ -617,15 +614,8 @@ fn step_guard(env: &Environment, x: DVec2, v: DVec2, r: f64, dt: f64) -> DVec2 {
         return v;
     }
     // Nothing within reach of the step: nothing to check (the common case, one query).
-    let Some((_, near)) = env.nearest(x, r + len + GUARD_MARGIN) else {
+    let Some(margin) = env.guard_margin(x, r, len) else {
         return v;
-    };
-    // Half the clearance when the robot is already closer than the margin.
-    let clearance = near.distance - r;
-    let margin = if clearance < GUARD_MARGIN {
-        0.5 * clearance.max(0.0)
-    } else {
-        GUARD_MARGIN
     };
     if env.sweep_free(x, x + step, r, margin) {
         return v;

@@ -25,7 +25,7 @@ use glam::DVec2;
 use crate::field::{self as apf, Repulsion};
 use crate::global::{GlobalPath, GlobalPlanner, ReplanReason};
 use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, StepOutput};
-use crate::world::{Environment, Geom, SensedObstacle, Shape};
+use crate::world::{Environment, GUARD_MARGIN, Geom, SensedObstacle, Shape};
 
 /// Which clearance to a mover section 4.3's speed cap ([`Follower::moving_speed_cap`]) goes
 /// by.
@@ -64,8 +64,23 @@ struct PlanState {
     /// Static obstacles remembered since the last plan (they are not in it).
     unplanned: Vec<u32>,
     /// `fusion_escape`: the waypoint the robot heads for, repulsion ignored, after a local
-    /// minimum (fusion and fusion-dd), and why it was taken.
-    escape: Option<(DVec2, String)>,
+    /// minimum (fusion and fusion-dd).
+    escape: Option<WaypointEscape>,
+}
+
+/// A `fusion_escape` in progress: the waypoint driven to, and the distance from the goal of
+/// the minimum that started it, which the robot must get below before the field takes over
+/// again.
+#[derive(Debug, Clone)]
+struct WaypointEscape {
+    point: DVec2,
+    /// Its arc length along the plan's key-point polyline.
+    at: f64,
+    reason: String,
+    /// The clearance the line to it was found with.
+    margin: f64,
+    /// The minimum's distance from the goal.
+    floor: f64,
 }
 
 impl Follower {
@@ -233,9 +248,9 @@ impl Follower {
         g.next_key = 1;
         g.last_plan_time = obs.time;
         g.unplanned.clear();
-        if let Some((point, _)) = g.escape.take() {
+        if let Some(escape) = g.escape.take() {
             out.events.push(Event::VirtualTargetReleased {
-                point,
+                point: escape.point,
                 reason: "replanned".into(),
             });
         }
@@ -246,7 +261,11 @@ impl Follower {
     /// ahead on the plan that the robot's disc reaches in a straight line keeping
     /// `risk_margin` from everything sensed (the collision-risk judgement; if none does, the
     /// farthest with no margin) becomes a virtual target, driven to with the repulsion
-    /// ignored. `None` when no waypoint ahead is in straight sight.
+    /// ignored. Once it is reached the escape goes on to the next such waypoint while the
+    /// robot is not nearer the goal than the minimum was (the leave condition of Lumelsky and
+    /// Stepanov's Bug algorithms): farther out, the goal's pull can lead back into the same
+    /// basin, as it does behind a pocket the plan leads around. `None` when no waypoint ahead
+    /// is in straight sight.
     pub fn escape_to_waypoint(
         &mut self,
         setup: &PlannerSetup,
@@ -254,24 +273,12 @@ impl Follower {
         x: DVec2,
         out: &mut StepOutput,
     ) -> Option<DVec2> {
-        let p = &setup.params;
         let g = &mut self.plan;
-        let w = &g.path.as_ref()?.waypoints;
-        // With `risk_margin` first; then, so that a robot held close to an obstacle can still
-        // leave along a clear line, with none (the step guard keeps every step clear).
-        let ahead = &w[g.next_waypoint.min(w.len())..];
-        let point = [p.risk_margin, 0.0].iter().find_map(|&margin| {
-            ahead
-                .iter()
-                .rev()
-                .find(|wp| {
-                    (**wp - x).length() > p.vt_reach
-                        && env.sweep_free(x, **wp, setup.radius, margin)
-                })
-                .copied()
-        })?;
+        let path = g.path.as_ref()?;
+        let from = path.project(x, g.segment).1;
+        let (at, point, margin) = plan_point_in_sight(setup, env, x, path, from)?;
         let reason = format!(
-            "{}: local minimum; waypoint {:.2} m ahead in straight sight, repulsion ignored",
+            "{}: local minimum; plan point {:.2} m ahead in straight sight, repulsion ignored",
             self.algorithm,
             (point - x).length()
         );
@@ -279,7 +286,13 @@ impl Follower {
             point,
             reason: reason.clone(),
         });
-        g.escape = Some((point, reason));
+        g.escape = Some(WaypointEscape {
+            point,
+            at,
+            reason,
+            margin,
+            floor: (setup.goal - x).length(),
+        });
         Some(point)
     }
 
@@ -454,36 +467,81 @@ impl Follower {
         let Some(path) = &g.path else {
             return DVec2::ZERO;
         };
-        if let Some((point, reason)) = &g.escape {
-            let (point, reason) = (*point, reason.clone());
-            // Reached, or no longer in straight sight (something was sensed on the way): the
-            // fused field takes over again.
-            // A mover within `slow_radius` hands the robot back to the field too: its
-            // repulsion is what keeps the robot off it.
+        if let Some(escape) = &mut g.escape {
+            let point = escape.point;
+            // A mover within `slow_radius` hands the robot back to the field: its repulsion
+            // is what keeps the robot off it.
             let mover_near = || {
                 env.sensed_geoms().any(|(o, g)| {
                     o.is_moving() && g.separation(x).distance - setup.radius < p.slow_radius
                 })
             };
-            let release = if (point - x).length() < p.vt_reach {
-                Some("reached")
-            } else if !env.sweep_free(x, point, setup.radius, 0.0) {
-                Some("no longer in straight sight")
+            let mut release = None;
+            let d = (point - x).length();
+            if d < p.vt_reach {
+                // Reached: on to the next waypoint in sight while the robot is not yet nearer
+                // the goal than the minimum was; with none in sight yet, on to the waypoint
+                // itself (round a corner of the plan).
+                let to_goal = (setup.goal - x).length();
+                let next = (to_goal >= escape.floor)
+                    .then(|| plan_point_in_sight(setup, env, x, path, escape.at))
+                    .flatten();
+                match next {
+                    Some((at, next, margin)) => {
+                        escape.point = next;
+                        escape.at = at;
+                        escape.margin = margin;
+                        escape.reason = format!(
+                            "{}: escape goes on, {to_goal:.2} m from the goal, not nearer than \
+                             the minimum's {:.2} m; plan point {:.2} m ahead in straight sight, \
+                             repulsion ignored",
+                            self.algorithm,
+                            escape.floor,
+                            (next - x).length()
+                        );
+                        out.events.push(Event::VirtualTargetReleased {
+                            point,
+                            reason: "reached".into(),
+                        });
+                        out.events.push(Event::VirtualTargetPlaced {
+                            point: next,
+                            reason: escape.reason.clone(),
+                        });
+                    }
+                    None if to_goal >= escape.floor && d > setup.max_speed * setup.dt => {}
+                    None => release = Some("reached"),
+                }
+            } else if !env.sweep_free(
+                x,
+                point,
+                setup.radius,
+                escape.margin.min(guard_margin(env, x, setup.radius)),
+            ) {
+                // Something was sensed on the way: the fused field takes over again.
+                release = Some("no longer in straight sight");
             } else if mover_near() {
-                Some("a moving obstacle is near")
-            } else {
-                None
-            };
+                release = Some("a moving obstacle is near");
+            }
             if let Some(why) = release {
                 g.escape = None;
+                // The fused field goes on from the waypoint nearest the escape's point.
+                let w = &path.waypoints;
+                if let Some(i) = (g.next_waypoint.min(w.len())..w.len()).min_by(|a, b| {
+                    (w[*a] - point)
+                        .length()
+                        .total_cmp(&(w[*b] - point).length())
+                }) {
+                    g.next_waypoint = i;
+                }
                 out.events.push(Event::VirtualTargetReleased {
                     point,
                     reason: why.into(),
                 });
             } else {
+                let point = escape.point;
                 out.virtual_target = Some(crate::step::VirtualTarget {
                     point,
-                    reason,
+                    reason: escape.reason.clone(),
                     goal_pulls: false,
                 });
                 g.segment = path.project(x, g.segment).0;
@@ -679,6 +737,55 @@ pub const SHIELD_MARGIN: f64 = 0.005;
 /// (headings every 11.25 degrees around `v`, four speeds), or standing still. A plan that
 /// grazes an obstacle, a look-ahead point that cuts a corner, or an obstacle sensed since the
 /// last plan can then slow or bend the robot, never run it into what it knows.
+/// Spacing of the plan points a waypoint escape considers (m).
+const SIGHT_STEP: f64 = 0.05;
+
+/// The farthest point of the plan's key-point polyline past arc length `from` (within twice
+/// the detection circle's diameter of it) that the robot's disc at `x` reaches in a straight
+/// line keeping `risk_margin` from everything sensed, or if none does, the step guard's margin
+/// (a line the guard would stop on is no way out), and farther than `vt_reach`: its arc
+/// length, the point and the margin.
+fn plan_point_in_sight(
+    setup: &PlannerSetup,
+    env: &Environment,
+    x: DVec2,
+    path: &GlobalPath,
+    from: f64,
+) -> Option<(f64, DVec2, f64)> {
+    let p = &setup.params;
+    let total: f64 = path
+        .key_points
+        .windows(2)
+        .map(|w| (w[1] - w[0]).length())
+        .sum();
+    let end = total.min(from + 4.0 * p.detection_radius);
+    if end <= from {
+        return None;
+    }
+    let n = ((end - from) / SIGHT_STEP).ceil() as usize;
+    let points: Vec<(f64, DVec2)> = (1..=n)
+        .rev()
+        .map(|k| {
+            let at = from + (end - from) * k as f64 / n as f64;
+            (at, path.point_at(at))
+        })
+        .filter(|(_, q)| (*q - x).length() > p.vt_reach)
+        .collect();
+    [p.risk_margin, guard_margin(env, x, setup.radius)]
+        .iter()
+        .find_map(|&margin| {
+            points
+                .iter()
+                .find(|(_, q)| env.sweep_free(x, *q, setup.radius, margin))
+                .map(|&(at, q)| (at, q, margin))
+        })
+}
+
+/// The margin the step guard keeps at `x` ([`Environment::guard_margin`]).
+fn guard_margin(env: &Environment, x: DVec2, r: f64) -> f64 {
+    env.guard_margin(x, r, 0.0).unwrap_or(GUARD_MARGIN)
+}
+
 fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 {
     let (r, dt) = (setup.radius, setup.dt);
     let free = |u: DVec2| env.sweep_free(x, x + u * dt, r, SHIELD_MARGIN);
@@ -916,6 +1023,77 @@ mod tests {
                 .iter()
                 .any(|e| matches!(e, Event::ReplanFailed { .. }))
         );
+    }
+
+    #[test]
+    fn a_waypoint_escape_goes_on_until_the_robot_is_nearer_the_goal_than_the_minimum() {
+        // A pocket open away from the goal: the plan leads out backwards and around, and
+        // the goal's pull would lead back in from anywhere on the way out.
+        let p = Params::default();
+        let mut s = setup(p);
+        let wall = |center: DVec2, half_extents: DVec2| Shape::Rect {
+            center,
+            half_extents,
+            angle: 0.0,
+        };
+        s.static_map = vec![
+            wall(DVec2::new(8.25, 10.0), DVec2::new(0.25, 2.25)),
+            wall(DVec2::new(6.5, 12.0), DVec2::new(1.5, 0.25)),
+            wall(DVec2::new(6.5, 8.0), DVec2::new(1.5, 0.25)),
+        ];
+        let env = Environment::new(s.bounds, s.static_map.clone());
+        let mut follower = Follower::new(Algorithm::FusionDd, &s);
+        let minimum = DVec2::new(7.3, 10.0);
+        let floor = (s.goal - minimum).length();
+        let rep = Repulsion {
+            total: DVec2::ZERO,
+            terms: Vec::new(),
+            min_clearance: p.rho0,
+            static_clearance: p.rho0,
+        };
+        let mut out = StepOutput::default();
+        follower
+            .step(&s, &env, &observe(0, minimum, &[]), &rep, &mut out)
+            .expect("a first plan");
+        let mut out = StepOutput::default();
+        let mut target = follower
+            .escape_to_waypoint(&s, &env, minimum, &mut out)
+            .expect("the way out is in sight");
+        let mut x = minimum;
+        let mut chained = 0;
+        for step in 1..50 {
+            assert!(env.sweep_free(x, target, s.radius, 0.0), "{x} -> {target}");
+            // The robot arrives at the target.
+            x = target;
+            let mut out = StepOutput::default();
+            follower
+                .step(&s, &env, &observe(step, x, &[]), &rep, &mut out)
+                .expect("a step");
+            match &out.virtual_target {
+                Some(next) => {
+                    assert!(
+                        (s.goal - x).length() >= floor,
+                        "goes on only while not nearer the goal"
+                    );
+                    assert!(out.events.iter().any(|e| matches!(
+                        e,
+                        Event::VirtualTargetPlaced { reason, .. } if reason.contains("goes on")
+                    )));
+                    target = next.point;
+                    chained += 1;
+                }
+                None => {
+                    assert!((s.goal - x).length() < floor, "released at {x}");
+                    break;
+                }
+            }
+        }
+        assert!(out_of_pocket(x), "{x}");
+        assert!(chained >= 1, "the way out takes more than one line");
+
+        fn out_of_pocket(x: DVec2) -> bool {
+            x.x > 8.5 || x.y > 12.25 || x.y < 7.75
+        }
     }
 
     #[test]

@@ -5,6 +5,8 @@ use glam::DVec2;
 
 use crate::world::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 
+/// Clearance the step guard keeps from every known obstacle (m).
+pub const GUARD_MARGIN: f64 = 0.01;
 /// One obstacle as the sensor reports it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensedObstacle {
@@ -190,6 +192,19 @@ impl Environment {
             }
         }
         out
+    }
+
+    /// The clearance the step guard keeps for a disc of radius `r` at `p` when it moves by
+    /// up to `reach`: [`GUARD_MARGIN`], or half the clearance when the disc is already closer
+    /// than that. `None` when nothing is within `reach` and the margin.
+    pub fn guard_margin(&self, p: DVec2, r: f64, reach: f64) -> Option<f64> {
+        let (_, near) = self.nearest(p, r + reach + GUARD_MARGIN)?;
+        let clearance = near.distance - r;
+        Some(if clearance < GUARD_MARGIN {
+            0.5 * clearance.max(0.0)
+        } else {
+            GUARD_MARGIN
+        })
     }
 
     /// Whether a disc of radius `r` swept from `a` to `b` keeps `margin` from everything.

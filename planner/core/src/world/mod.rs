@@ -23,7 +23,7 @@ pub mod rosmap;
 mod scenario;
 pub mod sdf;
 
-pub use env::{Environment, ObstacleRef, SensedObstacle};
+pub use env::{Environment, GUARD_MARGIN, ObstacleRef, SensedObstacle};
 pub use geometry::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 pub use movingai::{GridFileError, GridMap, SCEN_TOLERANCE, ScenProblem, load_scen};
 pub use optimal::{OptimalPath, full_graph_shortest_length, shortest_path};
