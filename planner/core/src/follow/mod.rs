@@ -68,9 +68,8 @@ struct PlanState {
     escape: Option<WaypointEscape>,
 }
 
-/// A `fusion_escape` in progress: the waypoint driven to, and the distance from the goal of
-/// the minimum that started it, which the robot must get below before the field takes over
-/// again.
+/// A `fusion_escape` in progress: the plan point driven to, and the distance from the goal
+/// the robot must get below before the field takes over again.
 #[derive(Debug, Clone)]
 struct WaypointEscape {
     point: DVec2,
@@ -79,7 +78,7 @@ struct WaypointEscape {
     reason: String,
     /// The clearance the line to it was found with.
     margin: f64,
-    /// The minimum's distance from the goal.
+    /// The minimum's distance from the goal less `rho0`.
     floor: f64,
 }
 
@@ -261,11 +260,11 @@ impl Follower {
     /// ahead on the plan that the robot's disc reaches in a straight line keeping
     /// `risk_margin` from everything sensed (the collision-risk judgement; if none does, the
     /// farthest with no margin) becomes a virtual target, driven to with the repulsion
-    /// ignored. Once it is reached the escape goes on to the next such waypoint while the
-    /// robot is not nearer the goal than the minimum was (the leave condition of Lumelsky and
-    /// Stepanov's Bug algorithms): farther out, the goal's pull can lead back into the same
-    /// basin, as it does behind a pocket the plan leads around. `None` when no waypoint ahead
-    /// is in straight sight.
+    /// ignored. Once it is reached the escape goes on to the next such point while the robot
+    /// is not `rho0` nearer the goal than the minimum was (the leave condition of Lumelsky and
+    /// Stepanov's Bug algorithms, by the repulsion's range): short of that, the goal's pull
+    /// can lead back into the same basin, as it does behind a pocket the plan leads around.
+    /// `None` when no point of the plan ahead is in straight sight.
     pub fn escape_to_waypoint(
         &mut self,
         setup: &PlannerSetup,
@@ -291,7 +290,7 @@ impl Follower {
             at,
             reason,
             margin,
-            floor: (setup.goal - x).length(),
+            floor: (setup.goal - x).length() - setup.params.rho0,
         });
         Some(point)
     }
@@ -479,9 +478,9 @@ impl Follower {
             let mut release = None;
             let d = (point - x).length();
             if d < p.vt_reach {
-                // Reached: on to the next waypoint in sight while the robot is not yet nearer
-                // the goal than the minimum was; with none in sight yet, on to the waypoint
-                // itself (round a corner of the plan).
+                // Reached: on to the next plan point in sight while the robot is not yet
+                // `rho0` nearer the goal than the minimum was; with none in sight yet, on to
+                // the point itself (round a corner of the plan).
                 let to_goal = (setup.goal - x).length();
                 let next = (to_goal >= escape.floor)
                     .then(|| plan_point_in_sight(setup, env, x, path, escape.at))
@@ -492,11 +491,11 @@ impl Follower {
                         escape.at = at;
                         escape.margin = margin;
                         escape.reason = format!(
-                            "{}: escape goes on, {to_goal:.2} m from the goal, not nearer than \
-                             the minimum's {:.2} m; plan point {:.2} m ahead in straight sight, \
-                             repulsion ignored",
+                            "{}: escape goes on, {to_goal:.2} m from the goal, not rho0 nearer \
+                             than the minimum ({:.2} m); plan point {:.2} m ahead in straight \
+                             sight, repulsion ignored",
                             self.algorithm,
-                            escape.floor,
+                            escape.floor + p.rho0,
                             (next - x).length()
                         );
                         out.events.push(Event::VirtualTargetReleased {
