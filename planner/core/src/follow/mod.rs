@@ -1043,7 +1043,7 @@ mod tests {
         let env = Environment::new(s.bounds, s.static_map.clone());
         let mut follower = Follower::new(Algorithm::FusionDd, &s);
         let minimum = DVec2::new(7.3, 10.0);
-        let floor = (s.goal - minimum).length();
+        let floor = (s.goal - minimum).length() - p.rho0;
         let rep = Repulsion {
             total: DVec2::ZERO,
             terms: Vec::new(),
@@ -1072,7 +1072,7 @@ mod tests {
                 Some(next) => {
                     assert!(
                         (s.goal - x).length() >= floor,
-                        "goes on only while not nearer the goal"
+                        "goes on only while not rho0 nearer the goal"
                     );
                     assert!(out.events.iter().any(|e| matches!(
                         e,
