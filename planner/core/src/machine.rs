@@ -244,7 +244,7 @@ impl Planner {
             }
             if !found {
                 return Err(GiveUp::LocalMinimum(format!(
-                    "{}: local minimum and no waypoint of the plan in straight sight",
+                    "{}: local minimum and no point of the plan in straight sight",
                     self.algorithm
                 )));
             }

@@ -100,10 +100,11 @@ pub struct Params {
     /// `prediction_horizon` for the local planners and the hybrid; with `true` (the default),
     /// for `astar` and the fusions too, which with `false` go by the clearance now.
     pub followers_predict_movers: bool,
-    /// On a local minimum (eq. 5 or 6), `fusion` and `fusion-dd` head for the farthest
-    /// waypoint of their A* path in straight sight with the repulsion ignored (the survey's
-    /// collision-risk judgement and virtual target, section 3.1, on the fused path); with
-    /// `false` they end there, as Ju et al.'s fusion does.
+    /// On a local minimum (eq. 5 or 6), `fusion` and `fusion-dd` head for the farthest point
+    /// of their A* path in straight sight with the repulsion ignored (the survey's
+    /// collision-risk judgement and virtual target, section 3.1, on the fused path), point
+    /// after point until the robot is `rho0` nearer the goal than the minimum (Bug's leave
+    /// condition); with `false` they end there, as Ju et al.'s fusion does.
     pub fusion_escape: bool,
 }
 

@@ -6,7 +6,7 @@
 //!   circle attract (eq. 1 form), obstacles repel as in T-APF (eq. 4). With `fusion_escape`,
 //!   a local minimum is left for the farthest waypoint in straight sight, repulsion ignored.
 //! - `fusion-dd`: fusion plus the deviation detection formula (eq. 11) and blocked-path
-//!   replans; its escape replans first when no waypoint is in sight.
+//!   replans; its escape replans first when no point of the plan is in sight.
 //!
 //! A replan that finds no path keeps the current plan (`ReplanFailed`); only the first plan's
 //! failure ends a run.
