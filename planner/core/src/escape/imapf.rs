@@ -132,13 +132,21 @@ fn evaluate_targets(
         for scale in [1.0, 2.0] {
             candidates.push((ctx.x + dir * p.vt_distance * scale, angle, "ring"));
         }
+        candidates.push((ctx.x + dir * p.vt_distance * 0.5, angle, "near ring"));
     }
 
-    // Boundary-angle candidates first; the ring around the robot only when neither is feasible.
+    // Boundary-angle candidates first; the ring around the robot only when neither is
+    // feasible; a ring at half `vt_distance` only when nothing on the first ring is in
+    // straight sight (among close obstacles, as in BARN's fields).
     let mut best: Option<(DVec2, f64, &'static str)> = None;
-    for ring in [false, true] {
+    for tier in ["boundary", "ring", "near ring"] {
         for (vt, angle, label) in candidates.iter().copied() {
-            if (label == "ring") != ring {
+            let of = if label.ends_with("ring") {
+                label
+            } else {
+                "boundary"
+            };
+            if of != tier {
                 continue;
             }
             if (vt - ctx.x).length() < 2.0 * p.vt_reach
@@ -170,6 +178,58 @@ fn evaluate_targets(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `evaluate_targets` for a robot at the origin, the goal at (10, 0), among `discs`
+    /// (centre, radius), the first of them blocking the direct line.
+    fn evaluated(discs: &[(DVec2, f64)]) -> Option<(DVec2, String)> {
+        use crate::world::{Bounds, Environment, Shape};
+        let p = Params::default();
+        let env = Environment::new(
+            Bounds {
+                min: DVec2::splat(-12.0),
+                max: DVec2::splat(12.0),
+            },
+            discs
+                .iter()
+                .map(|&(center, radius)| Shape::Circle { center, radius })
+                .collect(),
+        );
+        let (x, goal) = (DVec2::ZERO, DVec2::new(10.0, 0.0));
+        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
+        let ctx = Ctx {
+            x,
+            goal,
+            radius: 0.25,
+            max_speed: 1.0,
+            dt: 0.05,
+            p: &p,
+            env: &env,
+            rep: &rep,
+            minima: &[x],
+        };
+        evaluate_targets(&ctx, &[ObstacleRef::Static(0)], &[x])
+    }
+
+    #[test]
+    fn the_near_ring_is_tried_only_when_nothing_on_the_ring_is_in_sight() {
+        // A ring of cylinders 1.6 m around the robot, closed but for gaps narrower than the
+        // robot: no boundary angle, nothing at `vt_distance` or twice it in straight sight;
+        // inside it, the ring at half `vt_distance`.
+        let ring: Vec<(DVec2, f64)> = (0..24)
+            .map(|i| {
+                (
+                    DVec2::from_angle(i as f64 * std::f64::consts::TAU / 24.0) * 1.6,
+                    0.15,
+                )
+            })
+            .collect();
+        let (vt, label) = evaluated(&ring).expect("a candidate on the near ring");
+        assert!(label.contains("near ring"), "{label}");
+        assert!((vt.length() - 1.0).abs() < 1e-9, "{vt}");
+        // One cylinder ahead and open space: never the near ring.
+        let (_, label) = evaluated(&[(DVec2::new(1.5, 0.0), 0.5)]).expect("a candidate");
+        assert!(!label.contains("near ring"), "{label}");
+    }
 
     #[test]
     fn boundary_angles_of_a_group_ahead() {
