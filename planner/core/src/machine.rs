@@ -597,6 +597,7 @@ impl Planner {
                 self.ignored.clear();
                 self.set_state(State::Trace, &reason, out);
             }
+            Decision::Field { reason } => self.set_state(State::Apf, &reason, out),
         }
         Ok(())
     }

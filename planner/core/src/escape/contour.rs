@@ -16,11 +16,20 @@ use crate::params::Params;
 use crate::step::GiveUp;
 use crate::world::{Environment, ObstacleRef};
 
-/// The contour tracing escape: the trace under way, if any.
+/// The contour tracing escape: the trace under way, if any, and where each trace started
+/// in which direction.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Contour {
     tracing: Option<Tracing>,
+    started: Vec<(DVec2, f64)>,
 }
+
+/// What a traced way with no exit within `contour_lookahead` costs on top of its length (m).
+const NO_EXIT: f64 = 1.0e3;
+
+/// A trace that starts within this of where an earlier one started (m) starts from the same
+/// minimum: the robot came back, so that way did not lead out.
+const SAME_START: f64 = 0.5;
 
 impl Escape for Contour {
     fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
@@ -33,21 +42,56 @@ impl Escape for Contour {
             Risk::Blocked(blockers) => {
                 // Trace the first obstacle on the direct line (with what touches it), not
                 // everything the line meets farther on.
+                // Eq. 6 also fires when the robot turns back in free space (after a trace
+                // that led away): with no contour within reach there is nothing to trace yet,
+                // and the field leads on toward the obstacle.
+                if contour_step(ctx.env, x, r, p, 1.0).is_none() {
+                    return Ok(Decision::Field {
+                        reason: "local minimum with no influence contour within reach: the field goes on".into(),
+                    });
+                }
                 let first = ctx.env.first_along(&blockers, x);
                 let group =
                     ctx.env
                         .cluster(&first, 2.0 * r + p.risk_margin, x, (goal - x).length() + p.rho0);
-                let tracing =
-                    Tracing::start(ctx.env, x, goal, r, p, ctx.max_speed, ctx.dt, group)?;
+                // Back where a trace started: the way it took led back here, so the other
+                // way is taken (as a Bug robot alternates), if it has a contour.
+                let failed = self
+                    .started
+                    .iter()
+                    .rev()
+                    .find(|(at, _)| (*at - x).length() < SAME_START)
+                    .map(|(_, direction)| *direction);
+                let tracing = Tracing::start(
+                    ctx.env,
+                    x,
+                    goal,
+                    r,
+                    p,
+                    ctx.max_speed,
+                    ctx.dt,
+                    group,
+                    failed,
+                )?;
+                self.started.push((x, tracing.direction));
                 let reason = format!(
-                    "local minimum with an obstacle on the direct line: tracing the influence contour {} (A*-style estimate {:.2} m vs {:.2} m)",
+                    "local minimum with an obstacle on the direct line: tracing the influence contour {} ({})",
                     if tracing.direction > 0.0 {
                         "counter-clockwise"
                     } else {
                         "clockwise"
                     },
-                    tracing.chosen_cost,
-                    tracing.other_cost
+                    if tracing.alternated {
+                        format!(
+                            "the other way from here led back; A*-style estimate {:.2} m against {:.2} m",
+                            tracing.chosen_cost, tracing.other_cost
+                        )
+                    } else {
+                        format!(
+                            "A*-style estimate {:.2} m vs {:.2} m",
+                            tracing.chosen_cost, tracing.other_cost
+                        )
+                    }
                 );
                 self.tracing = Some(tracing);
                 Ok(Decision::Trace { reason })
@@ -95,6 +139,8 @@ struct Tracing {
     /// `f = g + h` of the chosen and the other direction at the start.
     chosen_cost: f64,
     other_cost: f64,
+    /// Chosen because the other direction, taken from here before, led back.
+    alternated: bool,
     /// The influence contour ahead, as traced at the start.
     preview: Vec<DVec2>,
     /// The obstacle group being traced (grows with what the contour meets).
@@ -172,11 +218,12 @@ fn trace_ahead(
             }
         }
     }
-    (len + (goal - x).length() + 1.0e3, points)
+    (len + (goal - x).length() + NO_EXIT, points)
 }
 
 impl Tracing {
-    /// Enters the mode at `x`, choosing the direction.
+    /// Enters the mode at `x`, choosing the direction: the A*-style estimate's, or the other
+    /// one than `failed` (taken from here before) when that one has a contour.
     #[allow(clippy::too_many_arguments)]
     fn start(
         env: &Environment,
@@ -187,6 +234,7 @@ impl Tracing {
         speed: f64,
         dt: f64,
         group: Vec<ObstacleRef>,
+        failed: Option<f64>,
     ) -> Result<Tracing, GiveUp> {
         let step = (speed * dt).max(1e-3);
         let (ccw, ccw_pts) = trace_ahead(env, x, goal, radius, p, 1.0, step, &group);
@@ -194,15 +242,23 @@ impl Tracing {
         if ccw_pts.len() < 2 && cw_pts.len() < 2 {
             return Err(GiveUp::LocalMinimum("no influence contour to trace".into()));
         }
-        let (direction, chosen_cost, other_cost, preview) = if ccw <= cw {
-            (1.0, ccw, cw, ccw_pts)
+        let estimate = if ccw <= cw { 1.0 } else { -1.0 };
+        // The other way only if its trace found an exit.
+        let other = if estimate > 0.0 { cw } else { ccw };
+        let direction = match failed {
+            Some(d) if d == estimate && other < NO_EXIT => -d,
+            _ => estimate,
+        };
+        let (chosen_cost, other_cost, preview) = if direction > 0.0 {
+            (ccw, cw, ccw_pts)
         } else {
-            (-1.0, cw, ccw, cw_pts)
+            (cw, ccw, cw_pts)
         };
         Ok(Tracing {
             direction,
             chosen_cost,
             other_cost,
+            alternated: direction != estimate,
             preview,
             group,
             goal,
@@ -265,5 +321,106 @@ impl Tracing {
             }
         }
         Ok(d * speed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field;
+    use crate::world::{Bounds, Shape};
+
+    #[test]
+    fn a_trace_from_where_one_started_before_takes_the_other_way() {
+        // A wall across the direct line, longer on the left: the estimate goes round its
+        // near end on the right (counter-clockwise round the wall); back at the same minimum,
+        // the robot traces the other way.
+        let p = Params::default();
+        let env = Environment::new(
+            Bounds {
+                min: DVec2::splat(-10.0),
+                max: DVec2::splat(10.0),
+            },
+            vec![Shape::Rect {
+                center: DVec2::new(1.5, 1.0),
+                half_extents: DVec2::new(0.1, 3.0),
+                angle: 0.0,
+            }],
+        );
+        let (x, goal) = (DVec2::ZERO, DVec2::new(8.0, 0.0));
+        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
+        let ctx = Ctx {
+            x,
+            goal,
+            radius: 0.25,
+            max_speed: 1.0,
+            dt: 0.05,
+            p: &p,
+            env: &env,
+            rep: &rep,
+            minima: &[x],
+        };
+        let mut contour = Contour::default();
+        let mut budget = Budget::new(5);
+        let mut trace = |contour: &mut Contour| match contour.on_minimum(&ctx, &mut budget) {
+            Ok(Decision::Trace { reason }) => reason,
+            other => panic!("a trace: {other:?}"),
+        };
+        let first = trace(&mut contour);
+        assert!(
+            first.contains("counter-clockwise") && !first.contains("led back"),
+            "{first}"
+        );
+        let second = trace(&mut contour);
+        assert!(
+            second.contains(" clockwise") && second.contains("led back"),
+            "{second}"
+        );
+        // Elsewhere the estimate decides again.
+        let far = DVec2::new(0.0, -2.0);
+        let rep = field::repulsion(&env, far, 0.25, &p, Some(goal), |_| true);
+        let ctx = Ctx {
+            x: far,
+            rep: &rep,
+            ..ctx
+        };
+        match contour.on_minimum(&ctx, &mut budget) {
+            Ok(Decision::Trace { reason }) => assert!(!reason.contains("led back"), "{reason}"),
+            other => panic!("a trace: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_minimum_with_no_contour_within_reach_leaves_the_field_on() {
+        // Eq. 6 in free space, the direct line blocked far ahead.
+        let p = Params::default();
+        let env = Environment::new(
+            Bounds {
+                min: DVec2::splat(-10.0),
+                max: DVec2::splat(10.0),
+            },
+            vec![Shape::Circle {
+                center: DVec2::new(6.0, 0.0),
+                radius: 0.5,
+            }],
+        );
+        let (x, goal) = (DVec2::ZERO, DVec2::new(8.0, 0.0));
+        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
+        let ctx = Ctx {
+            x,
+            goal,
+            radius: 0.25,
+            max_speed: 1.0,
+            dt: 0.05,
+            p: &p,
+            env: &env,
+            rep: &rep,
+            minima: &[x],
+        };
+        let decision = Contour::default().on_minimum(&ctx, &mut Budget::new(5));
+        assert!(
+            matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("no influence contour within reach")),
+            "{decision:?}"
+        );
     }
 }

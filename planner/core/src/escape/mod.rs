@@ -121,6 +121,9 @@ pub enum Decision {
     /// Both fields off: follow the influence contour ([`Escape::trace`]) until it says
     /// otherwise.
     Trace { reason: String },
+    /// Nothing to escape from here (eq. 6 caught the robot turning back in free space): the
+    /// field goes on.
+    Field { reason: String },
 }
 
 /// One step of contour tracing.
