@@ -34,9 +34,12 @@ impl Escape for Li {
                 blame.sort_unstable();
                 blame.dedup();
                 if blame.is_empty() {
-                    return Err(GiveUp::LocalMinimum(
-                        "stuck with no obstacle to place a virtual target by".into(),
-                    ));
+                    // Nothing but walls (or nothing) repels and the line is clear: eq. 6
+                    // caught the robot turning in free space; the field goes on.
+                    budget.spend()?;
+                    return Ok(Decision::Field {
+                        reason: "local minimum with a clear direct line and no obstacle repelling: the field goes on".into(),
+                    });
                 }
                 self.chain(ctx, budget, &blame, "local minimum")
                     .map(Decision::Target)
@@ -61,8 +64,9 @@ impl Escape for Li {
 }
 
 /// How eqs. 7-9's `lambda` and `mu` grow, candidate after candidate, when the target they
-/// place is not free or not reachable in a straight line.
-const CANDIDATE_GROWTH: [f64; 5] = [1.0, 1.5, 2.0, 3.0, 4.0];
+/// place is not free or not reachable in a straight line; then, among close obstacles
+/// where every larger one is blocked, shrink below the equations' values.
+const CANDIDATE_GROWTH: [f64; 7] = [1.0, 1.5, 2.0, 3.0, 4.0, 0.75, 0.5];
 
 /// The collision risk of a group, in [0, 1]: closeness within `rho0` and closing speed.
 pub fn risk_level(clearance: f64, rho0: f64, closing_speed: f64, max_speed: f64) -> f64 {
@@ -194,19 +198,31 @@ mod tests {
     /// `place` for a robot at `x` before a disc of radius 1 at (5, 0), the goal at (10, 0), in
     /// a world `half_height` high either side of the line.
     fn placed(x: DVec2, half_height: f64) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
+        placed_among(x, half_height, &[])
+    }
+
+    /// `placed` with more discs (centre, radius) in the world.
+    #[allow(clippy::type_complexity)]
+    fn placed_among(
+        x: DVec2,
+        half_height: f64,
+        more: &[(DVec2, f64)],
+    ) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
         use crate::world::{Bounds, Environment, Shape};
         let p = Params::default();
         let bounds = Bounds {
             min: DVec2::new(0.0, -half_height),
             max: DVec2::new(12.0, half_height),
         };
-        let env = Environment::new(
-            bounds,
-            vec![Shape::Circle {
-                center: DVec2::new(5.0, 0.0),
-                radius: 1.0,
-            }],
+        let mut shapes = vec![Shape::Circle {
+            center: DVec2::new(5.0, 0.0),
+            radius: 1.0,
+        }];
+        shapes.extend(
+            more.iter()
+                .map(|&(center, radius)| Shape::Circle { center, radius }),
         );
+        let env = Environment::new(bounds, shapes);
         let goal = DVec2::new(10.0, 0.0);
         let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
         let ctx = Ctx {
@@ -221,6 +237,61 @@ mod tests {
             minima: &[x],
         };
         place(&ctx, &[ObstacleRef::Static(0)], &[x])
+    }
+
+    #[test]
+    fn a_minimum_with_a_clear_line_and_nothing_repelling_leaves_the_field_on() {
+        use crate::world::{Bounds, Environment, Shape};
+        let p = Params::default();
+        let env = Environment::new(
+            Bounds {
+                min: DVec2::splat(-10.0),
+                max: DVec2::splat(10.0),
+            },
+            vec![Shape::Circle {
+                center: DVec2::new(0.0, 5.0),
+                radius: 0.5,
+            }],
+        );
+        let (x, goal) = (DVec2::ZERO, DVec2::new(8.0, 0.0));
+        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
+        let ctx = Ctx {
+            x,
+            goal,
+            radius: 0.25,
+            max_speed: 1.0,
+            dt: 0.05,
+            p: &p,
+            env: &env,
+            rep: &rep,
+            minima: &[x],
+        };
+        let mut budget = Budget::new(5);
+        let decision = Li.on_minimum(&ctx, &mut budget);
+        assert!(
+            matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("no obstacle repelling")),
+            "{decision:?}"
+        );
+        assert_eq!(budget, {
+            let mut b = Budget::new(5);
+            b.spend().expect("one escape");
+            b
+        });
+    }
+
+    #[test]
+    fn a_smaller_l_is_tried_when_no_larger_one_is_free() {
+        // Walls 2 m either side and a disc behind the robot: every placement at L as eqs.
+        // 7-9 give it or larger is outside the world, blocked or out of straight reach; at
+        // three quarters of it, beside the disc and behind its centre, one is free.
+        let x = DVec2::new(3.2, 0.0);
+        let (vt, label, _) =
+            placed_among(x, 2.0, &[(DVec2::new(1.5, 0.0), 0.6)]).expect("a smaller candidate");
+        assert!(label.contains("(candidate 6)"), "{label}");
+        assert!(
+            vt.y.abs() > 1.0 && vt.x < 5.0,
+            "beside the disc, behind its centre: {vt}"
+        );
     }
 
     #[test]
