@@ -84,10 +84,47 @@ fn unreachable_when_the_goal_is_walled_in() {
     let text = text
         .replace("max = [20.0, 20.0]", "max = [19.7, 20.0]")
         .replace("goal = [18.0, 10.0]", "goal = [18.5, 10.0]");
-    let (code, r) = run("unreachable", &text, "contour", &[]);
+    let (code, r) = run("unreachable", &text, "hybrid", &[]);
     assert_eq!(
         (code, r["outcome"].as_str()),
         (Some(1), Some("unreachable")),
+        "{r}"
+    );
+    // Contour tracing finds its contour closed both ways, down to 3 cm of clearance: no way
+    // on for the method, which is not a proof (its exit test is local), so a local minimum.
+    let (code, r) = run("unreachable-contour", &text, "contour", &[]);
+    assert_eq!(
+        (code, r["outcome"].as_str()),
+        (Some(1), Some("local_minimum")),
+        "{r}"
+    );
+    assert!(
+        r["reason"]
+            .as_str()
+            .is_some_and(|s| s.contains("closed on itself in both directions")),
+        "{r}"
+    );
+}
+
+#[test]
+fn contour_tracing_traces_closer_through_a_gap_its_contour_closes() {
+    // The goal in a box whose one opening, 0.6 m wide, is off the direct line: the contour at
+    // `contour_offset` (0.35 m) closes round the box; traced again closer, it enters.
+    let mut text = OPEN.replace("max = [20.0, 20.0]", "max = [24.0, 20.0]");
+    text = text.replace("goal = [18.0, 10.0]", "goal = [17.5, 10.0]");
+    for (c, he) in [
+        ("[17.5, 12.0]", "[1.8, 0.3]"),
+        ("[17.5, 8.0]", "[1.8, 0.3]"),
+        ("[19.0, 10.0]", "[0.3, 1.7]"),
+        ("[16.0, 11.9]", "[0.3, 0.4]"),
+        ("[16.0, 9.3]", "[0.3, 1.6]"),
+    ] {
+        text += &format!("[[obstacle]]\nshape = \"rect\"\ncenter = {c}\nhalf_extents = {he}\n");
+    }
+    let (code, r) = run("contour-gap", &text, "contour", &["--events"]);
+    assert_eq!(
+        (code, r["outcome"].as_str()),
+        (Some(0), Some("reached")),
         "{r}"
     );
 }

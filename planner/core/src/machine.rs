@@ -20,7 +20,10 @@ use crate::world::{Environment, ObstacleRef};
 #[derive(Debug, Clone)]
 enum State {
     Apf,
-    Direct,
+    /// Straight to the goal, repulsion ignored, while the line keeps `margin` clear.
+    Direct {
+        margin: f64,
+    },
     Target {
         vt: VirtualTarget,
         placed_at: f64,
@@ -108,7 +111,7 @@ impl Planner {
     pub fn mode(&self) -> Mode {
         match self.state {
             State::Apf => Mode::Apf,
-            State::Direct => Mode::Direct,
+            State::Direct { .. } => Mode::Direct,
             State::Target { .. } => Mode::VirtualTarget,
             State::Trace => Mode::Contour,
             State::Follow => match self.algorithm {
@@ -403,8 +406,8 @@ impl Planner {
                 out.f_total = out.f_att + rep.total;
                 Ok(self.follow(x, out.f_total, rep.static_clearance))
             }
-            State::Direct => {
-                if !self.env.sweep_free(x, goal, r, p.risk_margin) {
+            State::Direct { margin } => {
+                if !self.env.sweep_free(x, goal, r, *margin) {
                     self.set_state(State::Apf, "the direct line is blocked again", out);
                     out.f_total = out.f_att + rep.total;
                 } else {
@@ -459,8 +462,8 @@ impl Planner {
                     out.contour.extend_from_slice(escape.preview());
                 }
                 match traced {
-                    Traced::Direct { reason } => {
-                        self.set_state(State::Direct, &reason, out);
+                    Traced::Direct { reason, margin } => {
+                        self.set_state(State::Direct { margin }, &reason, out);
                         self.steer(obs, rep, out)
                     }
                     Traced::Bypassed { group, reason } => {
@@ -509,7 +512,13 @@ impl Planner {
         ) {
             Risk::Clear => {
                 let direct = matches!(&self.driver, Driver::Local(e) if e.direct_after_target());
-                let next = if direct { State::Direct } else { State::Apf };
+                let next = if direct {
+                    State::Direct {
+                        margin: self.setup.params.risk_margin,
+                    }
+                } else {
+                    State::Apf
+                };
                 self.set_state(
                     next,
                     "virtual target released; the direct line is clear",
@@ -591,7 +600,10 @@ impl Planner {
             )));
         };
         match escape.on_minimum(&ctx, budget)? {
-            Decision::Direct { reason } => self.set_state(State::Direct, &reason, out),
+            Decision::Direct { reason } => {
+                let margin = self.setup.params.risk_margin;
+                self.set_state(State::Direct { margin }, &reason, out)
+            }
             Decision::Target(target) => self.activate_target(target, obs.time, out),
             Decision::Trace { reason } => {
                 self.ignored.clear();

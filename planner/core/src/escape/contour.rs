@@ -5,8 +5,9 @@
 //! chosen A*-style: each way is traced ahead and scored `f = g + h`, the contour length to the
 //! first point from which the direct line is clear plus the straight distance from there to the
 //! goal. The mode ends when the direct line is clear and wide enough (the planner checks it
-//! every step). A trace that closes on itself twice, or runs past `contour_max_length`, means
-//! the goal cannot be reached.
+//! every step). A contour that closes on itself is traced ahead at smaller clearances for a
+//! gap it closed; one that closes both ways down to 3 cm, or runs past `contour_max_length`,
+//! ends the run as a local minimum the method cannot leave.
 
 use glam::DVec2;
 
@@ -105,10 +106,14 @@ impl Escape for Contour {
                 "internal: no contour is being traced".into(),
             ));
         };
-        match risk::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, ctx.p.risk_margin) {
+        // A contour traced closer than the risk margin (through a gap its first clearance
+        // closed) is left with a margin it can keep.
+        let margin = ctx.p.risk_margin.min(0.5 * tracing.offset);
+        match risk::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, margin) {
             Risk::Clear => {
                 return Ok(Traced::Direct {
                     reason: "the direct line is clear and wide enough".into(),
+                    margin,
                 });
             }
             Risk::Blocked(b) if !b.iter().any(|o| tracing.group.contains(o)) => {
@@ -152,7 +157,14 @@ struct Tracing {
     traced: f64,
     left_entry: bool,
     flips: u32,
+    /// The clearance the contour is traced at: `contour_offset`, or a smaller one with an
+    /// exit once the contour closed on itself ([`Tracing::tighter_exit`]).
+    offset: f64,
 }
+
+/// The smallest clearance a contour is traced at (m): closed at this one, both ways, it
+/// leaves no gap the robot's disc passes with 3 cm to spare on each side.
+const MIN_OFFSET: f64 = 0.03;
 
 /// The unit direction that follows the influence contour from `x`, or `None` with nothing near.
 pub fn contour_direction(
@@ -266,7 +278,43 @@ impl Tracing {
             traced: 0.0,
             left_entry: false,
             flips: 0,
+            offset: p.contour_offset,
         })
+    }
+
+    /// A tighter contour with an exit: traced ahead from `x` at half `offset`, then half
+    /// again down to [`MIN_OFFSET`], this way and the other, `length` far (at least
+    /// `contour_lookahead`): the clearance, the direction and the points of the first that
+    /// reaches a point with a clear line past the traced obstacles (with no risk margin: a
+    /// straight way for the disc at all).
+    fn tighter_exit(
+        &self,
+        env: &Environment,
+        x: DVec2,
+        radius: f64,
+        p: &Params,
+        step: f64,
+        length: f64,
+    ) -> Option<(f64, f64, Vec<DVec2>)> {
+        let mut offset = self.offset;
+        while offset > MIN_OFFSET {
+            offset = (0.5 * offset).max(MIN_OFFSET);
+            // A point with a straight way to the goal at all (no risk margin) opens it.
+            let q = Params {
+                contour_offset: offset,
+                contour_lookahead: length.max(p.contour_lookahead),
+                risk_margin: 0.0,
+                ..*p
+            };
+            for direction in [self.direction, -self.direction] {
+                let (cost, points) =
+                    trace_ahead(env, x, self.goal, radius, &q, direction, step, &self.group);
+                if cost < NO_EXIT {
+                    return Some((offset, direction, points));
+                }
+            }
+        }
+        None
     }
 
     /// The velocity of one step along the contour.
@@ -279,6 +327,10 @@ impl Tracing {
         speed: f64,
         dt: f64,
     ) -> Result<DVec2, GiveUp> {
+        let p = &Params {
+            contour_offset: self.offset,
+            ..*p
+        };
         let Some((d, nearest, clearance)) = contour_step(env, x, radius, p, self.direction) else {
             // Nothing left to trace around: head for the goal.
             return Ok((self.goal - x).normalize_or_zero() * speed);
@@ -289,7 +341,7 @@ impl Tracing {
         let step = speed * dt;
         self.traced += step;
         if self.traced > p.contour_max_length {
-            return Err(GiveUp::Unreachable(format!(
+            return Err(GiveUp::LocalMinimum(format!(
                 "traced {:.1} m of influence contour without finding a clear line to the goal",
                 self.traced
             )));
@@ -307,11 +359,30 @@ impl Tracing {
                     && near
                     && self.traced - since > 4.0 * p.contour_offset + 1.0
                 {
+                    // Closed at this clearance: gaps narrower than twice it (plus the disc)
+                    // are closed to the contour, not to the robot. Trace ahead at half the
+                    // clearance, then half again, down to `MIN_OFFSET`, both ways, as far as
+                    // the closed loop was long; the first that finds an exit is followed.
+                    let loop_length = self.traced - since;
+                    if let Some((offset, direction, preview)) =
+                        self.tighter_exit(env, x, radius, p, step, loop_length)
+                    {
+                        self.offset = offset;
+                        self.direction = direction;
+                        self.preview = preview;
+                        self.left_entry = false;
+                        self.entry = None;
+                        self.flips = 0;
+                        return Ok(d * speed);
+                    }
                     self.flips += 1;
                     if self.flips >= 2 {
-                        return Err(GiveUp::Unreachable(
-                            "the influence contour closed on itself in both directions without a clear line to the goal".into(),
-                        ));
+                        // Not a proof that the goal cannot be reached (the exit test asks
+                        // for a line past every obstacle the trace met): the method found
+                        // no way on, which is a local minimum it cannot leave.
+                        return Err(GiveUp::LocalMinimum(format!(
+                            "the influence contour closed on itself in both directions, and traced ahead down to {MIN_OFFSET} m of clearance with no exit, without a clear line to the goal"
+                        )));
                     }
                     // Closed one way: try the other before giving up.
                     self.direction = -self.direction;

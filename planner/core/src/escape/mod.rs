@@ -129,8 +129,9 @@ pub enum Decision {
 /// One step of contour tracing.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Traced {
-    /// The direct line is clear and wide enough: go direct.
-    Direct { reason: String },
+    /// The direct line is clear and wide enough (keeping `margin`): go direct while it stays
+    /// so.
+    Direct { reason: String, margin: f64 },
     /// The traced obstacles are off the direct line: disregard their repulsion while they stay
     /// off it, and follow the field again.
     Bypassed {
