@@ -274,18 +274,22 @@ impl Planner {
         let x = obs.position;
         self.steer(obs, rep, out).and_then(|v| {
             // Contour tracing has no field to balance (eq. 5) and turns by design (eq. 6),
-            // but a robot that stalls on the contour is stuck all the same.
+            // but a robot that stalls on the contour, or goes back and forth on it and gets
+            // nowhere over the window, is stuck all the same.
             let tracing = matches!(self.state, State::Trace);
             let force = if tracing {
                 f64::INFINITY
             } else {
                 out.f_total.length()
             };
-            let Some(criterion) = self
+            let criterion = self.detector.update(x, force);
+            let nowhere = self
                 .detector
-                .update(x, force)
-                .filter(|c| !tracing || *c == Criterion::Stall)
-            else {
+                .window_displacement()
+                .is_some_and(|d| d < self.setup.params.min_window_travel);
+            let Some(criterion) = criterion.filter(|c| {
+                !tracing || *c == Criterion::Stall || (*c == Criterion::Displacement && nowhere)
+            }) else {
                 return Ok(v);
             };
             self.detector.reset();

@@ -66,6 +66,14 @@ impl MinimumDetector {
         self.history.clear();
     }
 
+    /// The displacement over the full window, once there is one.
+    pub fn window_displacement(&self) -> Option<f64> {
+        (self.history.len() == self.window + 1).then(|| {
+            let (a, b) = (self.history[0].0, self.history[self.window].0);
+            (b - a).length()
+        })
+    }
+
     /// Feeds one step: the robot's position and the magnitude of the resultant force that
     /// drives it. Returns the criterion that fired, if any (eq. 5 first).
     pub fn update(&mut self, x: DVec2, force: f64) -> Option<Criterion> {
@@ -121,6 +129,22 @@ mod tests {
             fired = fired.or(d.update(x, 1.0));
         }
         assert_eq!(fired, Some(Criterion::Displacement));
+    }
+
+    #[test]
+    fn the_window_displacement_is_known_once_the_window_is_full() {
+        let mut d = MinimumDetector::new(0.05, 0.25, 4, 0.1);
+        for i in 0..4 {
+            d.update(DVec2::new(i as f64 * 0.1, 0.0), 1.0);
+            assert_eq!(d.window_displacement(), None);
+        }
+        d.update(DVec2::new(0.4, 0.0), 1.0);
+        assert!((d.window_displacement().expect("full") - 0.4).abs() < 1e-12);
+        // Back and forth: the displacement over the window stays small however far it goes.
+        for i in 0..8 {
+            d.update(DVec2::new(if i % 2 == 0 { 0.45 } else { 0.4 }, 0.0), 1.0);
+        }
+        assert!(d.window_displacement().expect("full") < 0.1);
     }
 
     #[test]
