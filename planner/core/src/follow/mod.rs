@@ -730,12 +730,6 @@ impl Follower {
 /// Clearance the hybrid's shield keeps over the next step (m).
 pub const SHIELD_MARGIN: f64 = 0.005;
 
-/// The hybrid's safety shield: the commanded velocity `v` if the robot's disc swept along it
-/// for one step stays [`SHIELD_MARGIN`] clear of everything it knows (walls, the static map,
-/// the sensed obstacles where they are now); otherwise the nearest velocity that does
-/// (headings every 11.25 degrees around `v`, four speeds), or standing still. A plan that
-/// grazes an obstacle, a look-ahead point that cuts a corner, or an obstacle sensed since the
-/// last plan can then slow or bend the robot, never run it into what it knows.
 /// Spacing of the plan points a waypoint escape considers (m).
 const SIGHT_STEP: f64 = 0.05;
 
@@ -785,9 +779,31 @@ fn guard_margin(env: &Environment, x: DVec2, r: f64) -> f64 {
     env.guard_margin(x, r, 0.0).unwrap_or(GUARD_MARGIN)
 }
 
+/// The hybrid's safety shield: the commanded velocity `v` if the robot's disc swept along it
+/// for one step stays [`SHIELD_MARGIN`] clear of everything it knows (walls, the static map,
+/// the sensed obstacles where they are now, and each moving one along its own motion over
+/// the step: the robot's sweep relative to it); otherwise the nearest velocity that does
+/// (headings every 11.25 degrees around `v`, four speeds), or standing still. A plan that
+/// grazes an obstacle, a look-ahead point that cuts a corner, an obstacle sensed since the
+/// last plan, or a mover closing in can then slow or bend the robot, never run it into what
+/// it knows.
 fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 {
     let (r, dt) = (setup.radius, setup.dt);
-    let free = |u: DVec2| env.sweep_free(x, x + u * dt, r, SHIELD_MARGIN);
+    // The movers a step could meet: within the robot's and their own reach over it.
+    let reach = r + SHIELD_MARGIN + (v.length() + setup.max_speed) * dt;
+    let movers: Vec<(DVec2, &Geom)> = env
+        .sensed_geoms()
+        .filter(|(o, g)| {
+            o.is_moving() && g.separation(x).distance < reach + o.velocity.length() * dt
+        })
+        .map(|(o, g)| (o.velocity, g))
+        .collect();
+    let free = |u: DVec2| {
+        env.sweep_free(x, x + u * dt, r, SHIELD_MARGIN)
+            && movers
+                .iter()
+                .all(|(w, g)| g.sweep_clear(x, x + (u - *w) * dt, r, SHIELD_MARGIN))
+    };
     if v.length_squared() < 1e-18 || free(v) {
         return v;
     }
@@ -1093,6 +1109,28 @@ mod tests {
         fn out_of_pocket(x: DVec2) -> bool {
             x.x > 8.5 || x.y > 12.25 || x.y < 7.75
         }
+    }
+
+    #[test]
+    fn the_shield_sweeps_the_step_relative_to_a_closing_mover() {
+        // A disc 5 cm from the robot's disc, closing at 1 m/s: a step of 0.5 m/s toward it
+        // clears it where it is now, but not where it will be.
+        let s = setup(Params::default());
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let x = DVec2::new(5.0, 10.0);
+        let mover = [disc(7, DVec2::new(5.6, 10.0), 0.3, DVec2::new(-1.0, 0.0))];
+        env.set_sensed(&mover);
+        let v = DVec2::new(0.5, 0.0);
+        assert!(env.sweep_free(x, x + v * s.dt, s.radius, SHIELD_MARGIN));
+        let u = shield(&s, &env, x, v);
+        assert_ne!(u, v);
+        let (_, geom) = env.sensed_geoms().next().expect("the mover");
+        assert!(geom.sweep_clear(
+            x,
+            x + (u - mover[0].velocity) * s.dt,
+            s.radius,
+            SHIELD_MARGIN
+        ));
     }
 
     #[test]
