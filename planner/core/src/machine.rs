@@ -462,8 +462,11 @@ impl Planner {
                     ));
                 };
                 let traced = escape.trace(&ctx)?;
-                if matches!(traced, Traced::Move(_)) {
+                if matches!(traced, Traced::Move(_) | Traced::Turned(_)) {
                     out.contour.extend_from_slice(escape.preview());
+                }
+                if matches!(traced, Traced::Turned(_)) {
+                    self.detector.reset();
                 }
                 match traced {
                     Traced::Direct { reason, margin } => {
@@ -476,7 +479,7 @@ impl Planner {
                         out.f_total = out.f_att + rep.total;
                         Ok(self.follow(x, out.f_total, rep.static_clearance))
                     }
-                    Traced::Move(v) => {
+                    Traced::Move(v) | Traced::Turned(v) => {
                         // Tracing keeps its own speed, within section 4.3's cap.
                         let heading = v.normalize_or_zero();
                         let cap = Follower::moving_speed_cap(

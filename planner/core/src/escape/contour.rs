@@ -126,9 +126,12 @@ impl Escape for Contour {
             }
             Risk::Blocked(_) => {}
         }
-        tracing
-            .advance(ctx.env, ctx.x, ctx.radius, ctx.p, ctx.max_speed, ctx.dt)
-            .map(Traced::Move)
+        let v = tracing.advance(ctx.env, ctx.x, ctx.radius, ctx.p, ctx.max_speed, ctx.dt)?;
+        Ok(if std::mem::take(&mut tracing.turned) {
+            Traced::Turned(v)
+        } else {
+            Traced::Move(v)
+        })
     }
 
     fn preview(&self) -> &[DVec2] {
@@ -160,6 +163,8 @@ struct Tracing {
     /// The clearance the contour is traced at: `contour_offset`, or a smaller one with an
     /// exit once the contour closed on itself ([`Tracing::tighter_exit`]).
     offset: f64,
+    /// The last step turned back along the contour.
+    turned: bool,
 }
 
 /// The smallest clearance a contour is traced at (m): closed at this one, both ways, it
@@ -279,6 +284,7 @@ impl Tracing {
             left_entry: false,
             flips: 0,
             offset: p.contour_offset,
+            turned: false,
         })
     }
 
@@ -368,6 +374,7 @@ impl Tracing {
                         self.tighter_exit(env, x, radius, p, step, loop_length)
                     {
                         self.offset = offset;
+                        self.turned = direction != self.direction;
                         self.direction = direction;
                         self.preview = preview;
                         self.left_entry = false;
@@ -386,6 +393,7 @@ impl Tracing {
                     }
                     // Closed one way: try the other before giving up.
                     self.direction = -self.direction;
+                    self.turned = true;
                     self.left_entry = false;
                     self.entry = Some((x, self.traced));
                 }

@@ -140,6 +140,9 @@ pub enum Traced {
     },
     /// Go on along the contour with this velocity.
     Move(DVec2),
+    /// Turn back along the contour with this velocity (the other way round a contour that
+    /// closed on itself): a deliberate reversal, after which eq. 6's window starts again.
+    Turned(DVec2),
 }
 
 /// An algorithm's escape from a local minimum.
