@@ -328,3 +328,35 @@ fn the_fusion_escape_takes_the_fusions_out_of_field_minima() {
         "{events}"
     );
 }
+
+#[test]
+fn the_hybrid_keeps_clear_of_the_pushing_bar_on_a_fresh_deviation_set() {
+    // Seed 303's deviation set: before the shield swept each step relative to each mover, the
+    // bar grazed the hybrid by 3 mm in two of its 30 runs.
+    let dir = scratch("deviation-303");
+    let o = planner(&[
+        "generate",
+        "deviation",
+        "--out",
+        &dir.display().to_string(),
+        "--count",
+        "30",
+        "--seed",
+        "303",
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    let rows = bench(
+        &dir.display().to_string(),
+        &["--algorithms", "hybrid"],
+        "deviation-303-bench",
+    );
+    assert_eq!(rows.len(), 30);
+    assert!(
+        rows.iter().all(|r| r["outcome"] == "reached"),
+        "{:?}",
+        rows.iter()
+            .filter(|r| r["outcome"] != "reached")
+            .map(|r| (&r["scenario"], &r["outcome"], &r["reason"]))
+            .collect::<Vec<_>>()
+    );
+}
