@@ -406,97 +406,61 @@ impl Tracing {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field;
-    use crate::world::{Bounds, Shape};
+    use crate::escape::testing::{square, with_ctx};
+    use crate::world::Shape;
 
     #[test]
     fn a_trace_from_where_one_started_before_takes_the_other_way() {
         // A wall across the direct line, longer on the left: the estimate goes round its
         // near end on the right (counter-clockwise round the wall); back at the same minimum,
         // the robot traces the other way.
-        let p = Params::default();
-        let env = Environment::new(
-            Bounds {
-                min: DVec2::splat(-10.0),
-                max: DVec2::splat(10.0),
-            },
+        let wall = || {
             vec![Shape::Rect {
                 center: DVec2::new(1.5, 1.0),
                 half_extents: DVec2::new(0.1, 3.0),
                 angle: 0.0,
-            }],
-        );
-        let (x, goal) = (DVec2::ZERO, DVec2::new(8.0, 0.0));
-        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-        let ctx = Ctx {
-            x,
-            goal,
-            radius: 0.25,
-            max_speed: 1.0,
-            dt: 0.05,
-            p: &p,
-            env: &env,
-            rep: &rep,
-            minima: &[x],
+            }]
         };
+        let goal = DVec2::new(8.0, 0.0);
         let mut contour = Contour::default();
         let mut budget = Budget::new(5);
-        let mut trace = |contour: &mut Contour| match contour.on_minimum(&ctx, &mut budget) {
-            Ok(Decision::Trace { reason }) => reason,
-            other => panic!("a trace: {other:?}"),
+        let mut trace_from = |x: DVec2| {
+            with_ctx(square(10.0), wall(), x, goal, |ctx| {
+                match contour.on_minimum(ctx, &mut budget) {
+                    Ok(Decision::Trace { reason }) => reason,
+                    other => panic!("a trace: {other:?}"),
+                }
+            })
         };
-        let first = trace(&mut contour);
+        let first = trace_from(DVec2::ZERO);
         assert!(
             first.contains("counter-clockwise") && !first.contains("led back"),
             "{first}"
         );
-        let second = trace(&mut contour);
+        let second = trace_from(DVec2::ZERO);
         assert!(
             second.contains(" clockwise") && second.contains("led back"),
             "{second}"
         );
         // Elsewhere the estimate decides again.
-        let far = DVec2::new(0.0, -2.0);
-        let rep = field::repulsion(&env, far, 0.25, &p, Some(goal), |_| true);
-        let ctx = Ctx {
-            x: far,
-            rep: &rep,
-            ..ctx
-        };
-        match contour.on_minimum(&ctx, &mut budget) {
-            Ok(Decision::Trace { reason }) => assert!(!reason.contains("led back"), "{reason}"),
-            other => panic!("a trace: {other:?}"),
-        }
+        let third = trace_from(DVec2::new(0.0, -2.0));
+        assert!(!third.contains("led back"), "{third}");
     }
 
     #[test]
     fn a_minimum_with_no_contour_within_reach_leaves_the_field_on() {
         // Eq. 6 in free space, the direct line blocked far ahead.
-        let p = Params::default();
-        let env = Environment::new(
-            Bounds {
-                min: DVec2::splat(-10.0),
-                max: DVec2::splat(10.0),
-            },
-            vec![Shape::Circle {
-                center: DVec2::new(6.0, 0.0),
-                radius: 0.5,
-            }],
+        let disc = vec![Shape::Circle {
+            center: DVec2::new(6.0, 0.0),
+            radius: 0.5,
+        }];
+        let decision = with_ctx(
+            square(10.0),
+            disc,
+            DVec2::ZERO,
+            DVec2::new(8.0, 0.0),
+            |ctx| Contour::default().on_minimum(ctx, &mut Budget::new(5)),
         );
-        let (x, goal) = (DVec2::ZERO, DVec2::new(8.0, 0.0));
-        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-        let ctx = Ctx {
-            x,
-            goal,
-            radius: 0.25,
-            max_speed: 1.0,
-            dt: 0.05,
-            p: &p,
-            env: &env,
-            rep: &rep,
-            minima: &[x],
-        };
-        let decision = Contour::default().on_minimum(&ctx, &mut Budget::new(5));
         assert!(
             matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("no influence contour within reach")),
             "{decision:?}"

@@ -182,32 +182,19 @@ mod tests {
     /// `evaluate_targets` for a robot at the origin, the goal at (10, 0), among `discs`
     /// (centre, radius), the first of them blocking the direct line.
     fn evaluated(discs: &[(DVec2, f64)]) -> Option<(DVec2, String)> {
-        use crate::world::{Bounds, Environment, Shape};
-        let p = Params::default();
-        let env = Environment::new(
-            Bounds {
-                min: DVec2::splat(-12.0),
-                max: DVec2::splat(12.0),
-            },
-            discs
-                .iter()
-                .map(|&(center, radius)| Shape::Circle { center, radius })
-                .collect(),
-        );
-        let (x, goal) = (DVec2::ZERO, DVec2::new(10.0, 0.0));
-        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-        let ctx = Ctx {
-            x,
-            goal,
-            radius: 0.25,
-            max_speed: 1.0,
-            dt: 0.05,
-            p: &p,
-            env: &env,
-            rep: &rep,
-            minima: &[x],
-        };
-        evaluate_targets(&ctx, &[ObstacleRef::Static(0)], &[x])
+        use crate::escape::testing::{square, with_ctx};
+        use crate::world::Shape;
+        let shapes = discs
+            .iter()
+            .map(|&(center, radius)| Shape::Circle { center, radius })
+            .collect();
+        with_ctx(
+            square(12.0),
+            shapes,
+            DVec2::ZERO,
+            DVec2::new(10.0, 0.0),
+            |ctx| evaluate_targets(ctx, &[ObstacleRef::Static(0)], ctx.minima),
+        )
     }
 
     #[test]

@@ -193,7 +193,7 @@ fn place(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::Params;
+    use crate::escape::testing::{square, with_ctx};
 
     /// `place` for a robot at `x` before a disc of radius 1 at (5, 0), the goal at (10, 0), in
     /// a world `half_height` high either side of the line.
@@ -208,66 +208,35 @@ mod tests {
         half_height: f64,
         more: &[(DVec2, f64)],
     ) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
-        use crate::world::{Bounds, Environment, Shape};
-        let p = Params::default();
+        use crate::world::{Bounds, Shape};
         let bounds = Bounds {
             min: DVec2::new(0.0, -half_height),
             max: DVec2::new(12.0, half_height),
         };
-        let mut shapes = vec![Shape::Circle {
-            center: DVec2::new(5.0, 0.0),
-            radius: 1.0,
-        }];
-        shapes.extend(
-            more.iter()
-                .map(|&(center, radius)| Shape::Circle { center, radius }),
-        );
-        let env = Environment::new(bounds, shapes);
-        let goal = DVec2::new(10.0, 0.0);
-        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-        let ctx = Ctx {
-            x,
-            goal,
-            radius: 0.25,
-            max_speed: 1.0,
-            dt: 0.05,
-            p: &p,
-            env: &env,
-            rep: &rep,
-            minima: &[x],
-        };
-        place(&ctx, &[ObstacleRef::Static(0)], &[x])
+        let shapes = std::iter::once((DVec2::new(5.0, 0.0), 1.0))
+            .chain(more.iter().copied())
+            .map(|(center, radius)| Shape::Circle { center, radius })
+            .collect();
+        with_ctx(bounds, shapes, x, DVec2::new(10.0, 0.0), |ctx| {
+            place(ctx, &[ObstacleRef::Static(0)], ctx.minima)
+        })
     }
 
     #[test]
     fn a_minimum_with_a_clear_line_and_nothing_repelling_leaves_the_field_on() {
-        use crate::world::{Bounds, Environment, Shape};
-        let p = Params::default();
-        let env = Environment::new(
-            Bounds {
-                min: DVec2::splat(-10.0),
-                max: DVec2::splat(10.0),
-            },
-            vec![Shape::Circle {
-                center: DVec2::new(0.0, 5.0),
-                radius: 0.5,
-            }],
-        );
-        let (x, goal) = (DVec2::ZERO, DVec2::new(8.0, 0.0));
-        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-        let ctx = Ctx {
-            x,
-            goal,
-            radius: 0.25,
-            max_speed: 1.0,
-            dt: 0.05,
-            p: &p,
-            env: &env,
-            rep: &rep,
-            minima: &[x],
-        };
+        use crate::world::Shape;
+        let far = vec![Shape::Circle {
+            center: DVec2::new(0.0, 5.0),
+            radius: 0.5,
+        }];
         let mut budget = Budget::new(5);
-        let decision = Li.on_minimum(&ctx, &mut budget);
+        let decision = with_ctx(
+            square(10.0),
+            far,
+            DVec2::ZERO,
+            DVec2::new(8.0, 0.0),
+            |ctx| Li.on_minimum(ctx, &mut budget),
+        );
         assert!(
             matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("no obstacle repelling")),
             "{decision:?}"

@@ -216,3 +216,47 @@ pub fn for_algorithm(algorithm: Algorithm) -> Option<Box<dyn Escape>> {
         | Algorithm::Hybrid => None,
     }
 }
+
+/// The escapes' tests: a robot of radius 0.25 at 1 m/s with the default parameters.
+#[cfg(test)]
+mod testing {
+    use super::Ctx;
+    use crate::field;
+    use crate::params::Params;
+    use crate::world::{Bounds, Environment, Shape};
+    use glam::DVec2;
+
+    /// Calls `f` with the context of a robot at `x` bound for `goal` among `shapes` in
+    /// `bounds`, this minimum the only one so far.
+    pub(super) fn with_ctx<R>(
+        bounds: Bounds,
+        shapes: Vec<Shape>,
+        x: DVec2,
+        goal: DVec2,
+        f: impl FnOnce(&Ctx) -> R,
+    ) -> R {
+        let p = Params::default();
+        let env = Environment::new(bounds, shapes);
+        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
+        let minima = [x];
+        f(&Ctx {
+            x,
+            goal,
+            radius: 0.25,
+            max_speed: 1.0,
+            dt: 0.05,
+            p: &p,
+            env: &env,
+            rep: &rep,
+            minima: &minima,
+        })
+    }
+
+    /// Square bounds from `-half` to `half` on both axes.
+    pub(super) fn square(half: f64) -> Bounds {
+        Bounds {
+            min: DVec2::splat(-half),
+            max: DVec2::splat(half),
+        }
+    }
+}
