@@ -900,6 +900,27 @@ mod tests {
         }
     }
 
+    /// The follower's first plan from `x`, with no repulsion; the repulsion for its next
+    /// steps.
+    fn first_plan(
+        follower: &mut Follower,
+        s: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+    ) -> Repulsion {
+        let rep = Repulsion {
+            total: DVec2::ZERO,
+            terms: Vec::new(),
+            min_clearance: s.params.rho0,
+            static_clearance: s.params.rho0,
+        };
+        let mut out = StepOutput::default();
+        follower
+            .step(s, env, &observe(0, x, &[]), &rep, &mut out)
+            .expect("a first plan");
+        rep
+    }
+
     fn replans(out: &StepOutput) -> Vec<ReplanReason> {
         out.events
             .iter()
@@ -1060,16 +1081,7 @@ mod tests {
         let mut follower = Follower::new(Algorithm::FusionDd, &s);
         let minimum = DVec2::new(7.3, 10.0);
         let floor = (s.goal - minimum).length() - p.rho0;
-        let rep = Repulsion {
-            total: DVec2::ZERO,
-            terms: Vec::new(),
-            min_clearance: p.rho0,
-            static_clearance: p.rho0,
-        };
-        let mut out = StepOutput::default();
-        follower
-            .step(&s, &env, &observe(0, minimum, &[]), &rep, &mut out)
-            .expect("a first plan");
+        let rep = first_plan(&mut follower, &s, &env, minimum);
         let mut out = StepOutput::default();
         let mut target = follower
             .escape_to_waypoint(&s, &env, minimum, &mut out)
@@ -1140,16 +1152,7 @@ mod tests {
         let mut env = Environment::new(s.bounds, Vec::new());
         let mut follower = Follower::new(Algorithm::FusionDd, &s);
         let x = DVec2::new(5.0, 10.0);
-        let rep = Repulsion {
-            total: DVec2::ZERO,
-            terms: Vec::new(),
-            min_clearance: p.rho0,
-            static_clearance: p.rho0,
-        };
-        let mut out = StepOutput::default();
-        follower
-            .step(&s, &env, &observe(0, x, &[]), &rep, &mut out)
-            .expect("a first plan");
+        let rep = first_plan(&mut follower, &s, &env, x);
         let mut out = StepOutput::default();
         let target = follower
             .escape_to_waypoint(&s, &env, x, &mut out)
