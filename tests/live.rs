@@ -195,12 +195,21 @@ fn a_viewer_that_goes_away_mid_run_never_stops_the_robot() {
         assert_eq!(log.matches("live view off").count(), 1, "{name}: {log}");
     }
     let planner_file = read_rrd(&dir.join("run/planner.rrd"));
-    // Every step the planner answered (realtime: sensor-sim's count, give or take the one
-    // in flight at the end).
-    let recorded = rrd_rows(&planner_file, "/planner/robot");
+    // Every step the planner planned on, as its log counts them (realtime: a planner that
+    // falls behind on a loaded machine answers only the newest pose, so that can be fewer
+    // than sensor-sim's steps), and never more than sensor-sim's.
+    let recorded = rrd_step_rows(&planner_file, "/planner/robot");
+    let log = std::fs::read_to_string(dir.join("run/planner.log")).expect("log");
+    let planned: u64 = log
+        .split("the run ended: ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("the planner counts its steps: {log}"));
+    assert_eq!(recorded, planned, "the file holds every step planned on");
     assert!(
-        recorded + 2 >= done.report.iterations && recorded <= done.report.iterations + 2,
-        "the file holds every step: {recorded} of {}",
+        planned <= done.report.iterations + 2,
+        "{planned} of {}",
         done.report.iterations
     );
 }

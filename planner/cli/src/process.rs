@@ -114,6 +114,8 @@ pub fn run(
     // out of it first), and whether it was valid.
     let mut obstacles_valid: Result<(), InvalidSample> = Ok(());
     let mut answered: Option<u64> = None;
+    // Poses planned on (realtime: a planner that falls behind answers only the newest).
+    let mut planned = 0u64;
     let mut rejected = 0u32;
     let mut last_time: Option<f64> = None;
     let mut unread_event = false;
@@ -130,6 +132,7 @@ pub fn run(
         }
         if let Some(pose) = pose {
             if pose.ended != 0 {
+                tracing::info!("the run ended: {planned} poses planned on, {rejected} rejected");
                 if let Some(r) = recorder.take()
                     && let Err(e) = r.finish(end_label(pose.ended), "the run ended")
                 {
@@ -197,6 +200,7 @@ pub fn run(
                     let command = CommandSample::from_output(pose.sequence, &out, compute);
                     commands.send(command)?;
                     answered = Some(pose.sequence);
+                    planned += 1;
                 }
             }
         }
