@@ -56,7 +56,7 @@ impl Escape for Contour {
                     ctx.env
                         .cluster(&first, 2.0 * r + p.risk_margin, x, (goal - x).length() + p.rho0);
                 // Back where a trace started: the way it took led back here, so the other
-                // way is taken (as a Bug robot alternates), if it has a contour.
+                // way is taken (as a Bug robot alternates), if its trace found an exit.
                 let failed = self
                     .started
                     .iter()
@@ -240,7 +240,7 @@ fn trace_ahead(
 
 impl Tracing {
     /// Enters the mode at `x`, choosing the direction: the A*-style estimate's, or the other
-    /// one than `failed` (taken from here before) when that one has a contour.
+    /// one than `failed` (taken from here before) when that one found an exit.
     #[allow(clippy::too_many_arguments)]
     fn start(
         env: &Environment,

@@ -107,7 +107,9 @@ fn evaluate_targets(
     let inflate = r + 2.0 * p.risk_margin + 0.1;
     let outline = inflated_outline(ctx.env, &group, inflate);
 
-    let mut candidates: Vec<(DVec2, f64, &'static str)> = Vec::new();
+    // (point, angle from the goal direction, label, tier: tried in order, the next only when
+    // none of the one before is feasible).
+    let mut candidates: Vec<(DVec2, f64, &'static str, u8)> = Vec::new();
     if let Some((lo, hi)) = boundary_angles(ctx.x, to_goal, &outline) {
         let margin = p.boundary_margin_deg.to_radians();
         for (edge, label) in [(hi, "left boundary angle"), (lo, "right boundary angle")] {
@@ -123,32 +125,24 @@ fn evaluate_targets(
                 .map(|q| (*q - ctx.x).length())
                 .fold(p.vt_distance * 0.5, f64::max);
             let dir = DVec2::from_angle(angle).rotate(to_goal);
-            candidates.push((ctx.x + dir * dist, angle, label));
+            candidates.push((ctx.x + dir * dist, angle, label, 0));
         }
     }
     for i in 0..16 {
         let angle = (i as f64 / 16.0) * std::f64::consts::TAU;
         let dir = DVec2::from_angle(angle).rotate(to_goal);
         for scale in [1.0, 2.0] {
-            candidates.push((ctx.x + dir * p.vt_distance * scale, angle, "ring"));
+            candidates.push((ctx.x + dir * p.vt_distance * scale, angle, "ring", 1));
         }
-        candidates.push((ctx.x + dir * p.vt_distance * 0.5, angle, "near ring"));
+        candidates.push((ctx.x + dir * p.vt_distance * 0.5, angle, "near ring", 2));
     }
 
     // Boundary-angle candidates first; the ring around the robot only when neither is
     // feasible; a ring at half `vt_distance` only when nothing on the first ring is in
     // straight sight (among close obstacles, as in BARN's fields).
     let mut best: Option<(DVec2, f64, &'static str)> = None;
-    for tier in ["boundary", "ring", "near ring"] {
-        for (vt, angle, label) in candidates.iter().copied() {
-            let of = if label.ends_with("ring") {
-                label
-            } else {
-                "boundary"
-            };
-            if of != tier {
-                continue;
-            }
+    for tier in 0..=2 {
+        for (vt, angle, label, _) in candidates.iter().copied().filter(|c| c.3 == tier) {
             if (vt - ctx.x).length() < 2.0 * p.vt_reach
                 || !ctx.env.disc_free(vt, r, p.risk_margin)
                 || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)

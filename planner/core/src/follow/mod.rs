@@ -746,12 +746,7 @@ fn plan_point_in_sight(
     from: f64,
 ) -> Option<(f64, DVec2, f64)> {
     let p = &setup.params;
-    let total: f64 = path
-        .key_points
-        .windows(2)
-        .map(|w| (w[1] - w[0]).length())
-        .sum();
-    let end = total.min(from + 4.0 * p.detection_radius);
+    let end = path.length.min(from + 4.0 * p.detection_radius);
     if end <= from {
         return None;
     }
