@@ -231,12 +231,11 @@ impl Planner {
             let mut found = follower
                 .escape_to_waypoint(&self.setup, &self.env, obs.position, out)
                 .is_some();
-            // fusion-dd restarts the fused algorithm (as eq. 11 does on a deviation) when no
-            // waypoint of its plan is in sight: the new plan's first waypoints are.
-            // A plan that cannot be made here (the grid closes the robot's spot) leaves the
-            // old one.
+            // No waypoint of the plan in sight: the fused algorithm restarts from here (step 1
+            // again, as eq. 11 restarts it on a deviation), and the new plan's first waypoints
+            // are in sight. A plan that cannot be made here (the grid closes the robot's spot)
+            // leaves the old one.
             if !found
-                && self.algorithm == Algorithm::FusionDd
                 && follower
                     .replan(&self.setup, obs, ReplanReason::Stuck, out)
                     .is_ok()
