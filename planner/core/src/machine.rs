@@ -8,7 +8,7 @@
 
 use glam::DVec2;
 
-use crate::escape::{self, Budget, Ctx, Decision, Escape, Target, Traced};
+use crate::escape::{self, Budget, Ctx, Decision, Escape, Release, Target, Traced};
 use crate::field::{self as apf, Criterion, MinimumDetector, Repulsion, Risk};
 use crate::follow::{Follower, MoverClearance};
 use crate::global::ReplanReason;
@@ -66,6 +66,8 @@ pub struct Planner {
     ignored: Vec<ObstacleRef>,
     /// Minima in a row at one place ([`Planner::note_minimum`]).
     minima_here: u32,
+    /// The virtual targets reached so far (evaluated escapes avoid going back and forth).
+    reached: Vec<DVec2>,
 }
 
 /// Minima in a row at one place, the last a stall, at which a local planner gives up.
@@ -99,6 +101,7 @@ impl Planner {
             minima: Vec::new(),
             ignored: Vec::new(),
             minima_here: 0,
+            reached: Vec::new(),
         }
     }
 
@@ -349,6 +352,7 @@ impl Planner {
             env: &self.env,
             rep,
             minima: &self.minima,
+            reached: &self.reached,
         };
         Some((escape.as_mut(), ctx, &mut self.budget))
     }
@@ -435,6 +439,9 @@ impl Planner {
                         reason: if reached { "reached" } else { "timed out" }.to_string(),
                     });
                     self.detector.reset();
+                    if reached {
+                        self.reached.push(point);
+                    }
                     match way_out {
                         Some(group) => {
                             self.chain_target(obs, rep, &group, "chained after the way out", out)?
@@ -507,6 +514,24 @@ impl Planner {
         if !chain {
             self.set_state(State::Apf, "virtual target released", out);
             return Ok(());
+        }
+        let Some((escape, ctx, budget)) = self.escape_and_ctx(obs, rep) else {
+            return Err(GiveUp::Unreachable("internal: no escape".into()));
+        };
+        match escape.on_released(&ctx, budget)? {
+            Release::Judge => {}
+            Release::Field => {
+                self.set_state(
+                    State::Apf,
+                    "virtual target released; the escape is over",
+                    out,
+                );
+                return Ok(());
+            }
+            Release::Next(target) => {
+                self.activate_target(target, obs.time, out);
+                return Ok(());
+            }
         }
         let p = &self.setup.params;
         match apf::judge(

@@ -13,9 +13,18 @@ use crate::params::Params;
 use crate::step::GiveUp;
 use crate::world::ObstacleRef;
 
-/// IM-APF's escape (stateless: the minima it avoids are the run's).
+/// IM-APF's escape: the side of the goal line its last target lay on (the minima and
+/// targets it avoids are the run's).
 #[derive(Debug, Clone, Copy, Default)]
-pub(super) struct ImApf;
+pub(super) struct ImApf {
+    /// +1 left of the goal direction, -1 right; `None` before the first target.
+    side: Option<f64>,
+}
+
+/// The evaluation's cost of a chained target on the other side of the goal line than the
+/// last one (m): a chain that reverses at every target goes back and forth before one
+/// obstacle group, as a revisit does.
+const REVERSAL_COST: f64 = 2.0;
 
 impl Escape for ImApf {
     fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
@@ -28,9 +37,12 @@ impl Escape for ImApf {
                             .into(),
                 })
             }
-            Risk::Blocked(blockers) => self
-                .chain(ctx, budget, &blockers, BLOCKED_AT_MINIMUM)
-                .map(Decision::Target),
+            Risk::Blocked(blockers) => {
+                // A fresh minimum: either side.
+                self.side = None;
+                self.chain(ctx, budget, &blockers, BLOCKED_AT_MINIMUM)
+                    .map(Decision::Target)
+            }
         }
     }
 
@@ -41,9 +53,12 @@ impl Escape for ImApf {
         blockers: &[ObstacleRef],
         why: &str,
     ) -> Result<Target, GiveUp> {
-        chained_target(budget, "im-apf", why, false, || {
-            evaluate_targets(ctx, blockers, ctx.minima).map(|(p, r)| (p, r, None))
-        })
+        let side = self.side;
+        let target = chained_target(budget, "im-apf", why, false, || {
+            evaluate_targets(ctx, blockers, side).map(|(p, r)| (p, r, None))
+        })?;
+        self.side = Some(side_of(ctx, target.point));
+        Ok(target)
     }
 
     fn direct_after_target(&self) -> bool {
@@ -92,11 +107,22 @@ pub fn angle_between(a: f64, b: f64) -> f64 {
     ((a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs()
 }
 
-/// Virtual-target evaluation: the best candidate and the reason, or `None` if none is feasible.
+/// The side of the goal line through the robot that `point` lies on: +1 left, -1 right.
+fn side_of(ctx: &Ctx, point: DVec2) -> f64 {
+    if (ctx.goal - ctx.x).perp_dot(point - ctx.x) < 0.0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// Virtual-target evaluation: the best candidate and the reason, or `None` if none is
+/// feasible; a candidate on the other side than `side` (the last chained target's) costs
+/// [`REVERSAL_COST`] more.
 fn evaluate_targets(
     ctx: &Ctx,
     blockers: &[ObstacleRef],
-    minima: &[DVec2],
+    side: Option<f64>,
 ) -> Option<(DVec2, String)> {
     let p = ctx.p;
     let r = ctx.radius;
@@ -118,13 +144,16 @@ fn evaluate_targets(
             } else {
                 edge - margin
             };
-            // As far as the group's points near that boundary reach.
+            // As far as the group's points near that boundary reach, and abreast of the
+            // group's farthest point along that direction (a target short of it leaves the
+            // group on the line from the target to the goal).
+            let dir = DVec2::from_angle(angle).rotate(to_goal);
             let dist = outline
                 .iter()
                 .filter(|q| angle_between(to_goal.angle_to(**q - ctx.x), edge) < 20f64.to_radians())
                 .map(|q| (*q - ctx.x).length())
+                .chain(outline.iter().map(|q| (*q - ctx.x).dot(dir)))
                 .fold(p.vt_distance * 0.5, f64::max);
-            let dir = DVec2::from_angle(angle).rotate(to_goal);
             candidates.push((ctx.x + dir * dist, angle, label, 0));
         }
     }
@@ -150,14 +179,13 @@ fn evaluate_targets(
                 continue;
             }
             let turn = angle_between(angle, 0.0);
-            let revisit = minima
-                .iter()
-                .filter(|m| (**m - vt).length() < p.vt_distance)
-                .count() as f64;
+            let revisit = ctx.revisits(vt);
+            let reversal = side.is_some_and(|s| side_of(ctx, vt) != s);
             let cost = (vt - ctx.x).length()
                 + (ctx.goal - vt).length()
                 + p.turn_weight * turn
-                + 5.0 * revisit;
+                + 5.0 * revisit
+                + if reversal { REVERSAL_COST } else { 0.0 };
             if best.is_none_or(|b| cost < b.1) {
                 best = Some((vt, cost, label));
             }
@@ -187,7 +215,7 @@ mod tests {
             shapes,
             DVec2::ZERO,
             DVec2::new(10.0, 0.0),
-            |ctx| evaluate_targets(ctx, &[ObstacleRef::Static(0)], ctx.minima),
+            |ctx| evaluate_targets(ctx, &[ObstacleRef::Static(0)], None),
         )
     }
 
@@ -210,6 +238,59 @@ mod tests {
         // One cylinder ahead and open space: never the near ring.
         let (_, label) = evaluated(&[(DVec2::new(1.5, 0.0), 0.5)]).expect("a candidate");
         assert!(!label.contains("near ring"), "{label}");
+    }
+
+    #[test]
+    fn a_boundary_target_lies_abreast_of_the_far_side_of_the_group() {
+        // A long box just ahead: a target at its near corners' distance would leave the
+        // box's far end on the line from the target to the goal (the robot reaches it and is
+        // blocked again); the target is as far along its direction as the far end.
+        use crate::escape::testing::{square, with_ctx};
+        use crate::world::Shape;
+        let boxed = Shape::Rect {
+            center: DVec2::new(2.5, 0.0),
+            half_extents: DVec2::new(1.5, 0.55),
+            angle: 0.0,
+        };
+        with_ctx(
+            square(12.0),
+            vec![boxed],
+            DVec2::ZERO,
+            DVec2::new(10.0, 0.0),
+            |ctx| {
+                let (vt, label) =
+                    evaluate_targets(ctx, &[ObstacleRef::Static(0)], None).expect("a candidate");
+                assert!(label.contains("boundary angle"), "{label}");
+                let margin = ctx.p.risk_margin;
+                assert!(ctx.env.sweep_free(vt, ctx.goal, ctx.radius, margin), "{vt}");
+            },
+        );
+    }
+
+    #[test]
+    fn a_chain_keeps_its_side_when_the_other_is_no_better() {
+        // A disc on the goal line: both boundary angles cost the same but for rounding; the
+        // side of the last chained target wins.
+        let disc = [(DVec2::new(2.0, 0.0), 0.6)];
+        use crate::escape::testing::{square, with_ctx};
+        use crate::world::Shape;
+        let shapes = vec![Shape::Circle {
+            center: disc[0].0,
+            radius: disc[0].1,
+        }];
+        with_ctx(
+            square(12.0),
+            shapes,
+            DVec2::ZERO,
+            DVec2::new(10.0, 0.0),
+            |ctx| {
+                for side in [1.0, -1.0] {
+                    let (vt, _) = evaluate_targets(ctx, &[ObstacleRef::Static(0)], Some(side))
+                        .expect("a candidate");
+                    assert_eq!(side_of(ctx, vt), side, "{vt}");
+                }
+            },
+        );
     }
 
     #[test]

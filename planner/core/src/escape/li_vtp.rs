@@ -57,9 +57,7 @@ impl Escape for Li {
         blockers: &[ObstacleRef],
         why: &str,
     ) -> Result<Target, GiveUp> {
-        chained_target(budget, "li-vtp", why, true, || {
-            place(ctx, blockers, ctx.minima)
-        })
+        chained_target(budget, "li-vtp", why, true, || place(ctx, blockers))
     }
 }
 
@@ -85,11 +83,7 @@ pub fn offsets(a: f64, b: f64, lambda: f64, mu: f64) -> (f64, f64, f64) {
 /// Places the target: the point, the reason, and for a way out of a trap the group to place
 /// the next target by; `None` if no placement is feasible.
 #[allow(clippy::type_complexity)]
-fn place(
-    ctx: &Ctx,
-    blame: &[ObstacleRef],
-    minima: &[DVec2],
-) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
+fn place(ctx: &Ctx, blame: &[ObstacleRef]) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
     let p = ctx.p;
     let r = ctx.radius;
     let along = (ctx.goal - ctx.x).normalize_or(DVec2::X);
@@ -151,10 +145,7 @@ fn place(
                 {
                     continue;
                 }
-                let revisit = minima
-                    .iter()
-                    .filter(|m| (**m - vt).length() < p.vt_distance)
-                    .count() as f64;
+                let revisit = ctx.revisits(vt);
                 let cost = (vt - ctx.x).length() + (ctx.goal - vt).length() + 5.0 * revisit;
                 if best.as_ref().is_none_or(|b| cost < b.1) {
                     let label = format!(
@@ -218,7 +209,7 @@ mod tests {
             .map(|(center, radius)| Shape::Circle { center, radius })
             .collect();
         with_ctx(bounds, shapes, x, DVec2::new(10.0, 0.0), |ctx| {
-            place(ctx, &[ObstacleRef::Static(0)], ctx.minima)
+            place(ctx, &[ObstacleRef::Static(0)])
         })
     }
 

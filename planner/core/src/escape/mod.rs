@@ -5,7 +5,7 @@
 //!
 //! | escape | submodule | what it decides |
 //! |---|---|---|
-//! | B-APF | `bapf` | a virtual target beside the robot, escalating on repeated minima |
+//! | B-APF | `bapf` | a reachable virtual target beside the robot, sides alternating and escalating on repeated minima, chained until Bug's leave condition |
 //! | IM-APF (Hao 2023) | `imapf` | risk judgement, targets at the obstacle boundary angles, evaluated; adaptive step |
 //! | Li et al. | `li_vtp` | eqs. 7-9 target placement, eq. 10 conical pull, goal suspended |
 //! | contour tracing (section 4.1) | `contour` | follow the influence contour, A*-style choice of direction |
@@ -42,6 +42,28 @@ pub struct Ctx<'a> {
     pub rep: &'a Repulsion,
     /// Where minima were detected so far, this one last (escapes avoid leading back).
     pub minima: &'a [DVec2],
+    /// The virtual targets reached so far, the last one last (evaluated escapes avoid
+    /// going back and forth between two of them).
+    pub reached: &'a [DVec2],
+}
+
+impl Ctx<'_> {
+    /// How often a candidate target at `vt` leads back: the minima within `vt_distance` of
+    /// it and the reached targets within half that; each costs an evaluation 5 m.
+    pub(crate) fn revisits(&self, vt: DVec2) -> f64 {
+        let d = self.p.vt_distance;
+        let minima = self
+            .minima
+            .iter()
+            .filter(|m| (**m - vt).length() < d)
+            .count();
+        let reached = self
+            .reached
+            .iter()
+            .filter(|t| (**t - vt).length() < 0.5 * d)
+            .count();
+        (minima + reached) as f64
+    }
 }
 
 /// The escapes a run may still spend (`max_escapes`).
@@ -126,6 +148,18 @@ pub enum Decision {
     Field { reason: String },
 }
 
+/// What follows a chained target that was reached or timed out ([`Escape::on_released`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Release {
+    /// Judge the collision risk on the direct line: clear, the target is left; blocked, the
+    /// escape chains the next target by the blockers ([`Escape::chain`]).
+    Judge,
+    /// The escape is over: the field again.
+    Field,
+    /// The escape goes on with this target.
+    Next(Target),
+}
+
 /// One step of contour tracing.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Traced {
@@ -163,6 +197,13 @@ pub trait Escape: std::fmt::Debug + Send {
         Err(GiveUp::LocalMinimum(format!(
             "no feasible virtual target ({why})"
         )))
+    }
+
+    /// A chained target was reached or timed out: what follows. By default the collision
+    /// risk is judged ([`Release::Judge`]); B-APF, which has no risk judgement, goes by its
+    /// leave condition instead.
+    fn on_released(&mut self, _ctx: &Ctx, _budget: &mut Budget) -> Result<Release, GiveUp> {
+        Ok(Release::Judge)
     }
 
     /// Whether a released target with a clear direct line leads to the direct mode (IM-APF)
@@ -206,7 +247,7 @@ pub fn for_algorithm(algorithm: Algorithm) -> Option<Box<dyn Escape>> {
     match algorithm {
         Algorithm::Apf => Some(Box::new(NoEscape)),
         Algorithm::BApf => Some(Box::new(bapf::BApf::default())),
-        Algorithm::ImApf => Some(Box::new(imapf::ImApf)),
+        Algorithm::ImApf => Some(Box::new(imapf::ImApf::default())),
         Algorithm::LiVtp => Some(Box::new(li_vtp::Li)),
         Algorithm::Contour => Some(Box::new(contour::Contour::default())),
         Algorithm::AStar
@@ -249,7 +290,27 @@ mod testing {
             env: &env,
             rep: &rep,
             minima: &minima,
+            reached: &[],
         })
+    }
+
+    #[test]
+    fn revisits_count_minima_and_reached_targets_nearby() {
+        let x = DVec2::ZERO;
+        with_ctx(square(5.0), Vec::new(), x, DVec2::new(4.0, 0.0), |ctx| {
+            let reached = [
+                DVec2::new(1.0, 0.0),
+                DVec2::new(1.2, 0.0),
+                DVec2::new(3.0, 0.0),
+            ];
+            let ctx = Ctx {
+                reached: &reached,
+                ..*ctx
+            };
+            // The minimum at the robot (within vt_distance 2) and two targets within 1 m.
+            assert_eq!(ctx.revisits(DVec2::new(1.1, 0.0)), 3.0);
+            assert_eq!(ctx.revisits(DVec2::new(-4.0, 0.0)), 0.0);
+        });
     }
 
     /// Square bounds from `-half` to `half` on both axes.
