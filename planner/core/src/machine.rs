@@ -27,8 +27,9 @@ enum State {
     Target {
         vt: VirtualTarget,
         placed_at: f64,
-        /// Li: the pull toward it is conical (eq. 10) and the goal's is suspended.
-        conical: bool,
+        /// Li: the pull toward it is conical (eq. 10) with this `k_vir`, and the goal's is
+        /// suspended.
+        conical: Option<f64>,
         /// On reaching it, judge the risk again and chain another target if still blocked.
         chain: bool,
         /// A way out of a trap: on reaching it, place the next target by this group at once.
@@ -451,12 +452,13 @@ impl Planner {
                     return self.steer(obs, rep, out);
                 }
                 let toward = (point - x) / d;
-                out.f_total = if conical {
+                out.f_total = match conical {
                     // Eq. 10: U = k_vir |x - x_vt|, a pull of constant magnitude k_vir; the
                     // goal's pull is suspended until the target is reached.
-                    p.k_vir * toward + rep.total
-                } else {
-                    out.f_att + p.vt_gain * out.f_att.length().max(p.k_att) * toward + rep.total
+                    Some(k_vir) => k_vir * toward + rep.total,
+                    None => {
+                        out.f_att + p.vt_gain * out.f_att.length().max(p.k_att) * toward + rep.total
+                    }
                 };
                 Ok(self.follow(x, out.f_total, rep.static_clearance))
             }
@@ -605,7 +607,7 @@ impl Planner {
                 vt: VirtualTarget {
                     point,
                     reason,
-                    goal_pulls: !conical,
+                    goal_pulls: conical.is_none(),
                 },
                 placed_at: time,
                 conical,
@@ -702,11 +704,12 @@ mod tests {
     }
 
     fn target(point: DVec2, conical: bool) -> State {
+        let conical = conical.then_some(Params::default().k_vir);
         State::Target {
             vt: VirtualTarget {
                 point,
                 reason: "test".into(),
-                goal_pulls: !conical,
+                goal_pulls: conical.is_none(),
             },
             placed_at: 0.0,
             conical,

@@ -103,7 +103,7 @@ impl Escape for BApf {
         Ok(Decision::Target(Target {
             point,
             reason,
-            conical: false,
+            conical: None,
             chain: true,
             then_group: None,
         }))
@@ -127,7 +127,7 @@ impl Escape for BApf {
         Ok(Release::Next(Target {
             point,
             reason,
-            conical: false,
+            conical: None,
             chain: true,
             then_group: None,
         }))

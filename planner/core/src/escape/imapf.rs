@@ -54,7 +54,7 @@ impl Escape for ImApf {
         why: &str,
     ) -> Result<Target, GiveUp> {
         let side = self.side;
-        let target = chained_target(budget, "im-apf", why, false, || {
+        let target = chained_target(budget, "im-apf", why, None, || {
             evaluate_targets(ctx, blockers, side).map(|(p, r)| (p, r, None))
         })?;
         self.side = Some(side_of(ctx, target.point));

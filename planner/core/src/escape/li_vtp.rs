@@ -57,8 +57,34 @@ impl Escape for Li {
         blockers: &[ObstacleRef],
         why: &str,
     ) -> Result<Target, GiveUp> {
-        chained_target(budget, "li-vtp", why, true, || place(ctx, blockers))
+        let k_vir = boosted_k_vir(ctx);
+        let mut target =
+            chained_target(budget, "li-vtp", why, Some(k_vir), || place(ctx, blockers))?;
+        if k_vir > ctx.p.k_vir {
+            target.reason.push_str(&format!(
+                "; k_vir {k_vir:.2}: the pull stalled here against the repulsion"
+            ));
+        }
+        Ok(target)
     }
+}
+
+/// Most doublings of eq. 10's `k_vir` for minima in a row at one place.
+const MAX_BOOST: i32 = 6;
+
+/// Eq. 10's `k_vir` for a target placed at this minimum: `k_vir` itself, doubled for every
+/// minimum just before it near the same place (within half `vt_distance`): a conical pull of
+/// constant magnitude that the repulsion on the way balances stalls the robot again and again
+/// (eq. 5) before the target it sees, and the virtual target is there to break that balance.
+fn boosted_k_vir(ctx: &Ctx) -> f64 {
+    let here = 0.5 * ctx.p.vt_distance;
+    let m = ctx.minima;
+    let repeats = m[..m.len().saturating_sub(1)]
+        .iter()
+        .rev()
+        .take_while(|q| (**q - ctx.x).length() < here)
+        .count() as i32;
+    ctx.p.k_vir * 2f64.powi(repeats.min(MAX_BOOST))
 }
 
 /// How eqs. 7-9's `lambda` and `mu` grow, candidate after candidate, when the target they
@@ -133,7 +159,14 @@ fn place(ctx: &Ctx, blame: &[ObstacleRef]) -> Option<(DVec2, String, Option<Vec<
     ];
     // Eqs. 7-9's candidates: `L` as the equations give it, then larger (lambda and mu grown
     // together) until one is free and in a straight line's reach.
-    'candidates: for (k, grow) in CANDIDATE_GROWTH.iter().enumerate() {
+    // First without the candidates near a target already reached (a chain that places the
+    // same two targets in turn never leaves), then with them if nothing else is feasible.
+    'candidates: for (k, grow, fresh) in [true, false].into_iter().flat_map(|fresh| {
+        CANDIDATE_GROWTH
+            .iter()
+            .enumerate()
+            .map(move |(k, grow)| (k, grow, fresh))
+    }) {
         let (l1, l2, l) = offsets(a, b, lambda * grow, mu * grow);
         for placements in [&beside[..], &[(-1.0, 0.0)][..]] {
             for &(s1, s2) in placements {
@@ -142,6 +175,11 @@ fn place(ctx: &Ctx, blame: &[ObstacleRef]) -> Option<(DVec2, String, Option<Vec<
                     || !ctx.env.bounds.contains_disc(vt, r, p.risk_margin)
                     || !ctx.env.disc_free(vt, r, p.risk_margin)
                     || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)
+                    || (fresh
+                        && ctx
+                            .reached
+                            .iter()
+                            .any(|t| (*t - vt).length() < 0.5 * p.vt_distance))
                 {
                     continue;
                 }
@@ -178,7 +216,32 @@ fn place(ctx: &Ctx, blame: &[ObstacleRef]) -> Option<(DVec2, String, Option<Vec<
             }
         }
     }
-    best.map(|(vt, _, label, way_out)| (vt, label, way_out.then(|| group.clone())))
+    if let Some((vt, _, label, way_out)) = best {
+        return Some((vt, label, way_out.then(|| group.clone())));
+    }
+    back_out(ctx, along).map(|(vt, d)| {
+        let label = format!(
+            "li-vtp: none of eqs. 7-9's placements is reachable in a straight line (a = {a:.2} m, b = {b:.2} m): backing out {d:.2} m along the travel axis, to place again from there"
+        );
+        (vt, label, Some(group))
+    })
+}
+
+/// The way out of a group none of whose placements the robot reaches: a point straight back
+/// along the travel axis (`along`, toward the goal), at twice `vt_distance`, or the first
+/// nearer share of it, that the robot's disc fits at and reaches in a straight line; and its
+/// distance.
+fn back_out(ctx: &Ctx, along: DVec2) -> Option<(DVec2, f64)> {
+    let p = ctx.p;
+    let r = ctx.radius;
+    [2.0, 1.5, 1.0, 0.5].iter().find_map(|share| {
+        let d = share * p.vt_distance;
+        let vt = ctx.x - along * d;
+        (ctx.env.bounds.contains_disc(vt, r, p.risk_margin)
+            && ctx.env.disc_free(vt, r, p.risk_margin)
+            && ctx.env.sweep_free(ctx.x, vt, r, 0.0))
+        .then_some((vt, d))
+    })
 }
 
 #[cfg(test)]
@@ -237,6 +300,64 @@ mod tests {
             b.spend().expect("one escape");
             b
         });
+    }
+
+    #[test]
+    fn k_vir_doubles_for_each_minimum_just_before_at_the_same_place() {
+        with_ctx(
+            square(10.0),
+            Vec::new(),
+            DVec2::ZERO,
+            DVec2::new(8.0, 0.0),
+            |ctx| {
+                let k = ctx.p.k_vir;
+                assert_eq!(boosted_k_vir(ctx), k, "a first minimum");
+                let minima = [
+                    DVec2::new(5.0, 5.0),
+                    DVec2::new(0.3, 0.0),
+                    DVec2::new(-0.2, 0.1),
+                    DVec2::ZERO,
+                ];
+                let ctx = Ctx {
+                    minima: &minima,
+                    ..*ctx
+                };
+                // Two before it within half vt_distance; the one far off ends the run of them.
+                assert_eq!(boosted_k_vir(&ctx), 4.0 * k);
+            },
+        );
+    }
+
+    #[test]
+    fn a_robot_that_reaches_no_placement_backs_out_along_the_travel_axis() {
+        // Inside a V of two walls that closes toward the goal, a wall across it 2.2 m behind
+        // the robot: nothing beside or behind the group's box is in straight sight; a metre
+        // straight back is.
+        use crate::world::Shape;
+        let wall = |a: DVec2, b: DVec2| Shape::Rect {
+            center: 0.5 * (a + b),
+            half_extents: DVec2::new(0.5 * (b - a).length(), 0.02),
+            angle: (b - a).to_angle(),
+        };
+        let shapes = vec![
+            wall(DVec2::new(-3.0, 3.0), DVec2::new(1.0, 0.45)),
+            wall(DVec2::new(-3.0, -3.0), DVec2::new(1.0, -0.45)),
+            wall(DVec2::new(1.0, -0.45), DVec2::new(1.0, 0.45)),
+            wall(DVec2::new(-2.2, -2.0), DVec2::new(-2.2, 2.0)),
+        ];
+        with_ctx(
+            square(10.0),
+            shapes,
+            DVec2::ZERO,
+            DVec2::new(8.0, 0.0),
+            |ctx| {
+                let blame = [ObstacleRef::Static(2)];
+                let (vt, label, way_out) = place(ctx, &blame).expect("a way back");
+                assert!(label.contains("backing out"), "{label}");
+                assert!(vt.x < -0.9 && vt.y.abs() < 1e-9, "{vt}");
+                assert!(way_out.is_some(), "placed again from there");
+            },
+        );
     }
 
     #[test]

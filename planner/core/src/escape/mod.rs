@@ -98,8 +98,9 @@ pub struct Target {
     pub point: DVec2,
     /// Why it was placed (algorithm and evaluation).
     pub reason: String,
-    /// Li: the pull toward it is conical (eq. 10) and the goal's is suspended.
-    pub conical: bool,
+    /// Li: the pull toward it is conical (eq. 10) with this `k_vir`, and the goal's is
+    /// suspended; `None`: it pulls together with the goal (B-APF, IM-APF).
+    pub conical: Option<f64>,
     /// On reaching it, judge the risk again and chain another target if still blocked.
     pub chain: bool,
     /// A way out of a trap: on reaching it, place the next target by this group at once.
@@ -115,7 +116,7 @@ pub(crate) fn chained_target(
     budget: &mut Budget,
     who: &str,
     why: &str,
-    conical: bool,
+    conical: Option<f64>,
     place: impl FnOnce() -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)>,
 ) -> Result<Target, GiveUp> {
     budget.spend()?;
