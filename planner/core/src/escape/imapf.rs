@@ -144,33 +144,41 @@ fn evaluate_targets(
             } else {
                 edge - margin
             };
-            // As far as the group's points near that boundary reach, and abreast of the
-            // group's farthest point along that direction (a target short of it leaves the
-            // group on the line from the target to the goal).
+            // First abreast of the group's farthest point along that direction (a target
+            // short of it leaves the group on the line from the target to the goal); if that
+            // is not feasible (a dense field closes it), as far as the group's points near
+            // that boundary reach.
             let dir = DVec2::from_angle(angle).rotate(to_goal);
-            let dist = outline
+            let near = outline
                 .iter()
                 .filter(|q| angle_between(to_goal.angle_to(**q - ctx.x), edge) < 20f64.to_radians())
                 .map(|q| (*q - ctx.x).length())
-                .chain(outline.iter().map(|q| (*q - ctx.x).dot(dir)))
                 .fold(p.vt_distance * 0.5, f64::max);
-            candidates.push((ctx.x + dir * dist, angle, label, 0));
+            let far = outline
+                .iter()
+                .map(|q| (*q - ctx.x).dot(dir))
+                .fold(near, f64::max);
+            candidates.push((ctx.x + dir * far, angle, label, 0));
+            if far > near + 1e-9 {
+                candidates.push((ctx.x + dir * near, angle, label, 1));
+            }
         }
     }
     for i in 0..16 {
         let angle = (i as f64 / 16.0) * std::f64::consts::TAU;
         let dir = DVec2::from_angle(angle).rotate(to_goal);
         for scale in [1.0, 2.0] {
-            candidates.push((ctx.x + dir * p.vt_distance * scale, angle, "ring", 1));
+            candidates.push((ctx.x + dir * p.vt_distance * scale, angle, "ring", 2));
         }
-        candidates.push((ctx.x + dir * p.vt_distance * 0.5, angle, "near ring", 2));
+        candidates.push((ctx.x + dir * p.vt_distance * 0.5, angle, "near ring", 3));
     }
 
-    // Boundary-angle candidates first; the ring around the robot only when neither is
-    // feasible; a ring at half `vt_distance` only when nothing on the first ring is in
-    // straight sight (among close obstacles, as in BARN's fields).
+    // Boundary-angle candidates first, abreast of the group's far end, then as far as its
+    // points near the boundary; the ring around the robot only when none is feasible; a ring
+    // at half `vt_distance` only when nothing on the first ring is in straight sight (among
+    // close obstacles, as in BARN's fields).
     let mut best: Option<(DVec2, f64, &'static str)> = None;
-    for tier in 0..=2 {
+    for tier in 0..=3 {
         for (vt, angle, label, _) in candidates.iter().copied().filter(|c| c.3 == tier) {
             if (vt - ctx.x).length() < 2.0 * p.vt_reach
                 || !ctx.env.disc_free(vt, r, p.risk_margin)
