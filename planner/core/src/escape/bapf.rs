@@ -96,9 +96,11 @@ impl Escape for BApf {
         *trap.tries_on(trap.side) += 1;
         self.trap = Some(trap);
         let Some((point, reason)) = placed else {
-            return Err(GiveUp::LocalMinimum(
-                "b-apf: no virtual target the robot reaches in a straight line".into(),
-            ));
+            // Boxed in at this distance: the field goes on, and the next minimum here, with
+            // its wider escalation, tries again (minima in a row end the run).
+            return Ok(Decision::Field {
+                reason: "b-apf: no virtual target the robot reaches in a straight line on either side; the field goes on".into(),
+            });
         };
         Ok(Decision::Target(Target {
             point,
@@ -241,6 +243,30 @@ mod tests {
                     }
                 }
             },
+        );
+    }
+
+    #[test]
+    fn boxed_in_the_field_goes_on() {
+        // Walls 0.45 m around the robot: no target on either side is in straight sight.
+        let h = 0.45;
+        let shapes = vec![
+            wall(DVec2::new(-h, -h), DVec2::new(h, -h)),
+            wall(DVec2::new(h, -h), DVec2::new(h, h)),
+            wall(DVec2::new(h, h), DVec2::new(-h, h)),
+            wall(DVec2::new(-h, h), DVec2::new(-h, -h)),
+        ];
+        let mut budget = Budget::new(3);
+        let decision = with_ctx(
+            square(10.0),
+            shapes,
+            DVec2::ZERO,
+            DVec2::new(8.0, 0.0),
+            |ctx| BApf::default().on_minimum(ctx, &mut budget),
+        );
+        assert!(
+            matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("either side")),
+            "{decision:?}"
         );
     }
 
