@@ -69,10 +69,15 @@ pub struct Planner {
     minima_here: u32,
     /// The virtual targets reached so far (evaluated escapes avoid going back and forth).
     reached: Vec<DVec2>,
+    /// How long the hybrid has given way to movers in a row (s).
+    yielded_s: f64,
 }
 
 /// Minima in a row at one place, the last a stall, at which a local planner gives up.
 const STALLS_IN_A_ROW: u32 = 5;
+/// Longest the hybrid gives way to moving obstacles in a row before local-minimum detection
+/// applies again (s): a mover that keeps it standing longer is a stall like any other.
+const MAX_YIELD_S: f64 = 10.0;
 /// Minima in a row at one place (any criterion) at which a local planner gives up: more
 /// than B-APF's escalation needs to leave the U trap (7).
 const MINIMA_IN_A_ROW: u32 = 8;
@@ -103,6 +108,7 @@ impl Planner {
             ignored: Vec::new(),
             minima_here: 0,
             reached: Vec::new(),
+            yielded_s: 0.0,
         }
     }
 
@@ -218,6 +224,18 @@ impl Planner {
         let v = follower.step(&self.setup, &self.env, obs, rep, out)?;
         if self.algorithm == Algorithm::AStar {
             return Ok(v);
+        }
+        // The hybrid waiting for a mover to pass (for up to `MAX_YIELD_S` in a row) is not
+        // stuck: eq. 5 would fire at every step it stands still, and each stuck replan
+        // would spend an escape on a situation no plan changes.
+        if follower.yielding() {
+            self.yielded_s += self.setup.dt;
+            if self.yielded_s < MAX_YIELD_S {
+                self.detector.reset();
+                return Ok(v);
+            }
+        } else {
+            self.yielded_s = 0.0;
         }
         let Some(criterion) = self.detector.update(obs.position, out.f_total.length()) else {
             return Ok(v);
@@ -755,6 +773,45 @@ mod tests {
         let expected = f_att + pr.vt_gain * f_att.length() * DVec2::Y;
         assert!((out.f_total - expected).length() < 1e-9, "{}", out.f_total);
         assert!(out.f_total.x > 0.0 && out.f_total.y > 0.0, "both pulls act");
+    }
+
+    #[test]
+    fn the_hybrid_waiting_for_a_mover_is_not_in_a_local_minimum() {
+        // A robot held where it is (the test does not move it) with a mover closing head-on
+        // in front of it: the hybrid gives way at every step. Three seconds of that are no
+        // minimum and spend no escape; past `MAX_YIELD_S` detection applies again.
+        use crate::world::{SensedObstacle, Shape};
+        let mut p = planner(Algorithm::Hybrid);
+        let x = DVec2::new(50.0, 50.0);
+        let mover = [SensedObstacle {
+            id: 0,
+            shape: Shape::Circle {
+                center: DVec2::new(51.2, 50.0),
+                radius: 0.4,
+            },
+            velocity: DVec2::new(-0.8, 0.0),
+        }];
+        let mut minima = 0;
+        let steps = ((MAX_YIELD_S + 2.0 * Params::default().window_s) / 0.05) as u64;
+        for k in 0..steps {
+            let out = p.step(&Observation {
+                step: k,
+                time: k as f64 * 0.05,
+                position: x,
+                velocity: DVec2::ZERO,
+                obstacles: &mover,
+            });
+            assert!(out.give_up.is_none(), "step {k}: {:?}", out.give_up);
+            let minimum = out
+                .events
+                .iter()
+                .any(|e| matches!(e, Event::LocalMinimum { .. }));
+            if (k as f64) * 0.05 < MAX_YIELD_S - 0.1 {
+                assert!(!minimum, "step {k}: a minimum while giving way");
+            }
+            minima += usize::from(minimum);
+        }
+        assert!(minima >= 1, "standing past MAX_YIELD_S is a stall again");
     }
 
     #[test]

@@ -48,6 +48,8 @@ const PREDICTION_MARGIN: f64 = 0.05;
 pub struct Follower {
     algorithm: Algorithm,
     plan: PlanState,
+    /// The hybrid gave way to a moving obstacle this step ([`Follower::yielding`]).
+    yielding: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -102,7 +104,15 @@ impl Follower {
                 unplanned: Vec::new(),
                 escape: None,
             },
+            yielding: false,
         }
+    }
+
+    /// Whether the hybrid gave way to a moving obstacle this step: its preferred velocity
+    /// conflicted with a mover's predicted motion, or its shield bent or stopped the step
+    /// with a mover near. A robot that waits for a mover to pass is not in a local minimum.
+    pub fn yielding(&self) -> bool {
+        self.yielding
     }
 
     /// One control step of an A*-based planner: (re)plan if needed, then the local control.
@@ -152,6 +162,7 @@ impl Follower {
                 let safe = shield(setup, env, x, v);
                 if safe != v {
                     out.f_total = safe;
+                    self.yielding |= env.sensed().any(|o| o.is_moving());
                 }
                 safe
             }
@@ -609,6 +620,7 @@ impl Follower {
         obs: &Observation,
         out: &mut StepOutput,
     ) -> DVec2 {
+        self.yielding = false;
         let x = obs.position;
         let p = setup.params;
         let (dt, r) = (setup.dt, setup.radius);
@@ -723,6 +735,7 @@ impl Follower {
         consider(DVec2::ZERO);
         let v = best.map_or(DVec2::ZERO, |b| b.0);
         out.f_total = v;
+        self.yielding = true;
         v
     }
 }
