@@ -75,8 +75,8 @@ pub struct Planner {
 
 /// Minima in a row at one place, the last a stall, at which a local planner gives up.
 const STALLS_IN_A_ROW: u32 = 5;
-/// Longest the hybrid gives way to moving obstacles in a row before local-minimum detection
-/// applies again (s): a mover that keeps it standing longer is a stall like any other.
+/// Longest the hybrid gives way to moving obstacles in a row with its stuck replans spending
+/// no escape (s): a mover that keeps it standing longer is a stall like any other.
 const MAX_YIELD_S: f64 = 10.0;
 /// Minima in a row at one place (any criterion) at which a local planner gives up: more
 /// than B-APF's escalation needs to leave the U trap (7).
@@ -225,18 +225,15 @@ impl Planner {
         if self.algorithm == Algorithm::AStar {
             return Ok(v);
         }
-        // The hybrid waiting for a mover to pass (for up to `MAX_YIELD_S` in a row) is not
-        // stuck: eq. 5 would fire at every step it stands still, and each stuck replan
-        // would spend an escape on a situation no plan changes.
+        // The hybrid waiting for a mover to pass: eq. 5 fires at every step it stands still;
+        // its replans (around the movers where they are) go on, but for up to `MAX_YIELD_S`
+        // in a row they spend no escape.
         if follower.yielding() {
             self.yielded_s += self.setup.dt;
-            if self.yielded_s < MAX_YIELD_S {
-                self.detector.reset();
-                return Ok(v);
-            }
         } else {
             self.yielded_s = 0.0;
         }
+        let giving_way = follower.yielding() && self.yielded_s < MAX_YIELD_S;
         let Some(criterion) = self.detector.update(obs.position, out.f_total.length()) else {
             return Ok(v);
         };
@@ -280,7 +277,9 @@ impl Planner {
                 self.algorithm
             )));
         }
-        self.budget.spend()?;
+        if !giving_way {
+            self.budget.spend()?;
+        }
         follower.replan(&self.setup, obs, ReplanReason::Stuck, out)?;
         Ok(v)
     }
@@ -397,7 +396,21 @@ impl Planner {
         let speed = self.setup.params.force_to_speed * f.length();
         match &self.driver {
             Driver::Local(escape) => {
-                let cap = escape.speed_cap(self.setup.max_speed, clearance, &self.setup.params);
+                // The escape's own cap (IM-APF's adaptive step, slower near obstacles) holds
+                // unless a mover closes in within `slow_radius`: a robot it slows there is
+                // caught between the mover and what it slows for.
+                let p = &self.setup.params;
+                let chased = self.env.sensed_geoms().any(|(o, g)| {
+                    let sep = g.separation(x);
+                    o.is_moving()
+                        && sep.distance - self.setup.radius < p.slow_radius
+                        && o.velocity.dot(sep.normal) > 0.0
+                });
+                let cap = if chased {
+                    self.setup.max_speed
+                } else {
+                    escape.speed_cap(self.setup.max_speed, clearance, p)
+                };
                 heading
                     * Follower::moving_speed_cap(
                         &self.setup,
@@ -776,12 +789,23 @@ mod tests {
     }
 
     #[test]
-    fn the_hybrid_waiting_for_a_mover_is_not_in_a_local_minimum() {
+    fn the_hybrid_waiting_for_a_mover_spends_no_escape() {
         // A robot held where it is (the test does not move it) with a mover closing head-on
-        // in front of it: the hybrid gives way at every step. Three seconds of that are no
-        // minimum and spend no escape; past `MAX_YIELD_S` detection applies again.
+        // in front of it: the hybrid gives way at every step. With eq. 5's `eps` so large
+        // that every step is a minimum (as when it stands still, hemmed in), it replans around
+        // the mover at every step; for `MAX_YIELD_S` that spends no escape (25 would be spent
+        // in 1.25 s); past it, the budget runs out.
         use crate::world::{SensedObstacle, Shape};
-        let mut p = planner(Algorithm::Hybrid);
+        let mut p = Planner::new(
+            Algorithm::Hybrid,
+            PlannerSetup {
+                params: Params {
+                    eps: 1e3,
+                    ..Params::default()
+                },
+                ..planner(Algorithm::Hybrid).setup
+            },
+        );
         let x = DVec2::new(50.0, 50.0);
         let mover = [SensedObstacle {
             id: 0,
@@ -791,9 +815,8 @@ mod tests {
             },
             velocity: DVec2::new(-0.8, 0.0),
         }];
-        let mut minima = 0;
-        let steps = ((MAX_YIELD_S + 2.0 * Params::default().window_s) / 0.05) as u64;
-        for k in 0..steps {
+        let (mut minima, mut ended) = (0, None);
+        for k in 0..((MAX_YIELD_S + 5.0) / 0.05) as u64 {
             let out = p.step(&Observation {
                 step: k,
                 time: k as f64 * 0.05,
@@ -801,17 +824,23 @@ mod tests {
                 velocity: DVec2::ZERO,
                 obstacles: &mover,
             });
-            assert!(out.give_up.is_none(), "step {k}: {:?}", out.give_up);
-            let minimum = out
+            minima += out
                 .events
                 .iter()
-                .any(|e| matches!(e, Event::LocalMinimum { .. }));
-            if (k as f64) * 0.05 < MAX_YIELD_S - 0.1 {
-                assert!(!minimum, "step {k}: a minimum while giving way");
+                .filter(|e| matches!(e, Event::LocalMinimum { .. }))
+                .count();
+            if let Some(g) = out.give_up {
+                ended = Some((k as f64 * 0.05, g));
+                break;
             }
-            minima += usize::from(minimum);
         }
-        assert!(minima >= 1, "standing past MAX_YIELD_S is a stall again");
+        assert!(
+            minima > 100,
+            "a minimum and a replan at every step: {minima}"
+        );
+        let (at, why) = ended.expect("the budget runs out past MAX_YIELD_S");
+        assert!(at >= MAX_YIELD_S, "ended at {at} s: {why:?}");
+        assert!(matches!(why, GiveUp::LocalMinimum(_)), "{why:?}");
     }
 
     #[test]
