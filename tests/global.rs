@@ -191,10 +191,23 @@ fn deviation_and_blocked_paths_make_fusion_dd_replan() {
     );
     assert_eq!(code, Some(0), "{r}");
     assert!(r["replans"].as_u64() >= Some(1), "{r}");
-    // Plain fusion plans once and is trapped by the same wall.
-    let (code, r) = plan("launch/scenarios/dynamic/hidden-wall.toml", "fusion", &[]);
+    // Ju et al.'s fusion as published (no escape) plans once and is trapped by the same
+    // wall; with `fusion_escape` (the default) it re-runs the fused algorithm where it is
+    // stuck, since no point of its old plan is in sight, and reaches.
+    let (code, r) = plan(
+        "launch/scenarios/dynamic/hidden-wall.toml",
+        "fusion",
+        &["--set", "fusion_escape=false"],
+    );
     assert_eq!((code, r["replans"].as_u64()), (Some(1), Some(0)), "{r}");
     assert_eq!(r["outcome"], "local_minimum");
+    let (code, r) = plan("launch/scenarios/dynamic/hidden-wall.toml", "fusion", &[]);
+    assert_eq!(
+        (code, r["outcome"].as_str()),
+        (Some(0), Some("reached")),
+        "{r}"
+    );
+    assert_eq!(r["replans"].as_u64(), Some(1), "{r}");
     // A head-on mover pushes the robot off its path: eq. 11 replans.
     let (code, r) = plan("launch/scenarios/dynamic/head-on.toml", "fusion-dd", &[]);
     assert_eq!(code, Some(0), "{r}");

@@ -135,7 +135,9 @@ fn local_minimum_when_the_escape_budget_is_spent() {
         stack_tests::root().join("launch/scenarios/local-minima/u-trap.toml"),
     )
     .expect("u-trap");
-    let (code, r) = run("budget", &text, "b-apf", &["--set", "max_escapes=1"]);
+    // B-APF's chained targets belong to the escape of their minimum: one escape leaves the
+    // U trap; with none allowed, its first minimum ends the run.
+    let (code, r) = run("budget", &text, "b-apf", &["--set", "max_escapes=0"]);
     assert_eq!(
         (code, r["outcome"].as_str()),
         (Some(1), Some("local_minimum")),
