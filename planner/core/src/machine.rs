@@ -204,7 +204,20 @@ impl Planner {
             // The hybrid's own safety shield does the guard's work (and more).
             velocity
         } else {
-            step_guard(&self.env, x, velocity, r, self.setup.dt)
+            let guarded = step_guard(&self.env, x, velocity, r, self.setup.dt);
+            // Near a mover, the hybrid's shield as well: the step swept relative to each
+            // mover's own motion must stay clear of it (the guard sees it where it is now).
+            let near_mover = self.env.sensed_geoms().any(|(o, g)| {
+                o.is_moving()
+                    && g.separation(x).distance - r
+                        < (self.setup.max_speed + o.velocity.length()) * self.setup.dt
+                            + crate::follow::SHIELD_MARGIN
+            });
+            if near_mover {
+                crate::follow::shield(&self.setup, &self.env, x, guarded)
+            } else {
+                guarded
+            }
         };
     }
 

@@ -791,11 +791,13 @@ fn guard_margin(env: &Environment, x: DVec2, r: f64) -> f64 {
 /// for one step stays [`SHIELD_MARGIN`] clear of everything it knows (walls, the static map,
 /// the sensed obstacles where they are now, and each moving one along its own motion over
 /// the step: the robot's sweep relative to it); otherwise the nearest velocity that does
-/// (headings every 11.25 degrees around `v`, four speeds), or standing still. A plan that
+/// (headings every 11.25 degrees around `v`, four speeds), or standing still; if standing
+/// still is not clear either (a mover closes in), the nearest that is at up to `max_speed`
+/// in any heading. A plan that
 /// grazes an obstacle, a look-ahead point that cuts a corner, an obstacle sensed since the
 /// last plan, or a mover closing in can then slow or bend the robot, never run it into what
 /// it knows.
-fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 {
+pub(crate) fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 {
     let (r, dt) = (setup.radius, setup.dt);
     // The movers a step could meet: within the robot's and their own reach over it.
     let reach = r + SHIELD_MARGIN + (v.length() + setup.max_speed) * dt;
@@ -812,11 +814,11 @@ fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 
                 .iter()
                 .all(|(w, g)| g.sweep_clear(x, x + (u - *w) * dt, r, SHIELD_MARGIN))
     };
-    if v.length_squared() < 1e-18 || free(v) {
+    if free(v) {
         return v;
     }
     let speed = v.length();
-    let heading = v.to_angle();
+    let heading = if speed > 1e-9 { v.to_angle() } else { 0.0 };
     let mut best: Option<(DVec2, f64)> = None;
     for k in 1..=16i32 {
         for sign in [1.0, -1.0] {
@@ -840,6 +842,20 @@ fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 
         let cost = (u - v).length_squared();
         if best.is_none_or(|b| cost < b.1) && free(u) {
             best = Some((u, cost));
+        }
+    }
+    if best.is_none() && !free(DVec2::ZERO) {
+        // Nothing up to this speed is clear and standing still is not either (a mover
+        // closes in): evade at up to `max_speed`, any heading, the nearest to `v`.
+        for k in 0..32i32 {
+            let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 16.0);
+            for share in [1.0, 0.6, 0.3] {
+                let u = dir * setup.max_speed * share;
+                let cost = (u - v).length_squared();
+                if best.is_none_or(|b| cost < b.1) && free(u) {
+                    best = Some((u, cost));
+                }
+            }
         }
     }
     best.map_or(DVec2::ZERO, |b| b.0)
@@ -1129,6 +1145,32 @@ mod tests {
         fn out_of_pocket(x: DVec2) -> bool {
             x.x > 8.5 || x.y > 12.25 || x.y < 7.75
         }
+    }
+
+    #[test]
+    fn the_shield_moves_a_robot_out_of_a_closing_movers_way() {
+        // A slow command (or none) with a disc 2 cm off, closing at 0.8 m/s from behind:
+        // nothing at that speed, and not standing still, is clear of it; at up to
+        // `max_speed` some heading is, and the shield takes the nearest.
+        let s = setup(Params::default());
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let x = DVec2::new(5.0, 10.0);
+        let mover = [disc(7, DVec2::new(4.43, 10.0), 0.3, DVec2::new(0.8, 0.0))];
+        env.set_sensed(&mover);
+        let (_, geom) = env.sensed_geoms().next().expect("the mover");
+        for v in [DVec2::ZERO, DVec2::new(0.1, 0.0)] {
+            let u = shield(&s, &env, x, v);
+            assert!(u.length() > v.length(), "{v} -> {u}");
+            assert!(geom.sweep_clear(
+                x,
+                x + (u - mover[0].velocity) * s.dt,
+                s.radius,
+                SHIELD_MARGIN
+            ));
+        }
+        // With no mover, standing still stays standing still.
+        let env = Environment::new(s.bounds, Vec::new());
+        assert_eq!(shield(&s, &env, x, DVec2::ZERO), DVec2::ZERO);
     }
 
     #[test]
