@@ -276,7 +276,7 @@ fn section_4_3_slows_the_local_planners_near_movers_and_keeps_more_margin() {
 }
 
 #[test]
-fn followers_predict_movers_keeps_the_fusions_clear_of_movers() {
+fn followers_predict_movers_keeps_the_fusions_farther_from_movers() {
     let fusions = ["--algorithms", "fusion,fusion-dd"];
     let present = bench(
         "launch/scenarios/movers",
@@ -289,17 +289,24 @@ fn followers_predict_movers_keeps_the_fusions_clear_of_movers() {
         &fusions,
         "movers-followers-predicted",
     );
-    let hits = |rows: &[HashMap<String, String>]| {
-        rows.iter().filter(|r| r["outcome"] == "collision").count()
-    };
-    // Measured on the shipped seed-1 set: 15 collisions of 60 runs with the clearance now,
-    // none with the prediction.
-    assert!(
-        hits(&present) > 5,
-        "{} with the clearance now",
-        hits(&present)
+    // The shield near movers keeps both clear of them (before it, 15 collisions of 60 runs
+    // with the clearance now); the prediction keeps more margin. Measured on the shipped
+    // seed-1 set: a mean least clearance of 0.49 m against 0.30 m.
+    for r in present.iter().chain(&predicted) {
+        assert_ne!(
+            r["outcome"], "collision",
+            "{} {}",
+            r["file"], r["algorithm"]
+        );
+    }
+    let (p, n) = (
+        mean(&predicted, "min_clearance"),
+        mean(&present, "min_clearance"),
     );
-    assert_eq!(hits(&predicted), 0);
+    assert!(
+        p > n + 0.1,
+        "mean least clearance {p:.3} predicted, {n:.3} with the clearance now"
+    );
 }
 
 #[test]
