@@ -120,9 +120,7 @@ fn every_shipped_suite_with_every_algorithm_ends_honestly() {
     );
     // Issue 12's acceptance: every improved planner reaches at least 97 % of each class
     // suite (goals within rho0 of obstacles with Ge and Cui's remedy, fast robots among thin
-    // walls, Fig. 8's deviation, clutter). The one exception, contour tracing on fast-thin
-    // (29 of 30), is in the README: on fast-thin-003 the contour closes round a thin wall
-    // whose exit test the other walls it met keep blocked.
+    // walls, Fig. 8's deviation, clutter).
     for suite in ["near-goal", "fast-thin", "deviation", "clutter"] {
         for a in [
             "b-apf",
@@ -139,11 +137,7 @@ fn every_shipped_suite_with_every_algorithm_ends_honestly() {
                 .count();
             assert!(n >= 20, "{suite}: {n} instances");
             let reached = count(&rows, suite, a, "reached");
-            let floor = if (a, suite) == ("contour", "fast-thin") {
-                n - 1
-            } else {
-                (97 * n).div_ceil(100)
-            };
+            let floor = (97 * n).div_ceil(100);
             assert!(reached >= floor, "{a}: {reached} of {n} {suite} scenes");
         }
     }

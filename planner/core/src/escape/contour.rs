@@ -153,6 +153,10 @@ struct Tracing {
     preview: Vec<DVec2>,
     /// The obstacle group being traced (grows with what the contour meets).
     group: Vec<ObstacleRef>,
+    /// The obstacles the contour followed since its entry point.
+    on_loop: Vec<ObstacleRef>,
+    /// The group was narrowed to a closed loop's obstacles (once, as a last resort).
+    narrowed: bool,
     goal: DVec2,
     /// The first point on the contour and the length traced when it was reached: coming
     /// back to it means the contour closed on itself.
@@ -278,6 +282,8 @@ impl Tracing {
             alternated: direction != estimate,
             preview,
             group,
+            on_loop: Vec::new(),
+            narrowed: false,
             goal,
             entry: None,
             traced: 0.0,
@@ -341,8 +347,13 @@ impl Tracing {
             // Nothing left to trace around: head for the goal.
             return Ok((self.goal - x).normalize_or_zero() * speed);
         };
-        if !matches!(nearest, ObstacleRef::Wall(_)) && !self.group.contains(&nearest) {
-            self.group.push(nearest);
+        if !matches!(nearest, ObstacleRef::Wall(_)) {
+            if !self.group.contains(&nearest) {
+                self.group.push(nearest);
+            }
+            if self.entry.is_some() && !self.on_loop.contains(&nearest) {
+                self.on_loop.push(nearest);
+            }
         }
         let step = speed * dt;
         self.traced += step;
@@ -355,6 +366,7 @@ impl Tracing {
         match self.entry {
             None if (clearance - p.contour_offset).abs() < 0.1 * p.contour_offset + 0.02 => {
                 self.entry = Some((x, self.traced));
+                self.on_loop.clear();
             }
             None => {}
             Some((at, since)) => {
@@ -383,6 +395,23 @@ impl Tracing {
                         return Ok(d * speed);
                     }
                     self.flips += 1;
+                    if self.flips >= 2
+                        && !self.narrowed
+                        && !self.on_loop.is_empty()
+                        && self.on_loop.len() < self.group.len()
+                    {
+                        // Closed both ways round only some of the group: the others, which
+                        // may be what blocks the line from every point of this loop, are on
+                        // another contour. As a last resort the group becomes this loop's
+                        // obstacles, so that the robot leaves them once they are off the
+                        // direct line (bypassed), and the loop is traced once more.
+                        self.group = std::mem::take(&mut self.on_loop);
+                        self.narrowed = true;
+                        self.flips = 0;
+                        self.left_entry = false;
+                        self.entry = None;
+                        return Ok(d * speed);
+                    }
                     if self.flips >= 2 {
                         // Not a proof that the goal cannot be reached (the exit test asks
                         // for a line past every obstacle the trace met): the method found
