@@ -209,16 +209,8 @@ fn describe(side: f64, angle: f64, dist: f64, what: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::escape::testing::{square, with_ctx};
-    use crate::world::Shape;
-
-    fn wall(a: DVec2, b: DVec2) -> Shape {
-        Shape::Rect {
-            center: 0.5 * (a + b),
-            half_extents: DVec2::new(0.5 * (b - a).length(), 0.02),
-            angle: (b - a).to_angle(),
-        }
-    }
+    use crate::escape::testing::{ctx_in, square, wall, with_ctx};
+    use crate::world::Environment;
 
     #[test]
     fn a_target_behind_a_wall_is_never_placed() {
@@ -272,10 +264,6 @@ mod tests {
 
     #[test]
     fn the_other_side_is_tried_on_a_minimum_in_the_same_trap() {
-        use crate::field;
-        use crate::params::Params;
-        use crate::world::Environment;
-        let p = Params::default();
         let env = Environment::new(
             square(20.0),
             vec![wall(DVec2::new(2.0, -4.0), DVec2::new(2.0, 4.0))],
@@ -291,20 +279,9 @@ mod tests {
             DVec2::new(1.1, 0.0),
         ] {
             minima.push(x);
-            let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-            let ctx = Ctx {
-                x,
-                goal,
-                radius: 0.25,
-                max_speed: 1.0,
-                dt: 0.05,
-                p: &p,
-                env: &env,
-                rep: &rep,
-                minima: &minima,
-                reached: &[],
-            };
-            let Ok(Decision::Target(t)) = escape.on_minimum(&ctx, &mut budget) else {
+            let Ok(Decision::Target(t)) = ctx_in(&env, x, goal, &minima, |ctx| {
+                escape.on_minimum(ctx, &mut budget)
+            }) else {
                 panic!("a target");
             };
             sides.push((t.point.y - x.y).signum());
@@ -315,10 +292,6 @@ mod tests {
 
     #[test]
     fn the_leave_condition_chains_targets_until_the_robot_is_nearer_the_goal() {
-        use crate::field;
-        use crate::params::Params;
-        use crate::world::Environment;
-        let p = Params::default();
         let env = Environment::new(
             square(20.0),
             vec![wall(DVec2::new(2.0, -4.0), DVec2::new(2.0, 4.0))],
@@ -334,21 +307,9 @@ mod tests {
         };
         let mut budget = Budget::new(10);
         let release = |escape: &mut BApf, budget: &mut Budget, x: DVec2| {
-            let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-            let minima = [DVec2::new(1.0, 0.0)];
-            let ctx = Ctx {
-                x,
-                goal,
-                radius: 0.25,
-                max_speed: 1.0,
-                dt: 0.05,
-                p: &p,
-                env: &env,
-                rep: &rep,
-                minima: &minima,
-                reached: &[],
-            };
-            escape.on_released(&ctx, budget).expect("within budget")
+            ctx_in(&env, x, goal, &[DVec2::new(1.0, 0.0)], |ctx| {
+                escape.on_released(ctx, budget).expect("within budget")
+            })
         };
         // Along the wall, farther from the goal than the minimum: the next target, on the
         // left, in straight sight.

@@ -333,12 +333,7 @@ mod tests {
         // Inside a V of two walls that closes toward the goal, a wall across it 2.2 m behind
         // the robot: nothing beside or behind the group's box is in straight sight; a metre
         // straight back is.
-        use crate::world::Shape;
-        let wall = |a: DVec2, b: DVec2| Shape::Rect {
-            center: 0.5 * (a + b),
-            half_extents: DVec2::new(0.5 * (b - a).length(), 0.02),
-            angle: (b - a).to_angle(),
-        };
+        use crate::escape::testing::wall;
         let shapes = vec![
             wall(DVec2::new(-3.0, 3.0), DVec2::new(1.0, 0.45)),
             wall(DVec2::new(-3.0, -3.0), DVec2::new(1.0, -0.45)),

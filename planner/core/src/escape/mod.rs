@@ -277,10 +277,20 @@ mod testing {
         goal: DVec2,
         f: impl FnOnce(&Ctx) -> R,
     ) -> R {
+        ctx_in(&Environment::new(bounds, shapes), x, goal, &[x], f)
+    }
+
+    /// Calls `f` with the context of a robot at `x` bound for `goal` in `env`, after the
+    /// minima `minima` (this one last).
+    pub(super) fn ctx_in<R>(
+        env: &Environment,
+        x: DVec2,
+        goal: DVec2,
+        minima: &[DVec2],
+        f: impl FnOnce(&Ctx) -> R,
+    ) -> R {
         let p = Params::default();
-        let env = Environment::new(bounds, shapes);
-        let rep = field::repulsion(&env, x, 0.25, &p, Some(goal), |_| true);
-        let minima = [x];
+        let rep = field::repulsion(env, x, 0.25, &p, Some(goal), |_| true);
         f(&Ctx {
             x,
             goal,
@@ -288,11 +298,20 @@ mod testing {
             max_speed: 1.0,
             dt: 0.05,
             p: &p,
-            env: &env,
+            env,
             rep: &rep,
-            minima: &minima,
+            minima,
             reached: &[],
         })
+    }
+
+    /// A wall 4 cm thick from `a` to `b`.
+    pub(super) fn wall(a: DVec2, b: DVec2) -> Shape {
+        Shape::Rect {
+            center: 0.5 * (a + b),
+            half_extents: DVec2::new(0.5 * (b - a).length(), 0.02),
+            angle: (b - a).to_angle(),
+        }
     }
 
     #[test]
