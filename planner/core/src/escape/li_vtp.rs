@@ -41,6 +41,24 @@ impl Escape for Li {
                         reason: "local minimum with a clear direct line and no obstacle repelling: the field goes on".into(),
                     });
                 }
+                if (ctx.goal - ctx.x).length() < GOAL_AS_TARGET * ctx.p.vt_distance {
+                    // The goal itself, near and in straight sight, is the virtual target:
+                    // eqs. 7-9 would place one beside the obstacles that hold the robot
+                    // back from it (a goal between two of them, in a niche), and the goal's
+                    // pull alone is what the repulsion balances here.
+                    budget.spend()?;
+                    let k_vir = boosted_k_vir(ctx);
+                    return Ok(Decision::Target(Target {
+                        point: ctx.goal,
+                        reason: format!(
+                            "local minimum with a clear direct line to the goal {:.2} m away: the goal as the virtual target, k_vir {k_vir:.2}",
+                            (ctx.goal - ctx.x).length()
+                        ),
+                        conical: Some(k_vir),
+                        chain: false,
+                        then_group: None,
+                    }));
+                }
                 self.chain(ctx, budget, &blame, "local minimum")
                     .map(Decision::Target)
             }
@@ -68,6 +86,10 @@ impl Escape for Li {
         Ok(target)
     }
 }
+
+/// Within this many `vt_distance` of the goal, a minimum with a clear direct line takes the
+/// goal itself as the virtual target.
+const GOAL_AS_TARGET: f64 = 2.0;
 
 /// Most doublings of eq. 10's `k_vir` for minima in a row at one place.
 const MAX_BOOST: i32 = 6;
@@ -300,6 +322,38 @@ mod tests {
             b.spend().expect("one escape");
             b
         });
+    }
+
+    #[test]
+    fn a_near_goal_in_straight_sight_is_the_virtual_target() {
+        // The goal between two discs, 1.5 m ahead, the line to it clear: the target is the
+        // goal itself, with eq. 10's pull, not a placement beside the discs.
+        use crate::world::Shape;
+        let discs = vec![
+            Shape::Circle {
+                center: DVec2::new(0.75, 0.75),
+                radius: 0.3,
+            },
+            Shape::Circle {
+                center: DVec2::new(0.75, -0.75),
+                radius: 0.3,
+            },
+        ];
+        let goal = DVec2::new(1.5, 0.0);
+        let mut budget = Budget::new(5);
+        let decision = with_ctx(square(10.0), discs, DVec2::ZERO, goal, |ctx| {
+            Li.on_minimum(ctx, &mut budget)
+        });
+        let Ok(Decision::Target(t)) = decision else {
+            panic!("a target: {decision:?}");
+        };
+        assert_eq!(t.point, goal);
+        assert!(t.conical.is_some() && !t.chain, "{t:?}");
+        assert!(
+            t.reason.contains("the goal as the virtual target"),
+            "{}",
+            t.reason
+        );
     }
 
     #[test]
