@@ -411,19 +411,19 @@ impl Planner {
             Driver::Local(escape) => {
                 // The escape's own cap (IM-APF's adaptive step, slower near obstacles) holds
                 // unless a mover closes in within `slow_radius`: a robot it slows there is
-                // caught between the mover and what it slows for.
-                let p = &self.setup.params;
-                let chased = self.env.sensed_geoms().any(|(o, g)| {
-                    let sep = g.separation(x);
-                    o.is_moving()
-                        && sep.distance - self.setup.radius < p.slow_radius
-                        && o.velocity.dot(sep.normal) > 0.0
-                });
-                let cap = if chased {
-                    self.setup.max_speed
-                } else {
-                    escape.speed_cap(self.setup.max_speed, clearance, p)
+                // caught between the mover and what it slows for. (Checked only when the
+                // cap slows: the other escapes have none.)
+                let (p, max) = (&self.setup.params, self.setup.max_speed);
+                let cap = escape.speed_cap(max, clearance, p);
+                let chased = || {
+                    self.env.sensed_geoms().any(|(o, g)| {
+                        let sep = g.separation(x);
+                        o.is_moving()
+                            && sep.distance - self.setup.radius < p.slow_radius
+                            && o.velocity.dot(sep.normal) > 0.0
+                    })
                 };
+                let cap = if cap < max && chased() { max } else { cap };
                 heading
                     * Follower::moving_speed_cap(
                         &self.setup,

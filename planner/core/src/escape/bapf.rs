@@ -60,14 +60,14 @@ impl Escape for BApf {
     fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
         budget.spend()?;
         let m = ctx.minima;
-        // The same trap: near any of its earlier minima, or where the escape already led.
+        // The same trap: near one of the last eight minima before this one.
         let same_trap = self.trap.is_some()
             && m[..m.len().saturating_sub(1)]
                 .iter()
                 .rev()
                 .take(8)
                 .any(|p| (*p - ctx.x).length() < 1.5 * ctx.p.vt_distance);
-        let trap = match (self.trap, same_trap) {
+        let mut trap = match (self.trap, same_trap) {
             (Some(mut t), true) => {
                 // The other side's turn, unless that side is already further escalated.
                 let other = -t.side;
@@ -84,7 +84,6 @@ impl Escape for BApf {
                 chained: 0,
             },
         };
-        let mut trap = trap;
         let level = *trap.tries_on(trap.side);
         // This side's angles, from its escalation back toward the goal direction; then the
         // other side's.
