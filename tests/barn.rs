@@ -1,21 +1,21 @@
-//! BARN: the 50 worlds of `../shared/barn/` imported by `planner import barn` at test time
-//! (nothing converted from them is kept in the repository), checked against an independent
-//! reading of the files, run, and benchmarked; the malformed-SDF corpus.
+//! BARN: the worlds imported by `planner import barn` at test time (nothing converted from them
+//! is kept in the repository), checked against an independent reading of the files, run, and
+//! benchmarked; the malformed-SDF corpus. The 50 worlds of the data folder (`APF_DATA`, else
+//! `../shared/barn/`) when it is there, else the three shipped in `tests/data/barn/`.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use stack_tests::{planner, report, root, scratch};
+use stack_tests::{fixtures, full_data, planner, report, root, scratch, skipped};
 
-/// The shared BARN folder (CI has it beside the clone).
+/// The 50 BARN worlds of the data folder (CI has it beside the clone), if it is there.
+fn full_barn() -> Option<PathBuf> {
+    full_data("barn", "world_6.world")
+}
+
+/// The BARN folder the tests import: the full 50 worlds, or the three shipped fixtures.
 fn barn_dir() -> PathBuf {
-    let dir = root().join("../shared/barn");
-    assert!(
-        dir.join("world_0.world").exists(),
-        "{} is missing: the BARN worlds are read from ../shared/barn",
-        dir.display()
-    );
-    dir
+    full_barn().unwrap_or_else(|| fixtures().join("barn"))
 }
 
 /// Imports every world once per test process.
@@ -83,7 +83,16 @@ fn every_world_imports_and_three_match_an_independent_count() {
         .filter_map(|e| e.ok())
         .filter(|e| e.file_name().to_string_lossy().ends_with(".world"))
         .collect();
-    assert_eq!(worlds.len(), 50);
+    let expected = if full_barn().is_some() {
+        50
+    } else {
+        skipped(
+            "barn::every_world_imports",
+            "imported the 3 shipped BARN worlds, not the 50 of the data folder",
+        );
+        3
+    };
+    assert_eq!(worlds.len(), expected);
     for w in &worlds {
         let name = w.file_name().to_string_lossy().replace("world_", "barn-");
         let file = out.join(name.replace(".world", ".toml"));
@@ -128,9 +137,10 @@ fn the_task_and_the_reference_path_are_the_challenges() {
 #[test]
 fn the_bench_reports_the_barn_metric_beside_dwa() {
     let out = scratch("barn-bench");
-    // Three worlds are enough to check the table; the README's run covers all 50.
+    // Three worlds are enough to check the table (the shipped ones, present in either folder);
+    // docs/results.md covers all 50.
     let suite = scratch("barn-suite");
-    for n in [0, 6, 12] {
+    for n in [0, 150, 294] {
         std::fs::copy(
             imported().join(format!("barn-{n}.toml")),
             suite.join(format!("barn-{n}.toml")),
@@ -174,7 +184,16 @@ fn the_bench_reports_the_barn_metric_beside_dwa() {
 fn hybrid_on_ten_worlds() {
     let mut reached = 0;
     let mut outcomes = Vec::new();
-    for n in [0, 30, 60, 90, 120, 150, 180, 210, 240, 270] {
+    let worlds: Vec<u32> = if full_barn().is_some() {
+        vec![0, 30, 60, 90, 120, 150, 180, 210, 240, 270]
+    } else {
+        skipped(
+            "barn::hybrid_on_ten_worlds",
+            "ran the hybrid on the 3 shipped BARN worlds, not on ten of the 50",
+        );
+        vec![0, 150, 294]
+    };
+    for &n in &worlds {
         let file = imported().join(format!("barn-{n}.toml"));
         let o = planner(&[
             "plan",
@@ -195,8 +214,9 @@ fn hybrid_on_ten_worlds() {
     }
     assert_eq!(
         reached,
-        10,
-        "{reached} of 10 reached:\n{}",
+        worlds.len(),
+        "{reached} of {} reached:\n{}",
+        worlds.len(),
         outcomes.join("\n")
     );
 }

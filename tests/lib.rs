@@ -18,6 +18,34 @@ pub fn root() -> PathBuf {
         .to_path_buf()
 }
 
+/// The fixtures shipped in the repository (`tests/data/`): three BARN worlds, Nav2's test map
+/// and one demo map, each with its licence and source (`tests/data/README.md`).
+pub fn fixtures() -> PathBuf {
+    root().join("tests/data")
+}
+
+/// The full data folder, when there is one: `APF_DATA`, else `../shared/` beside the clone
+/// (CI has it), holding `barn/` and `ros-maps/` as `tests/data/README.md` lays them out.
+/// `sub` is the subfolder that must be there, `probe` a file in it that must exist.
+pub fn full_data(sub: &str, probe: &str) -> Option<PathBuf> {
+    let base = match std::env::var_os("APF_DATA") {
+        Some(dir) => PathBuf::from(dir),
+        None => root().join("../shared"),
+    };
+    let dir = base.join(sub);
+    dir.join(probe).exists().then_some(dir)
+}
+
+/// Says, in one line on the terminal (past the test harness's capture), what a test did not
+/// run for want of the full data, and how to get it.
+pub fn skipped(test: &str, what: &str) {
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "skipped: {test}: {what} (no data folder: set APF_DATA or put ../shared/ beside the          clone; tests/data/README.md says where the data comes from)"
+    );
+}
+
 /// The profile folder this test runs from (`target/debug`).
 fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");

@@ -1,27 +1,32 @@
 //! ROS map_server maps (`[map] ros = ...`): Nav2's loader test map against the occupancy its
 //! own test expects, the depot, TurtleBot3 sandbox and warehouse maps of Nav2 driven by every
-//! A*-based planner, and bad map files. The maps are read from `../shared/ros-maps/`, never
-//! copied into the repository.
+//! A*-based planner, and bad map files. The test map and the sandbox are shipped in
+//! `tests/data/ros-maps/` (Apache-2.0, with their source); the depot and the warehouse are read
+//! from the data folder (`APF_DATA`, else `../shared/ros-maps/`) when it is there.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use planner::world::Scenario;
 use planner::world::rosmap::{OccupancyGrid, Unknown};
-use stack_tests::{bin, planner, report, root, scratch};
+use stack_tests::{bin, fixtures, full_data, planner, report, scratch, skipped};
 
+/// The shipped maps: Nav2's `testmap` and the TurtleBot3 sandbox.
 fn maps() -> PathBuf {
-    let dir = root().join("../shared/ros-maps");
-    assert!(
-        dir.join("README.md").exists(),
-        "{} is missing: the ROS maps are read from ../shared/ros-maps",
-        dir.display()
-    );
-    dir
+    fixtures().join("ros-maps")
+}
+
+/// The folder holding map `name`: the shipped one, else the data folder's, if any.
+fn map_folder(name: &str) -> Option<PathBuf> {
+    let yaml = format!("{name}.yaml");
+    if maps().join(&yaml).exists() {
+        return Some(maps());
+    }
+    full_data("ros-maps", &yaml)
 }
 
 /// Nav2's `test_occ_grid` expectation for `testmap` (trinary), from the bottom row of the map
-/// upward, as `../shared/ros-maps/README.md` lists it.
+/// upward, as Nav2's `test_occ_grid` lists it.
 const TESTMAP_FROM_BOTTOM: [[i8; 10]; 10] = [
     [0, 0, 0, 0, 0, 0, 0, 0, 0, 0],
     [100, 100, 100, 100, 0, 0, 100, 100, 100, 0],
@@ -69,15 +74,16 @@ fn nav2s_testmap_loads_as_nav2s_own_test_expects_from_png_and_pgm() {
     check_testmap(&OccupancyGrid::load(&yaml).expect("the PGM map"));
 }
 
-/// A scenario on a ROS map, in a scratch folder, naming the shared YAML by its full path.
+/// A scenario on a ROS map, in a scratch folder, naming the map's YAML by its full path.
 fn scenario_on(dir: &Path, map: &str, body: &str) -> PathBuf {
+    let folder = map_folder(map).unwrap_or_else(maps);
     let file = dir.join(format!("{}.toml", map.replace('_', "-")));
     std::fs::write(
         &file,
         format!(
             "name = \"ros-{}\"\n{body}\n[map]\nros = \"{}\"\n",
             map.replace('_', "-"),
-            maps().join(format!("{map}.yaml")).display()
+            folder.join(format!("{map}.yaml")).display()
         ),
     )
     .expect("write the scenario");
@@ -156,6 +162,13 @@ fn every_astar_based_planner_runs_on_nav2s_depot_sandbox_and_warehouse_maps() {
     let dir = scratch("rosmap-demos");
     let mut table = Vec::new();
     for (map, body) in DEMOS {
+        if map_folder(map).is_none() {
+            skipped(
+                "rosmap::every_astar_based_planner_runs_on_nav2s_demo_maps",
+                &format!("Nav2's `{map}` map (only the sandbox is shipped)"),
+            );
+            continue;
+        }
         let file = scenario_on(&dir, map, body);
         let f = file.display().to_string();
         for algorithm in ["astar", "fusion", "fusion-dd", "fusion-lookahead", "hybrid"] {
