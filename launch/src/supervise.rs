@@ -701,12 +701,13 @@ fn finish(
     let scenario = &plan.scenario;
     let algorithm = plan.spec.algorithm.name();
     // The report: sensor-sim's, or one that says why there is none.
-    let mut report: RunReport = match std::fs::read_to_string(plan.run_dir.join("report.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-    {
-        Some(v) => report_from_json(&v, scenario, algorithm),
-        None => empty_report(scenario, algorithm),
+    let mut report: RunReport = match std::fs::read_to_string(plan.run_dir.join("report.json")) {
+        Ok(text) => serde_json::from_str(&text).unwrap_or_else(|e| {
+            let mut r = empty_report(scenario, algorithm);
+            r.reason = format!("sensor-sim's report.json is not a run report: {e}");
+            r
+        }),
+        Err(_) => empty_report(scenario, algorithm),
     };
     if let Some(f) = &failure
         && report.outcome == Outcome::Reached
@@ -825,50 +826,6 @@ fn remove_run_files(prefix: &str) -> usize {
         walk(Path::new(d), prefix, &mut removed);
     }
     removed
-}
-
-fn outcome_of(label: &str) -> Outcome {
-    match label {
-        "reached" => Outcome::Reached,
-        "collision" => Outcome::Collision,
-        "local_minimum" => Outcome::LocalMinimum,
-        "timeout" => Outcome::Timeout,
-        "unreachable" => Outcome::Unreachable,
-        "interrupted" => Outcome::Interrupted,
-        _ => Outcome::Failed,
-    }
-}
-
-/// A point written as `[x, y]`.
-fn glam_point(v: &serde_json::Value) -> Option<glam::DVec2> {
-    Some(glam::DVec2::new(v.get(0)?.as_f64()?, v.get(1)?.as_f64()?))
-}
-
-fn report_from_json(v: &serde_json::Value, s: &Scenario, algorithm: &str) -> RunReport {
-    let f = |k: &str| v[k].as_f64().unwrap_or(0.0);
-    let u = |k: &str| v[k].as_u64().unwrap_or(0);
-    RunReport {
-        scenario: v["scenario"].as_str().unwrap_or(&s.name).to_string(),
-        algorithm: v["algorithm"].as_str().unwrap_or(algorithm).to_string(),
-        outcome: outcome_of(v["outcome"].as_str().unwrap_or("failed")),
-        reason: v["reason"].as_str().unwrap_or_default().to_string(),
-        path_length: f("path_length"),
-        iterations: u("iterations"),
-        sim_time: f("sim_time"),
-        energy_j: f("energy_j"),
-        min_clearance: f("min_clearance"),
-        compute_s: f("compute_s"),
-        max_step_s: f("max_step_s"),
-        replan_s: f("replan_s"),
-        max_replan_step_s: f("max_replan_step_s"),
-        local_minima: u("local_minima") as u32,
-        replans: u("replans") as u32,
-        mode_switches: u("mode_switches") as u32,
-        virtual_targets: u("virtual_targets") as u32,
-        final_distance: f("final_distance"),
-        final_position: glam_point(&v["final_position"]).unwrap_or(s.robot.start),
-        seed: u("seed"),
-    }
 }
 
 fn empty_report(s: &Scenario, algorithm: &str) -> RunReport {

@@ -9,7 +9,7 @@ use glam::DVec2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::global::ReplanReason;
 use crate::machine::Planner;
@@ -25,7 +25,7 @@ pub const GRAVITY: f64 = 9.81;
 pub const ROLLING_RESISTANCE: f64 = 0.05;
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[repr(u32)]
 pub enum Outcome {
@@ -65,8 +65,9 @@ impl Outcome {
     }
 }
 
-/// The metrics of one run (the keys of `planner plan --json`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The metrics of one run (the keys of `planner plan --json`, and of a stack run's
+/// `report.json` and `summary.json`, which read back into it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunReport {
     pub scenario: String,
     pub algorithm: String,
