@@ -253,7 +253,9 @@ pub fn run(
             .map(|r| (r.scenario, r.report.clone()))
             .collect();
         let _ = writeln!(md, "## {name} ({} scenarios)\n", members.len());
-        md.push_str(&crate::summary_table(algorithms, &rows, &optimal));
+        md.push_str(&crate::command::compare::summary_table(
+            algorithms, &rows, &optimal,
+        ));
         md.push('\n');
     }
     if scenarios.iter().any(|s| s.barn.is_some()) {

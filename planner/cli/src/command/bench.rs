@@ -1,0 +1,91 @@
+//! `planner bench`: every scenario of a suite with every algorithm (and seed) in parallel, written to a folder.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use super::{ParamArgs, all_if_none, load_params, load_suite};
+use crate::bench;
+use anyhow::Result;
+use planner::Algorithm;
+use planner_app::bad;
+
+/// Run every scenario of a suite with every algorithm (and seed) in parallel, and write
+/// results.csv, timings.csv, results.md and one SVG figure per scenario into --out.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A folder of scenario files (searched recursively for *.toml).
+    #[arg(long, value_name = "DIR")]
+    pub suite: PathBuf,
+    /// Comma-separated algorithm names (default: all).
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "A,B,...")]
+    pub algorithms: Vec<Algorithm>,
+    /// The output folder.
+    #[arg(long, value_name = "DIR", default_value = "bench-out")]
+    pub out: PathBuf,
+    /// Runs per scenario and algorithm of the scenarios with sensor noise, with sensor
+    /// seeds seed, seed + 1, ... (the only thing a seed varies; noise-free scenarios run
+    /// once, and a suite with no noise refuses more than one).
+    #[arg(long, default_value_t = 1)]
+    pub seeds: u64,
+    /// Write figures only for the scenarios where some algorithm failed.
+    #[arg(long)]
+    pub svg_only_failures: bool,
+    #[command(flatten)]
+    pub params: ParamArgs,
+}
+
+/// Runs `planner bench`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let Args {
+        suite,
+        algorithms,
+        out,
+        seeds,
+        svg_only_failures,
+        params,
+    } = args;
+    let params = load_params(&params)?;
+    let algorithms = all_if_none(algorithms);
+    if seeds == 0 {
+        return Err(bad("--seeds: must be at least 1"));
+    }
+    let (files, scenarios) = load_suite(&suite)?;
+    // A seed varies the sensor noise and nothing else: more seeds than one only for
+    // the scenarios that have noise, and none asked for where nothing would vary.
+    let noisy = scenarios
+        .iter()
+        .filter(|s| s.sensor.noise_std > 0.0)
+        .count();
+    if seeds > 1 && noisy == 0 {
+        return Err(bad(format!(
+            "--seeds {seeds}: no scenario of {} has sensor noise (`sensor.noise_std`), the only thing a seed varies: every seed would repeat the same runs",
+            suite.display()
+        )));
+    }
+    if seeds > 1 && noisy < scenarios.len() {
+        tracing::info!(
+            "--seeds {seeds}: the seeds vary the sensor noise of {noisy} of {} scenarios; the {} without noise run once",
+            scenarios.len(),
+            scenarios.len() - noisy
+        );
+    }
+    let started = std::time::Instant::now();
+    bench::run(
+        &suite,
+        &files,
+        &scenarios,
+        &algorithms,
+        &params,
+        seeds,
+        &out,
+        svg_only_failures,
+    )?;
+    let runs = (noisy * seeds as usize + scenarios.len() - noisy) * algorithms.len();
+    println!(
+        "{} runs in {:.1} s; wrote {}/results.csv, results.md, timings.csv and svg/",
+        runs,
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,41 @@
+//! `planner check`: validates scenario files and reports the first error of each.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use planner::Scenario;
+
+/// Check scenario files and report the first error of each.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario files.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs `planner check`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let Args { files } = args;
+    let mut bad_files = 0;
+    for f in &files {
+        match Scenario::load(f) {
+            Ok(s) => println!(
+                "{}: ok ({}, {} obstacles{})",
+                f.display(),
+                s.name,
+                s.obstacles.len(),
+                if s.grid.is_some() { ", grid" } else { "" }
+            ),
+            Err(e) => {
+                tracing::error!("{e}");
+                bad_files += 1;
+            }
+        }
+    }
+    Ok(if bad_files == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(planner_app::EXIT_BAD_INPUT)
+    })
+}

@@ -1,0 +1,93 @@
+//! `planner generate`: writes a generated benchmark suite.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::ValueEnum;
+
+/// Write a generated benchmark suite (deterministic given --seed).
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The suite.
+    #[arg(value_enum, value_name = "SUITE")]
+    pub suite: Suite,
+    /// The folder to write into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Number of instances.
+    #[arg(long, default_value_t = 100)]
+    pub count: u32,
+    /// Seed of the suite.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// Runs `planner generate`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let Args {
+        suite,
+        out,
+        count,
+        seed,
+    } = args;
+    let generate: fn(u64, u32) -> String = match suite {
+        Suite::Grid15 => planner::generate::grid15,
+        Suite::Clutter => planner::generate::clutter,
+        Suite::BarnLike => planner::generate::barn_like,
+        Suite::NearGoal => planner::generate::near_goal,
+        Suite::FastThin => planner::generate::fast_thin,
+        Suite::Deviation => planner::generate::deviation,
+        Suite::Movers => planner::generate::movers,
+    };
+    let suite = suite.name();
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("{}: cannot create the folder", out.display()))?;
+    for i in 0..count {
+        let path = out.join(format!("{suite}-{i:03}.toml"));
+        std::fs::write(&path, generate(seed, i))
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+    println!(
+        "wrote {count} {suite} scenarios (seed {seed}) to {}",
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The generated suites.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Suite {
+    /// The survey's Table 2 set-up: 15 x 15 cells, 50 random unit squares.
+    Grid15,
+    /// Random circles, rotated rectangles and convex polygons in a 30 x 20 world.
+    Clutter,
+    /// BARN-like worlds: cylinders on BARN's lattice grown by a cellular automaton, with the
+    /// BARN task (fresh instances of the benchmark's class).
+    BarnLike,
+    /// Goals within rho0 of obstacles: in a corner, in front of a wall, between two
+    /// obstacles, inside a niche open toward the robot.
+    NearGoal,
+    /// A robot at 3-5 m/s with dt 0.1 among walls 0.02-0.05 m thick.
+    FastThin,
+    /// The survey's Fig. 8: a moving disc pushes the robot off its A* path before a slanted
+    /// wall.
+    Deviation,
+    /// Section 4.3: a fast robot (1.5-3 m/s) sensing 3-5 m among 5-10 moving discs that cross
+    /// its way, come head-on or chase it.
+    Movers,
+}
+
+impl Suite {
+    fn name(self) -> &'static str {
+        match self {
+            Suite::Grid15 => "grid15",
+            Suite::Clutter => "clutter",
+            Suite::BarnLike => "barn-like",
+            Suite::NearGoal => "near-goal",
+            Suite::FastThin => "fast-thin",
+            Suite::Deviation => "deviation",
+            Suite::Movers => "movers",
+        }
+    }
+}

@@ -1,0 +1,34 @@
+//! `planner optimal`: the true shortest path length of each scenario's disc robot.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use super::load_scenario;
+use anyhow::Result;
+
+/// Print the true shortest path length of each scenario's disc robot around its static
+/// obstacles (exact tangent visibility graph), the bound every trajectory is held to.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario files.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs `planner optimal`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let Args { files } = args;
+    for f in &files {
+        let s = load_scenario(f)?;
+        let started = std::time::Instant::now();
+        match s.optimal_length() {
+            Some(l) => println!(
+                "{}: {l:.4} m ({:.3} s)",
+                s.name,
+                started.elapsed().as_secs_f64()
+            ),
+            None => println!("{}: unreachable", s.name),
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
