@@ -19,6 +19,7 @@
 //! | [`field`] | eqs. 1-4 (the fields), eqs. 5-6 (local-minimum detection), the collision-risk judgement |
 //! | [`global`] | occupancy grids, the exact A* (jump point search), plans, waypoints |
 //! | [`step`] | the interface of one control step: [`Algorithm`], [`Mode`], [`Observation`], [`StepOutput`], [`Event`] |
+//! | [`safety`] | section 4.3's speed cap near movers and the shield, applied to every planner's step |
 //! | [`escape`] | the [`Escape`](escape::Escape) trait and the survey's escapes: B-APF, IM-APF, Li et al., contour tracing |
 //! | [`follow`] | the plan followers: `astar`, Ju et al.'s fusion, eq. 11 (`fusion-dd`), `fusion-lookahead`, `hybrid` |
 //! | `machine` | the state machine every algorithm shares: [`Planner`] |
@@ -44,6 +45,7 @@ pub mod global;
 pub mod ids;
 mod machine;
 pub mod params;
+pub mod safety;
 pub mod sim;
 pub mod step;
 pub mod world;
@@ -52,8 +54,8 @@ pub use machine::Planner;
 pub use params::{Params, ParamsError};
 pub use sim::{Outcome, RunReport};
 pub use step::{
-    Algorithm, Event, GiveUp, Mode, Observation, PlannerSetup, StepOutput, UnknownAlgorithm,
-    VirtualTarget,
+    Algorithm, Event, FieldReason, GiveUp, Mode, ModeReason, Observation, PlannerSetup, Released,
+    StepOutput, UnknownAlgorithm, VirtualTarget,
 };
 pub use world::{Scenario, ScenarioError};
 

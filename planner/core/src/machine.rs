@@ -10,10 +10,12 @@ use glam::DVec2;
 
 use crate::escape::{self, Budget, Ctx, Decision, Escape, Release, Target, Traced};
 use crate::field::{self as apf, Criterion, MinimumDetector, Repulsion, Risk};
-use crate::follow::{Follower, MoverClearance};
+use crate::follow::Follower;
 use crate::global::ReplanReason;
+use crate::safety::{self, MoverClearance};
 use crate::step::{
-    Algorithm, Event, GiveUp, Mode, Observation, PlannerSetup, StepOutput, VirtualTarget,
+    Algorithm, Event, GiveUp, Mode, ModeReason, Observation, PlannerSetup, Released, StepOutput,
+    VirtualTarget,
 };
 use crate::world::{Environment, ObstacleRef};
 
@@ -211,10 +213,10 @@ impl Planner {
                 o.is_moving()
                     && g.separation(x).distance - r
                         < (self.setup.max_speed + o.velocity.length()) * self.setup.dt
-                            + crate::follow::SHIELD_MARGIN
+                            + safety::SHIELD_MARGIN
             });
             if near_mover {
-                crate::follow::shield(&self.setup, &self.env, x, guarded)
+                safety::shield(&self.setup, &self.env, x, guarded)
             } else {
                 guarded
             }
@@ -388,16 +390,12 @@ impl Planner {
         Some((escape.as_mut(), ctx, &mut self.budget))
     }
 
-    fn set_state(&mut self, to: State, reason: &str, out: &mut StepOutput) {
+    fn set_state(&mut self, to: State, reason: ModeReason, out: &mut StepOutput) {
         let from = self.mode();
         self.state = to;
         let to = self.mode();
         if from != to {
-            out.events.push(Event::ModeChanged {
-                from,
-                to,
-                reason: reason.to_string(),
-            });
+            out.events.push(Event::ModeChanged { from, to, reason });
         }
     }
 
@@ -425,7 +423,7 @@ impl Planner {
                 };
                 let cap = if cap < max && chased() { max } else { cap };
                 heading
-                    * Follower::moving_speed_cap(
+                    * safety::speed_cap(
                         &self.setup,
                         &self.env,
                         x,
@@ -460,7 +458,7 @@ impl Planner {
             }
             State::Direct { margin } => {
                 if !self.env.sweep_free(x, goal, r, *margin) {
-                    self.set_state(State::Apf, "the direct line is blocked again", out);
+                    self.set_state(State::Apf, ModeReason::BlockedAgain, out);
                     out.f_total = out.f_att + rep.total;
                 } else {
                     out.f_total = out.f_att;
@@ -481,7 +479,11 @@ impl Planner {
                     let way_out = then_group.clone().filter(|_| reached);
                     out.events.push(Event::VirtualTargetReleased {
                         point,
-                        reason: if reached { "reached" } else { "timed out" }.to_string(),
+                        reason: if reached {
+                            Released::Reached
+                        } else {
+                            Released::TimedOut
+                        },
                     });
                     self.detector.reset();
                     if reached {
@@ -522,19 +524,19 @@ impl Planner {
                 }
                 match traced {
                     Traced::Direct { reason, margin } => {
-                        self.set_state(State::Direct { margin }, &reason, out);
+                        self.set_state(State::Direct { margin }, ModeReason::Judged(reason), out);
                         self.steer(obs, rep, out)
                     }
                     Traced::Bypassed { group, reason } => {
                         self.ignored = group;
-                        self.set_state(State::Apf, &reason, out);
+                        self.set_state(State::Apf, ModeReason::Judged(reason), out);
                         out.f_total = out.f_att + rep.total;
                         Ok(self.follow(x, out.f_total, rep.static_clearance))
                     }
                     Traced::Move(v) | Traced::Turned(v) => {
                         // Tracing keeps its own speed, within section 4.3's cap.
                         let heading = v.normalize_or_zero();
-                        let cap = Follower::moving_speed_cap(
+                        let cap = safety::speed_cap(
                             &self.setup,
                             &self.env,
                             x,
@@ -558,7 +560,7 @@ impl Planner {
         out: &mut StepOutput,
     ) -> Result<(), GiveUp> {
         if !chain {
-            self.set_state(State::Apf, "virtual target released", out);
+            self.set_state(State::Apf, ModeReason::TargetReleased, out);
             return Ok(());
         }
         let Some((escape, ctx, budget)) = self.escape_and_ctx(obs, rep) else {
@@ -567,11 +569,7 @@ impl Planner {
         match escape.on_released(&ctx, budget)? {
             Release::Judge => {}
             Release::Field => {
-                self.set_state(
-                    State::Apf,
-                    "virtual target released; the escape is over",
-                    out,
-                );
+                self.set_state(State::Apf, ModeReason::EscapeOver, out);
                 return Ok(());
             }
             Release::Next(target) => {
@@ -596,11 +594,7 @@ impl Planner {
                 } else {
                     State::Apf
                 };
-                self.set_state(
-                    next,
-                    "virtual target released; the direct line is clear",
-                    out,
-                );
+                self.set_state(next, ModeReason::LineClear, out);
                 Ok(())
             }
             Risk::Blocked(blockers) => {
@@ -658,7 +652,7 @@ impl Planner {
                 chain,
                 then_group,
             },
-            "virtual target placed",
+            ModeReason::TargetPlaced,
             out,
         );
     }
@@ -679,14 +673,16 @@ impl Planner {
         match escape.on_minimum(&ctx, budget)? {
             Decision::Direct { reason } => {
                 let margin = self.setup.params.risk_margin;
-                self.set_state(State::Direct { margin }, &reason, out)
+                self.set_state(State::Direct { margin }, ModeReason::Judged(reason), out)
             }
             Decision::Target(target) => self.activate_target(target, obs.time, out),
             Decision::Trace { reason } => {
                 self.ignored.clear();
-                self.set_state(State::Trace, &reason, out);
+                self.set_state(State::Trace, ModeReason::Judged(reason), out);
             }
-            Decision::Field { reason } => self.set_state(State::Apf, &reason, out),
+            Decision::Field { reason } => {
+                self.set_state(State::Apf, ModeReason::Field(reason), out)
+            }
         }
         Ok(())
     }
@@ -862,9 +858,13 @@ mod tests {
         let x = DVec2::new(50.0, 50.0);
         p.state = target(x + DVec2::new(0.1, 0.0), false);
         let out = step(&mut p, x);
-        assert!(out.events.iter().any(
-            |e| matches!(e, Event::VirtualTargetReleased { reason, .. } if reason == "reached")
-        ));
+        assert!(out.events.iter().any(|e| matches!(
+            e,
+            Event::VirtualTargetReleased {
+                reason: Released::Reached,
+                ..
+            }
+        )));
         assert_eq!(out.mode, Some(Mode::Apf));
     }
 }

@@ -201,6 +201,116 @@ pub struct VirtualTarget {
     pub goal_pulls: bool,
 }
 
+/// Why a virtual target was released (`VirtualTargetReleased`'s `reason`; serialised, and
+/// shown, as the text in each variant's doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Released {
+    /// "reached": the robot came within `vt_reach` of it.
+    Reached,
+    /// "timed out": `vt_timeout_s` passed first.
+    TimedOut,
+    /// "replanned": a new global plan replaced the plan the target was on.
+    Replanned,
+    /// "no longer in straight sight": something was sensed on the line to it.
+    OutOfSight,
+    /// "a moving obstacle is near": the field, with the mover's repulsion, takes over.
+    MoverNear,
+}
+
+impl Released {
+    /// The reason in words, as `--events`, the recordings and the logs show it.
+    pub fn text(self) -> &'static str {
+        match self {
+            Released::Reached => "reached",
+            Released::TimedOut => "timed out",
+            Released::Replanned => "replanned",
+            Released::OutOfSight => "no longer in straight sight",
+            Released::MoverNear => "a moving obstacle is near",
+        }
+    }
+}
+
+/// Why an escape left the field on at a local minimum ([`crate::escape::Decision::Field`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldReason {
+    /// B-APF found no virtual target the robot reaches in a straight line on either side.
+    NoTargetEitherSide,
+    /// Contour tracing found no influence contour within reach.
+    NoContourInReach,
+    /// Li et al.: the direct line is clear and no obstacle repels (eq. 6 caught the robot
+    /// turning in free space).
+    NoObstacleRepelling,
+}
+
+impl FieldReason {
+    /// The reason in words.
+    pub fn text(self) -> &'static str {
+        match self {
+            FieldReason::NoTargetEitherSide => {
+                "b-apf: no virtual target the robot reaches in a straight line on either side; the field goes on"
+            }
+            FieldReason::NoContourInReach => {
+                "local minimum with no influence contour within reach: the field goes on"
+            }
+            FieldReason::NoObstacleRepelling => {
+                "local minimum with a clear direct line and no obstacle repelling: the field goes on"
+            }
+        }
+    }
+}
+
+/// Why the mode changed (`ModeChanged`'s `reason`; serialised, and shown, as its text).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModeReason {
+    /// "virtual target placed".
+    TargetPlaced,
+    /// "virtual target released".
+    TargetReleased,
+    /// "virtual target released; the escape is over".
+    EscapeOver,
+    /// "virtual target released; the direct line is clear".
+    LineClear,
+    /// "the direct line is blocked again".
+    BlockedAgain,
+    /// An escape left the field on.
+    Field(FieldReason),
+    /// An escape's own judgement (a clear direct line, a contour to trace, an obstacle
+    /// bypassed), in words with the figures it was judged by.
+    Judged(String),
+}
+
+impl ModeReason {
+    /// The reason in words.
+    pub fn text(&self) -> &str {
+        match self {
+            ModeReason::TargetPlaced => "virtual target placed",
+            ModeReason::TargetReleased => "virtual target released",
+            ModeReason::EscapeOver => "virtual target released; the escape is over",
+            ModeReason::LineClear => "virtual target released; the direct line is clear",
+            ModeReason::BlockedAgain => "the direct line is blocked again",
+            ModeReason::Field(f) => f.text(),
+            ModeReason::Judged(s) => s,
+        }
+    }
+}
+
+/// Display and Serialize as the reason's text.
+macro_rules! reason_as_text {
+    ($($t:ty),*) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.text())
+            }
+        }
+        impl Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_str(self.text())
+            }
+        }
+    )*};
+}
+reason_as_text!(Released, FieldReason, ModeReason);
+
 /// Something that happened this step.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "event", rename_all = "kebab-case")]
@@ -215,12 +325,12 @@ pub enum Event {
     },
     VirtualTargetReleased {
         point: DVec2,
-        reason: String,
+        reason: Released,
     },
     ModeChanged {
         from: Mode,
         to: Mode,
-        reason: String,
+        reason: ModeReason,
     },
     /// A* planned (the first plan, or a replan, with its reason).
     Replanned {

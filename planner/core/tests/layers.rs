@@ -1,28 +1,30 @@
 //! The crate's modules are layers (see the crate doc): a module uses only the layers below it,
 //! never its own layer's siblings, so there is no cycle. This test reads the sources and
-//! fails on any `crate::` path that goes sideways or up. Test modules (after `#[cfg(test)]`)
-//! may drive a module through the layers above it and are not checked.
+//! fails on any `crate::` path that goes sideways or up. Test modules (after `#[cfg(test)]`, or
+//! a `tests.rs` file of their own) may drive a module through the layers above it and are not
+//! checked.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Each top-level module and its layer.
-const LAYERS: [(&str, u32); 11] = [
+const LAYERS: [(&str, u32); 12] = [
     ("params", 0),
     ("ids", 0),
     ("world", 1),
     ("field", 2),
     ("global", 2),
     ("step", 3),
-    ("escape", 4),
-    ("follow", 4),
-    ("machine", 5),
-    ("sim", 6),
-    ("generate", 6),
+    ("safety", 4),
+    ("escape", 5),
+    ("follow", 5),
+    ("machine", 6),
+    ("sim", 7),
+    ("generate", 7),
 ];
 
 /// The crate root's re-exports, by the module they come from.
-const ROOT_ITEMS: [(&str, &str); 16] = [
+const ROOT_ITEMS: [(&str, &str); 19] = [
     ("Planner", "machine"),
     ("Params", "params"),
     ("ParamsError", "params"),
@@ -30,10 +32,13 @@ const ROOT_ITEMS: [(&str, &str); 16] = [
     ("RunReport", "sim"),
     ("Algorithm", "step"),
     ("Event", "step"),
+    ("FieldReason", "step"),
     ("GiveUp", "step"),
     ("Mode", "step"),
+    ("ModeReason", "step"),
     ("Observation", "step"),
     ("PlannerSetup", "step"),
+    ("Released", "step"),
     ("StepOutput", "step"),
     ("UnknownAlgorithm", "step"),
     ("VirtualTarget", "step"),
@@ -69,7 +74,7 @@ fn modules_use_only_the_layers_below_them() {
             .to_string_lossy()
             .trim_end_matches(".rs")
             .to_string();
-        if module == "lib" {
+        if module == "lib" || file.file_name().is_some_and(|n| n == "tests.rs") {
             continue;
         }
         let Some(&own) = layer.get(module.as_str()) else {

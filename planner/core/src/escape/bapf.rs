@@ -17,7 +17,7 @@
 use glam::DVec2;
 
 use super::{Budget, Ctx, Decision, Escape, Release, Target};
-use crate::step::GiveUp;
+use crate::step::{FieldReason, GiveUp};
 use crate::world::GUARD_MARGIN;
 
 /// Angles from the goal direction of the targets placed at a minimum, by escalation (deg).
@@ -98,7 +98,7 @@ impl Escape for BApf {
             // Boxed in at this distance: the field goes on, and the next minimum here, with
             // its wider escalation, tries again (minima in a row end the run).
             return Ok(Decision::Field {
-                reason: "b-apf: no virtual target the robot reaches in a straight line on either side; the field goes on".into(),
+                reason: FieldReason::NoTargetEitherSide,
             });
         };
         Ok(Decision::Target(Target {
@@ -256,7 +256,12 @@ mod tests {
             |ctx| BApf::default().on_minimum(ctx, &mut budget),
         );
         assert!(
-            matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("either side")),
+            matches!(
+                &decision,
+                Ok(Decision::Field {
+                    reason: FieldReason::NoTargetEitherSide
+                })
+            ),
             "{decision:?}"
         );
     }

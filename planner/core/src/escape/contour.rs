@@ -14,7 +14,7 @@ use glam::DVec2;
 use super::{Budget, Ctx, Decision, Escape, Traced};
 use crate::field::{self as risk, Risk};
 use crate::params::Params;
-use crate::step::GiveUp;
+use crate::step::{FieldReason, GiveUp};
 use crate::world::{Environment, ObstacleRef};
 
 /// The contour tracing escape: the trace under way, if any, and where each trace started
@@ -48,7 +48,7 @@ impl Escape for Contour {
                 // and the field leads on toward the obstacle.
                 if contour_step(ctx.env, x, r, p, 1.0).is_none() {
                     return Ok(Decision::Field {
-                        reason: "local minimum with no influence contour within reach: the field goes on".into(),
+                        reason: FieldReason::NoContourInReach,
                     });
                 }
                 let first = ctx.env.first_along(&blockers, x);
@@ -491,7 +491,12 @@ mod tests {
             |ctx| Contour::default().on_minimum(ctx, &mut Budget::new(5)),
         );
         assert!(
-            matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("no influence contour within reach")),
+            matches!(
+                &decision,
+                Ok(Decision::Field {
+                    reason: FieldReason::NoContourInReach
+                })
+            ),
             "{decision:?}"
         );
     }

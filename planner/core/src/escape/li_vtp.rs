@@ -11,7 +11,7 @@ use glam::DVec2;
 
 use super::{BLOCKED_AT_MINIMUM, Budget, Ctx, Decision, Escape, Target, chained_target};
 use crate::field::{self, Risk, inflated_outline};
-use crate::step::GiveUp;
+use crate::step::{FieldReason, GiveUp};
 use crate::world::ObstacleRef;
 
 /// Li et al.'s escape (stateless: the minima it avoids are the run's).
@@ -38,7 +38,7 @@ impl Escape for Li {
                     // caught the robot turning in free space; the field goes on.
                     budget.spend()?;
                     return Ok(Decision::Field {
-                        reason: "local minimum with a clear direct line and no obstacle repelling: the field goes on".into(),
+                        reason: FieldReason::NoObstacleRepelling,
                     });
                 }
                 if (ctx.goal - ctx.x).length() < GOAL_AS_TARGET * ctx.p.vt_distance {
@@ -314,7 +314,12 @@ mod tests {
             |ctx| Li.on_minimum(ctx, &mut budget),
         );
         assert!(
-            matches!(&decision, Ok(Decision::Field { reason }) if reason.contains("no obstacle repelling")),
+            matches!(
+                &decision,
+                Ok(Decision::Field {
+                    reason: FieldReason::NoObstacleRepelling
+                })
+            ),
             "{decision:?}"
         );
         assert_eq!(budget, {

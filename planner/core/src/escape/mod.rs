@@ -22,7 +22,7 @@ use glam::DVec2;
 
 use crate::field::Repulsion;
 use crate::params::Params;
-use crate::step::{Algorithm, GiveUp};
+use crate::step::{Algorithm, FieldReason, GiveUp};
 use crate::world::{Environment, ObstacleRef};
 
 pub use contour::contour_direction;
@@ -146,7 +146,7 @@ pub enum Decision {
     Trace { reason: String },
     /// Nothing to escape from here (eq. 6 caught the robot turning back in free space): the
     /// field goes on.
-    Field { reason: String },
+    Field { reason: FieldReason },
 }
 
 /// What follows a chained target that was reached or timed out ([`Escape::on_released`]).

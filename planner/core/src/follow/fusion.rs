@@ -1,0 +1,262 @@
+//! `fusion` and `fusion-dd` (Ju et al., steps 1-3): the goal and every waypoint ahead inside
+//! the detection circle attract (eq. 1 form), obstacles repel as in T-APF (eq. 4); and, with
+//! `fusion_escape`, the escape from a local minimum along the plan ([`Follower::escape_to_waypoint`]).
+//! The field's velocity ([`Follower::field_velocity`]) is shared with `fusion-lookahead`.
+
+use glam::DVec2;
+
+use super::Follower;
+use crate::field::{self as apf, Repulsion};
+use crate::global::GlobalPath;
+use crate::safety::{self, MoverClearance};
+use crate::step::{Event, PlannerSetup, Released, StepOutput};
+use crate::world::{Environment, GUARD_MARGIN};
+
+/// A `fusion_escape` in progress: the plan point driven to, and the distance from the goal
+/// the robot must get below before the field takes over again.
+#[derive(Debug, Clone)]
+pub(super) struct WaypointEscape {
+    pub(super) point: DVec2,
+    /// Its arc length along the plan's key-point polyline.
+    pub(super) at: f64,
+    pub(super) reason: String,
+    /// The clearance the line to it was found with.
+    pub(super) margin: f64,
+    /// The minimum's distance from the goal less `rho0`.
+    pub(super) floor: f64,
+}
+
+impl Follower {
+    /// `fusion_escape`, on a local minimum of `fusion` or `fusion-dd`: the farthest waypoint
+    /// ahead on the plan that the robot's disc reaches in a straight line keeping
+    /// `risk_margin` from everything sensed (the collision-risk judgement; if none does, the
+    /// farthest with no margin) becomes a virtual target, driven to with the repulsion
+    /// ignored. Once it is reached the escape goes on to the next such point while the robot
+    /// is not `rho0` nearer the goal than the minimum was (the leave condition of Lumelsky and
+    /// Stepanov's Bug algorithms, by the repulsion's range): short of that, the goal's pull
+    /// can lead back into the same basin, as it does behind a pocket the plan leads around.
+    /// `None` when no point of the plan ahead is in straight sight.
+    pub fn escape_to_waypoint(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        out: &mut StepOutput,
+    ) -> Option<DVec2> {
+        let g = &mut self.plan;
+        let path = g.path.as_ref()?;
+        let from = path.project(x, g.segment).1;
+        let (at, point, margin) = plan_point_in_sight(setup, env, x, path, from)?;
+        let reason = format!(
+            "{}: local minimum; plan point {:.2} m ahead in straight sight, repulsion ignored",
+            self.algorithm,
+            (point - x).length()
+        );
+        out.events.push(Event::VirtualTargetPlaced {
+            point,
+            reason: reason.clone(),
+        });
+        g.escape = Some(WaypointEscape {
+            point,
+            at,
+            reason,
+            margin,
+            floor: (setup.goal - x).length() - setup.params.rho0,
+        });
+        Some(point)
+    }
+
+    /// Which clearance the speed cap near movers of `astar` and the fusions goes by
+    /// (`followers_predict_movers`; the hybrid always predicts).
+    pub(super) fn mover_clearance(setup: &PlannerSetup) -> MoverClearance {
+        if setup.params.followers_predict_movers {
+            MoverClearance::Predicted
+        } else {
+            MoverClearance::Present
+        }
+    }
+
+    pub(super) fn field_velocity(
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        f: DVec2,
+    ) -> DVec2 {
+        let speed = safety::speed_cap(
+            setup,
+            env,
+            x,
+            f.normalize_or_zero(),
+            setup.params.force_to_speed * f.length(),
+            Self::mover_clearance(setup),
+        );
+        f.normalize_or_zero() * speed
+    }
+
+    /// `fusion` and `fusion-dd` (Ju et al. step 2): the goal and the waypoints ahead inside
+    /// the detection circle attract; obstacles repel as in T-APF.
+    pub(super) fn fusion_field(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        rep: &Repulsion,
+        out: &mut StepOutput,
+    ) -> DVec2 {
+        let p = setup.params;
+        let g = &mut self.plan;
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        if let Some(escape) = &mut g.escape {
+            let point = escape.point;
+            // A mover within `slow_radius` hands the robot back to the field: its repulsion
+            // is what keeps the robot off it.
+            let mover_near = || {
+                env.sensed_geoms().any(|(o, g)| {
+                    o.is_moving() && g.separation(x).distance - setup.radius < p.slow_radius
+                })
+            };
+            let mut release = None;
+            let d = (point - x).length();
+            if d < p.vt_reach {
+                // Reached: on to the next plan point in sight while the robot is not yet
+                // `rho0` nearer the goal than the minimum was; with none in sight yet, on to
+                // the point itself (round a corner of the plan).
+                let to_goal = (setup.goal - x).length();
+                let next = (to_goal >= escape.floor)
+                    .then(|| plan_point_in_sight(setup, env, x, path, escape.at))
+                    .flatten();
+                match next {
+                    Some((at, next, margin)) => {
+                        escape.point = next;
+                        escape.at = at;
+                        escape.margin = margin;
+                        escape.reason = format!(
+                            "{}: escape goes on, {to_goal:.2} m from the goal, not rho0 nearer \
+                             than the minimum ({:.2} m); plan point {:.2} m ahead in straight \
+                             sight, repulsion ignored",
+                            self.algorithm,
+                            escape.floor + p.rho0,
+                            (next - x).length()
+                        );
+                        out.events.push(Event::VirtualTargetReleased {
+                            point,
+                            reason: Released::Reached,
+                        });
+                        out.events.push(Event::VirtualTargetPlaced {
+                            point: next,
+                            reason: escape.reason.clone(),
+                        });
+                    }
+                    None if to_goal >= escape.floor && d > setup.max_speed * setup.dt => {}
+                    None => release = Some(Released::Reached),
+                }
+            } else if !env.sweep_free(
+                x,
+                point,
+                setup.radius,
+                escape.margin.min(guard_margin(env, x, setup.radius)),
+            ) {
+                // Something was sensed on the way: the fused field takes over again.
+                release = Some(Released::OutOfSight);
+            } else if mover_near() {
+                release = Some(Released::MoverNear);
+            }
+            if let Some(why) = release {
+                g.escape = None;
+                // The fused field goes on from the waypoint nearest the escape's point.
+                let w = &path.waypoints;
+                if let Some(i) = (g.next_waypoint.min(w.len())..w.len()).min_by(|a, b| {
+                    (w[*a] - point)
+                        .length()
+                        .total_cmp(&(w[*b] - point).length())
+                }) {
+                    g.next_waypoint = i;
+                }
+                out.events
+                    .push(Event::VirtualTargetReleased { point, reason: why });
+            } else {
+                let point = escape.point;
+                out.virtual_target = Some(crate::step::VirtualTarget {
+                    point,
+                    reason: escape.reason.clone(),
+                    goal_pulls: false,
+                });
+                g.segment = path.project(x, g.segment).0;
+                out.f_att = apf::attractive_force(p.k_att, x, point);
+                out.f_total = out.f_att;
+                return Self::field_velocity(setup, env, x, out.f_total);
+            }
+        }
+        let w = &path.waypoints;
+        // Waypoints before the nearest one ahead are passed; the nearest one is passed once
+        // the robot is within a spacing of it.
+        let window = (4.0 * p.detection_radius / p.waypoint_spacing).ceil() as usize + 2;
+        let end = (g.next_waypoint + window).min(w.len());
+        if let Some((i, d)) = (g.next_waypoint..end)
+            .map(|i| (i, (w[i] - x).length()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        {
+            g.next_waypoint = if d < p.waypoint_spacing { i + 1 } else { i };
+        }
+        let mut pull = DVec2::ZERO;
+        for wp in w[g.next_waypoint.min(w.len())..]
+            .iter()
+            .take_while(|wp| (**wp - x).length() <= 2.0 * p.detection_radius + p.waypoint_spacing)
+        {
+            if (*wp - x).length() <= p.detection_radius {
+                pull += p.k_wp * (*wp - x);
+                out.attracting.push(*wp);
+            }
+        }
+        g.segment = path.project(x, g.segment).0;
+        out.f_att += pull;
+        out.f_total = out.f_att + rep.total;
+        Self::field_velocity(setup, env, x, out.f_total)
+    }
+}
+
+/// Spacing of the plan points a waypoint escape considers (m).
+const SIGHT_STEP: f64 = 0.05;
+
+/// The farthest point of the plan's key-point polyline past arc length `from` (within twice
+/// the detection circle's diameter of it) that the robot's disc at `x` reaches in a straight
+/// line keeping `risk_margin` from everything sensed, or if none does, the step guard's margin
+/// (a line the guard would stop on is no way out), and farther than `vt_reach`: its arc
+/// length, the point and the margin.
+fn plan_point_in_sight(
+    setup: &PlannerSetup,
+    env: &Environment,
+    x: DVec2,
+    path: &GlobalPath,
+    from: f64,
+) -> Option<(f64, DVec2, f64)> {
+    let p = &setup.params;
+    let end = path.length.min(from + 4.0 * p.detection_radius);
+    if end <= from {
+        return None;
+    }
+    let n = ((end - from) / SIGHT_STEP).ceil() as usize;
+    let points: Vec<(f64, DVec2)> = (1..=n)
+        .rev()
+        .map(|k| {
+            let at = from + (end - from) * k as f64 / n as f64;
+            (at, path.point_at(at))
+        })
+        .filter(|(_, q)| (*q - x).length() > p.vt_reach)
+        .collect();
+    [p.risk_margin, guard_margin(env, x, setup.radius)]
+        .iter()
+        .find_map(|&margin| {
+            points
+                .iter()
+                .find(|(_, q)| env.sweep_free(x, *q, setup.radius, margin))
+                .map(|&(at, q)| (at, q, margin))
+        })
+}
+
+/// The margin the step guard keeps at `x` ([`Environment::guard_margin`]).
+fn guard_margin(env: &Environment, x: DVec2, r: f64) -> f64 {
+    env.guard_margin(x, r, 0.0).unwrap_or(GUARD_MARGIN)
+}

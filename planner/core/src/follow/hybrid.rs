@@ -1,0 +1,146 @@
+//! `hybrid`: a look-ahead target kept in straight-line sight of the robot, moving obstacles
+//! predicted from their velocities and avoided by taking the velocity nearest the preferred one
+//! with no predicted conflict. Its replans (eq. 11, blocked paths, stuck) are the follower's
+//! ([`Follower::step`]); its shield is [`crate::safety::shield`].
+
+use glam::DVec2;
+
+use super::Follower;
+use crate::safety::{self, MoverClearance};
+use crate::step::{Observation, PlannerSetup, StepOutput};
+use crate::world::{Environment, Geom};
+
+/// Time step of the conflict prediction (s).
+const PREDICTION_STEP: f64 = 0.1;
+/// Clearance the hybrid keeps from a predicted obstacle (m, beyond its disc).
+const PREDICTION_MARGIN: f64 = 0.05;
+
+impl Follower {
+    /// `hybrid`: the velocity toward a look-ahead target in sight, or the nearest velocity
+    /// with no predicted conflict with a moving obstacle.
+    pub(super) fn hybrid_velocity(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        obs: &Observation,
+        out: &mut StepOutput,
+    ) -> DVec2 {
+        self.yielding = false;
+        let x = obs.position;
+        let p = setup.params;
+        let (dt, r) = (setup.dt, setup.radius);
+        let goal = setup.goal;
+        let g = &mut self.plan;
+        let Some(path) = &g.path else {
+            return DVec2::ZERO;
+        };
+        let (seg, s, _) = path.project(x, g.segment);
+        g.segment = seg;
+        // The farthest point up to `lookahead` ahead that the robot can reach in a straight
+        // line (the path bends around corners; cutting one would graze it).
+        let mut carrot = path.key_points[(seg + 1).min(path.key_points.len() - 1)];
+        let mut ahead = p.lookahead;
+        for _ in 0..6 {
+            let c = path.point_at(s + ahead);
+            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
+                carrot = c;
+                break;
+            }
+            ahead *= 0.5;
+        }
+        out.lookahead = Some(carrot);
+        let to = carrot - x;
+        let cap = safety::speed_cap(
+            setup,
+            env,
+            x,
+            to.normalize_or_zero(),
+            setup.max_speed,
+            // The hybrid always goes by the prediction (measured: no cost on any suite).
+            MoverClearance::Predicted,
+        );
+        let d_goal = (goal - x).length();
+        let speed = cap
+            .min(d_goal / dt)
+            .min(if (carrot - goal).length() < 1e-9 {
+                f64::INFINITY
+            } else {
+                cap
+            });
+        let preferred = to.normalize_or_zero() * speed;
+        out.f_att = to;
+        out.f_total = preferred;
+        // The moving obstacles that can come near within the horizon, with their velocities.
+        let movers: Vec<(&Geom, DVec2)> = env
+            .sensed_geoms()
+            .filter(|(o, _)| o.is_moving())
+            .map(|(o, g)| (g, o.velocity))
+            .filter(|(g, v)| {
+                let reach = (v.length() + cap) * p.prediction_horizon + r + PREDICTION_MARGIN;
+                g.aabb().distance_to(x) <= reach
+            })
+            .collect();
+        if movers.is_empty() {
+            return preferred;
+        }
+        let conflict = |v: DVec2| -> Option<f64> {
+            let n = (p.prediction_horizon / PREDICTION_STEP).ceil() as usize;
+            for k in 0..=n {
+                let t = k as f64 * PREDICTION_STEP;
+                let at = x + v * t;
+                for (m, u) in &movers {
+                    if m.translated(*u * t).separation(at).distance < r + PREDICTION_MARGIN {
+                        return Some(t);
+                    }
+                }
+            }
+            None
+        };
+        let statically_ok = |v: DVec2| env.sweep_free(x, x + v * (4.0 * dt).max(0.3), r, 0.0);
+        if conflict(preferred).is_none() {
+            return preferred;
+        }
+        // The nearest safe velocity among headings around the preferred one and three
+        // speeds; if none is safe, the one whose first conflict is latest.
+        let heading = if preferred.length() > 1e-9 {
+            preferred.to_angle()
+        } else {
+            to.to_angle()
+        };
+        let mut best: Option<(DVec2, bool, f64, f64)> = None; // (v, safe, conflict time, cost)
+        let mut consider = |v: DVec2| {
+            if !statically_ok(v) {
+                return;
+            }
+            let c = conflict(v);
+            let cost = (v - preferred).length_squared();
+            let (safe, t) = (c.is_none(), c.unwrap_or(f64::INFINITY));
+            let better = match best {
+                None => true,
+                Some((_, bs, bt, bc)) => match (safe, bs) {
+                    (true, false) => true,
+                    (false, true) => false,
+                    (true, true) => cost < bc,
+                    (false, false) => t > bt + 1e-9 || ((t - bt).abs() <= 1e-9 && cost < bc),
+                },
+            };
+            if better {
+                best = Some((v, safe, t, cost));
+            }
+        };
+        // Evading may take the full speed: the slow-down near movers caps the preferred
+        // velocity only (a robot held at the cap could not outrun one that closes in).
+        let vmax = setup.max_speed;
+        for k in -8i32..=8 {
+            let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
+            for share in [1.0, 0.6, 0.3] {
+                consider(dir * vmax * share);
+            }
+        }
+        consider(DVec2::ZERO);
+        let v = best.map_or(DVec2::ZERO, |b| b.0);
+        out.f_total = v;
+        self.yielding = true;
+        v
+    }
+}

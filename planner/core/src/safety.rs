@@ -1,0 +1,346 @@
+//! Safety near moving obstacles, which the machine applies to every planner's step (section
+//! 4.3 of the survey, and our shield):
+//!
+//! | what | item |
+//! |---|---|
+//! | the speed cap near movers that are ahead or closing in, by the clearance now or predicted | [`speed_cap`], [`MoverClearance`] |
+//! | the shield: the nearest velocity whose step stays clear of everything known, movers swept relative to their own motion | [`shield`], [`SHIELD_MARGIN`] |
+//!
+//! Both are pure functions of the planner's setup, its picture of the world and the robot's
+//! position: no state, no allocation but the shield's short list of nearby movers.
+
+use glam::DVec2;
+
+use crate::step::PlannerSetup;
+use crate::world::{Environment, Geom, Shape};
+
+/// Which clearance to a mover section 4.3's speed cap ([`speed_cap`]) goes
+/// by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MoverClearance {
+    /// The clearance now (the path followers).
+    Present,
+    /// The clearance predicted over `prediction_horizon`, slowing down only where that helps
+    /// (the local planners).
+    Predicted,
+}
+
+const GAIN: f64 = 0.05;
+
+/// Section 4.3: the speed cap near moving obstacles for a robot that would go along
+/// `heading` at `speed`, counting the movers that are ahead or closing in; within
+/// `slow_radius` the cap shrinks with their clearance, never below `slow_min` of
+/// `max_speed`; movers left behind and moving away do not slow the robot.
+///
+/// - [`MoverClearance::Present`] (`astar` and the fusions with
+///   `followers_predict_movers = false`): the clearance now.
+/// - [`MoverClearance::Predicted`] (every other planner): the least clearance to any
+///   mover within `prediction_horizon`, predicted from both velocities (a disc exactly, by
+///   its centre; another shape as the least of five instants). When going on at `speed`
+///   is within its cap, the robot does; otherwise, of eight speeds down to the floor, the
+///   one with the most predicted clearance (the fastest within `GAIN` of it) is taken,
+///   no faster than its own prediction allows, and only if it gains more than `GAIN` over
+///   going on: a mover crossing ahead is passed, not waited for, one coming from the side
+///   is not waited for either, and slowing for one mover never leaves the robot in
+///   another's way. `slow_min = 1` switches the cap off.
+pub fn speed_cap(
+    setup: &PlannerSetup,
+    env: &Environment,
+    x: DVec2,
+    heading: DVec2,
+    speed: f64,
+    clearance_of: MoverClearance,
+) -> f64 {
+    let p = &setup.params;
+    let r = setup.radius;
+    let top = speed.min(setup.max_speed).max(0.0);
+    if clearance_of == MoverClearance::Present {
+        let mut factor: f64 = 1.0;
+        for (o, g) in env.sensed_geoms().filter(|(o, _)| o.is_moving()) {
+            let sep = g.separation(x);
+            let toward = -sep.normal; // from the robot toward the obstacle
+            let ahead = heading.dot(toward) > 0.0;
+            let closing = o.velocity.dot(-toward) > 0.0;
+            if ahead || closing {
+                let c = sep.distance - r;
+                factor = factor.min((c / p.slow_radius).clamp(p.slow_min, 1.0));
+            }
+        }
+        return top.min(setup.max_speed * factor);
+    }
+    // Only a mover ahead or closing in slows the robot; whether slowing down helps is
+    // judged against every mover (slowing for one must not leave the robot in another's
+    // way).
+    // (Iterated afresh each time rather than collected: no allocation in the control step.)
+    let movers = || env.sensed_geoms().filter(|(o, _)| o.is_moving());
+    let concerned = movers().any(|(o, g)| {
+        let toward = -g.separation(x).normal; // from the robot toward the obstacle
+        heading.dot(toward) > 0.0 || o.velocity.dot(-toward) > 0.0
+    });
+    if !concerned {
+        return top;
+    }
+    let horizon = p.prediction_horizon.max(0.0);
+    // The least clearance to any of them within the horizon at speed `s`: a disc's at the
+    // closest approach of the centres; another shape's the least of five instants (the
+    // robot relative to the shape moves along a line).
+    let clearance = |s: f64| -> f64 {
+        let v = heading * s;
+        movers().fold(f64::INFINITY, |least, (o, g)| {
+            let u = o.velocity - v;
+            let c = match o.shape {
+                Shape::Circle { center, radius } => {
+                    let rel = center - x;
+                    let uu = u.length_squared();
+                    let t = if uu > 1e-18 {
+                        (-rel.dot(u) / uu).clamp(0.0, horizon)
+                    } else {
+                        0.0
+                    };
+                    (rel + u * t).length() - radius
+                }
+                _ => (0..5)
+                    .map(|k| g.separation(x - u * (horizon * k as f64 / 4.0)).distance)
+                    .fold(f64::INFINITY, f64::min),
+            };
+            least.min(c - r)
+        })
+    };
+    let allowed =
+        |s: f64, c: f64| s <= setup.max_speed * (c / p.slow_radius).clamp(p.slow_min, 1.0) + 1e-12;
+    let c_top = clearance(top);
+    if allowed(top, c_top) {
+        return top;
+    }
+    // Slowing down only where it helps: of eight speeds down to the floor, the one with
+    // the most predicted clearance (the fastest of those within `GAIN` of it); only when
+    // it gains more than `GAIN` over going on at `top` (in front of a mover that crosses
+    // the way, slowing down would only wait for it; beside one that comes from the side,
+    // it would change nothing); then no faster than its own prediction allows.
+    let floor = (p.slow_min * setup.max_speed).min(top);
+    let rungs: Vec<(f64, f64)> = (1..8)
+        .map(|k| top * (1.0 - k as f64 / 8.0))
+        .filter(|&s| s > floor)
+        .chain([floor])
+        .map(|s| (s, clearance(s)))
+        .collect();
+    let best = rungs
+        .iter()
+        .map(|&(_, c)| c)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if best <= c_top + GAIN {
+        return top;
+    }
+    let (s, c) = rungs
+        .iter()
+        .copied()
+        .find(|&(_, c)| c >= best - GAIN)
+        .unwrap_or((floor, best));
+    s.min(setup.max_speed * (c / p.slow_radius).clamp(p.slow_min, 1.0))
+        .max(floor)
+}
+
+/// Clearance the hybrid's shield keeps over the next step (m).
+pub const SHIELD_MARGIN: f64 = 0.005;
+
+/// The hybrid's safety shield: the commanded velocity `v` if the robot's disc swept along it
+/// for one step stays [`SHIELD_MARGIN`] clear of everything it knows (walls, the static map,
+/// the sensed obstacles where they are now, and each moving one along its own motion over
+/// the step: the robot's sweep relative to it); otherwise the nearest velocity that does
+/// (headings every 11.25 degrees around `v`, four speeds), or standing still; if standing
+/// still is not clear either (a mover closes in), the nearest that is at up to `max_speed`
+/// in any heading. A plan that
+/// grazes an obstacle, a look-ahead point that cuts a corner, an obstacle sensed since the
+/// last plan, or a mover closing in can then slow or bend the robot, never run it into what
+/// it knows.
+pub(crate) fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 {
+    let (r, dt) = (setup.radius, setup.dt);
+    // The movers a step could meet: within the robot's and their own reach over it.
+    let reach = r + SHIELD_MARGIN + (v.length() + setup.max_speed) * dt;
+    let movers: Vec<(DVec2, &Geom)> = env
+        .sensed_geoms()
+        .filter(|(o, g)| {
+            o.is_moving() && g.separation(x).distance < reach + o.velocity.length() * dt
+        })
+        .map(|(o, g)| (o.velocity, g))
+        .collect();
+    let free = |u: DVec2| {
+        env.sweep_free(x, x + u * dt, r, SHIELD_MARGIN)
+            && movers
+                .iter()
+                .all(|(w, g)| g.sweep_clear(x, x + (u - *w) * dt, r, SHIELD_MARGIN))
+    };
+    if free(v) {
+        return v;
+    }
+    let speed = v.length();
+    let heading = if speed > 1e-9 { v.to_angle() } else { 0.0 };
+    let mut best: Option<(DVec2, f64)> = None;
+    for k in 1..=16i32 {
+        for sign in [1.0, -1.0] {
+            let dir =
+                DVec2::from_angle(heading + sign * f64::from(k) * std::f64::consts::PI / 16.0);
+            for share in [1.0, 0.6, 0.3, 0.1] {
+                let u = dir * speed * share;
+                let cost = (u - v).length_squared();
+                if best.is_some_and(|b| cost >= b.1) {
+                    continue;
+                }
+                if free(u) {
+                    best = Some((u, cost));
+                }
+            }
+        }
+    }
+    // Slower along the same heading is the other choice.
+    for share in [0.6, 0.3, 0.1] {
+        let u = v * share;
+        let cost = (u - v).length_squared();
+        if best.is_none_or(|b| cost < b.1) && free(u) {
+            best = Some((u, cost));
+        }
+    }
+    if best.is_none() && !free(DVec2::ZERO) {
+        // Nothing up to this speed is clear and standing still is not either (a mover
+        // closes in): evade at up to `max_speed`, any heading, the nearest to `v`.
+        for k in 0..32i32 {
+            let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 16.0);
+            for share in [1.0, 0.6, 0.3] {
+                let u = dir * setup.max_speed * share;
+                let cost = (u - v).length_squared();
+                if best.is_none_or(|b| cost < b.1) && free(u) {
+                    best = Some((u, cost));
+                }
+            }
+        }
+    }
+    best.map_or(DVec2::ZERO, |b| b.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::follow::tests::{disc, setup};
+    use crate::params::Params;
+    use crate::world::SensedObstacle;
+
+    #[test]
+    fn the_shield_moves_a_robot_out_of_a_closing_movers_way() {
+        // A slow command (or none) with a disc 2 cm off, closing at 0.8 m/s from behind:
+        // nothing at that speed, and not standing still, is clear of it; at up to
+        // `max_speed` some heading is, and the shield takes the nearest.
+        let s = setup(Params::default());
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let x = DVec2::new(5.0, 10.0);
+        let mover = [disc(7, DVec2::new(4.43, 10.0), 0.3, DVec2::new(0.8, 0.0))];
+        env.set_sensed(&mover);
+        let (_, geom) = env.sensed_geoms().next().expect("the mover");
+        for v in [DVec2::ZERO, DVec2::new(0.1, 0.0)] {
+            let u = shield(&s, &env, x, v);
+            assert!(u.length() > v.length(), "{v} -> {u}");
+            assert!(geom.sweep_clear(
+                x,
+                x + (u - mover[0].velocity) * s.dt,
+                s.radius,
+                SHIELD_MARGIN
+            ));
+        }
+        // With no mover, standing still stays standing still.
+        let env = Environment::new(s.bounds, Vec::new());
+        assert_eq!(shield(&s, &env, x, DVec2::ZERO), DVec2::ZERO);
+    }
+
+    #[test]
+    fn the_shield_sweeps_the_step_relative_to_a_closing_mover() {
+        // A disc 5 cm from the robot's disc, closing at 1 m/s: a step of 0.5 m/s toward it
+        // clears it where it is now, but not where it will be.
+        let s = setup(Params::default());
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let x = DVec2::new(5.0, 10.0);
+        let mover = [disc(7, DVec2::new(5.6, 10.0), 0.3, DVec2::new(-1.0, 0.0))];
+        env.set_sensed(&mover);
+        let v = DVec2::new(0.5, 0.0);
+        assert!(env.sweep_free(x, x + v * s.dt, s.radius, SHIELD_MARGIN));
+        let u = shield(&s, &env, x, v);
+        assert_ne!(u, v);
+        let (_, geom) = env.sensed_geoms().next().expect("the mover");
+        assert!(geom.sweep_clear(
+            x,
+            x + (u - mover[0].velocity) * s.dt,
+            s.radius,
+            SHIELD_MARGIN
+        ));
+    }
+
+    #[test]
+    fn the_speed_cap_shrinks_only_near_movers_ahead_or_closing_in() {
+        let p = Params::default();
+        let s = setup(p);
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let cap = |env: &mut Environment, sensed: &[SensedObstacle]| {
+            env.set_sensed(sensed);
+            speed_cap(
+                &s,
+                env,
+                DVec2::new(5.0, 10.0),
+                DVec2::X,
+                s.max_speed,
+                MoverClearance::Present,
+            )
+        };
+        let ahead = [disc(1, DVec2::new(6.25, 10.0), 0.5, DVec2::new(0.0, 0.3))];
+        // Clearance 0.5 m of slow_radius 2 m: a quarter of max_speed, above slow_min.
+        let c = cap(&mut env, &ahead);
+        assert!((c - 0.25_f64.max(p.slow_min)).abs() < 1e-9, "{c}");
+        // Behind the robot and moving away: no slow-down.
+        let behind = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(-0.5, 0.0))];
+        assert_eq!(cap(&mut env, &behind), 1.0);
+        // Behind but closing in: slowed.
+        let chasing = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(0.5, 0.0))];
+        assert!(cap(&mut env, &chasing) < 1.0);
+    }
+
+    #[test]
+    fn the_speed_cap_predicts_the_closest_approach_over_the_horizon() {
+        let p = Params::default();
+        let x = DVec2::new(5.0, 10.0);
+        let cap = |p: Params, sensed: &[SensedObstacle], speed: f64| {
+            let s = setup(p);
+            let mut env = Environment::new(s.bounds, Vec::new());
+            env.set_sensed(sensed);
+            speed_cap(&s, &env, x, DVec2::X, speed, MoverClearance::Predicted)
+        };
+        // Head-on, 3.25 m of clearance (beyond slow_radius), closing at 1 m/s: now it does
+        // not slow the robot, but within the 2 s horizon the two would meet.
+        let head_on = [disc(1, DVec2::new(9.0, 10.0), 0.5, DVec2::new(-1.0, 0.0))];
+        let now_only = Params {
+            prediction_horizon: 0.0,
+            ..p
+        };
+        assert_eq!(cap(now_only, &head_on, 1.0), 1.0);
+        let predicted = cap(p, &head_on, 1.0);
+        assert!(predicted < 0.9, "{predicted}");
+        // Slowing down gains clearance here (the two meet later and farther apart), and the
+        // speed taken is no faster than its own prediction allows.
+        let s = setup(p);
+        let clearance = |speed: f64| {
+            let u = DVec2::new(-1.0, 0.0) - DVec2::X * speed;
+            let rel = DVec2::new(4.0, 0.0);
+            let t = (-rel.dot(u) / u.length_squared()).clamp(0.0, p.prediction_horizon);
+            (rel + u * t).length() - 0.5 - s.radius
+        };
+        assert!(clearance(predicted) > clearance(1.0) + GAIN);
+        let allowed = (clearance(predicted) / p.slow_radius).clamp(p.slow_min, 1.0);
+        assert!(predicted <= allowed + 1e-9, "{predicted} {allowed}");
+        // The same mover crossing far ahead, moving away sideways: no slow-down.
+        let crossing = [disc(1, DVec2::new(9.0, 12.0), 0.5, DVec2::new(0.0, 1.0))];
+        assert_eq!(cap(p, &crossing, 1.0), 1.0);
+        // A slower request is kept when its own prediction allows it.
+        assert_eq!(cap(p, &head_on, 0.2), 0.2);
+        // Never below slow_min of max_speed, whatever the prediction.
+        for v in [-2.0, -0.5, 0.5] {
+            let on_top = [disc(1, DVec2::new(5.8, 10.0), 0.5, DVec2::new(v, 0.0))];
+            assert!(cap(p, &on_top, 1.0) >= p.slow_min - 1e-9);
+        }
+    }
+}
