@@ -63,6 +63,7 @@ fn an_in_process_recording_holds_every_step_and_event() {
     // and resultant forces and the two plots (three series each, named in one static row).
     for e in [
         "/planner/robot",
+        "/planner/pose",
         "/planner/forces/attractive",
         "/planner/forces/resultant",
         "/plots/force",
@@ -72,6 +73,14 @@ fn an_in_process_recording_holds_every_step_and_event() {
     }
     for e in ["/planner/robot", "/plots/force", "/plots/motion"] {
         assert_eq!(r["static_rows"][e], 1, "{e}: {r}");
+    }
+    // The map is drawn +y up: a static half turn about x on each top-level spatial entity.
+    for e in ["/world", "/planner"] {
+        assert_eq!(
+            r["transforms"][e],
+            serde_json::json!([1.0, 0.0, 0.0, 0.0]),
+            "{e}: {r}"
+        );
     }
     // The repulsive arrows: a row where there are some, one empty row after each run of
     // them; the contour's obstacles push on some steps, not all.

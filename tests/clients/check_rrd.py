@@ -3,8 +3,9 @@ hold, so that tests check the files with an independent reader, not only with ou
 
 Usage: python3 check_rrd.py FILE.rrd [FILE.rrd ...]
 Prints one JSON object per file: path, recording_id, application_id, entities (path -> rows),
-static (the static entity paths), timelines (path -> timeline names), and text: the text-log
-messages of `planner/events` (for the replan and local-minimum checks).
+static (the static entity paths), timelines (path -> timeline names), text: the text-log
+messages of `planner/events` (for the replan and local-minimum checks), and transforms: the
+static Transform3D quaternion of each entity that has one (path -> [x, y, z, w]).
 Exit 1 if a file cannot be read.
 """
 
@@ -26,7 +27,7 @@ def describe(path: str) -> dict:
         # No footer (the writer was killed): read what was written, chunk by chunk.
         chunks = reader.stream().collect().stream()
         complete = False
-    entities, static_rows, static, timelines, texts = {}, {}, [], {}, []
+    entities, static_rows, static, timelines, texts, transforms = {}, {}, [], {}, [], {}
     # Rows are counted chunk by chunk (the batcher may merge many log calls into one chunk).
     for chunk in chunks:
         path_ = str(chunk.entity_path)
@@ -35,6 +36,13 @@ def describe(path: str) -> dict:
             static_rows[path_] = static_rows.get(path_, 0) + chunk.num_rows
             if path_ not in static:
                 static.append(path_)
+            batch = chunk.to_record_batch()
+            for name in batch.schema.names:
+                if name.endswith("Transform3D:quaternion"):
+                    for cell in batch.column(name).to_pylist():
+                        if cell:
+                            q = cell[0] if isinstance(cell[0], (list, tuple)) else cell
+                            transforms[path_] = [float(v) for v in q]
         names = sorted(set(timelines.get(path_, [])) | set(chunk.timeline_names))
         timelines[path_] = names
         if path_ == "/planner/events":
@@ -53,6 +61,7 @@ def describe(path: str) -> dict:
         "static": static,
         "timelines": timelines,
         "text": texts,
+        "transforms": transforms,
         "complete": complete,
     }
 

@@ -91,6 +91,7 @@ fn run(cli: &Cli) -> Result<()> {
     let rec = sinks
         .open(cli.run_id.as_str())
         .with_context(|| format!("{}: cannot create the recording", path.display()))?;
+    planner_record::log_y_up(&rec, &["world"]).context("logging the map frame")?;
     std::fs::write(cli.run_dir.join("viewer-bridge.ready"), b"ready\n").context("ready marker")?;
     let mut heartbeat = Heartbeat::new(&cli.run_dir, ProcessName::ViewerBridge.as_str());
 
@@ -146,6 +147,15 @@ fn run(cli: &Cli) -> Result<()> {
             rec.set_duration_secs("sim_time", p.sim_time);
             let at = [p.x as f32, p.y as f32];
             rec.log("world/robot", &Points2D::new([at]).with_radii([radius]))?;
+            rec.log(
+                "world/robot/pose",
+                &Arrows2D::from_vectors(planner_record::frame_axes(
+                    f64::from(radius),
+                    p.heading,
+                ))
+                .with_origins([at; 2])
+                .with_colors(planner_record::FRAME_COLORS),
+            )?;
             trail.push(at);
             if trail.len() % 10 == 1 || p.ended != 0 {
                 rec.log("world/robot/trail", &LineStrips2D::new([trail.clone()]))?;

@@ -17,8 +17,16 @@
 //! - `planner/mode` (text, a row where it changes), `planner/events` (text log: local minima with the
 //!   criterion, virtual targets placed and released, mode changes, plans with their reason,
 //!   the run's end)
+//! - `planner/pose`: the robot's pose as a frame, two arrows from its centre (x along the
+//!   heading, red; y to its left, green), one row a step; the heading is the direction of
+//!   travel (the robot is holonomic), kept while it stands still, toward the goal at first
 //! - `plots/force` (three series: attractive, repulsive, resultant) and `plots/motion` (three
 //!   series: clearance, speed, distance to the goal), one row a step
+//!
+//! The map is drawn with +y up, as ROS (REP 103), RViz, Nav2 and the SVG figures draw it:
+//! Rerun's 2D view draws +y down, so `world` and `planner` carry a static half turn about x
+//! ([`log_y_up`]): a rotation, not a mirror, so nothing is drawn inside out, and the values a
+//! viewer shows on hover are the map's own coordinates.
 
 mod live;
 
@@ -35,7 +43,9 @@ use re_sdk::blueprint::{
 use re_sdk::log::TimeColumn;
 use re_sdk_types::archetypes::{
     Arrows2D, Boxes2D, Ellipses2D, LineStrips2D, Points2D, Scalars, SeriesLines, TextLog,
+    Transform3D,
 };
+use re_sdk_types::datatypes::Quaternion;
 
 use planner::world::{ObstacleRef, SensedObstacle, Shape};
 use planner::{Algorithm, Event, PlannerSetup, StepOutput};
@@ -137,6 +147,9 @@ impl ArrowRows {
 struct Columns {
     times: Times,
     robot: Vec<[f32; 2]>,
+    /// The pose frame: two arrows a row from the robot's centre.
+    pose_origins: Vec<[f32; 2]>,
+    pose_vectors: Vec<[f32; 2]>,
     /// Sensed circles (centre, half size) and the other sensed shapes (outlines), a row each
     /// where the sensed set changed.
     /// (A kind gets a row only where it has shapes or had some in its last row.)
@@ -196,6 +209,9 @@ const PLOTS: [(&str, [&str; 3]); 2] = [
 pub struct Recorder {
     rec: RecordingStream,
     goal: DVec2,
+    radius: f64,
+    /// The heading the pose frame shows (rad): the direction of the last motion.
+    heading: f64,
     detection_radius: Option<f64>,
     had_target: bool,
     had_contour: bool,
@@ -221,6 +237,35 @@ struct StaticSizes {
 /// column a row (the viewer combines a static component with the rows' others).
 const LOOKAHEAD_RADIUS: f32 = 0.1;
 const TARGET_RADIUS: f32 = 0.15;
+
+/// The top-level entities a 2D view of a run draws: the planner's recording and the viewer
+/// bridge's both put their map under `world` and what moves under `planner` or `world`.
+pub const SPATIAL_ROOTS: [&str; 2] = ["world", "planner"];
+
+/// Logs, once and static, the half turn about x under each of `roots` that draws the map with
+/// +y up in Rerun's 2D view (which draws +y down): (x, y) shows at (x, -y) on the screen, the
+/// way ROS, RViz and Nav2 draw a map. A rotation (its determinant is 1), not a mirror.
+pub fn log_y_up(rec: &RecordingStream, roots: &[&str]) -> Result<(), RecordError> {
+    for root in roots {
+        rec.log_static(
+            *root,
+            &Transform3D::from_rotation(Quaternion::from_xyzw([1.0, 0.0, 0.0, 0.0])),
+        )
+        .map_err(write_err)?;
+    }
+    Ok(())
+}
+
+/// The colours of the pose frame's axes: x red, y green (RViz's and Rerun's own).
+pub const FRAME_COLORS: [[u8; 4]; 2] = [[230, 40, 40, 255], [40, 190, 40, 255]];
+
+/// The pose frame's two axes at a robot of radius `radius` heading `heading` (rad): x along
+/// the heading, y to its left, each twice the radius long (at least 0.3 m).
+pub fn frame_axes(radius: f64, heading: f64) -> [[f32; 2]; 2] {
+    let len = (2.0 * radius).max(0.3);
+    let x = DVec2::from_angle(heading) * len;
+    [[x.x as f32, x.y as f32], [-x.y as f32, x.x as f32]]
+}
 
 /// A shape's closed outline as a line strip (circles sampled at 24 points).
 pub fn outline(shape: &Shape) -> Vec<[f32; 2]> {
@@ -315,6 +360,12 @@ impl Recorder {
             &Points2D::new([p32(setup.goal)]).with_radii([setup.goal_tolerance.max(0.05) as f32]),
         )
         .map_err(write_err)?;
+        log_y_up(&rec, &SPATIAL_ROOTS)?;
+        rec.log_static(
+            "planner/pose",
+            &Arrows2D::update_fields().with_colors(FRAME_COLORS),
+        )
+        .map_err(write_err)?;
         let layout = Blueprint::new(Horizontal::new([
             Spatial2DView::new("world").with_origin("/").into(),
             Vertical::new([
@@ -343,6 +394,8 @@ impl Recorder {
         Ok(Recorder {
             rec,
             goal: setup.goal,
+            radius: setup.radius,
+            heading: f64::NAN,
             detection_radius: fusion.then_some(setup.params.detection_radius),
             had_target: false,
             had_contour: false,
@@ -367,6 +420,13 @@ impl Recorder {
             .columns_of_unit_batches()
             .map_err(write_err)?;
         rec.send_columns("planner/robot", c.times.columns(), robot)
+            .map_err(write_err)?;
+        let pose = Arrows2D::update_fields()
+            .with_origins(std::mem::take(&mut c.pose_origins))
+            .with_vectors(std::mem::take(&mut c.pose_vectors))
+            .columns(std::iter::repeat_n(2, n))
+            .map_err(write_err)?;
+        rec.send_columns("planner/pose", c.times.columns(), pose)
             .map_err(write_err)?;
         if !c.sensed_circle_lengths.is_empty() {
             let circles = Ellipses2D::update_fields()
@@ -491,9 +551,17 @@ impl Recorder {
         out: &StepOutput,
     ) -> Result<(), RecordError> {
         let at = p32(x);
+        if out.velocity.length_squared() > 1e-18 {
+            self.heading = out.velocity.to_angle();
+        } else if self.heading.is_nan() {
+            self.heading = (self.goal - x).to_angle();
+        }
         let c = &mut self.columns;
         c.times.push(step, time);
         c.robot.push(at);
+        c.pose_origins.extend([at; 2]);
+        c.pose_vectors
+            .extend(frame_axes(self.radius, self.heading));
         if self.last_sensed.as_deref() != Some(sensed) {
             let (mut circles, mut others) = (0, 0);
             for s in sensed {
