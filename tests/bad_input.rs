@@ -27,7 +27,7 @@ const CORPUS: &[(&str, &str, &str)] = &[
     ("map-size-mismatch.toml", "`grid.map`", "width 4"),
     ("missing-map.toml", "`grid.map`", "cannot read"),
     ("non-utf8.toml", "", "UTF-8"),
-    ("bad-name.toml", "`name`", "[a-z0-9-]+"),
+    ("bad-name.toml", "`name`", "[a-z0-9_-]+"),
 ];
 
 #[test]

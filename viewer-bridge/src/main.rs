@@ -149,12 +149,9 @@ fn run(cli: &Cli) -> Result<()> {
             rec.log("world/robot", &Points2D::new([at]).with_radii([radius]))?;
             rec.log(
                 "world/robot/pose",
-                &Arrows2D::from_vectors(planner_record::frame_axes(
-                    f64::from(radius),
-                    p.heading,
-                ))
-                .with_origins([at; 2])
-                .with_colors(planner_record::FRAME_COLORS),
+                &Arrows2D::from_vectors(planner_record::frame_axes(f64::from(radius), p.heading))
+                    .with_origins([at; 2])
+                    .with_colors(planner_record::FRAME_COLORS),
             )?;
             trail.push(at);
             if trail.len() % 10 == 1 || p.ended != 0 {

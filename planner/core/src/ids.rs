@@ -18,8 +18,10 @@ pub enum NameError {
     #[error(
         "run id `{0}`: only ASCII letters, digits, `-` and `_`, 1 to {MAX_RUN_ID_LEN} characters"
     )]
+    /// A run id that breaks the rule (the text given).
     RunId(String),
     #[error("process name `{0}`: expected one of planner, sensor-sim, viewer-bridge")]
+    /// A process name that names no process (the text given).
     Process(String),
 }
 
@@ -67,8 +69,11 @@ impl fmt::Display for RunId {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ProcessName {
+    /// `planner run`.
     Planner,
+    /// `sensor-sim`.
     SensorSim,
+    /// `viewer-bridge`.
     ViewerBridge,
 }
 

@@ -1,3 +1,5 @@
+#![warn(missing_docs)]
+
 //! Artificial Potential Field path planning after the survey *Research on Mobile Robot Path
 //! Planning Based on Artificial Potential Field and the Optimization of Artificial Potential
 //! Field*: the pure, deterministic algorithm core.
@@ -65,6 +67,7 @@ pub use world::{Scenario, ScenarioError};
 pub struct UnknownCode {
     /// The enum, e.g. `mode`.
     pub kind: &'static str,
+    /// The code that names no variant.
     pub code: u32,
 }
 

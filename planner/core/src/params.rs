@@ -36,7 +36,11 @@ pub struct Params {
     pub max_escapes: u32,
     /// Extra clearance demanded by the collision-risk judgement's corridor test (m).
     pub risk_margin: f64,
-    /// Distance of a B-APF virtual target from the robot (m), doubled on each repeated minimum.
+    /// The virtual targets' reach (m): B-APF places its target `vt_distance (1 + level)` from
+    /// the robot at escalation level `level` and chains targets `vt_distance` apart; IM-APF's
+    /// ring candidates lie at half, once and twice it; earlier minima and reached targets
+    /// within it count as revisits; Li et al. take the goal itself as the target within twice
+    /// it.
     pub vt_distance: f64,
     /// Pull of a B-APF / IM-APF virtual target, as a multiple of the goal's pull (> 1 dominates).
     pub vt_gain: f64,
@@ -164,7 +168,9 @@ impl Default for Params {
 pub struct ParamsError {
     /// Where the override came from: a file path or `--set`.
     pub source_name: String,
+    /// The parameter's key.
     pub key: String,
+    /// The rule it breaks.
     pub rule: String,
 }
 

@@ -7,7 +7,9 @@
 //! | the shield: the nearest velocity whose step stays clear of everything known, movers swept relative to their own motion | [`shield`], [`SHIELD_MARGIN`] |
 //!
 //! Both are pure functions of the planner's setup, its picture of the world and the robot's
-//! position: no state, no allocation but the shield's short list of nearby movers.
+//! position, with no state. They allocate only near movers: the speed cap its eight candidate
+//! speeds when a mover is ahead or closing in, the shield its list of the movers within a
+//! step's reach.
 
 use glam::DVec2;
 
@@ -71,7 +73,8 @@ pub fn speed_cap(
     // Only a mover ahead or closing in slows the robot; whether slowing down helps is
     // judged against every mover (slowing for one must not leave the robot in another's
     // way).
-    // (Iterated afresh each time rather than collected: no allocation in the control step.)
+    // (Iterated afresh each time rather than collected; the candidate speeds below are the one
+    // allocation, and only when a mover concerns the robot.)
     let movers = || env.sensed_geoms().filter(|(o, _)| o.is_moving());
     let concerned = movers().any(|(o, g)| {
         let toward = -g.separation(x).normal; // from the robot toward the obstacle

@@ -29,10 +29,15 @@ pub const ROLLING_RESISTANCE: f64 = 0.05;
 #[serde(rename_all = "snake_case")]
 #[repr(u32)]
 pub enum Outcome {
+    /// The centre came within `goal_tolerance` of the goal.
     Reached = 1,
+    /// The robot touched an obstacle or a wall.
     Collision = 2,
+    /// Stuck with no escape left.
     LocalMinimum = 3,
+    /// `sim.max_time` passed.
     Timeout = 4,
+    /// The global search found no way on.
     Unreachable = 5,
     /// The process stack only: stopped by a signal or `--stop-after` before the end.
     Interrupted = 6,
@@ -69,8 +74,11 @@ impl Outcome {
 /// `report.json` and `summary.json`, which read back into it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunReport {
+    /// The scenario's name.
     pub scenario: String,
+    /// The algorithm's name.
     pub algorithm: String,
+    /// How the run ended.
     pub outcome: Outcome,
     /// Why the run ended, in words.
     pub reason: String,
@@ -105,24 +113,31 @@ pub struct RunReport {
     pub final_distance: f64,
     /// Where the robot's centre ended (after a collision: where its disc first touched).
     pub final_position: DVec2,
+    /// The sensor noise seed.
     pub seed: u64,
 }
 
 /// One step of a run, as an observer (a recorder, a test) sees it.
 #[derive(Debug)]
 pub struct StepRecord<'a> {
+    /// The control step.
     pub step: u64,
+    /// The simulated time (s).
     pub time: f64,
     /// Position before the step's motion.
     pub position: DVec2,
+    /// Every obstacle where it truly is.
     pub obstacles_true: &'a [SensedObstacle],
+    /// What the planner was told of (after range, occlusion and noise).
     pub sensed: &'a [SensedObstacle],
+    /// What the planner computed.
     pub output: &'a StepOutput,
 }
 
 /// The true world of a scenario: the static map and the obstacles' motion.
 #[derive(Debug)]
 pub struct World<'a> {
+    /// The scenario.
     pub scenario: &'a Scenario,
     statics: Vec<Geom>,
     index: GridIndex,
@@ -133,6 +148,7 @@ pub struct World<'a> {
 /// The `[[obstacle]]` entries at one instant: as reported shapes and as parry shapes.
 #[derive(Debug, Clone, Default)]
 pub struct Truth {
+    /// Each obstacle where it is now.
     pub obstacles: Vec<SensedObstacle>,
     geoms: Vec<Option<Geom>>,
 }
@@ -455,16 +471,27 @@ pub fn planner_setup(scenario: &Scenario, params: &Params) -> PlannerSetup {
 /// Accumulates the metrics of a run; shared by the in-process loop and the process stack.
 #[derive(Debug, Clone)]
 pub struct Metrics {
+    /// Length of the trajectory (m).
     pub path_length: f64,
+    /// Energy of the documented model (J).
     pub energy_j: f64,
+    /// Least clearance so far (m).
     pub min_clearance: f64,
+    /// Wall-clock time in the planner (s).
     pub compute_s: f64,
+    /// The longest control step (s).
     pub max_step_s: f64,
+    /// Wall-clock time of the steps that replanned (s).
     pub replan_s: f64,
+    /// The longest of those (s).
     pub max_replan_step_s: f64,
+    /// Local-minimum detections.
     pub local_minima: u32,
+    /// Mode changes.
     pub mode_switches: u32,
+    /// Virtual targets placed.
     pub virtual_targets: u32,
+    /// Replans.
     pub replans: u32,
     last_velocity: DVec2,
     mass: f64,
@@ -524,11 +551,13 @@ impl Metrics {
 /// `sensor-sim` drives it with commands from the bus, so both give the same trajectory.
 #[derive(Debug)]
 pub struct ClosedLoop<'a> {
+    /// The scenario.
     pub scenario: &'a Scenario,
     world: World<'a>,
     sensor: Sensor,
     /// The robot's position and velocity.
     pub x: DVec2,
+    /// The commanded velocity of the last step (m/s).
     pub v: DVec2,
     /// Steps taken.
     pub step: u64,
@@ -538,6 +567,7 @@ pub struct ClosedLoop<'a> {
     next: Truth,
     /// What the sensor reports this step (after [`ClosedLoop::begin`]).
     pub sensed: Vec<SensedObstacle>,
+    /// The metrics so far.
     pub metrics: Metrics,
 }
 

@@ -194,6 +194,7 @@ pub enum GiveUp {
 /// An active virtual target.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct VirtualTarget {
+    /// Where it is.
     pub point: DVec2,
     /// Why it was placed (algorithm and evaluation).
     pub reason: String,
@@ -315,35 +316,55 @@ reason_as_text!(Released, FieldReason, ModeReason);
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "event", rename_all = "kebab-case")]
 pub enum Event {
+    /// A local minimum was detected (eq. 5, eq. 6 or a stall).
     LocalMinimum {
+        /// Which criterion fired.
         criterion: Criterion,
+        /// Where the robot was.
         position: DVec2,
     },
+    /// A virtual target was placed.
     VirtualTargetPlaced {
+        /// Where.
         point: DVec2,
+        /// Why: the algorithm and its evaluation, in words with the figures.
         reason: String,
     },
+    /// A virtual target was released.
     VirtualTargetReleased {
+        /// Where it was.
         point: DVec2,
+        /// Why.
         reason: Released,
     },
+    /// The planner's mode changed.
     ModeChanged {
+        /// The mode before.
         from: Mode,
+        /// The mode after.
         to: Mode,
+        /// Why.
         reason: ModeReason,
     },
     /// A* planned (the first plan, or a replan, with its reason).
     Replanned {
+        /// Why it planned.
         reason: ReplanReason,
+        /// Where the robot was.
         position: DVec2,
+        /// The plan's key points.
         key_points: usize,
+        /// The plan's length (m).
         length: f64,
     },
     /// A replan found no path; the robot keeps its plan and tries again after
     /// `replan_interval_s`.
     ReplanFailed {
+        /// Why it replanned.
         reason: ReplanReason,
+        /// Where the robot was.
         position: DVec2,
+        /// Why no path was found.
         error: String,
     },
 }
@@ -351,27 +372,40 @@ pub enum Event {
 /// The input of one control step.
 #[derive(Debug, Clone, Copy)]
 pub struct Observation<'a> {
+    /// The control step.
     pub step: u64,
+    /// The simulated time (s).
     pub time: f64,
+    /// The robot's position.
     pub position: DVec2,
+    /// The robot's velocity.
     pub velocity: DVec2,
+    /// What the sensor reports this step.
     pub obstacles: &'a [SensedObstacle],
 }
 
 /// The output of one control step: the command and everything a recording shows.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepOutput {
+    /// The commanded velocity (m/s).
     pub velocity: DVec2,
+    /// The mode the step ran in.
     pub mode: Option<Mode>,
+    /// Set when the planner gives up: the run ends with it.
     pub give_up: Option<GiveUp>,
+    /// The attractive force (eqs. 1, 3, or eq. 10 toward a virtual target).
     pub f_att: DVec2,
+    /// The sum of the repulsive forces (eq. 4).
     pub f_rep: DVec2,
     /// The resultant that drove this step (zero in contour mode, where no field acts).
     pub f_total: DVec2,
+    /// Each obstacle's repulsive force.
     pub rep_terms: Vec<(ObstacleRef, DVec2)>,
+    /// The active virtual target.
     pub virtual_target: Option<VirtualTarget>,
     /// The influence contour ahead while contour tracing mode is on.
     pub contour: Vec<DVec2>,
+    /// What happened this step.
     pub events: Vec<Event>,
     /// Clearance from the robot's disc to the nearest obstacle within `rho0`.
     pub clearance: f64,
@@ -388,13 +422,20 @@ pub struct StepOutput {
 /// What every planner is set up with before the first step.
 #[derive(Debug, Clone)]
 pub struct PlannerSetup {
+    /// The world's walls.
     pub bounds: Bounds,
     /// Known from the start (the scenario's grid).
     pub static_map: Vec<Shape>,
+    /// The goal.
     pub goal: DVec2,
+    /// The robot disc's radius (m).
     pub radius: f64,
+    /// The top speed (m/s).
     pub max_speed: f64,
+    /// Reached within this distance of the goal (m).
     pub goal_tolerance: f64,
+    /// The control period (s).
     pub dt: f64,
+    /// The parameters.
     pub params: Params,
 }

@@ -560,8 +560,7 @@ impl Recorder {
         c.times.push(step, time);
         c.robot.push(at);
         c.pose_origins.extend([at; 2]);
-        c.pose_vectors
-            .extend(frame_axes(self.radius, self.heading));
+        c.pose_vectors.extend(frame_axes(self.radius, self.heading));
         if self.last_sensed.as_deref() != Some(sensed) {
             let (mut circles, mut others) = (0, 0);
             for s in sensed {

@@ -32,13 +32,21 @@ pub use li_vtp::{offsets, risk_level};
 /// What an escape decides in: the robot, the task, the knowledge and the field of this step.
 #[derive(Debug, Clone, Copy)]
 pub struct Ctx<'a> {
+    /// The robot's position.
     pub x: DVec2,
+    /// The goal.
     pub goal: DVec2,
+    /// The robot's radius (m).
     pub radius: f64,
+    /// The robot's top speed (m/s).
     pub max_speed: f64,
+    /// The control period (s).
     pub dt: f64,
+    /// The parameters.
     pub p: &'a Params,
+    /// What the planner knows of the world.
     pub env: &'a Environment,
+    /// The repulsion at the robot this step.
     pub rep: &'a Repulsion,
     /// Where minima were detected so far, this one last (escapes avoid leading back).
     pub minima: &'a [DVec2],
@@ -95,6 +103,7 @@ impl Budget {
 /// A virtual target to head for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
+    /// The virtual target.
     pub point: DVec2,
     /// Why it was placed (algorithm and evaluation).
     pub reason: String,
@@ -138,15 +147,24 @@ pub(crate) fn chained_target(
 #[derive(Debug, Clone, PartialEq)]
 pub enum Decision {
     /// The direct line is judged clear: repulsion ignored, straight to the goal.
-    Direct { reason: String },
+    Direct {
+        /// The judgement, in words with its figures.
+        reason: String,
+    },
     /// Head for a virtual target.
     Target(Target),
     /// Both fields off: follow the influence contour ([`Escape::trace`]) until it says
     /// otherwise.
-    Trace { reason: String },
+    Trace {
+        /// Why the contour is traced, in words.
+        reason: String,
+    },
     /// Nothing to escape from here (eq. 6 caught the robot turning back in free space): the
     /// field goes on.
-    Field { reason: FieldReason },
+    Field {
+        /// Why.
+        reason: FieldReason,
+    },
 }
 
 /// What follows a chained target that was reached or timed out ([`Escape::on_released`]).
@@ -166,11 +184,18 @@ pub enum Release {
 pub enum Traced {
     /// The direct line is clear and wide enough (keeping `margin`): go direct while it stays
     /// so.
-    Direct { reason: String, margin: f64 },
+    Direct {
+        /// The judgement, in words.
+        reason: String,
+        /// The clearance the line keeps (m).
+        margin: f64,
+    },
     /// The traced obstacles are off the direct line: disregard their repulsion while they stay
     /// off it, and follow the field again.
     Bypassed {
+        /// The obstacles bypassed, whose repulsion is disregarded while they stay off the line.
         group: Vec<ObstacleRef>,
+        /// Why, in words.
         reason: String,
     },
     /// Go on along the contour with this velocity.

@@ -63,7 +63,9 @@ pub fn goal_factor(x: DVec2, goal: DVec2, power: f64, radius: f64) -> (f64, DVec
 /// The repulsion acting on the robot: the sum and each obstacle's term.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Repulsion {
+    /// The sum of every repulsive term (eq. 4).
     pub total: DVec2,
+    /// Each obstacle's repulsive force.
     pub terms: Vec<(ObstacleRef, DVec2)>,
     /// The smallest clearance among the obstacles within `rho0` (or `rho0` if none) ...
     pub min_clearance: f64,

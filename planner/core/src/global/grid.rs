@@ -107,10 +107,12 @@ impl Grid {
         g
     }
 
+    /// Columns.
     pub fn width(&self) -> usize {
         self.width
     }
 
+    /// Rows.
     pub fn height(&self) -> usize {
         self.height
     }
@@ -352,6 +354,7 @@ pub struct AStar {
 }
 
 impl AStar {
+    /// A search with no buffers yet (they are sized on the first search and reused).
     pub fn new() -> AStar {
         AStar::default()
     }
@@ -960,8 +963,11 @@ fn scan(line: &[u64], a: &[u64], b: &[u64], pos: usize, forward: bool) -> (usize
 /// `[origin + (x, y) * resolution, origin + (x + 1, y + 1) * resolution]`, `y` growing upward.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldGrid {
+    /// The cells.
     pub grid: Grid,
+    /// The world position of cell (0, 0)'s corner.
     pub origin: DVec2,
+    /// The cell size (m).
     pub resolution: f64,
 }
 

@@ -20,9 +20,15 @@ pub enum ReplanReason {
     /// The first plan, before the first step.
     Start,
     /// Eq. 11: the nearest waypoint is farther than `deviation_alpha`.
-    Deviation { distance: f64 },
+    Deviation {
+        /// The distance to the nearest waypoint (m).
+        distance: f64,
+    },
     /// An obstacle (newly sensed, or moving onto the path) blocks the path ahead.
-    Blocked { obstacle: u32 },
+    Blocked {
+        /// The obstacle on the path.
+        obstacle: u32,
+    },
     /// The robot is stuck (a local minimum was detected): plan around what holds it.
     Stuck,
 }
@@ -123,10 +129,17 @@ impl GlobalPath {
 /// Why no path was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
+    /// No path from the start (the point given) to the goal on the inflated grid.
     #[error("A* found no path from ({:.2}, {:.2}) to the goal on the inflated grid", .0.x, .0.y)]
     NoPath(DVec2),
+    /// No free cell near the start or the goal.
     #[error("no free grid cell near ({:.2}, {:.2}) ({what})", .at.x, .at.y)]
-    NoFreeCell { at: DVec2, what: &'static str },
+    NoFreeCell {
+        /// Where.
+        at: DVec2,
+        /// Which end (`start` or `goal`).
+        what: &'static str,
+    },
 }
 
 /// The global planner of one run: the static map's grid, built once, and what was sensed.

@@ -44,7 +44,9 @@ pub fn cell_to_world(col: i64, row: i64) -> DVec2 {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{}: {rule}", file.display())]
 pub struct NpyError {
+    /// The file.
     pub file: PathBuf,
+    /// The rule it breaks.
     pub rule: String,
 }
 

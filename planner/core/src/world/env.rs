@@ -12,7 +12,9 @@ pub const GUARD_MARGIN: f64 = 0.01;
 pub struct SensedObstacle {
     /// Stable across steps: the obstacle's index in the scenario.
     pub id: u32,
+    /// Its shape where it is now.
     pub shape: Shape,
+    /// Its velocity as reported (m/s).
     pub velocity: DVec2,
 }
 
@@ -51,6 +53,7 @@ impl std::fmt::Display for ObstacleRef {
 /// The planner's environment.
 #[derive(Debug, Clone)]
 pub struct Environment {
+    /// The world's walls.
     pub bounds: Bounds,
     statics: Vec<Geom>,
     static_shapes: Vec<Shape>,

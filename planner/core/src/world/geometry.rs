@@ -14,15 +14,26 @@ use parry2d::shape::{Ball, Capsule, ConvexPolygon, Cuboid};
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// A disc.
-    Circle { center: DVec2, radius: f64 },
+    Circle {
+        /// Centre.
+        center: DVec2,
+        /// Radius (m).
+        radius: f64,
+    },
     /// A rectangle rotated counter-clockwise by `angle` radians about its center.
     Rect {
+        /// Centre.
         center: DVec2,
+        /// Half the side lengths (m).
         half_extents: DVec2,
+        /// Rotation (rad, counter-clockwise).
         angle: f64,
     },
     /// A convex polygon, counter-clockwise, in world coordinates.
-    Polygon { points: Vec<DVec2> },
+    Polygon {
+        /// The corners.
+        points: Vec<DVec2>,
+    },
 }
 
 impl Shape {
@@ -99,7 +110,9 @@ impl Shape {
 /// Axis-aligned box.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {
+    /// The lower-left corner.
     pub min: DVec2,
+    /// The upper-right corner.
     pub max: DVec2,
 }
 
@@ -332,7 +345,9 @@ impl Geom {
 /// The rectangular world whose bounds are walls.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounds {
+    /// The lower-left corner.
     pub min: DVec2,
+    /// The upper-right corner.
     pub max: DVec2,
 }
 

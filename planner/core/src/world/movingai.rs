@@ -7,8 +7,11 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[error("{}{}: {rule}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
 pub struct GridFileError {
+    /// The file.
     pub file: PathBuf,
+    /// The line, when one is to blame.
     pub line: Option<usize>,
+    /// The rule it breaks.
     pub rule: String,
 }
 
@@ -25,7 +28,9 @@ impl GridFileError {
 /// An octile grid map. Cell (x, y) has x the column, y the row, (0, 0) the top-left corner.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GridMap {
+    /// Columns.
     pub width: usize,
+    /// Rows.
     pub height: usize,
     /// Row-major, `true` where blocked.
     pub blocked: Vec<bool>,
@@ -191,12 +196,19 @@ impl GridMap {
 /// One problem of a `.scen` file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScenProblem {
+    /// The problem's bucket.
     pub bucket: u32,
+    /// The map it names.
     pub map: String,
+    /// The map's width.
     pub width: usize,
+    /// The map's height.
     pub height: usize,
+    /// Start cell (column, row).
     pub start: (usize, usize),
+    /// Goal cell (column, row).
     pub goal: (usize, usize),
+    /// The optimal cost the file gives.
     pub optimal_length: f64,
 }
 

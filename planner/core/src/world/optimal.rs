@@ -36,7 +36,9 @@ const ARC_STEP: f64 = 0.02;
 /// A shortest path: its length and its points (tangent points and arc samples).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OptimalPath {
+    /// Its length (m).
     pub length: f64,
+    /// Its points: tangent points and arc samples.
     pub points: Vec<DVec2>,
 }
 

@@ -34,9 +34,11 @@ pub const MAX_PIXELS: u64 = 64 << 20;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}: {}{rule}", file.display(), if key.is_empty() { String::new() } else { format!("`{key}`: ") })]
 pub struct RosMapError {
+    /// The file.
     pub file: PathBuf,
     /// The YAML key (`occupied_thresh`, `image`, ...); empty for the file as a whole.
     pub key: String,
+    /// The rule it breaks.
     pub rule: String,
 }
 
@@ -45,8 +47,11 @@ pub struct RosMapError {
 #[serde(rename_all = "lowercase")]
 pub enum RosMode {
     #[default]
+    /// Occupied, free or unknown by the thresholds (the default).
     Trinary,
+    /// As trinary, with the values between the thresholds scaled to 1-99.
     Scale,
+    /// The grey value itself; outside 0-100 unknown.
     Raw,
 }
 
@@ -87,7 +92,9 @@ pub struct OccupancyGrid {
     pub yaml: PathBuf,
     /// The image the YAML names.
     pub image: PathBuf,
+    /// Columns.
     pub width: usize,
+    /// Rows.
     pub height: usize,
     /// Metres per cell.
     pub resolution: f64,
@@ -95,7 +102,9 @@ pub struct OccupancyGrid {
     pub origin: DVec2,
     /// The origin's yaw, as written (ignored for the grid, as Nav2 ignores it).
     pub yaw: f64,
+    /// How grey values become occupancy.
     pub mode: RosMode,
+    /// The occupancy threshold (0-1).
     pub occupied_thresh: f64,
     /// Row-major occupancy: 0-100, or -1 unknown.
     pub cells: Vec<i8>,

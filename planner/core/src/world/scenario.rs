@@ -20,11 +20,13 @@ pub const MAX_WORLD_EXTENT: f64 = 100_000.0;
 /// A scenario file that cannot be used, with where and why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScenarioError {
+    /// The file.
     pub file: PathBuf,
     /// Line and column (1-based) where the TOML parser points at the problem.
     pub location: Option<(usize, usize)>,
     /// The field, as a path such as `obstacle[2].radius`; empty for the whole file.
     pub field: String,
+    /// The rule it breaks.
     pub rule: String,
 }
 
@@ -47,10 +49,15 @@ impl std::error::Error for ScenarioError {}
 /// The robot: a disc.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotSpec {
+    /// Where the robot starts.
     pub start: DVec2,
+    /// The goal.
     pub goal: DVec2,
+    /// The robot disc's radius (m).
     pub radius: f64,
+    /// Top speed (m/s).
     pub max_speed: f64,
+    /// Reached within this distance of the goal (m).
     pub goal_tolerance: f64,
     /// kg, for the energy model (an extension of the format; default 20 kg).
     pub mass: f64,
@@ -59,7 +66,9 @@ pub struct RobotSpec {
 /// Simulation settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimSpec {
+    /// The control period (s).
     pub dt: f64,
+    /// The time limit (s).
     pub max_time: f64,
 }
 
@@ -68,7 +77,9 @@ pub struct SimSpec {
 pub struct SensorSpec {
     /// Obstacles whose clearance from the robot exceeds this are not reported.
     pub range: Option<f64>,
+    /// Standard deviation of the Gaussian position noise (m).
     pub noise_std: f64,
+    /// The noise seed.
     pub seed: u64,
     /// An extension: report only the obstacles in line of sight from the robot's centre (a
     /// laser cannot see behind a cylinder). Default false.
@@ -95,13 +106,17 @@ impl BarnSpec {
 /// How an obstacle moves.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Motion {
+    /// It does not move.
     Static,
     /// Constant velocity from t = 0, bouncing off the world bounds.
     Velocity(DVec2),
     /// The center follows a polyline at a speed, back and forth (`looped`) or stopping.
     Path {
+        /// The way points.
         points: Vec<DVec2>,
+        /// Speed along them (m/s).
         speed: f64,
+        /// Whether it goes round again from the last point to the first.
         looped: bool,
     },
 }
@@ -111,6 +126,7 @@ pub enum Motion {
 pub struct ObstacleSpec {
     /// The shape at t = 0 (for a path, its center placed on the path's first point).
     pub shape: Shape,
+    /// How it moves.
     pub motion: Motion,
 }
 
@@ -203,8 +219,11 @@ fn fold(x0: f64, v: f64, t: f64, lo: f64, hi: f64) -> (f64, f64) {
 /// (`[map] ros`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridSpec {
+    /// The map file.
     pub map_path: PathBuf,
+    /// The cell size (m).
     pub cell_size: f64,
+    /// The map.
     pub map: GridMap,
     /// The world position of the map's lower-left corner (zero for MovingAI maps).
     pub origin: DVec2,
@@ -255,15 +274,23 @@ impl GridSpec {
 /// A validated scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
+    /// The scenario's name.
     pub name: String,
+    /// What it is, in words.
     pub description: Option<String>,
     /// The file it was read from.
     pub path: PathBuf,
+    /// The walls.
     pub bounds: Bounds,
+    /// The robot and its task.
     pub robot: RobotSpec,
+    /// The simulation.
     pub sim: SimSpec,
+    /// The sensor.
     pub sensor: SensorSpec,
+    /// The obstacles the sensor reports.
     pub obstacles: Vec<ObstacleSpec>,
+    /// The static map, if any.
     pub grid: Option<GridSpec>,
     /// The BARN reference path, for the benchmark's metric.
     pub barn: Option<BarnSpec>,
@@ -525,12 +552,12 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         || !raw
             .name
             .chars()
-            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_')
     {
         return Err(ck.err(
             "name",
             format!(
-                "must match [a-z0-9-]+ (lower-case letters, digits, '-'), found {:?}",
+                "must match [a-z0-9_-]+ (lower-case letters, digits, '-', '_'), found {:?}",
                 raw.name
             ),
         ));
@@ -1031,6 +1058,21 @@ loop = true
         let (d, v) = o.motion_at(3.0, &b);
         assert!((d.x + 1.0).abs() < 1e-12, "{d}");
         assert!(v.x < 0.0);
+    }
+
+    #[test]
+    fn names_take_underscores_as_ros_maps_are_named() {
+        let s = parse(&GOOD.replace("name = \"t\"", "name = \"shopping_mall-2\"")).expect("valid");
+        assert_eq!(s.name, "shopping_mall-2");
+        for bad in ["Shopping_mall", "a b", "", "x.y"] {
+            let e = parse(&GOOD.replace("name = \"t\"", &format!("name = {bad:?}")))
+                .expect_err(bad)
+                .to_string();
+            assert!(
+                e.contains("`name`") && e.contains("[a-z0-9_-]+"),
+                "{bad}: {e}"
+            );
+        }
     }
 
     #[test]

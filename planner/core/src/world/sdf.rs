@@ -22,11 +22,13 @@ use crate::world::Shape;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}{}: {element}: {rule}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
 pub struct SdfError {
+    /// The file.
     pub file: PathBuf,
     /// The line of the element, where known.
     pub line: Option<u32>,
     /// The element, as a path such as `model[unit_cylinder_3]/link/collision/pose`.
     pub element: String,
+    /// The rule it breaks.
     pub rule: String,
 }
 
