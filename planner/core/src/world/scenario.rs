@@ -1111,7 +1111,7 @@ loop = true
             (
                 &GOOD.replace("name = \"t\"", "name = \"T t\""),
                 "name",
-                "[a-z0-9-]+",
+                "[a-z0-9_-]+",
             ),
             (
                 &GOOD.replace(
