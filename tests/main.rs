@@ -4,6 +4,7 @@ mod bad_input;
 mod barn;
 mod bench;
 mod classes;
+mod docs;
 mod global;
 mod live;
 mod outcomes;

@@ -6,7 +6,7 @@ the test reads `summary.json` (the keys of `planner plan --json`) and the exit c
 
     python3 -m pytest clients/python/test_launch_example.py
 
-Environment: APF_LAUNCH is the `launch` binary (default target/release/launch); APF_RUNS a
+Environment: APF_LAUNCH is the `launch` binary (default target/debug/launch, what the README builds); APF_RUNS a
 folder for the run folders (default: pytest's tmp_path).
 """
 
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-LAUNCH = os.environ.get("APF_LAUNCH", "target/release/launch")
+LAUNCH = os.environ.get("APF_LAUNCH", "target/debug/launch")
 
 
 @pytest.fixture
