@@ -28,6 +28,34 @@ const CORPUS: &[(&str, &str, &str)] = &[
     ("missing-map.toml", "`grid.map`", "cannot read"),
     ("non-utf8.toml", "", "UTF-8"),
     ("bad-name.toml", "`name`", "[a-z0-9_-]+"),
+    ("robot-radius-and-footprint.toml", "`robot`", "not both"),
+    (
+        "robot-non-convex-footprint.toml",
+        "`robot.footprint`",
+        "not strictly convex",
+    ),
+    (
+        "robot-holonomic-footprint.toml",
+        "`robot.footprint`",
+        "drive = \"differential\"",
+    ),
+    ("robot-centre-outside.toml", "`robot.footprint`", "centre"),
+    (
+        "robot-unknown-drive.toml",
+        "`robot.drive`",
+        "unknown variant",
+    ),
+    (
+        "robot-holonomic-turn-rate.toml",
+        "`robot.max_turn_rate`",
+        "differential",
+    ),
+    ("robot-negative-accel.toml", "`robot.max_accel`", "> 0"),
+    (
+        "robot-footprint-start-in-collision.toml",
+        "`robot.start`",
+        "footprint",
+    ),
 ];
 
 #[test]

@@ -42,7 +42,8 @@ pub fn skipped(test: &str, what: &str) {
     use std::io::Write;
     let _ = writeln!(
         std::io::stderr(),
-        "skipped: {test}: {what} (no data folder: set APF_DATA or put ../shared/ beside the          clone; tests/data/README.md says where the data comes from)"
+        "skipped: {test}: {what} (no data folder: set APF_DATA or put ../shared/ beside \
+         the clone; tests/data/README.md says where the data comes from)"
     );
 }
 

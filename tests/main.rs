@@ -5,6 +5,7 @@ mod barn;
 mod bench;
 mod classes;
 mod docs;
+mod drive;
 mod global;
 mod live;
 mod outcomes;

@@ -19,8 +19,8 @@ use glam::DVec2;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use planner::ids::{ProcessName, RunId};
-use planner::sim::{ClosedLoop, Outcome};
-use planner::world::{Scenario, Shape};
+use planner::sim::{ClosedLoop, Command, Outcome};
+use planner::world::{Drive, Scenario, Shape};
 use planner::{Algorithm, GiveUp};
 use planner_app::{BadInput, Heartbeat, bad, exit_code, outcome_code};
 use planner_bus::{
@@ -125,6 +125,14 @@ fn write_map(m: &mut MapSample, s: &Scenario, rects: &[MapRect]) {
 
 fn run(cli: &Cli) -> Result<Outcome> {
     let scenario = Scenario::load(&cli.scenario).map_err(|e| BadInput(e.to_string()))?;
+    if scenario.robot.drive == Drive::Differential {
+        return Err(BadInput(format!(
+            "{}: `robot.drive`: a differential robot does not run on the bus yet (its command \
+             samples carry a velocity); run it with `planner plan`",
+            cli.scenario.display()
+        ))
+        .into());
+    }
     let rects = map_rects(&scenario)?;
     std::fs::create_dir_all(&cli.run_dir)
         .with_context(|| format!("{}: cannot create the run folder", cli.run_dir.display()))?;
@@ -149,7 +157,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
     let dt = scenario.sim.dt;
     let started = Instant::now();
     let mut cl = ClosedLoop::new(&scenario);
-    let mut rows = String::from("step,time,x,y,vx,vy,mode\n");
+    let mut rows = String::from(planner::sim::TRAJECTORY_HEADER);
     let mut latest: Option<CommandSample> = None;
     let mut next_tick = Instant::now();
     let period = Duration::from_secs_f64(dt);
@@ -321,15 +329,14 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 );
             }
         };
-        rows.push_str(&format!(
-            "{},{},{},{},{},{},{}\n",
+        rows.push_str(&planner::sim::trajectory_row(
             step,
             cl.time(),
-            cl.x.x,
-            cl.x.y,
-            velocity.x,
-            velocity.y,
-            bus::mode_of(command.mode).map_or("none", |m| m.label())
+            cl.x,
+            velocity,
+            bus::mode_of(command.mode).map_or("none", |m| m.label()),
+            cl.heading,
+            None,
         ));
         if !velocity.is_finite() {
             break (
@@ -337,7 +344,7 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 format!("the command answering step {step} is not finite"),
             );
         }
-        if let Some(end) = cl.finish(velocity, give_up.as_ref()) {
+        if let Some(end) = cl.finish(Command::Velocity(velocity), give_up.as_ref()) {
             break end;
         }
     };
@@ -362,12 +369,11 @@ fn run(cli: &Cli) -> Result<Outcome> {
     let algorithm = cli.algorithm.map_or("unknown", Algorithm::name);
     let report = cl.report(algorithm, outcome, reason);
     // The last row is where the robot ended (after a collision: where its disc touched).
-    rows.push_str(&format!(
-        "{},{},{},{},0,0,end\n",
+    rows.push_str(&planner::sim::trajectory_end(
         cl.step,
         cl.time(),
-        cl.x.x,
-        cl.x.y
+        cl.x,
+        cl.heading,
     ));
     std::fs::write(cli.run_dir.join("trajectory.csv"), rows).context("writing trajectory.csv")?;
     std::fs::write(

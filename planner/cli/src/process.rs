@@ -87,6 +87,7 @@ pub fn run(
         max_speed: map.max_speed,
         goal_tolerance: map.goal_tolerance,
         dt: map.dt,
+        drive: None,
         params,
     };
     // A recording that fails (a full disk, a bad path) never stops the robot: the planner
@@ -177,6 +178,8 @@ pub fn run(
                         time: pose.sim_time,
                         position: DVec2::new(pose.x, pose.y),
                         velocity: DVec2::new(pose.vx, pose.vy),
+                        heading: pose.heading,
+                        twist: Default::default(),
                         obstacles: &sensed,
                     };
                     last_time = Some(pose.sim_time);

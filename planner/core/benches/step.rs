@@ -60,6 +60,8 @@ fn time_steps(
             // Small moves so nothing is cached by position and eq. 6 stays quiet.
             position: x + DVec2::new((k % 7) as f64 * 0.01, 0.0),
             velocity: DVec2::ZERO,
+            heading: 0.0,
+            twist: Default::default(),
             obstacles: sensed,
         };
         planner.step_into(&obs, &mut out);
@@ -84,6 +86,7 @@ fn main() {
             max_speed: 1.0,
             goal_tolerance: 0.1,
             dt: 0.05,
+            drive: None,
             params: Params::default(),
         };
         let indexed = time_steps(Algorithm::Apf, setup(shapes.clone()), &[], x);

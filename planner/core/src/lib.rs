@@ -22,6 +22,7 @@
 //! | [`global`] | occupancy grids, the exact A* (jump point search), plans, waypoints |
 //! | [`step`] | the interface of one control step: [`Algorithm`], [`Mode`], [`Observation`], [`StepOutput`], [`Event`] |
 //! | [`safety`] | section 4.3's speed cap near movers and the shield, applied to every planner's step |
+//! | [`track`] | the tracking law: a differential robot's twist from any planner's velocity |
 //! | [`escape`] | the [`Escape`](escape::Escape) trait and the survey's escapes: B-APF, IM-APF, Li et al., contour tracing |
 //! | [`follow`] | the plan followers: `astar`, Ju et al.'s fusion, eq. 11 (`fusion-dd`), `fusion-lookahead`, `hybrid` |
 //! | `machine` | the state machine every algorithm shares: [`Planner`] |
@@ -50,6 +51,7 @@ pub mod params;
 pub mod safety;
 pub mod sim;
 pub mod step;
+pub mod track;
 pub mod world;
 
 pub use machine::Planner;

@@ -17,6 +17,7 @@ use crate::step::{
     Algorithm, Event, GiveUp, Mode, ModeReason, Observation, PlannerSetup, Released, StepOutput,
     VirtualTarget,
 };
+use crate::track;
 use crate::world::{Environment, ObstacleRef};
 
 #[derive(Debug, Clone)]
@@ -221,6 +222,12 @@ impl Planner {
                 guarded
             }
         };
+        // A differential robot: the velocity becomes a forward speed and a turn rate.
+        out.twist = self.setup.drive.map(|limits| {
+            let twist = track::track(&self.setup, &self.env, obs, &limits, out.velocity);
+            out.velocity = DVec2::from_angle(obs.heading) * twist.v;
+            twist
+        });
     }
 
     /// One step of an A*-based planner: (re)plan if needed and follow; then local-minimum
@@ -738,6 +745,7 @@ mod tests {
                 max_speed: 1.0,
                 goal_tolerance: 0.1,
                 dt: 0.05,
+                drive: None,
                 params: Params::default(),
             },
         )
@@ -764,6 +772,8 @@ mod tests {
             time: 0.0,
             position: x,
             velocity: DVec2::ZERO,
+            heading: 0.0,
+            twist: Default::default(),
             obstacles: &[],
         })
     }
@@ -831,6 +841,8 @@ mod tests {
                 time: k as f64 * 0.05,
                 position: x,
                 velocity: DVec2::ZERO,
+                heading: 0.0,
+                twist: Default::default(),
                 obstacles: &mover,
             });
             minima += out

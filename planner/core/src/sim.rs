@@ -17,7 +17,7 @@ use crate::params::Params;
 use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, StepOutput};
 use crate::world::Scenario;
 use crate::world::SensedObstacle;
-use crate::world::{Aabb, Geom, GridIndex, Shape};
+use crate::world::{Aabb, DriveLimits, Geom, GridIndex, Shape, Twist, unicycle};
 
 /// Standard gravity (m/s^2), for the energy model.
 pub const GRAVITY: f64 = 9.81;
@@ -117,6 +117,39 @@ pub struct RunReport {
     pub seed: u64,
 }
 
+/// The header of a trajectory file (`planner plan --trajectory`, a stack run's
+/// `trajectory.csv`): one row a step, the pose before the step and its command (`vx`, `vy` the
+/// world-frame velocity; `heading`, `v`, `omega` the robot's heading and its forward speed and
+/// turn rate, `omega` 0 for a holonomic robot), and a last row `end` where the robot ended.
+pub const TRAJECTORY_HEADER: &str = "step,time,x,y,vx,vy,mode,heading,v,omega\n";
+
+/// One row of a trajectory file: the pose at `x`, `heading` before the step, the world-frame
+/// `velocity` commanded, the mode's label, and the twist (for a holonomic robot: its speed,
+/// turning 0).
+pub fn trajectory_row(
+    step: u64,
+    time: f64,
+    x: DVec2,
+    velocity: DVec2,
+    mode: &str,
+    heading: f64,
+    twist: Option<Twist>,
+) -> String {
+    let t = twist.unwrap_or(Twist {
+        v: velocity.length(),
+        omega: 0.0,
+    });
+    format!(
+        "{step},{time},{},{},{},{},{mode},{heading},{},{}\n",
+        x.x, x.y, velocity.x, velocity.y, t.v, t.omega
+    )
+}
+
+/// The last row of a trajectory file: where the robot ended, at rest.
+pub fn trajectory_end(step: u64, time: f64, x: DVec2, heading: f64) -> String {
+    format!("{step},{time},{},{},0,0,end,{heading},0,0\n", x.x, x.y)
+}
+
 /// One step of a run, as an observer (a recorder, a test) sees it.
 #[derive(Debug)]
 pub struct StepRecord<'a> {
@@ -126,6 +159,8 @@ pub struct StepRecord<'a> {
     pub time: f64,
     /// Position before the step's motion.
     pub position: DVec2,
+    /// Heading before the step's motion (rad).
+    pub heading: f64,
     /// Every obstacle where it truly is.
     pub obstacles_true: &'a [SensedObstacle],
     /// What the planner was told of (after range, occlusion and noise).
@@ -245,6 +280,110 @@ impl<'a> World<'a> {
             contact(&mut best, &mut first, g0, rel);
         }
         (best, first)
+    }
+
+    /// The robot's shape in the world at position `x` and heading `theta`: its footprint
+    /// polygon, or its disc.
+    fn robot_shape(&self, x: DVec2, theta: f64) -> Shape {
+        let robot = &self.scenario.robot;
+        robot.footprint_at(x, theta).unwrap_or(Shape::Circle {
+            center: x,
+            radius: robot.radius,
+        })
+    }
+
+    /// The clearance of the robot's shape (its footprint, or its disc) at position `x` and
+    /// heading `theta`, with the obstacles of `truth` moved by `moved[i] * s`: the least
+    /// distance to the walls, the static map and the obstacles (0 when touching or
+    /// overlapping).
+    fn shape_clearance(&self, x: DVec2, theta: f64, truth: &Truth, moved: &[DVec2], s: f64) -> f64 {
+        let shape = self.robot_shape(x, theta);
+        let walls = match &shape {
+            // The world is a convex box and the footprint convex: a vertex is nearest a wall.
+            Shape::Polygon { points } => points
+                .iter()
+                .map(|p| self.scenario.bounds.separation(*p).distance)
+                .fold(f64::INFINITY, f64::min),
+            _ => self.scenario.bounds.separation(x).distance - self.scenario.robot.radius,
+        };
+        let mut best = walls.max(0.0);
+        let Some(robot) = Geom::new(&shape) else {
+            return 0.0;
+        };
+        let q = robot.aabb().inflated(best);
+        self.index.for_each_overlapping(&q, |i| {
+            best = best.min(robot.gap(&self.statics[i]));
+        });
+        for (g, d) in truth.geoms.iter().zip(moved) {
+            let Some(g) = g else { continue };
+            let g = g.translated(*d * s);
+            if g.aabb().overlaps(&robot.aabb().inflated(best)) {
+                best = best.min(robot.gap(&g));
+            }
+        }
+        best
+    }
+
+    /// The clearance of a differential robot's shape over a whole step from position `x` and
+    /// heading `theta`, driving `twist` for `dt` (an exact arc, the shape turning along it),
+    /// while the obstacles move from `before` to `after`: the least distance found, and the
+    /// share of the step at the first contact, if any. Conservative advancement: no point of
+    /// the shape moves faster than `|v| + |omega| radius` and no obstacle faster than its
+    /// displacement over the step, so advancing by the clearance over their sum never passes
+    /// a contact; a clearance below a micrometre is the contact, refined by bisection.
+    pub fn sweep_arc(
+        &self,
+        x: DVec2,
+        theta: f64,
+        twist: Twist,
+        dt: f64,
+        before: &Truth,
+        after: &Truth,
+    ) -> (f64, Option<f64>) {
+        let moved: Vec<DVec2> = before
+            .obstacles
+            .iter()
+            .zip(&after.obstacles)
+            .map(|(o0, o1)| o1.shape.center() - o0.shape.center())
+            .collect();
+        let fastest_obstacle = moved.iter().map(|d| d.length()).fold(0.0, f64::max);
+        let rate = (twist.v.abs() + twist.omega.abs() * self.scenario.robot.radius) * dt
+            + fastest_obstacle;
+        let at = |s: f64| {
+            let (p, h) = unicycle::arc(x, theta, twist, s * dt);
+            self.shape_clearance(p, h, before, &moved, s)
+        };
+        const CONTACT: f64 = 1e-6;
+        let mut s = 0.0;
+        let mut least = f64::INFINITY;
+        for _ in 0..100_000 {
+            let d = at(s);
+            least = least.min(d);
+            if d <= CONTACT {
+                // The first contact lies between the last clear share and this one.
+                let first = if s == 0.0 {
+                    0.0
+                } else {
+                    let (mut lo, mut hi) = ((s - d / rate.max(1e-12)).max(0.0), s);
+                    for _ in 0..40 {
+                        let mid = 0.5 * (lo + hi);
+                        if at(mid) <= CONTACT {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    hi
+                };
+                return (0.0, Some(first));
+            }
+            if s >= 1.0 || rate <= 0.0 {
+                return (least, None);
+            }
+            s = (s + d / rate).min(1.0);
+        }
+        // Grazing for 100 000 advances: counted as a contact where it stands.
+        (0.0, Some(s))
     }
 
     /// The clearance between the robot's disc at `x` and everything (negative: overlap).
@@ -464,6 +603,7 @@ pub fn planner_setup(scenario: &Scenario, params: &Params) -> PlannerSetup {
         max_speed: scenario.robot.max_speed,
         goal_tolerance: scenario.robot.goal_tolerance,
         dt: scenario.sim.dt,
+        drive: scenario.robot.limits,
         params: *params,
     }
 }
@@ -546,6 +686,26 @@ impl Metrics {
     }
 }
 
+/// What the robot is told to do for one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// A holonomic robot: a velocity in the world frame (m/s), capped at `max_speed`.
+    Velocity(DVec2),
+    /// A differential robot: a forward speed and a turn rate, within its limits.
+    Twist(Twist),
+}
+
+impl Command {
+    /// The command a planner's step gives: its twist for a differential robot, else its
+    /// velocity.
+    pub fn of(out: &StepOutput) -> Command {
+        match out.twist {
+            Some(t) => Command::Twist(t),
+            None => Command::Velocity(out.velocity),
+        }
+    }
+}
+
 /// The closed loop of one run without its planner: the true world, the sensor, the robot's
 /// kinematics, the outcome checks and the metrics. `run` drives it with an in-process planner;
 /// `sensor-sim` drives it with commands from the bus, so both give the same trajectory.
@@ -557,8 +717,14 @@ pub struct ClosedLoop<'a> {
     sensor: Sensor,
     /// The robot's position and velocity.
     pub x: DVec2,
-    /// The commanded velocity of the last step (m/s).
+    /// The commanded velocity of the last step (m/s; for a differential robot, its forward
+    /// speed along its heading at the end of the step).
     pub v: DVec2,
+    /// The robot's heading (rad): a differential robot's own; a holonomic one's direction of
+    /// travel (kept while it stands still).
+    pub heading: f64,
+    /// A differential robot's twist over the last step (zero for a holonomic robot).
+    pub twist: Twist,
     /// Steps taken.
     pub step: u64,
     max_steps: u64,
@@ -584,6 +750,8 @@ impl<'a> ClosedLoop<'a> {
             world,
             x: scenario.robot.start,
             v: DVec2::ZERO,
+            heading: scenario.robot.heading,
+            twist: Twist::default(),
             step: 0,
             max_steps: (scenario.sim.max_time / scenario.sim.dt).ceil() as u64,
             truth,
@@ -630,7 +798,7 @@ impl<'a> ClosedLoop<'a> {
     /// robot collided; otherwise the robot has moved.
     pub fn finish(
         &mut self,
-        velocity: DVec2,
+        command: Command,
         give_up: Option<&GiveUp>,
     ) -> Option<(Outcome, String)> {
         let robot = &self.scenario.robot;
@@ -642,7 +810,26 @@ impl<'a> ClosedLoop<'a> {
                 GiveUp::Unreachable(r) => (Outcome::Unreachable, r.clone()),
             });
         }
+        let velocity = match (command, robot.limits) {
+            (Command::Velocity(v), None) => v,
+            (Command::Twist(t), Some(limits)) => return self.finish_differential(limits, t),
+            (Command::Velocity(_), Some(_)) => {
+                return Some((
+                    Outcome::Failed,
+                    "a velocity command for a differential robot (it takes a forward speed and a turn rate)".into(),
+                ));
+            }
+            (Command::Twist(_), None) => {
+                return Some((
+                    Outcome::Failed,
+                    "a twist command for a holonomic robot (it takes a velocity)".into(),
+                ));
+            }
+        };
         self.v = velocity.clamp_length_max(robot.max_speed);
+        if self.v.length_squared() > 0.0 {
+            self.heading = self.v.to_angle();
+        }
         let dx = self.v * dt;
         let a = self.x;
         self.world
@@ -672,6 +859,53 @@ impl<'a> ClosedLoop<'a> {
                 100.0 * s,
                 self.step - 1,
                 (-end).max(0.0)
+            ),
+        ))
+    }
+
+    /// A differential robot's step: the twist `command` asks for, within the robot's window,
+    /// driven as an exact arc; the footprint (or disc) swept along it, turning, against
+    /// everything.
+    fn finish_differential(
+        &mut self,
+        limits: DriveLimits,
+        command: Twist,
+    ) -> Option<(Outcome, String)> {
+        let dt = self.scenario.sim.dt;
+        let twist = limits.window(self.twist, command, dt);
+        self.world
+            .obstacles_at(self.step as f64 * dt, &mut self.next);
+        let (swept, contact) =
+            self.world
+                .sweep_arc(self.x, self.heading, twist, dt, &self.truth, &self.next);
+        std::mem::swap(&mut self.truth, &mut self.next);
+        let share = contact.unwrap_or(1.0);
+        let (end, heading) = unicycle::arc(self.x, self.heading, twist, share * dt);
+        let travelled = twist.v.abs() * dt * share;
+        self.x = end;
+        self.heading = heading;
+        self.twist = twist;
+        self.v = DVec2::from_angle(heading) * twist.v;
+        self.metrics.add_motion(DVec2::new(travelled, 0.0), self.v);
+        if contact.is_none() {
+            self.metrics.min_clearance = self.metrics.min_clearance.min(swept);
+            return None;
+        }
+        self.metrics.min_clearance = self.metrics.min_clearance.min(0.0);
+        Some((
+            Outcome::Collision,
+            format!(
+                "the robot's {} touches an obstacle at ({:.3}, {:.3}), heading {:.3} rad, {:.0} % into step {}",
+                if self.scenario.robot.footprint.is_some() {
+                    "footprint"
+                } else {
+                    "disc"
+                },
+                self.x.x,
+                self.x.y,
+                self.heading,
+                100.0 * share,
+                self.step - 1
             ),
         ))
     }
@@ -709,8 +943,18 @@ pub fn run(
     scenario: &Scenario,
     algorithm: Algorithm,
     params: &Params,
-    mut observe: impl FnMut(&StepRecord),
+    observe: impl FnMut(&StepRecord),
 ) -> RunReport {
+    run_to_end(scenario, algorithm, params, observe).0
+}
+
+/// [`run`], with the heading the robot ended with (rad; the report has where it ended).
+pub fn run_to_end(
+    scenario: &Scenario,
+    algorithm: Algorithm,
+    params: &Params,
+    mut observe: impl FnMut(&StepRecord),
+) -> (RunReport, f64) {
     let mut planner = Planner::new(algorithm, planner_setup(scenario, params));
     let mut out = StepOutput::default();
     let mut cl = ClosedLoop::new(scenario);
@@ -723,6 +967,8 @@ pub fn run(
             time: cl.time(),
             position: cl.x,
             velocity: cl.v,
+            heading: cl.heading,
+            twist: cl.twist,
             obstacles: &cl.sensed,
         };
         let started = Instant::now();
@@ -740,15 +986,16 @@ pub fn run(
             step: cl.step,
             time: cl.time(),
             position: cl.x,
+            heading: cl.heading,
             obstacles_true: cl.obstacles_true(),
             sensed: &cl.sensed,
             output: &out,
         });
-        if let Some(end) = cl.finish(out.velocity, out.give_up.as_ref()) {
+        if let Some(end) = cl.finish(Command::of(&out), out.give_up.as_ref()) {
             break end;
         }
     };
-    cl.report(algorithm.name(), outcome, reason)
+    (cl.report(algorithm.name(), outcome, reason), cl.heading)
 }
 
 #[cfg(test)]
@@ -812,11 +1059,121 @@ angle_deg = 20.0
             if let Some(end) = cl.begin() {
                 return (Some(end), cl.x);
             }
-            if let Some(end) = cl.finish(DVec2::new(speed, 0.0), None) {
+            if let Some(end) = cl.finish(Command::Velocity(DVec2::new(speed, 0.0)), None) {
                 return (Some(end), cl.x);
             }
         }
         (None, cl.x)
+    }
+
+    /// The Jackal's footprint on a differential robot at (10, 10) heading +x, with `extra`.
+    fn jackal(extra: &str) -> Scenario {
+        scenario(&format!(
+            "name = \"jackal\"\n[world]\nmin = [0.0, 0.0]\nmax = [20.0, 20.0]\n[robot]\nstart = [10.0, 10.0]\ngoal = [18.0, 10.0]\ndrive = \"differential\"\nheading = 0.0\nmax_speed = 2.0\nfootprint = [[-0.21, -0.165], [-0.21, 0.165], [0.21, 0.165], [0.21, -0.165]]\n{extra}"
+        ))
+    }
+
+    #[test]
+    fn a_rectangle_turning_in_place_sweeps_its_corner_through_a_thin_post() {
+        // A post 0.25 m from the centre at 83 degrees: outside the footprint heading 0 (it is
+        // 0.248 m to the side, the half width 0.165) and heading 90 degrees (0.248 m ahead,
+        // the half length 0.21), inside the circle the corner sweeps (0.267 m).
+        let at = DVec2::new(10.0, 10.0) + DVec2::from_angle(83f64.to_radians()) * 0.25;
+        let s = jackal(&format!(
+            "[[obstacle]]\nshape = \"circle\"\ncenter = [{}, {}]\nradius = 0.002\n",
+            at.x, at.y
+        ));
+        let world = World::new(&s);
+        let mut truth = Truth::default();
+        world.obstacles_at(0.0, &mut truth);
+        let quarter = Twist {
+            v: 0.0,
+            omega: std::f64::consts::FRAC_PI_2,
+        };
+        let none = vec![DVec2::ZERO];
+        let start = world.shape_clearance(s.robot.start, 0.0, &truth, &none, 0.0);
+        let end = world.shape_clearance(
+            s.robot.start,
+            std::f64::consts::FRAC_PI_2,
+            &truth,
+            &none,
+            0.0,
+        );
+        assert!(start > 0.05 && end > 0.01, "both ends clear: {start} {end}");
+        let (_, contact) = world.sweep_arc(s.robot.start, 0.0, quarter, 1.0, &truth, &truth);
+        let share = contact.expect("the corner meets the post on the way");
+        // The corner (at 38.2 degrees) reaches the post's bearing, less the post's width,
+        // after about 83 - 38.2 - (a few) degrees of the 90 turned.
+        assert!((0.3..0.55).contains(&share), "{share}");
+        // The pose found is touching, not inside: just before it the shape is clear.
+        let before = world.shape_clearance(
+            s.robot.start,
+            std::f64::consts::FRAC_PI_2 * (share - 1e-3),
+            &truth,
+            &none,
+            0.0,
+        );
+        assert!(before > 0.0 && before < 1e-3, "{before}");
+        // Half as far, it turns clear of the post.
+        let (least, contact) = world.sweep_arc(
+            s.robot.start,
+            0.0,
+            Twist {
+                v: 0.0,
+                omega: 0.25,
+            },
+            1.0,
+            &truth,
+            &truth,
+        );
+        assert_eq!(contact, None);
+        assert!(least > 0.0);
+    }
+
+    #[test]
+    fn a_differential_robot_drives_exact_arcs_within_its_limits() {
+        let s = jackal("[sim]\ndt = 0.05\n");
+        let mut cl = ClosedLoop::new(&s);
+        let limits = s.robot.limits.expect("differential");
+        let command = Twist { v: 1.5, omega: 1.0 };
+        let mut expected = (cl.x, cl.heading, Twist::default());
+        for _ in 0..20 {
+            assert!(cl.begin().is_none());
+            assert_eq!(cl.finish(Command::Twist(command), None), None);
+            let twist = limits.window(expected.2, command, 0.05);
+            let (x, h) = unicycle::arc(expected.0, expected.1, twist, 0.05);
+            expected = (x, h, twist);
+            assert_eq!((cl.x, cl.heading, cl.twist), expected);
+        }
+        // It accelerated at 20 m/s^2 and 25 rad/s^2: full command after two steps.
+        assert_eq!(cl.twist, command);
+        // The path is the arcs' length.
+        let arcs = 0.05 * (1.0 + 19.0 * 1.5);
+        assert!((cl.metrics.path_length - arcs).abs() < 1e-12);
+        // A holonomic command is refused, honestly.
+        assert!(cl.begin().is_none());
+        let (outcome, reason) = cl
+            .finish(Command::Velocity(DVec2::X), None)
+            .expect("refused");
+        assert_eq!(outcome, Outcome::Failed, "{reason}");
+    }
+
+    #[test]
+    fn the_footprint_collides_where_the_disc_it_is_planned_as_would_not_say() {
+        // Driving straight at a wall face-on: the footprint's front touches it at its half
+        // length, 0.21 m, not at the covering circle's 0.267 m.
+        let s = jackal(
+            "[[obstacle]]\nshape = \"rect\"\ncenter = [11.0, 10.0]\nhalf_extents = [0.05, 2.0]\n",
+        );
+        let mut cl = ClosedLoop::new(&s);
+        let end = loop {
+            assert!(cl.begin().is_none());
+            if let Some(end) = cl.finish(Command::Twist(Twist { v: 1.0, omega: 0.0 }), None) {
+                break end;
+            }
+        };
+        assert_eq!(end.0, Outcome::Collision, "{}", end.1);
+        assert!((cl.x.x + 0.21 - 10.95).abs() < 1e-5, "{}", cl.x);
     }
 
     #[test]
@@ -860,7 +1217,7 @@ angle_deg = 20.0
             if let Some(end) = cl.begin() {
                 break end;
             }
-            if let Some(end) = cl.finish(DVec2::new(5.0, 0.0), None) {
+            if let Some(end) = cl.finish(Command::Velocity(DVec2::new(5.0, 0.0)), None) {
                 break end;
             }
         };

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::field::Criterion;
 use crate::global::{GlobalPath, ReplanReason};
 use crate::params::Params;
-use crate::world::{Bounds, ObstacleRef, SensedObstacle, Shape};
+use crate::world::{Bounds, DriveLimits, ObstacleRef, SensedObstacle, Shape, Twist};
 
 /// The algorithms, by their command-line names (serde and, with the `clap` feature, clap use
 /// the same names).
@@ -380,6 +380,11 @@ pub struct Observation<'a> {
     pub position: DVec2,
     /// The robot's velocity.
     pub velocity: DVec2,
+    /// The robot's heading (rad; a differential robot's own, a holonomic robot's direction of
+    /// travel).
+    pub heading: f64,
+    /// A differential robot's twist (zero for a holonomic robot).
+    pub twist: Twist,
     /// What the sensor reports this step.
     pub obstacles: &'a [SensedObstacle],
 }
@@ -387,8 +392,12 @@ pub struct Observation<'a> {
 /// The output of one control step: the command and everything a recording shows.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepOutput {
-    /// The commanded velocity (m/s).
+    /// The commanded velocity (m/s; for a differential robot, its commanded forward speed
+    /// along its heading).
     pub velocity: DVec2,
+    /// A differential robot's command: the tracking law's twist ([`crate::track`]); `None`
+    /// for a holonomic robot.
+    pub twist: Option<Twist>,
     /// The mode the step ran in.
     pub mode: Option<Mode>,
     /// Set when the planner gives up: the run ends with it.
@@ -436,6 +445,9 @@ pub struct PlannerSetup {
     pub goal_tolerance: f64,
     /// The control period (s).
     pub dt: f64,
+    /// A differential robot's limits (`None`: holonomic). With them, every planner's
+    /// velocity becomes a twist through [`crate::track`].
+    pub drive: Option<DriveLimits>,
     /// The parameters.
     pub params: Params,
 }

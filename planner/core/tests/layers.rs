@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Each top-level module and its layer.
-const LAYERS: [(&str, u32); 12] = [
+const LAYERS: [(&str, u32); 13] = [
     ("params", 0),
     ("ids", 0),
     ("world", 1),
@@ -16,6 +16,7 @@ const LAYERS: [(&str, u32); 12] = [
     ("global", 2),
     ("step", 3),
     ("safety", 4),
+    ("track", 4),
     ("escape", 5),
     ("follow", 5),
     ("machine", 6),

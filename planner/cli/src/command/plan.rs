@@ -58,7 +58,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     } = args;
     let params = load_params(&params)?;
     let scenario = load_scenario(&scenario)?;
-    let mut rows = String::from("step,time,x,y,vx,vy,mode\n");
+    let mut rows = String::from(sim::TRAJECTORY_HEADER);
     let sinks = viewer.sinks(rrd.as_deref());
     let mut recorder = if sinks.any() {
         let id = recording_id
@@ -70,7 +70,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         None
     };
     let mut record_error = None;
-    let report = sim::run(&scenario, algorithm, &params, |s| {
+    let (report, final_heading) = sim::run_to_end(&scenario, algorithm, &params, |s| {
         if let Some(r) = recorder.as_mut()
             && record_error.is_none()
             && let Err(e) = r.step(s.step, s.time, s.position, s.sensed, s.output)
@@ -91,24 +91,25 @@ pub fn run(args: Args) -> Result<ExitCode> {
             }
         }
         if trajectory.is_some() {
-            rows.push_str(&format!(
-                "{},{},{},{},{},{},{}\n",
+            rows.push_str(&sim::trajectory_row(
                 s.step,
                 s.time,
-                s.position.x,
-                s.position.y,
-                s.output.velocity.x,
-                s.output.velocity.y,
-                s.output.mode.map(|m| m.label()).unwrap_or("")
+                s.position,
+                s.output.velocity,
+                s.output.mode.map(|m| m.label()).unwrap_or(""),
+                s.heading,
+                s.output.twist,
             ));
         }
     });
     if let Some(path) = &trajectory {
         // The last row is where the robot ended (after a collision: where it touched).
         let end = report.final_position;
-        rows.push_str(&format!(
-            "{},{},{},{},0,0,end\n",
-            report.iterations, report.sim_time, end.x, end.y
+        rows.push_str(&sim::trajectory_end(
+            report.iterations,
+            report.sim_time,
+            end,
+            final_heading,
         ));
         std::fs::write(path, rows)
             .with_context(|| format!("{}: cannot write the trajectory", path.display()))?;

@@ -18,6 +18,7 @@ pub(crate) fn setup(params: Params) -> PlannerSetup {
         max_speed: 1.0,
         goal_tolerance: 0.1,
         dt: 0.05,
+        drive: None,
         params,
     }
 }
@@ -28,6 +29,8 @@ pub(crate) fn observe(step: u64, x: DVec2, obstacles: &[SensedObstacle]) -> Obse
         time: step as f64 * 0.05,
         position: x,
         velocity: DVec2::ZERO,
+        heading: 0.0,
+        twist: Default::default(),
         obstacles,
     }
 }

@@ -1,4 +1,4 @@
-//! Scenario files (`../shared/SCENARIOS.md`): parsing with `deny_unknown_fields`, then
+//! Scenario files (`docs/scenario-format.md`): parsing with `deny_unknown_fields`, then
 //! validation into a [`Scenario`] whose every number is finite and every rule checked.
 //! Errors name the file, the field and the rule, with a line and column where TOML gives one.
 
@@ -46,21 +46,74 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-/// The robot: a disc.
+/// How the robot moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Drive {
+    /// A velocity in any direction, applied at once (the default).
+    #[default]
+    Holonomic,
+    /// A forward speed and a turn rate (a unicycle), under speed, turn-rate and acceleration
+    /// limits.
+    Differential,
+}
+
+/// The limits of a differential robot, in the robot's own terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveLimits {
+    /// Top forward speed (m/s).
+    pub max_speed: f64,
+    /// Top reverse speed (m/s, at least 0; 0: no reversing).
+    pub max_reverse_speed: f64,
+    /// Top turn rate (rad/s).
+    pub max_turn_rate: f64,
+    /// Forward acceleration and braking (m/s^2).
+    pub max_accel: f64,
+    /// Angular acceleration (rad/s^2).
+    pub max_turn_accel: f64,
+}
+
+/// The robot: a disc, or a differential drive with a disc or a convex footprint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotSpec {
     /// Where the robot starts.
     pub start: DVec2,
     /// The goal.
     pub goal: DVec2,
-    /// The robot disc's radius (m).
+    /// The robot disc's radius (m). With a footprint: the radius of the circle about the
+    /// robot's centre that covers the footprint at every heading (what the planners plan
+    /// for).
     pub radius: f64,
+    /// How it moves.
+    pub drive: Drive,
+    /// The footprint polygon in the robot frame (x forward), counter-clockwise, around the
+    /// robot's centre; `None` for a disc.
+    pub footprint: Option<Vec<DVec2>>,
+    /// The heading at the start (rad); for a differential robot, default: facing the goal.
+    pub heading: f64,
+    /// The limits of a differential robot (`None` for a holonomic one).
+    pub limits: Option<DriveLimits>,
     /// Top speed (m/s).
     pub max_speed: f64,
     /// Reached within this distance of the goal (m).
     pub goal_tolerance: f64,
     /// kg, for the energy model (an extension of the format; default 20 kg).
     pub mass: f64,
+}
+
+impl RobotSpec {
+    /// The footprint in the world at position `x` and heading `theta`, as a polygon; `None`
+    /// for a disc.
+    pub fn footprint_at(&self, x: DVec2, theta: f64) -> Option<Shape> {
+        let f = self.footprint.as_ref()?;
+        let (sin, cos) = theta.sin_cos();
+        Some(Shape::Polygon {
+            points: f
+                .iter()
+                .map(|p| x + DVec2::new(cos * p.x - sin * p.y, sin * p.x + cos * p.y))
+                .collect(),
+        })
+    }
 }
 
 /// Simulation settings.
@@ -437,10 +490,17 @@ struct RawWorld {
 struct RawRobot {
     start: [f64; 2],
     goal: [f64; 2],
-    radius: f64,
+    radius: Option<f64>,
     max_speed: Option<f64>,
     goal_tolerance: Option<f64>,
     mass: Option<f64>,
+    drive: Option<Drive>,
+    heading: Option<f64>,
+    footprint: Option<Vec<[f64; 2]>>,
+    max_reverse_speed: Option<f64>,
+    max_turn_rate: Option<f64>,
+    max_accel: Option<f64>,
+    max_turn_accel: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -546,6 +606,158 @@ impl Checker<'_> {
     }
 }
 
+/// The `[robot]` table: a disc (`radius`) or a footprint, holonomic or differential.
+fn robot_spec(ck: &Checker, r: &RawRobot) -> Result<RobotSpec, ScenarioError> {
+    let start = ck.vec("robot.start", r.start)?;
+    let goal = ck.vec("robot.goal", r.goal)?;
+    let max_speed = ck.positive("robot.max_speed", r.max_speed.unwrap_or(1.0))?;
+    let drive = r.drive.unwrap_or_default();
+    let (radius, footprint) = match (r.radius, &r.footprint) {
+        (Some(_), Some(_)) => {
+            return Err(ck.err(
+                "robot",
+                "give either `radius` (a disc) or `footprint` (a convex polygon), not both",
+            ));
+        }
+        (None, None) => {
+            return Err(ck.err(
+                "robot.radius",
+                "is required (or `footprint`, a convex polygon in the robot frame)",
+            ));
+        }
+        (Some(radius), None) => (ck.positive("robot.radius", radius)?, None),
+        (None, Some(points)) => {
+            if drive != Drive::Differential {
+                return Err(ck.err(
+                    "robot.footprint",
+                    "needs `drive = \"differential\"` (a holonomic robot is a disc: give `radius`)",
+                ));
+            }
+            let pts = points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| ck.vec(&format!("robot.footprint[{i}]"), *p))
+                .collect::<Result<Vec<_>, _>>()?;
+            let ccw = convex_ccw(&pts).map_err(|e| ck.err("robot.footprint", e))?;
+            if inscribed_radius(&ccw) <= 0.0 {
+                return Err(ck.err(
+                    "robot.footprint",
+                    "must contain the robot's centre (0, 0) strictly inside (the robot turns about it)",
+                ));
+            }
+            let circumscribed = ccw.iter().map(|p| p.length()).fold(0.0, f64::max);
+            (circumscribed, Some(ccw))
+        }
+    };
+    let differential_only = [
+        ("robot.heading", r.heading.is_some()),
+        ("robot.max_reverse_speed", r.max_reverse_speed.is_some()),
+        ("robot.max_turn_rate", r.max_turn_rate.is_some()),
+        ("robot.max_accel", r.max_accel.is_some()),
+        ("robot.max_turn_accel", r.max_turn_accel.is_some()),
+    ];
+    let limits = match drive {
+        Drive::Holonomic => {
+            if let Some((field, _)) = differential_only.iter().find(|(_, given)| *given) {
+                return Err(ck.err(
+                    *field,
+                    "applies to `drive = \"differential\"` only (a holonomic robot has no heading and no acceleration limit)",
+                ));
+            }
+            None
+        }
+        Drive::Differential => Some(DriveLimits {
+            max_speed,
+            max_reverse_speed: ck.non_negative(
+                "robot.max_reverse_speed",
+                r.max_reverse_speed.unwrap_or(0.0),
+            )?,
+            max_turn_rate: ck.positive("robot.max_turn_rate", r.max_turn_rate.unwrap_or(4.0))?,
+            max_accel: ck.positive("robot.max_accel", r.max_accel.unwrap_or(20.0))?,
+            max_turn_accel: ck
+                .positive("robot.max_turn_accel", r.max_turn_accel.unwrap_or(25.0))?,
+        }),
+    };
+    let heading = match r.heading {
+        Some(h) => ck.finite("robot.heading", h)?,
+        None if drive == Drive::Differential => (goal - start).to_angle(),
+        None => 0.0,
+    };
+    Ok(RobotSpec {
+        start,
+        goal,
+        radius,
+        drive,
+        footprint,
+        heading,
+        limits,
+        max_speed,
+        goal_tolerance: ck.positive("robot.goal_tolerance", r.goal_tolerance.unwrap_or(0.1))?,
+        mass: ck.positive("robot.mass", r.mass.unwrap_or(20.0))?,
+    })
+}
+
+/// The start footprint (at the start heading) against the walls, the obstacles and the grid.
+fn check_footprint_free(ck: &Checker, s: &Scenario, at: &Shape) -> Result<(), ScenarioError> {
+    let where_ = format!(
+        "the robot's footprint at {:?} heading {:.3} rad",
+        [s.robot.start.x, s.robot.start.y],
+        s.robot.heading
+    );
+    let Shape::Polygon { points } = at else {
+        return Ok(());
+    };
+    if points
+        .iter()
+        .any(|p| s.bounds.separation(*p).distance < 0.0)
+    {
+        return Err(ck.err(
+            "robot.start",
+            format!("must be collision-free: {where_} crosses the world bounds"),
+        ));
+    }
+    let Some(robot) = Geom::new(at) else {
+        return Err(ck.err("robot.footprint", "degenerate polygon"));
+    };
+    for (i, o) in s.obstacles.iter().enumerate() {
+        let g = Geom::new(&o.shape)
+            .ok_or_else(|| ck.err(format!("obstacle[{i}]"), "degenerate shape"))?;
+        if robot.gap(&g) <= 0.0 {
+            return Err(ck.err(
+                "robot.start",
+                format!("must be collision-free: {where_} overlaps obstacle[{i}]"),
+            ));
+        }
+    }
+    if let Some(g) = &s.grid {
+        let bb = at.aabb();
+        for shape in g.blocked_shapes() {
+            if shape.aabb().overlaps(&bb) && Geom::new(&shape).is_some_and(|c| robot.gap(&c) <= 0.0)
+            {
+                return Err(ck.err(
+                    "robot.start",
+                    format!("must be collision-free: {where_} overlaps a blocked cell of the grid"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The radius of the largest circle about the origin inside a counter-clockwise convex
+/// polygon (negative when the origin is outside): the least distance from the origin to an
+/// edge's line.
+pub fn inscribed_radius(ccw: &[DVec2]) -> f64 {
+    (0..ccw.len())
+        .map(|i| {
+            let (a, b) = (ccw[i], ccw[(i + 1) % ccw.len()]);
+            let e = b - a;
+            // Left of every edge is inside: the signed distance of the origin from the edge.
+            e.perp_dot(-a) / e.length()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
     let ck = Checker { file };
     if raw.name.is_empty()
@@ -630,19 +842,15 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         return Err(ck.err("world", format!("is larger than {MAX_WORLD_EXTENT} m")));
     }
 
-    let r = &raw.robot;
-    let radius = ck.positive("robot.radius", r.radius)?;
-    if 2.0 * radius >= bounds.size().min_element() {
-        return Err(ck.err("robot.radius", "the robot does not fit inside the world"));
+    let robot = robot_spec(&ck, &raw.robot)?;
+    if 2.0 * robot.radius >= bounds.size().min_element() {
+        let field = if robot.footprint.is_some() {
+            "robot.footprint"
+        } else {
+            "robot.radius"
+        };
+        return Err(ck.err(field, "the robot does not fit inside the world"));
     }
-    let robot = RobotSpec {
-        start: ck.vec("robot.start", r.start)?,
-        goal: ck.vec("robot.goal", r.goal)?,
-        radius,
-        max_speed: ck.positive("robot.max_speed", r.max_speed.unwrap_or(1.0))?,
-        goal_tolerance: ck.positive("robot.goal_tolerance", r.goal_tolerance.unwrap_or(0.1))?,
-        mass: ck.positive("robot.mass", r.mass.unwrap_or(20.0))?,
-    };
 
     let sim = SimSpec {
         dt: raw
@@ -917,8 +1125,19 @@ pub fn convex_ccw(pts: &[DVec2]) -> Result<Vec<DVec2>, String> {
 }
 
 fn check_free(ck: &Checker, s: &Scenario) -> Result<(), ScenarioError> {
-    let r = s.robot.radius;
-    for (name, p) in [("robot.start", s.robot.start), ("robot.goal", s.robot.goal)] {
+    if let Some(start) = s.robot.footprint_at(s.robot.start, s.robot.heading) {
+        check_footprint_free(ck, s, &start)?;
+    }
+    // A footprint's goal must leave room for its inscribed circle (the heading it arrives
+    // with is the planner's); a disc's start and goal, for the disc.
+    let (r, ends): (f64, &[(&str, DVec2)]) = match &s.robot.footprint {
+        Some(f) => (inscribed_radius(f), &[("robot.goal", s.robot.goal)]),
+        None => (
+            s.robot.radius,
+            &[("robot.start", s.robot.start), ("robot.goal", s.robot.goal)],
+        ),
+    };
+    for &(name, p) in ends {
         let wall = s.bounds.separation(p).distance;
         if wall < r {
             return Err(ck.err(

@@ -1,0 +1,142 @@
+//! Differential drive through the real binary: the shipped local-minimum scenes with the
+//! Jackal's footprint and limits, every planner driving it through the tracking law, each
+//! trajectory held to the unicycle independently (every row to the next by the closed-form
+//! arc of its own heading and twist), and the stack's refusal while the bus carries velocities.
+
+use std::path::PathBuf;
+
+use stack_tests::{launch_cmd, planner, report, root, scratch};
+
+/// A shipped scene with its disc replaced by the Jackal: footprint, differential drive,
+/// 2 m/s, 4 rad/s, 20 m/s^2, 25 rad/s^2, facing the goal.
+fn jackal_version(scene: &str, dir: &std::path::Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join(scene)).expect("scene");
+    let radius_line = text
+        .lines()
+        .find(|l| l.starts_with("radius = "))
+        .expect("a disc robot");
+    let robot = "drive = \"differential\"\nfootprint = [[-0.21, -0.165], [-0.21, 0.165], [0.21, 0.165], [0.21, -0.165]]\nmax_speed = 2.0\nmax_turn_rate = 4.0\nmax_accel = 20.0\nmax_turn_accel = 25.0";
+    let out = dir.join(
+        std::path::Path::new(scene)
+            .file_name()
+            .expect("a file name"),
+    );
+    std::fs::write(&out, text.replacen(radius_line, robot, 1)).expect("write");
+    out
+}
+
+/// The closed-form unicycle: the pose after `t` from (x, y, heading) at twist (v, omega).
+fn arc(x: f64, y: f64, h: f64, v: f64, w: f64, t: f64) -> (f64, f64, f64) {
+    if w.abs() < 1e-9 {
+        return (x + v * t * h.cos(), y + v * t * h.sin(), h + w * t);
+    }
+    let e = h + w * t;
+    (
+        x + v / w * (e.sin() - h.sin()),
+        y + v / w * (h.cos() - e.cos()),
+        e,
+    )
+}
+
+#[test]
+fn every_planner_drives_the_jackal_through_the_local_minimum_scenes() {
+    let dir = scratch("drive-jackal");
+    let mut table = Vec::new();
+    for scene in [
+        "launch/scenarios/local-minima/u-trap.toml",
+        "launch/scenarios/local-minima/fig1-collinear.toml",
+        "launch/scenarios/local-minima/fig4-pocket.toml",
+    ] {
+        let file = jackal_version(scene, &dir);
+        let f = file.display().to_string();
+        for algorithm in [
+            "apf",
+            "b-apf",
+            "im-apf",
+            "li-vtp",
+            "contour",
+            "fusion",
+            "fusion-dd",
+            "hybrid",
+        ] {
+            let csv = dir.join(format!("{algorithm}.csv"));
+            let out = planner(&[
+                "plan",
+                "--scenario",
+                &f,
+                "--algorithm",
+                algorithm,
+                "--json",
+                "--trajectory",
+                &csv.display().to_string(),
+            ]);
+            let r = report(&out);
+            let outcome = r["outcome"].as_str().unwrap_or_default().to_string();
+            table.push(format!("{scene} {algorithm}: {outcome} ({})", r["reason"]));
+            // An honest end, and never into an obstacle: the footprint swept along each arc.
+            assert_ne!(outcome, "collision", "{scene} {algorithm}: {r}");
+            assert_eq!(
+                out.status.code(),
+                Some(if outcome == "reached" { 0 } else { 1 }),
+                "{r}"
+            );
+            if algorithm == "hybrid" {
+                assert_eq!(outcome, "reached", "{scene}: {r}");
+            }
+            // The trajectory is the unicycle's: each row reaches the next by its own arc, the
+            // twist within the limits and no reversing.
+            let text = std::fs::read_to_string(&csv).expect("trajectory");
+            let mut lines = text.lines();
+            assert_eq!(
+                lines.next(),
+                Some("step,time,x,y,vx,vy,mode,heading,v,omega")
+            );
+            let rows: Vec<Vec<String>> = lines
+                .map(|l| l.split(',').map(str::to_string).collect())
+                .collect();
+            let num = |row: &[String], i: usize| row[i].parse::<f64>().expect("a number");
+            for pair in rows.windows(2) {
+                let (a, b) = (&pair[0], &pair[1]);
+                let (v, w) = (num(a, 8), num(a, 9));
+                assert!((-1e-12..=2.0 + 1e-12).contains(&v), "{a:?}");
+                assert!(w.abs() <= 4.0 + 1e-12, "{a:?}");
+                let (x, y, h) = arc(num(a, 2), num(a, 3), num(a, 7), v, w, 0.05);
+                let ended_early = b[6] == "end";
+                if !ended_early {
+                    assert!(
+                        (x - num(b, 2)).abs() < 1e-9 && (y - num(b, 3)).abs() < 1e-9,
+                        "{scene} {algorithm}: {a:?} -> {b:?}"
+                    );
+                    assert!((h - num(b, 7)).abs() < 1e-9, "{a:?} -> {b:?}");
+                }
+                // The velocity columns are the forward speed along the heading.
+                let (vx, vy) = (num(a, 4), num(a, 5));
+                let hh = num(a, 7);
+                assert!((vx - v * hh.cos()).abs() < 1e-9 && (vy - v * hh.sin()).abs() < 1e-9);
+            }
+        }
+    }
+    println!("{}", table.join("\n"));
+}
+
+#[test]
+fn the_stack_refuses_a_differential_robot_until_the_bus_carries_twists() {
+    let dir = scratch("drive-stack");
+    let file = jackal_version("launch/scenarios/local-minima/u-trap.toml", &dir);
+    let out = launch_cmd(&[
+        "--scenario",
+        &file.display().to_string(),
+        "--run-dir",
+        &dir.join("run").display().to_string(),
+    ])
+    .output()
+    .expect("launch");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("u-trap.toml")
+            && err.contains("`robot.drive`")
+            && err.contains("planner plan"),
+        "{err}"
+    );
+}
