@@ -43,7 +43,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-BLOCK = re.compile(r"(<!-- generated: (.*?) -->\n)(.*?)(<!-- end generated -->)", re.S)
+BLOCK = re.compile(r"^(<!-- generated: (.*?) -->\n)(.*?)^(<!-- end generated -->)", re.S | re.M)
 
 
 class Skip(Exception):
@@ -97,9 +97,8 @@ class Regenerator:
             m, s = pair.split()
             r = json.loads(run([self.planner, "movingai", "--map", m, "--scen", s, "--json"]))
             name = "/".join(Path(m).with_suffix("").parts[-2:])
-            rows.append(
-                f"| `{name}` | {r['problems']} | {r['mismatches']} | {r['max_abs_error']:.1e} |"
-            )
+            err = re.sub(r"e([+-])0*(\d)", r"e\1\2", f"{r['max_abs_error']:.1e}").replace("e+", "e")
+            rows.append(f"| `{name}` | {r['problems']} | {r['mismatches']} | {err} |")
         return "\n".join(rows) + "\n"
 
     def bench_suite(self, _args):

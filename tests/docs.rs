@@ -81,3 +81,45 @@ fn every_link_resolves_inside_the_repository() {
         bad.join("\n")
     );
 }
+
+/// `docs/regenerate.py`, the one command behind docs/results.md: a generated block is rewritten
+/// with its command's output, the prose around it is kept, and a block whose data is missing
+/// is left as it is.
+#[test]
+fn the_results_page_regenerates_its_tables_in_place() {
+    use stack_tests::{bin, scratch};
+    let dir = scratch("regenerate");
+    let page = dir.join("page.md");
+    std::fs::write(
+        &page,
+        "# A page\n\nProse before.\n\n<!-- generated: compare --suite launch/scenarios/local-minima --algorithms apf,contour -->\n| stale |\n<!-- end generated -->\n\nProse between.\n\n<!-- generated: barn -->\n| kept |\n<!-- end generated -->\n",
+    )
+    .expect("write");
+    let out = std::process::Command::new("python3")
+        .current_dir(root())
+        .env("APF_DATA", dir.join("no-data-here"))
+        .args(["docs/regenerate.py", "--planner"])
+        .arg(bin("planner"))
+        .arg(&page)
+        .output()
+        .expect("python3");
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&page).expect("read");
+    assert!(text.starts_with("# A page\n\nProse before.\n\n<!-- generated: compare"));
+    assert!(text.contains("\nProse between.\n"), "{text}");
+    assert!(!text.contains("| stale |"), "{text}");
+    // The local-minimum table: 7 scenes x 2 algorithms under one header.
+    let rows = text.lines().filter(|l| l.starts_with("| u-trap |")).count();
+    assert_eq!(rows, 2, "{text}");
+    assert!(text.contains("| u-trap | apf | local_minimum |"), "{text}");
+    assert!(
+        text.contains("| kept |"),
+        "no BARN data: the block is left: {text}"
+    );
+    assert!(said.contains("left `barn` as it is"), "{said}");
+}
