@@ -120,13 +120,7 @@ mod tests {
     use crate::world::{Bounds, SensedObstacle, Shape};
     use std::f64::consts::PI;
 
-    const JACKAL: DriveLimits = DriveLimits {
-        max_speed: 2.0,
-        max_reverse_speed: 0.0,
-        max_turn_rate: 4.0,
-        max_accel: 20.0,
-        max_turn_accel: 25.0,
-    };
+    const JACKAL: DriveLimits = DriveLimits::JACKAL;
 
     fn setup() -> PlannerSetup {
         PlannerSetup {

@@ -3,22 +3,17 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use super::{ParamArgs, all_if_none, load_params, load_suite};
+use super::{Suite, SuiteArgs};
 use crate::bench;
 use anyhow::Result;
-use planner::Algorithm;
 use planner_app::bad;
 
 /// Run every scenario of a suite with every algorithm (and seed) in parallel, and write
 /// results.csv, timings.csv, results.md and one SVG figure per scenario into --out.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A folder of scenario files (searched recursively for *.toml).
-    #[arg(long, value_name = "DIR")]
-    pub suite: PathBuf,
-    /// Comma-separated algorithm names (default: all).
-    #[arg(long, value_enum, value_delimiter = ',', value_name = "A,B,...")]
-    pub algorithms: Vec<Algorithm>,
+    #[command(flatten)]
+    pub runs: SuiteArgs,
     /// The output folder.
     #[arg(long, value_name = "DIR", default_value = "bench-out")]
     pub out: PathBuf,
@@ -30,26 +25,26 @@ pub struct Args {
     /// Write figures only for the scenarios where some algorithm failed.
     #[arg(long)]
     pub svg_only_failures: bool,
-    #[command(flatten)]
-    pub params: ParamArgs,
 }
 
 /// Runs `planner bench`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let Args {
-        suite,
-        algorithms,
+        runs,
         out,
         seeds,
         svg_only_failures,
-        params,
     } = args;
-    let params = load_params(&params)?;
-    let algorithms = all_if_none(algorithms);
     if seeds == 0 {
         return Err(bad("--seeds: must be at least 1"));
     }
-    let (files, scenarios) = load_suite(&suite)?;
+    let Suite {
+        dir: suite,
+        files,
+        scenarios,
+        algorithms,
+        params,
+    } = runs.load()?;
     // A seed varies the sensor noise and nothing else: more seeds than one only for
     // the scenarios that have noise, and none asked for where nothing would vary.
     let noisy = scenarios

@@ -1,6 +1,6 @@
 //! `planner check`: validates scenario files and reports the first error of each.
 
-use std::path::PathBuf;
+use super::FileArgs;
 use std::process::ExitCode;
 
 use anyhow::Result;
@@ -9,14 +9,13 @@ use planner::Scenario;
 /// Check scenario files and report the first error of each.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Scenario files.
-    #[arg(required = true, value_name = "FILE")]
-    pub files: Vec<PathBuf>,
+    #[command(flatten)]
+    pub files: FileArgs,
 }
 
 /// Runs `planner check`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let Args { files } = args;
+    let files = args.files.files;
     let mut bad_files = 0;
     for f in &files {
         match Scenario::load(f) {

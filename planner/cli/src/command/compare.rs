@@ -1,9 +1,8 @@
 //! `planner compare`: algorithms on every scenario of a folder, as a Markdown table.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
-use super::{ParamArgs, all_if_none, load_params, load_suite};
+use super::{Suite, SuiteArgs};
 use anyhow::Result;
 use planner::sim::{self, Outcome, RunReport};
 use planner::{Algorithm, Scenario};
@@ -11,31 +10,23 @@ use planner::{Algorithm, Scenario};
 /// Run algorithms on every scenario of a folder and print a Markdown table.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A folder of scenario files (searched recursively for *.toml).
-    #[arg(long, value_name = "DIR")]
-    pub suite: PathBuf,
-    /// Comma-separated algorithm names (default: all).
-    #[arg(long, value_enum, value_delimiter = ',', value_name = "A,B,...")]
-    pub algorithms: Vec<Algorithm>,
+    #[command(flatten)]
+    pub runs: SuiteArgs,
     /// One row per algorithm (success rate, means over the reached runs) instead of one
     /// row per run.
     #[arg(long)]
     pub summary: bool,
-    #[command(flatten)]
-    pub params: ParamArgs,
 }
 
 /// Runs `planner compare`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let Args {
-        suite,
+    let Args { runs, summary } = args;
+    let Suite {
+        scenarios,
         algorithms,
-        summary,
         params,
-    } = args;
-    let params = load_params(&params)?;
-    let algorithms = all_if_none(algorithms);
-    let (_, scenarios) = load_suite(&suite)?;
+        ..
+    } = runs.load()?;
     let optimal: Vec<Option<f64>> = scenarios.iter().map(Scenario::optimal_bound).collect();
     let mut runs: Vec<(usize, RunReport)> = Vec::new();
     for (i, s) in scenarios.iter().enumerate() {

@@ -33,6 +33,58 @@ pub mod params;
 pub mod plan;
 pub mod run;
 
+/// The runs `compare` and `bench` make: a suite folder, the algorithms, the parameters.
+#[derive(Debug, clap::Args)]
+pub struct SuiteArgs {
+    /// A folder of scenario files (searched recursively for *.toml).
+    #[arg(long, value_name = "DIR")]
+    pub suite: PathBuf,
+    /// Comma-separated algorithm names (default: all).
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "A,B,...")]
+    pub algorithms: Vec<Algorithm>,
+    #[command(flatten)]
+    pub params: ParamArgs,
+}
+
+/// A suite, loaded: its files and scenarios, the algorithms (all when none was named) and the
+/// parameters.
+#[derive(Debug)]
+pub struct Suite {
+    /// The folder.
+    pub dir: PathBuf,
+    /// Every scenario file under it, sorted.
+    pub files: Vec<PathBuf>,
+    /// Their scenarios, in the same order.
+    pub scenarios: Vec<Scenario>,
+    /// The algorithms to run.
+    pub algorithms: Vec<Algorithm>,
+    /// The parameters.
+    pub params: Params,
+}
+
+impl SuiteArgs {
+    /// Loads the suite; a bad file or parameter is exit 2 naming it.
+    pub fn load(&self) -> Result<Suite> {
+        let params = load_params(&self.params)?;
+        let (files, scenarios) = load_suite(&self.suite)?;
+        Ok(Suite {
+            dir: self.suite.clone(),
+            files,
+            scenarios,
+            algorithms: all_if_none(self.algorithms.clone()),
+            params,
+        })
+    }
+}
+
+/// The scenario files `check` and `optimal` read.
+#[derive(Debug, clap::Args)]
+pub struct FileArgs {
+    /// Scenario files.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
+}
+
 #[derive(Debug, clap::Args)]
 pub struct ParamArgs {
     /// A TOML file of parameter overrides (keys as in `planner params`).

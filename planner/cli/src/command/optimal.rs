@@ -1,6 +1,6 @@
 //! `planner optimal`: the true shortest path length of each scenario's disc robot.
 
-use std::path::PathBuf;
+use super::FileArgs;
 use std::process::ExitCode;
 
 use super::load_scenario;
@@ -10,14 +10,13 @@ use anyhow::Result;
 /// obstacles (exact tangent visibility graph), the bound every trajectory is held to.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Scenario files.
-    #[arg(required = true, value_name = "FILE")]
-    pub files: Vec<PathBuf>,
+    #[command(flatten)]
+    pub files: FileArgs,
 }
 
 /// Runs `planner optimal`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let Args { files } = args;
+    let files = args.files.files;
     for f in &files {
         let s = load_scenario(f)?;
         let started = std::time::Instant::now();

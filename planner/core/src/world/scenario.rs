@@ -672,10 +672,19 @@ fn robot_spec(ck: &Checker, r: &RawRobot) -> Result<RobotSpec, ScenarioError> {
                 "robot.max_reverse_speed",
                 r.max_reverse_speed.unwrap_or(0.0),
             )?,
-            max_turn_rate: ck.positive("robot.max_turn_rate", r.max_turn_rate.unwrap_or(4.0))?,
-            max_accel: ck.positive("robot.max_accel", r.max_accel.unwrap_or(20.0))?,
-            max_turn_accel: ck
-                .positive("robot.max_turn_accel", r.max_turn_accel.unwrap_or(25.0))?,
+            max_turn_rate: ck.positive(
+                "robot.max_turn_rate",
+                r.max_turn_rate.unwrap_or(DriveLimits::JACKAL.max_turn_rate),
+            )?,
+            max_accel: ck.positive(
+                "robot.max_accel",
+                r.max_accel.unwrap_or(DriveLimits::JACKAL.max_accel),
+            )?,
+            max_turn_accel: ck.positive(
+                "robot.max_turn_accel",
+                r.max_turn_accel
+                    .unwrap_or(DriveLimits::JACKAL.max_turn_accel),
+            )?,
         }),
     };
     let heading = match r.heading {

@@ -21,6 +21,16 @@ pub struct Twist {
 }
 
 impl DriveLimits {
+    /// The Clearpath Jackal's velocity controller (the BARN challenge's robot): 2 m/s forward,
+    /// no reversing, 4 rad/s, 20 m/s^2 and 25 rad/s^2; the defaults of a scenario's limits.
+    pub const JACKAL: DriveLimits = DriveLimits {
+        max_speed: 2.0,
+        max_reverse_speed: 0.0,
+        max_turn_rate: 4.0,
+        max_accel: 20.0,
+        max_turn_accel: 25.0,
+    };
+
     /// The twist the robot reaches in one step of `dt` from `now` toward `command`: each
     /// component moved toward the command by at most its acceleration times `dt`, within
     /// `[-max_reverse_speed, max_speed]` and `[-max_turn_rate, max_turn_rate]`.
@@ -73,13 +83,7 @@ mod tests {
     use super::*;
     use std::f64::consts::{FRAC_PI_2, PI};
 
-    const JACKAL: DriveLimits = DriveLimits {
-        max_speed: 2.0,
-        max_reverse_speed: 0.0,
-        max_turn_rate: 4.0,
-        max_accel: 20.0,
-        max_turn_accel: 25.0,
-    };
+    const JACKAL: DriveLimits = DriveLimits::JACKAL;
 
     #[test]
     fn an_arc_matches_the_circle_it_lies_on() {
