@@ -20,8 +20,8 @@ and the prose around it is left as it is. KIND is one of:
 - `bench-suite`: `planner bench --suite launch/scenarios`, written to docs/bench/
   (results.csv, results.md, and the figures already there); the block gets its first line;
 - `barn [FLAGS]`: the 50 BARN worlds of the data folder (APF_DATA, else ../shared/barn),
-  imported (`--occlusion` among FLAGS imports with occlusion) and benched with FLAGS; the
-  block gets the BARN table of the bench;
+  imported (`--occlusion` and `--robot NAME` among FLAGS go to the import) and benched with
+  the other FLAGS; the block gets the BARN table of the bench;
 - `barn-split`: the same three BARN runs (defaults; barn.toml; barn.toml with occlusion), split
   into all 50 worlds and the 25 held out from the parameter choice (index 150 to 294);
 - `cargo-bench PACKAGE BENCH`: the Markdown table that `cargo bench -p PACKAGE --bench BENCH`
@@ -123,13 +123,21 @@ class Regenerator:
         key = " ".join(flags)
         if key in self.barn_runs:
             return self.barn_runs[key]
-        occlusion = "--occlusion" in flags
-        suite = self.tmp / ("barn-occluded" if occlusion else "barn")
+        # The import's flags (--occlusion, --robot NAME); the rest go to the bench.
+        import_flags, bench_flags, rest = [], [], list(flags)
+        while rest:
+            f = rest.pop(0)
+            if f == "--occlusion":
+                import_flags.append(f)
+            elif f == "--robot":
+                import_flags += [f, rest.pop(0)]
+            else:
+                bench_flags.append(f)
+        suite = self.tmp / ("barn" + "".join(import_flags).replace("-", "_"))
         if not suite.exists():
             cmd = [self.planner, "import", "barn", self.barn_folder(), "--out", suite]
-            run(cmd + (["--occlusion"] if occlusion else []))
+            run(cmd + import_flags)
         out = self.tmp / f"bench-barn-{len(self.barn_runs)}"
-        bench_flags = [f for f in flags if f != "--occlusion"]
         run([self.planner, "bench", "--suite", suite, "--out", out, *bench_flags])
         self.barn_runs[key] = out
         return out
@@ -195,6 +203,7 @@ def main():
     ap.add_argument("--planner", help="the planner binary (default: target/release/planner)")
     ap.add_argument("--benches", action="store_true", help="also run the cargo benches")
     ap.add_argument("--data", default=os.environ.get("APF_DATA"), help="the data folder")
+    ap.add_argument("--only", help="regenerate only the blocks whose command contains this")
     ap.add_argument("files", nargs="*", default=["docs/results.md"])
     a = ap.parse_args()
     gen = Regenerator(planner_bin(a.planner), a.benches, a.data)
@@ -204,6 +213,8 @@ def main():
 
         def replace(m):
             spec = m.group(2)
+            if a.only and a.only not in spec:
+                return m.group(0)
             try:
                 body = gen.block(spec)
                 print(f"{name}: regenerated `{spec}`")

@@ -327,3 +327,51 @@ fn malformed_worlds_are_exit_2_naming_the_element() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("X,Y"));
 }
+
+/// `--robot jackal`: the challenge's robot (differential drive, its footprint and limits,
+/// facing +y at 20 Hz); the hybrid drives it through the shipped worlds (and, with the data
+/// folder, ten of the 50) with no collision.
+#[test]
+fn the_jackal_drives_the_barn_worlds_with_the_hybrid() {
+    let out = scratch("barn-jackal");
+    let o = planner(&[
+        "import",
+        "barn",
+        &barn_dir().display().to_string(),
+        "--out",
+        &out.display().to_string(),
+        "--robot",
+        "jackal",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("barn-0.toml")).expect("read");
+    let v: toml::Table = text.parse().expect("TOML");
+    let robot = v["robot"].as_table().expect("robot");
+    assert_eq!(robot["drive"].as_str(), Some("differential"));
+    assert_eq!(robot["heading"].as_float(), Some(1.57));
+    assert_eq!(robot["max_turn_rate"].as_float(), Some(4.0));
+    assert!(robot.get("radius").is_none());
+    assert_eq!(
+        robot["footprint"].as_array().map(|a| a.len()),
+        Some(4),
+        "{text}"
+    );
+    assert_eq!(v["sim"]["dt"].as_float(), Some(0.05));
+    let worlds: Vec<u32> = if full_barn().is_some() {
+        vec![0, 30, 60, 90, 120, 150, 180, 210, 240, 270]
+    } else {
+        vec![0, 150, 294]
+    };
+    for n in worlds {
+        let r = report(&planner(&[
+            "plan",
+            "--scenario",
+            &out.join(format!("barn-{n}.toml")).display().to_string(),
+            "--algorithm",
+            "hybrid",
+            "--json",
+        ]));
+        assert_eq!(r["outcome"], "reached", "world {n}: {r}");
+        assert!(r["min_clearance"].as_f64() > Some(0.0), "world {n}: {r}");
+    }
+}

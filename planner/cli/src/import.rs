@@ -21,11 +21,32 @@ pub struct Task {
     pub occlusion: bool,
     /// Free space around the obstacles, the start and the goal inside the walls (m).
     pub margin: f64,
+    /// The robot: the disc of `radius`, or the BARN challenge's Jackal.
+    pub robot: RobotModel,
 }
+
+/// The robot an imported BARN world is written with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum RobotModel {
+    /// A holonomic disc of radius 0.2 m at 2 m/s (the task as this project has run it).
+    #[default]
+    Disc,
+    /// The challenge's Clearpath Jackal: differential drive, its 0.42 x 0.33 m footprint, 2 m/s,
+    /// 4 rad/s, 20 m/s^2, 25 rad/s^2, starting at rest facing +y (1.57 rad), control at 20 Hz.
+    Jackal,
+}
+
+/// The Jackal's footprint (`costmap_common_params.yaml` of the challenge), x forward.
+pub const JACKAL_FOOTPRINT: [[f64; 2]; 4] = [
+    [-0.21, -0.165],
+    [-0.21, 0.165],
+    [0.21, 0.165],
+    [0.21, -0.165],
+];
 
 impl Task {
     /// The BARN challenge's task (see `planner::world::barn`).
-    pub fn barn(occlusion: bool) -> Task {
+    pub fn barn(occlusion: bool, robot: RobotModel) -> Task {
         Task {
             start: barn::START,
             goal: barn::GOAL,
@@ -36,6 +57,7 @@ impl Task {
             sensor_range: Some(barn::SENSOR_RANGE),
             occlusion,
             margin: 1.0,
+            robot,
         }
     }
 }
@@ -108,16 +130,40 @@ pub fn scenario_text(
     );
     let _ = writeln!(
         s,
-        "\n[robot]\nstart = [{}, {}]\ngoal = [{}, {}]\nradius = {}\nmax_speed = {}\ngoal_tolerance = {}",
+        "\n[robot]\nstart = [{}, {}]\ngoal = [{}, {}]",
         f(task.start.x),
         f(task.start.y),
         f(task.goal.x),
         f(task.goal.y),
-        f(task.radius),
+    );
+    match task.robot {
+        RobotModel::Disc => {
+            let _ = writeln!(s, "radius = {}", f(task.radius));
+        }
+        RobotModel::Jackal => {
+            let fp: Vec<String> = JACKAL_FOOTPRINT
+                .iter()
+                .map(|p| format!("[{}, {}]", f(p[0]), f(p[1])))
+                .collect();
+            let l = planner::world::DriveLimits::JACKAL;
+            let _ = writeln!(
+                s,
+                "drive = \"differential\"\nheading = 1.57\nfootprint = [{}]\nmax_reverse_speed = {}\nmax_turn_rate = {}\nmax_accel = {}\nmax_turn_accel = {}",
+                fp.join(", "),
+                f(l.max_reverse_speed),
+                f(l.max_turn_rate),
+                f(l.max_accel),
+                f(l.max_turn_accel)
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "max_speed = {}\ngoal_tolerance = {}",
         f(task.max_speed),
         f(task.goal_tolerance)
     );
-    let _ = writeln!(s, "\n[sim]\nmax_time = {}", f(task.max_time));
+    let _ = writeln!(s, "\n[sim]\ndt = 0.05\nmax_time = {}", f(task.max_time));
     let _ = writeln!(s, "\n[sensor]");
     if let Some(r) = task.sensor_range {
         let _ = writeln!(s, "range = {}", f(r));

@@ -13,11 +13,14 @@
 //!    robot never reverses by this law.
 //! 3. **Within its window.** Both are brought within what the accelerations reach in one
 //!    step ([`DriveLimits::window`]).
-//! 4. **Safe along the arc.** The robot's disc (for a footprint, the circle that covers it at
-//!    every heading) swept along the arc the twist drives must keep the step guard's margin
-//!    from everything the planner knows; if it does not, the speed is cut (a half, a quarter,
-//!    the least the window allows), the turn kept. Turning in place never moves the covering
-//!    disc, so a robot that cannot go on can always turn.
+//! 4. **Safe along the arc, and able to stop.** The robot's disc (for a footprint, the circle
+//!    that covers it at every heading) swept along the arc the twist drives, for the step and
+//!    then as long as braking from that speed takes (`|v| / max_accel`), must keep the step
+//!    guard's margin from everything the planner knows; if it does not, the speed is cut (a
+//!    half, a quarter, the least the window allows), the turn kept. A robot at speed cannot
+//!    stop at once, so checking the step alone lets it close on an obstacle it then cannot
+//!    brake for. Turning in place never moves the covering disc, so a robot that cannot go on
+//!    can always turn.
 //!
 //! A holonomic robot does not pass here: its planners' velocities are its commands.
 
@@ -60,7 +63,17 @@ pub fn track(
     let margin = env
         .guard_margin(obs.position, r, speed * dt)
         .unwrap_or(GUARD_MARGIN);
-    if arc_free(env, obs.position, obs.heading, twist, dt, r, margin) {
+    // The step, then braking from its speed.
+    let ahead = |t: Twist| dt + t.v.abs() / limits.max_accel;
+    if arc_free(
+        env,
+        obs.position,
+        obs.heading,
+        twist,
+        ahead(twist),
+        r,
+        margin,
+    ) {
         return twist;
     }
     // The least forward speed the window allows, then slower shares of the twist's.
@@ -77,7 +90,15 @@ pub fn track(
             v: (twist.v * share).max(least.v),
             omega: twist.omega,
         };
-        if arc_free(env, obs.position, obs.heading, slower, dt, r, margin) {
+        if arc_free(
+            env,
+            obs.position,
+            obs.heading,
+            slower,
+            ahead(slower),
+            r,
+            margin,
+        ) {
             return slower;
         }
     }
@@ -210,5 +231,26 @@ mod tests {
             arc_free(&env, o.position, o.heading, t, s.dt, s.radius, 0.0) || t.v <= 1.0 + 1e-12,
             "either clear or the least the window allows: {t:?}"
         );
+    }
+
+    #[test]
+    fn it_slows_where_it_could_not_brake_in_time() {
+        let s = setup();
+        let mut env = Environment::new(s.bounds, Vec::new());
+        // 0.18 m ahead of the disc's edge: a step at 2 m/s (0.1 m) would stay clear, but
+        // braking from 2 m/s at 20 m/s^2 takes 0.1 m more, which would not.
+        let post = [SensedObstacle {
+            id: 0,
+            shape: Shape::Circle {
+                center: DVec2::new(10.0 + 0.27 + 0.18 + 0.05, 10.0),
+                radius: 0.05,
+            },
+            velocity: DVec2::ZERO,
+        }];
+        env.set_sensed(&post);
+        let o = obs(0.0, Twist { v: 2.0, omega: 0.0 });
+        assert!(arc_free(&env, o.position, 0.0, o.twist, s.dt, s.radius, 0.05));
+        let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0));
+        assert!((t.v - 1.0).abs() < 1e-12, "{t:?}");
     }
 }

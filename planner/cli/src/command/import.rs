@@ -36,6 +36,10 @@ pub enum Import {
         /// Sense only obstacles in line of sight (as BARN's laser).
         #[arg(long)]
         occlusion: bool,
+        /// The robot: `disc` (a holonomic disc, the default) or `jackal` (the challenge's
+        /// differential-drive Jackal with its footprint and limits).
+        #[arg(long, value_enum, default_value_t = import::RobotModel::Disc)]
+        robot: import::RobotModel,
     },
 }
 
@@ -89,6 +93,7 @@ impl TaskArgs {
             sensor_range: self.sensor_range,
             occlusion: self.occlusion,
             margin: self.margin,
+            robot: import::RobotModel::Disc,
         })
     }
 }
@@ -130,8 +135,9 @@ pub fn run(what: Import) -> Result<ExitCode> {
             dir,
             out,
             occlusion,
+            robot,
         } => {
-            let task = import::Task::barn(occlusion);
+            let task = import::Task::barn(occlusion, robot);
             let worlds = import::barn_worlds(&dir)?;
             for (index, file, reference) in &worlds {
                 let reference = reference
