@@ -140,3 +140,46 @@ fn the_stack_refuses_a_differential_robot_until_the_bus_carries_twists() {
         "{err}"
     );
 }
+
+/// The generated differential suite (traps, clutter, near-goal and movers, with rectangular
+/// footprints of several sizes and limits, a seed used nowhere else): the hybrid reaches every
+/// scene with no collision, and the generator writes the same files for the same seed.
+#[test]
+fn the_hybrid_reaches_a_fresh_differential_suite() {
+    let dir = scratch("drive-suite");
+    let generate = |out: &std::path::Path| {
+        let o = planner(&[
+            "generate",
+            "differential",
+            "--out",
+            &out.display().to_string(),
+            "--count",
+            "12",
+            "--seed",
+            "37",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    generate(&dir);
+    let again = scratch("drive-suite-again");
+    generate(&again);
+    for i in 0..12 {
+        let name = format!("differential-{i:03}.toml");
+        let text = std::fs::read_to_string(dir.join(&name)).expect("generated");
+        assert_eq!(
+            text,
+            std::fs::read_to_string(again.join(&name)).expect("again")
+        );
+        assert!(text.contains("drive = \"differential\""), "{text}");
+        let r = report(&planner(&[
+            "plan",
+            "--scenario",
+            &dir.join(&name).display().to_string(),
+            "--algorithm",
+            "hybrid",
+            "--json",
+        ]));
+        assert_eq!(r["outcome"], "reached", "{name}: {r}");
+        assert!(r["min_clearance"].as_f64() > Some(0.0), "{name}: {r}");
+    }
+}

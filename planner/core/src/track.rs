@@ -16,8 +16,9 @@
 //! 4. **Safe along the arc, and able to stop.** The robot's disc (for a footprint, the circle
 //!    that covers it at every heading) swept along the arc the twist drives, for the step and
 //!    then as long as braking from that speed takes (`|v| / max_accel`), must keep the step
-//!    guard's margin from everything the planner knows; if it does not, the speed is cut (a
-//!    half, a quarter, the least the window allows), the turn kept. A robot at speed cannot
+//!    guard's margin from everything the planner knows (each mover swept along its own
+//!    motion); if it does not, the speed is cut (a half, a quarter, the least the window
+//!    allows), the turn kept. A robot at speed cannot
 //!    stop at once, so checking the step alone lets it close on an obstacle it then cannot
 //!    brake for. Turning in place never moves the covering disc, so a robot that cannot go on
 //!    can always turn.
@@ -107,7 +108,8 @@ pub fn track(
 
 /// Whether a disc of radius `r` swept along the arc of `twist` over `dt` from `x`, `theta`
 /// keeps `margin` from everything known: the arc as chords of at most 0.1 rad each, each chord
-/// swept with the disc grown by its sagitta (the arc's farthest departure from the chord).
+/// swept with the disc grown by its sagitta (the arc's farthest departure from the chord),
+/// against everything where it is now and against each mover along its reported motion.
 pub fn arc_free(
     env: &Environment,
     x: DVec2,
@@ -127,8 +129,22 @@ pub fn arc_free(
     };
     let mut a = x;
     (1..=n).all(|k| {
-        let (b, _) = arc(x, theta, twist, dt * k as f64 / n as f64);
-        let free = env.sweep_free(a, b, r + sagitta, margin);
+        let (t0, t1) = (dt * (k - 1) as f64 / n as f64, dt * k as f64 / n as f64);
+        let (b, _) = arc(x, theta, twist, t1);
+        // Everything where it is now, and each mover along its own motion: the chord swept
+        // relative to it (as the shield sweeps a step).
+        let free = env.sweep_free(a, b, r + sagitta, margin)
+            && env
+                .sensed_geoms()
+                .filter(|(o, _)| o.is_moving())
+                .all(|(o, g)| {
+                    g.sweep_clear(
+                        a - o.velocity * t0,
+                        b - o.velocity * t1,
+                        r + sagitta,
+                        margin,
+                    )
+                });
         a = b;
         free
     })
@@ -249,7 +265,9 @@ mod tests {
         }];
         env.set_sensed(&post);
         let o = obs(0.0, Twist { v: 2.0, omega: 0.0 });
-        assert!(arc_free(&env, o.position, 0.0, o.twist, s.dt, s.radius, 0.05));
+        assert!(arc_free(
+            &env, o.position, 0.0, o.twist, s.dt, s.radius, 0.05
+        ));
         let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0));
         assert!((t.v - 1.0).abs() < 1e-12, "{t:?}");
     }

@@ -39,6 +39,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Suite::FastThin => planner::generate::fast_thin,
         Suite::Deviation => planner::generate::deviation,
         Suite::Movers => planner::generate::movers,
+        Suite::Differential => planner::generate::differential,
     };
     let suite = suite.name();
     std::fs::create_dir_all(&out)
@@ -76,6 +77,9 @@ pub enum Suite {
     /// Section 4.3: a fast robot (1.5-3 m/s) sensing 3-5 m among 5-10 moving discs that cross
     /// its way, come head-on or chase it.
     Movers,
+    /// Differential-drive robots with rectangular footprints of several sizes and limits, in
+    /// traps, clutter, near-goal and mover scenes.
+    Differential,
 }
 
 impl Suite {
@@ -88,6 +92,7 @@ impl Suite {
             Suite::FastThin => "fast-thin",
             Suite::Deviation => "deviation",
             Suite::Movers => "movers",
+            Suite::Differential => "differential",
         }
     }
 }

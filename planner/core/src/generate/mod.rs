@@ -11,8 +11,10 @@ use rand_chacha::ChaCha8Rng;
 use crate::world::{Bounds, Shape};
 
 mod classes;
+mod differential;
 
 pub use classes::{NEAR_GOAL_KINDS, deviation, fast_thin, movers, near_goal};
+pub use differential::{DIFFERENTIAL_KINDS, differential};
 
 /// The survey's Table 2 set-up: a 15 x 15 world of unit cells, 50 unit-square obstacles on
 /// random cells, start at the centre of cell (1, 1), goal at the centre of cell (11, 11).
