@@ -1,11 +1,12 @@
 //! Differential drive through the real binary: the shipped local-minimum scenes with the
 //! Jackal's footprint and limits, every planner driving it through the tracking law, each
 //! trajectory held to the unicycle independently (every row to the next by the closed-form
-//! arc of its own heading and twist), and the stack's refusal while the bus carries velocities.
+//! arc of its own heading and twist), and the stack: a lockstep run over the bus equal to
+//! `planner plan`.
 
 use std::path::PathBuf;
 
-use stack_tests::{launch_cmd, planner, report, root, scratch};
+use stack_tests::{planner, report, root, scratch, start_stack};
 
 /// A shipped scene with its disc replaced by the Jackal: footprint, differential drive,
 /// 2 m/s, 4 rad/s, 20 m/s^2, 25 rad/s^2, facing the goal.
@@ -119,26 +120,68 @@ fn every_planner_drives_the_jackal_through_the_local_minimum_scenes() {
     println!("{}", table.join("\n"));
 }
 
+/// A lockstep stack run of a differential robot (twists on the bus, the pose carrying the
+/// heading and the twist, `sensor-sim` applying the limits) equals `planner plan` bit for bit.
 #[test]
-fn the_stack_refuses_a_differential_robot_until_the_bus_carries_twists() {
+fn a_differential_lockstep_stack_equals_planner_plan_bit_for_bit() {
+    use launch::StackOptions;
+    use planner::Algorithm;
     let dir = scratch("drive-stack");
-    let file = jackal_version("launch/scenarios/local-minima/u-trap.toml", &dir);
-    let out = launch_cmd(&[
-        "--scenario",
-        &file.display().to_string(),
-        "--run-dir",
-        &dir.join("run").display().to_string(),
-    ])
-    .output()
-    .expect("launch");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("u-trap.toml")
-            && err.contains("`robot.drive`")
-            && err.contains("planner plan"),
-        "{err}"
-    );
+    for (scene, algorithm) in [
+        (
+            "launch/scenarios/local-minima/u-trap.toml",
+            Algorithm::Contour,
+        ),
+        ("launch/scenarios/dynamic/crossing.toml", Algorithm::Hybrid),
+    ] {
+        let file = jackal_version(scene, &dir);
+        let run = dir.join(format!("run-{}", algorithm.name()));
+        let mut stack = start_stack(StackOptions::scenario(&file, algorithm).run_dir(&run));
+        let done = stack
+            .wait(std::time::Duration::from_secs(120))
+            .expect("the run ends");
+        assert_eq!(done.exit_code(), 0, "{scene}: {:?}", done.summary_lines());
+        let inproc = dir.join(format!("in-process-{}.csv", algorithm.name()));
+        let plan = planner(&[
+            "plan",
+            "--scenario",
+            &file.display().to_string(),
+            "--algorithm",
+            algorithm.name(),
+            "--json",
+            "--trajectory",
+            &inproc.display().to_string(),
+        ]);
+        assert_eq!(plan.status.code(), Some(0), "{}", report(&plan));
+        let a = std::fs::read_to_string(&inproc).expect("in-process trajectory");
+        let b = std::fs::read_to_string(run.join("trajectory.csv")).expect("stack trajectory");
+        assert!(a.lines().count() > 100, "{scene}: a real run");
+        assert!(
+            a == b,
+            "{scene} {}: the trajectories differ",
+            algorithm.name()
+        );
+        // Both recordings draw the footprint: the planner's at every step it planned, the
+        // viewer bridge's at the poses it read.
+        let planned = stack_tests::read_rrd(&run.join("planner.rrd"));
+        assert_eq!(
+            stack_tests::rrd_step_rows(&planned, "/planner/footprint"),
+            done.report.iterations,
+            "{planned}"
+        );
+        let bridged = stack_tests::read_rrd(&run.join("world.rrd"));
+        assert!(
+            bridged["entities"]["/world/robot/footprint"].as_u64() > Some(0),
+            "{bridged}"
+        );
+        // The robot turned: headings vary and turn rates are not all zero.
+        assert!(
+            a.lines()
+                .skip(1)
+                .any(|l| l.split(',').nth(9).is_some_and(|w| w != "0")),
+            "{scene}: it turned"
+        );
+    }
 }
 
 /// The generated differential suite (traps, clutter, near-goal and movers, with rectangular
@@ -182,4 +225,28 @@ fn the_hybrid_reaches_a_fresh_differential_suite() {
         assert_eq!(r["outcome"], "reached", "{name}: {r}");
         assert!(r["min_clearance"].as_f64() > Some(0.0), "{name}: {r}");
     }
+}
+
+/// The recordings of a differential robot: its footprint drawn at every step, in the planner's
+/// file and the viewer bridge's alike, read back with the official rerun-sdk reader.
+#[test]
+fn the_recordings_draw_the_footprint_at_every_step() {
+    use stack_tests::{read_rrd, rrd_step_rows};
+    let dir = scratch("drive-rrd");
+    let file = jackal_version("launch/scenarios/local-minima/fig1-collinear.toml", &dir);
+    let rrd = dir.join("plan.rrd");
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        &file.display().to_string(),
+        "--algorithm",
+        "hybrid",
+        "--json",
+        "--rrd",
+        &rrd.display().to_string(),
+    ]);
+    let steps = report(&out)["iterations"].as_u64().expect("iterations");
+    let r = read_rrd(&rrd);
+    assert_eq!(rrd_step_rows(&r, "/planner/footprint"), steps, "{r}");
+    assert_eq!(rrd_step_rows(&r, "/planner/pose"), steps, "{r}");
 }

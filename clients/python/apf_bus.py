@@ -17,6 +17,7 @@ import enum
 
 MAX_OBSTACLES = 64
 MAX_VERTICES = 16
+FOOTPRINT_CAPACITY = 16
 MAP_CAPACITY = 4096
 MAX_KEY_POINTS = 64
 
@@ -60,6 +61,13 @@ class GiveUp(enum.IntEnum):
     UNREACHABLE = 2
 
 
+class Drive(enum.IntEnum):
+    """`MapSample.drive`: how the robot moves."""
+
+    HOLONOMIC = 0
+    DIFFERENTIAL = 1
+
+
 class ShapeKind(enum.IntEnum):
     """`WireObstacle.kind`."""
 
@@ -88,6 +96,8 @@ class PoseSample(_sample("apf::PoseSample")):
         ("heading", ctypes.c_double),
         ("vx", ctypes.c_double),
         ("vy", ctypes.c_double),
+        ("v", ctypes.c_double),
+        ("omega", ctypes.c_double),
         ("ended", ctypes.c_uint32),
         ("_reserved", ctypes.c_uint32),
     ]
@@ -139,6 +149,15 @@ class MapSample(_sample("apf::MapSample")):
         ("max_speed", ctypes.c_double),
         ("goal_tolerance", ctypes.c_double),
         ("dt", ctypes.c_double),
+        ("drive", ctypes.c_uint32),
+        ("_reserved", ctypes.c_uint32),
+        ("max_reverse_speed", ctypes.c_double),
+        ("max_turn_rate", ctypes.c_double),
+        ("max_accel", ctypes.c_double),
+        ("max_turn_accel", ctypes.c_double),
+        ("footprint_count", ctypes.c_uint32),
+        ("_reserved2", ctypes.c_uint32),
+        ("footprint", (ctypes.c_double * 2) * FOOTPRINT_CAPACITY),
         ("seed", ctypes.c_uint64),
         ("count", ctypes.c_uint32),
         ("overflow", ctypes.c_uint32),
@@ -151,6 +170,8 @@ class CommandSample(_sample("apf::CommandSample")):
         ("answers", ctypes.c_uint64),
         ("vx", ctypes.c_double),
         ("vy", ctypes.c_double),
+        ("v", ctypes.c_double),
+        ("omega", ctypes.c_double),
         ("mode", ctypes.c_uint32),
         ("give_up", ctypes.c_uint32),
         ("local_minima", ctypes.c_uint32),

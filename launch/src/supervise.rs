@@ -151,13 +151,6 @@ impl Plan {
         };
         let scenario =
             Scenario::load(&scenario_path).map_err(|e| LaunchError::BadInput(e.to_string()))?;
-        if scenario.robot.drive == planner::world::Drive::Differential {
-            return Err(LaunchError::BadInput(format!(
-                "{}: `robot.drive`: a differential robot does not run on the bus yet (its \
-                 command samples carry a velocity); run it with `planner plan`",
-                scenario_path.display()
-            )));
-        }
         let bin_dir = match o.bin_dir {
             Some(d) => d,
             None => default_bin_dir()?,

@@ -20,7 +20,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use planner::ids::{ProcessName, RunId};
 use planner::sim::{ClosedLoop, Command, Outcome};
-use planner::world::{Drive, Scenario, Shape};
+use planner::world::{Drive, Scenario, Shape, Twist};
 use planner::{Algorithm, GiveUp};
 use planner_app::{BadInput, Heartbeat, bad, exit_code, outcome_code};
 use planner_bus::{
@@ -117,6 +117,19 @@ fn write_map(m: &mut MapSample, s: &Scenario, rects: &[MapRect]) {
     m.max_speed = s.robot.max_speed;
     m.goal_tolerance = s.robot.goal_tolerance;
     m.dt = s.sim.dt;
+    m.drive = s.robot.drive.into();
+    if let Some(l) = s.robot.limits {
+        m.max_reverse_speed = l.max_reverse_speed;
+        m.max_turn_rate = l.max_turn_rate;
+        m.max_accel = l.max_accel;
+        m.max_turn_accel = l.max_turn_accel;
+    }
+    if let Some(f) = &s.robot.footprint {
+        m.footprint_count = f.len() as u32;
+        for (slot, p) in m.footprint.iter_mut().zip(f) {
+            *slot = p.to_array();
+        }
+    }
     m.seed = s.sensor.seed;
     m.count = rects.len() as u32;
     m.overflow = 0;
@@ -125,14 +138,6 @@ fn write_map(m: &mut MapSample, s: &Scenario, rects: &[MapRect]) {
 
 fn run(cli: &Cli) -> Result<Outcome> {
     let scenario = Scenario::load(&cli.scenario).map_err(|e| BadInput(e.to_string()))?;
-    if scenario.robot.drive == Drive::Differential {
-        return Err(BadInput(format!(
-            "{}: `robot.drive`: a differential robot does not run on the bus yet (its command \
-             samples carry a velocity); run it with `planner plan`",
-            cli.scenario.display()
-        ))
-        .into());
-    }
     let rects = map_rects(&scenario)?;
     std::fs::create_dir_all(&cli.run_dir)
         .with_context(|| format!("{}: cannot create the run folder", cli.run_dir.display()))?;
@@ -185,19 +190,16 @@ fn run(cli: &Cli) -> Result<Outcome> {
             break end;
         }
         let step = cl.step;
-        let heading = if cl.v.length_squared() > 0.0 {
-            cl.v.y.atan2(cl.v.x)
-        } else {
-            0.0
-        };
         let pose = PoseSample {
             sequence: step,
             sim_time: cl.time(),
             x: cl.x.x,
             y: cl.x.y,
-            heading,
+            heading: cl.heading,
             vx: cl.v.x,
             vy: cl.v.y,
+            v: cl.twist.v,
+            omega: cl.twist.omega,
             ended: 0,
             _reserved: 0,
         };
@@ -329,6 +331,13 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 );
             }
         };
+        let command_of = match scenario.robot.drive {
+            Drive::Holonomic => Command::Velocity(velocity),
+            Drive::Differential => Command::Twist(Twist {
+                v: command.v,
+                omega: command.omega,
+            }),
+        };
         rows.push_str(&planner::sim::trajectory_row(
             step,
             cl.time(),
@@ -336,15 +345,18 @@ fn run(cli: &Cli) -> Result<Outcome> {
             velocity,
             bus::mode_of(command.mode).map_or("none", |m| m.label()),
             cl.heading,
-            None,
+            match command_of {
+                Command::Twist(t) => Some(t),
+                Command::Velocity(_) => None,
+            },
         ));
-        if !velocity.is_finite() {
+        if !velocity.is_finite() || !command.v.is_finite() || !command.omega.is_finite() {
             break (
                 Outcome::Failed,
                 format!("the command answering step {step} is not finite"),
             );
         }
-        if let Some(end) = cl.finish(Command::Velocity(velocity), give_up.as_ref()) {
+        if let Some(end) = cl.finish(command_of, give_up.as_ref()) {
             break end;
         }
     };
@@ -354,9 +366,11 @@ fn run(cli: &Cli) -> Result<Outcome> {
         sim_time: cl.time(),
         x: cl.x.x,
         y: cl.x.y,
-        heading: 0.0,
+        heading: cl.heading,
         vx: cl.v.x,
         vy: cl.v.y,
+        v: cl.twist.v,
+        omega: cl.twist.omega,
         ended: outcome.into(),
         _reserved: 0,
     };

@@ -27,6 +27,8 @@ class PoseSample(ctypes.Structure):
         ("heading", ctypes.c_double),
         ("vx", ctypes.c_double),
         ("vy", ctypes.c_double),
+        ("v", ctypes.c_double),
+        ("omega", ctypes.c_double),
         ("ended", ctypes.c_uint32),
         ("_reserved", ctypes.c_uint32),
     ]

@@ -98,11 +98,13 @@ fn run(cli: &Cli) -> Result<()> {
     let mut map_logged = false;
     let mut trail: Vec<[f32; 2]> = Vec::new();
     let mut radius = 0.25f32;
+    let mut footprint = None;
     let mut sensed = Vec::new();
     let mut last_pose: Option<PoseSample> = None;
     let result = loop {
         if !map_logged && let Some(m) = maps.receive()? {
             radius = m.radius as f32;
+            footprint = m.footprint();
             let rects = &m.rects[..(m.count as usize).min(bus::MAP_CAPACITY)];
             rec.log_static(
                 "world/map",
@@ -153,6 +155,20 @@ fn run(cli: &Cli) -> Result<()> {
                     .with_origins([at; 2])
                     .with_colors(planner_record::FRAME_COLORS),
             )?;
+            if let Some(f) = &footprint {
+                let (sin, cos) = p.heading.sin_cos();
+                let mut strip: Vec<[f32; 2]> = f
+                    .iter()
+                    .map(|q| {
+                        [
+                            (p.x + cos * q.x - sin * q.y) as f32,
+                            (p.y + sin * q.x + cos * q.y) as f32,
+                        ]
+                    })
+                    .collect();
+                strip.push(strip[0]);
+                rec.log("world/robot/footprint", &LineStrips2D::new([strip]))?;
+            }
             trail.push(at);
             if trail.len() % 10 == 1 || p.ended != 0 {
                 rec.log("world/robot/trail", &LineStrips2D::new([trail.clone()]))?;

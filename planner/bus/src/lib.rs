@@ -18,7 +18,7 @@
 use glam::DVec2;
 use iceoryx2::prelude::ZeroCopySend;
 use planner::sim::Metrics;
-use planner::world::{Bounds, SensedObstacle, Shape};
+use planner::world::{Bounds, Drive, DriveLimits, SensedObstacle, Shape};
 use planner::{GiveUp, Mode, StepOutput};
 
 mod layout;
@@ -37,6 +37,8 @@ pub use topic::{
 pub const MAX_OBSTACLES: usize = 64;
 /// Vertices of a polygon obstacle at most (the scenario format's limit).
 pub const MAX_VERTICES: usize = planner::world::MAX_POLYGON_VERTICES;
+/// Footprint vertices the map sample carries at most (a scenario's polygon limit).
+pub const FOOTPRINT_CAPACITY: usize = planner::world::MAX_POLYGON_VERTICES;
 /// Static-map rectangles the map sample carries at most.
 pub const MAP_CAPACITY: usize = 4096;
 /// Key points of the plan a status sample carries at most (the rest are dropped and counted).
@@ -53,10 +55,15 @@ pub struct PoseSample {
     pub sim_time: f64,
     pub x: f64,
     pub y: f64,
-    /// Heading of the last velocity (rad).
+    /// The robot's heading (rad): a differential robot's own; a holonomic robot's direction
+    /// of travel (kept while it stands still).
     pub heading: f64,
     pub vx: f64,
     pub vy: f64,
+    /// A differential robot's forward speed (m/s) and turn rate (rad/s) over the last step
+    /// (0 for a holonomic robot).
+    pub v: f64,
+    pub omega: f64,
     /// 0 while running; otherwise the [`planner::Outcome`] code the run ended with (the last
     /// sample): `Outcome::try_from(ended)`.
     pub ended: u32,
@@ -192,6 +199,19 @@ pub struct MapSample {
     pub max_speed: f64,
     pub goal_tolerance: f64,
     pub dt: f64,
+    /// The robot's drive: `planner::world::Drive`'s code (0 holonomic, 1 differential).
+    pub drive: u32,
+    pub _reserved: u32,
+    /// A differential robot's limits (0 for a holonomic one; `max_speed` is above).
+    pub max_reverse_speed: f64,
+    pub max_turn_rate: f64,
+    pub max_accel: f64,
+    pub max_turn_accel: f64,
+    /// The footprint's vertices in the robot frame (x forward), counter-clockwise; 0 for a
+    /// disc.
+    pub footprint_count: u32,
+    pub _reserved2: u32,
+    pub footprint: [[f64; 2]; FOOTPRINT_CAPACITY],
     pub seed: u64,
     pub count: u32,
     /// Rectangles beyond [`MAP_CAPACITY`]: sensor-sim refuses such a map before publishing.
@@ -199,7 +219,9 @@ pub struct MapSample {
     pub rects: [MapRect; MAP_CAPACITY],
 }
 
-/// A velocity command, answering the pose of `answers`.
+/// A command, answering the pose of `answers`: a holonomic robot's velocity (`vx`, `vy`), or a
+/// differential robot's twist (`v`, `omega`, with `vx`, `vy` its forward speed along its
+/// heading, for the record).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
 #[type_name("apf::CommandSample")]
@@ -207,6 +229,9 @@ pub struct CommandSample {
     pub answers: u64,
     pub vx: f64,
     pub vy: f64,
+    /// A differential robot's forward speed (m/s) and turn rate (rad/s); 0 for a holonomic one.
+    pub v: f64,
+    pub omega: f64,
     /// The planner's [`Mode`] code ([`mode_code`]; 0 none).
     pub mode: u32,
     /// 0 planning; 1 gave up at a local minimum; 2 declared the goal unreachable.
@@ -414,13 +439,15 @@ impl PoseSample {
             self.vx,
             self.vy,
             self.heading,
+            self.v,
+            self.omega,
         ]) {
             Ok(())
         } else {
             Err(InvalidSample {
                 sample: "pose",
                 sequence: self.sequence,
-                field: "sim_time/x/y/vx/vy/heading".into(),
+                field: "sim_time/x/y/vx/vy/heading/v/omega".into(),
                 rule: "must be finite numbers".into(),
             })
         }
@@ -434,6 +461,28 @@ impl MapSample {
             min: DVec2::from_array(self.min),
             max: DVec2::from_array(self.max),
         }
+    }
+
+    /// A differential robot's limits (`None` for a holonomic robot).
+    pub fn limits(&self) -> Option<DriveLimits> {
+        (Drive::try_from(self.drive) == Ok(Drive::Differential)).then_some(DriveLimits {
+            max_speed: self.max_speed,
+            max_reverse_speed: self.max_reverse_speed,
+            max_turn_rate: self.max_turn_rate,
+            max_accel: self.max_accel,
+            max_turn_accel: self.max_turn_accel,
+        })
+    }
+
+    /// The footprint polygon in the robot frame (`None` for a disc).
+    pub fn footprint(&self) -> Option<Vec<DVec2>> {
+        let n = (self.footprint_count as usize).min(FOOTPRINT_CAPACITY);
+        (n >= 3).then(|| {
+            self.footprint[..n]
+                .iter()
+                .map(|p| DVec2::from_array(*p))
+                .collect()
+        })
     }
 
     /// The static map's rectangles.
@@ -456,7 +505,16 @@ impl MapSample {
             field: field.to_string(),
             rule,
         };
-        let scalars = [self.radius, self.max_speed, self.goal_tolerance, self.dt];
+        let scalars = [
+            self.radius,
+            self.max_speed,
+            self.goal_tolerance,
+            self.dt,
+            self.max_reverse_speed,
+            self.max_turn_rate,
+            self.max_accel,
+            self.max_turn_accel,
+        ];
         if !finite(&self.min)
             || !finite(&self.max)
             || !finite(&self.start)
@@ -467,6 +525,17 @@ impl MapSample {
         }
         if self.radius <= 0.0 || self.max_speed <= 0.0 || self.dt <= 0.0 {
             return Err(err("radius/max_speed/dt", "must be > 0".into()));
+        }
+        if let Err(e) = Drive::try_from(self.drive) {
+            return Err(err("drive", e.to_string()));
+        }
+        if self.footprint_count as usize > FOOTPRINT_CAPACITY
+            || !self.footprint.iter().all(|p| finite(p))
+        {
+            return Err(err(
+                "footprint",
+                format!("at most {FOOTPRINT_CAPACITY} finite vertices"),
+            ));
         }
         if self.overflow > 0 || self.count as usize > MAP_CAPACITY {
             return Err(err(
@@ -489,10 +558,13 @@ impl MapSample {
 impl CommandSample {
     /// The command of a planner step answering pose `answers`.
     pub fn from_output(answers: u64, out: &StepOutput, compute_s: f64) -> CommandSample {
+        let twist = out.twist.unwrap_or_default();
         let mut c = CommandSample {
             answers,
             vx: out.velocity.x,
             vy: out.velocity.y,
+            v: twist.v,
+            omega: twist.omega,
             mode: mode_code(out.mode),
             give_up: GiveUpCode::of(out.give_up.as_ref()).into(),
             compute_s,
@@ -520,13 +592,18 @@ mod tests {
 
     #[test]
     fn sample_sizes_are_the_documented_ones() {
-        // The README's service table and every other-language client depend on these.
-        assert_eq!(size_of::<PoseSample>(), 64);
+        // docs/stack.md's service table and every other-language client depend on these.
+        assert_eq!(size_of::<PoseSample>(), 80);
         assert_eq!(size_of::<WireObstacle>(), 328);
         assert_eq!(size_of::<ObstacleSample>(), 24 + 64 * 328);
-        assert_eq!(size_of::<CommandSample>(), 56);
+        assert_eq!(size_of::<CommandSample>(), 72);
         assert_eq!(size_of::<StatusSample>(), 1120);
-        assert_eq!(size_of::<MapSample>(), 112 + 4096 * 32);
+        // 96 of bounds and task, 8 of drive, 32 of limits, 8 + 16 * 16 of footprint, 16 of seed
+        // and counts, then the rectangles.
+        assert_eq!(
+            size_of::<MapSample>(),
+            96 + 8 + 32 + 8 + 256 + 16 + 4096 * 32
+        );
     }
 
     #[test]

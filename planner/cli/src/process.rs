@@ -11,6 +11,7 @@ use glam::DVec2;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use planner::ids::{ProcessName, RunId};
+use planner::world::Twist;
 use planner::{Algorithm, Observation, Outcome, Params, Planner, PlannerSetup, StepOutput};
 use planner_app::Heartbeat;
 use planner_bus::{
@@ -87,14 +88,20 @@ pub fn run(
         max_speed: map.max_speed,
         goal_tolerance: map.goal_tolerance,
         dt: map.dt,
-        drive: None,
+        drive: map.limits(),
         params,
     };
     // A recording that fails (a full disk, a bad path) never stops the robot: the planner
     // says so once and plans on without it.
-    let recording = sinks
-        .any()
-        .then(|| Recorder::open(sinks, run_id.as_str(), &setup, algorithm));
+    let footprint = map.footprint();
+    let recording = sinks.any().then(|| {
+        Recorder::open(sinks, run_id.as_str(), &setup, algorithm).map(|mut r| {
+            if let Some(f) = footprint {
+                r.set_footprint(f);
+            }
+            r
+        })
+    });
     drop(map);
     let mut recorder = match recording {
         Some(Ok(r)) => Some(r),
@@ -179,7 +186,10 @@ pub fn run(
                         position: DVec2::new(pose.x, pose.y),
                         velocity: DVec2::new(pose.vx, pose.vy),
                         heading: pose.heading,
-                        twist: Default::default(),
+                        twist: Twist {
+                            v: pose.v,
+                            omega: pose.omega,
+                        },
                         obstacles: &sensed,
                     };
                     last_time = Some(pose.sim_time);
@@ -187,8 +197,14 @@ pub fn run(
                     planner.step_into(&obs, &mut out);
                     let compute = started.elapsed().as_secs_f64();
                     if let Some(r) = recorder.as_mut()
-                        && let Err(err) =
-                            r.step(pose.sequence, pose.sim_time, obs.position, &sensed, &out)
+                        && let Err(err) = r.step(
+                            pose.sequence,
+                            pose.sim_time,
+                            obs.position,
+                            pose.heading,
+                            &sensed,
+                            &out,
+                        )
                     {
                         give_up_recording(&mut recorder, err);
                     }

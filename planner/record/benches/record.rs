@@ -73,7 +73,7 @@ fn main() {
             let setup = sim::planner_setup(&scenario, &params);
             let mut rec = Recorder::create(&path, "bench", &setup, algorithm).expect("recorder");
             let r = sim::run(&scenario, algorithm, &params, |s| {
-                rec.step(s.step, s.time, s.position, s.sensed, s.output)
+                rec.step(s.step, s.time, s.position, s.heading, s.sensed, s.output)
                     .expect("record");
             });
             rec.finish(r.outcome.label(), &r.reason).expect("finish");

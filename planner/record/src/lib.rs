@@ -18,8 +18,9 @@
 //!   criterion, virtual targets placed and released, mode changes, plans with their reason,
 //!   the run's end)
 //! - `planner/pose`: the robot's pose as a frame, two arrows from its centre (x along the
-//!   heading, red; y to its left, green), one row a step; the heading is the direction of
-//!   travel (the robot is holonomic), kept while it stands still, toward the goal at first
+//!   heading, red; y to its left, green), one row a step: a differential robot's heading, a
+//!   holonomic robot's direction of travel (kept while it stands still); `planner/footprint`,
+//!   a footprint robot's outline at its pose, one row a step
 //! - `plots/force` (three series: attractive, repulsive, resultant) and `plots/motion` (three
 //!   series: clearance, speed, distance to the goal), one row a step
 //!
@@ -150,6 +151,8 @@ struct Columns {
     /// The pose frame: two arrows a row from the robot's centre.
     pose_origins: Vec<[f32; 2]>,
     pose_vectors: Vec<[f32; 2]>,
+    /// A footprint robot's outline, one closed strip a row.
+    footprint: Vec<Vec<[f32; 2]>>,
     /// Sensed circles (centre, half size) and the other sensed shapes (outlines), a row each
     /// where the sensed set changed.
     /// (A kind gets a row only where it has shapes or had some in its last row.)
@@ -210,8 +213,8 @@ pub struct Recorder {
     rec: RecordingStream,
     goal: DVec2,
     radius: f64,
-    /// The heading the pose frame shows (rad): the direction of the last motion.
-    heading: f64,
+    /// A footprint robot's polygon in its own frame, drawn at every step.
+    footprint: Option<Vec<DVec2>>,
     detection_radius: Option<f64>,
     had_target: bool,
     had_contour: bool,
@@ -395,7 +398,7 @@ impl Recorder {
             rec,
             goal: setup.goal,
             radius: setup.radius,
-            heading: f64::NAN,
+            footprint: None,
             detection_radius: fusion.then_some(setup.params.detection_radius),
             had_target: false,
             had_contour: false,
@@ -405,6 +408,12 @@ impl Recorder {
             last_sensed: None,
             sized: StaticSizes::default(),
         })
+    }
+
+    /// Draws the robot's footprint (its polygon in the robot frame, x forward) at every step
+    /// from now on, as `planner/footprint`.
+    pub fn set_footprint(&mut self, footprint: Vec<DVec2>) {
+        self.footprint = Some(footprint);
     }
 
     /// Sends the buffered rows of the per-step entities as columns.
@@ -428,6 +437,14 @@ impl Recorder {
             .map_err(write_err)?;
         rec.send_columns("planner/pose", c.times.columns(), pose)
             .map_err(write_err)?;
+        if !c.footprint.is_empty() {
+            let strips = LineStrips2D::update_fields()
+                .with_strips(std::mem::take(&mut c.footprint))
+                .columns_of_unit_batches()
+                .map_err(write_err)?;
+            rec.send_columns("planner/footprint", c.times.columns(), strips)
+                .map_err(write_err)?;
+        }
         if !c.sensed_circle_lengths.is_empty() {
             let circles = Ellipses2D::update_fields()
                 .with_centers(std::mem::take(&mut c.sensed_circles))
@@ -540,27 +557,32 @@ impl Recorder {
         Ok(())
     }
 
-    /// Records one control step: the robot at `x` (before the step's motion), what it was told
-    /// of, and everything the planner computed.
+    /// Records one control step: the robot at `x` heading `heading` (before the step's
+    /// motion), what it was told of, and everything the planner computed.
     pub fn step(
         &mut self,
         step: u64,
         time: f64,
         x: DVec2,
+        heading: f64,
         sensed: &[SensedObstacle],
         out: &StepOutput,
     ) -> Result<(), RecordError> {
         let at = p32(x);
-        if out.velocity.length_squared() > 1e-18 {
-            self.heading = out.velocity.to_angle();
-        } else if self.heading.is_nan() {
-            self.heading = (self.goal - x).to_angle();
-        }
         let c = &mut self.columns;
         c.times.push(step, time);
         c.robot.push(at);
         c.pose_origins.extend([at; 2]);
-        c.pose_vectors.extend(frame_axes(self.radius, self.heading));
+        c.pose_vectors.extend(frame_axes(self.radius, heading));
+        if let Some(f) = &self.footprint {
+            let (sin, cos) = heading.sin_cos();
+            let mut strip: Vec<[f32; 2]> = f
+                .iter()
+                .map(|p| p32(x + DVec2::new(cos * p.x - sin * p.y, sin * p.x + cos * p.y)))
+                .collect();
+            strip.push(strip[0]);
+            c.footprint.push(strip);
+        }
         if self.last_sensed.as_deref() != Some(sensed) {
             let (mut circles, mut others) = (0, 0);
             for s in sensed {

@@ -65,7 +65,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .clone()
             .unwrap_or_else(|| format!("{}-{}", scenario.name, algorithm.name()));
         let setup = sim::planner_setup(&scenario, &params);
-        Some(Recorder::open(&sinks, &id, &setup, algorithm)?)
+        let mut r = Recorder::open(&sinks, &id, &setup, algorithm)?;
+        if let Some(f) = &scenario.robot.footprint {
+            r.set_footprint(f.clone());
+        }
+        Some(r)
     } else {
         None
     };
@@ -73,7 +77,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let (report, final_heading) = sim::run_to_end(&scenario, algorithm, &params, |s| {
         if let Some(r) = recorder.as_mut()
             && record_error.is_none()
-            && let Err(e) = r.step(s.step, s.time, s.position, s.sensed, s.output)
+            && let Err(e) = r.step(s.step, s.time, s.position, s.heading, s.sensed, s.output)
         {
             record_error = Some(e);
         }

@@ -49,14 +49,20 @@ impl std::error::Error for ScenarioError {}
 /// How the robot moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[repr(u32)]
 pub enum Drive {
     /// A velocity in any direction, applied at once (the default).
     #[default]
-    Holonomic,
+    Holonomic = 0,
     /// A forward speed and a turn rate (a unicycle), under speed, turn-rate and acceleration
     /// limits.
-    Differential,
+    Differential = 1,
 }
+
+crate::wire_codes!(Drive {
+    Holonomic,
+    Differential
+});
 
 /// The limits of a differential robot, in the robot's own terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
