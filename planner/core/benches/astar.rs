@@ -1,7 +1,9 @@
 //! A* on the shipped MovingAI problems: this crate's exact A* against the `pathfinding`
 //! crate's `astar` on the same grid, the same moves (8-connected, no corner cutting) and the
-//! same octile heuristic. Prints, per map, the mean microseconds per search of each, the
-//! ratio, and checks that both find the same costs as the `.scen` file.
+//! same octile heuristic, twice: with `f64` costs (ordered-float), and with integer octile
+//! costs (`u64`, straight 10^8 and diagonal round(10^8 sqrt 2)), as a Rust user would write it,
+//! successors in a `Vec` both times. Prints, per map, the mean microseconds per search of each,
+//! the ratios, and checks that all find the same costs as the `.scen` file.
 //!
 //! Run: `cargo bench -p planner --bench astar` (optionally `-- --quick`: every 10th problem).
 
@@ -45,6 +47,25 @@ fn successors(map: &GridMap, (x, y): (usize, usize)) -> Vec<((usize, usize), Ord
     out
 }
 
+/// Integer octile costs: a straight move and a diagonal one, in units of 10^-8 cells.
+const STRAIGHT: u64 = 100_000_000;
+const DIAGONAL: u64 = 141_421_356;
+
+/// The successors with integer costs.
+fn successors_u64(map: &GridMap, (x, y): (usize, usize)) -> Vec<((usize, usize), u64)> {
+    successors(map, (x, y))
+        .into_iter()
+        .map(|(c, w)| (c, if w.0 == 1.0 { STRAIGHT } else { DIAGONAL }))
+        .collect()
+}
+
+/// The integer octile distance (consistent with those costs).
+fn octile_u64(a: (usize, usize), b: (usize, usize)) -> u64 {
+    let dx = a.0.abs_diff(b.0) as u64;
+    let dy = a.1.abs_diff(b.1) as u64;
+    STRAIGHT * dx.max(dy) + (DIAGONAL - STRAIGHT) * dx.min(dy)
+}
+
 #[path = "../../bench_json.rs"]
 mod bench_json;
 use bench_json::write_json;
@@ -52,10 +73,10 @@ use bench_json::write_json;
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     println!(
-        "| map | problems | ours: jump points, scanning (us/search) | ours: jump points, precomputed jumps (us/search; table) | ours: plain A* (us/search) | pathfinding::astar (us/search) | speed-up vs pathfinding | expanded: jump points / plain | max cost difference |"
+        "| map | problems | ours: jump points, scanning (us/search) | ours: jump points, precomputed jumps (us/search; table) | ours: plain A* (us/search) | pathfinding::astar, f64 costs (us/search) | speed-up vs f64 | pathfinding::astar, u64 costs (us/search) | speed-up vs u64 | expanded: jump points / plain | max cost difference |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
-    let (mut ours_all, mut theirs_all) = (0.0, 0.0);
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let (mut ours_all, mut theirs_all, mut int_all) = (0.0, 0.0, 0.0);
     let mut json_maps = Vec::new();
     for map_path in maps() {
         let map = GridMap::load(&map_path).expect("shipped map");
@@ -118,6 +139,28 @@ fn main() {
             })
             .collect();
         let theirs_s = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let integer: Vec<Option<f64>> = problems
+            .iter()
+            .map(|p| {
+                pathfinding::directed::astar::astar(
+                    &p.start,
+                    |&c| successors_u64(&map, c),
+                    |&c| octile_u64(c, p.goal),
+                    |&c| c == p.goal,
+                )
+                .map(|(_, c)| c as f64 / STRAIGHT as f64)
+            })
+            .collect();
+        let int_s = started.elapsed().as_secs_f64();
+        for (c, p) in integer.iter().zip(&problems) {
+            let c = c.expect("solvable");
+            assert!(
+                (c - p.optimal_length).abs() < 1e-4,
+                "pathfinding u64 {c} vs scen {}",
+                p.optimal_length
+            );
+        }
         let mut max_diff: f64 = 0.0;
         let mismatches = ours
             .iter()
@@ -146,6 +189,7 @@ fn main() {
         let n = problems.len() as f64;
         ours_all += ours_s;
         theirs_all += theirs_s;
+        int_all += int_s;
         json_maps.push(serde_json::json!({
             "map": map_path.file_name().map(|f| f.to_string_lossy().into_owned()),
             "problems": problems.len(),
@@ -155,10 +199,12 @@ fn main() {
             "plain_us": plain_s * 1e6 / n,
             "pathfinding_us": theirs_s * 1e6 / n,
             "speedup": theirs_s / ours_s,
+            "pathfinding_u64_us": int_s * 1e6 / n,
+            "speedup_u64": int_s / ours_s,
             "mismatches": mismatches,
         }));
         println!(
-            "| {} | {} | {:.1} | {:.1} ({table_ms:.1} ms once) | {:.1} | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
+            "| {} | {} | {:.1} | {:.1} ({table_ms:.1} ms once) | {:.1} | {:.1} | {:.1}x | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
             map_path
                 .file_name()
                 .map(|f| f.to_string_lossy())
@@ -169,14 +215,24 @@ fn main() {
             plain_s * 1e6 / n,
             theirs_s * 1e6 / n,
             theirs_s / ours_s,
+            int_s * 1e6 / n,
+            int_s / ours_s,
             expanded_jps as f64 / n,
             expanded_plain as f64 / n,
             max_diff
         );
     }
-    println!("| all | | | | | | {:.1}x | | |", theirs_all / ours_all);
+    println!(
+        "| all | | | | | | {:.1}x | | {:.1}x | | |",
+        theirs_all / ours_all,
+        int_all / ours_all
+    );
     write_json(
         "astar",
-        &serde_json::json!({"maps": json_maps, "speedup_all": theirs_all / ours_all}),
+        &serde_json::json!({
+            "maps": json_maps,
+            "speedup_all": theirs_all / ours_all,
+            "speedup_u64_all": int_all / ours_all,
+        }),
     );
 }
