@@ -6,7 +6,7 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use stack_tests::{fixtures, full_data, planner, report, root, scratch, skipped};
+use stack_tests::{fixtures, full_data, hybrid_reaches, planner, report, root, scratch, skipped};
 
 /// The 50 BARN worlds of the data folder (CI has it beside the clone), if it is there.
 fn full_barn() -> Option<PathBuf> {
@@ -257,16 +257,7 @@ fn hybrid_on_fresh_barn_like_worlds() {
             a,
             std::fs::read_to_string(again.join(&name)).expect("again")
         );
-        let r = report(&planner(&[
-            "plan",
-            "--scenario",
-            &dir.join(&name).display().to_string(),
-            "--algorithm",
-            "hybrid",
-            "--json",
-        ]));
-        assert_eq!(r["outcome"], "reached", "{name}: {r}");
-        assert!(r["min_clearance"].as_f64() > Some(0.0), "{name}: {r}");
+        hybrid_reaches(&dir.join(&name));
     }
 }
 
@@ -363,15 +354,6 @@ fn the_jackal_drives_the_barn_worlds_with_the_hybrid() {
         vec![0, 150, 294]
     };
     for n in worlds {
-        let r = report(&planner(&[
-            "plan",
-            "--scenario",
-            &out.join(format!("barn-{n}.toml")).display().to_string(),
-            "--algorithm",
-            "hybrid",
-            "--json",
-        ]));
-        assert_eq!(r["outcome"], "reached", "world {n}: {r}");
-        assert!(r["min_clearance"].as_f64() > Some(0.0), "world {n}: {r}");
+        hybrid_reaches(&out.join(format!("barn-{n}.toml")));
     }
 }

@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use stack_tests::{planner, report, root, scratch, start_stack};
+use stack_tests::{hybrid_reaches, planner, report, root, scratch, start_stack};
 
 /// A shipped scene with its disc replaced by the Jackal: footprint, differential drive,
 /// 2 m/s, 4 rad/s, 20 m/s^2, 25 rad/s^2, facing the goal.
@@ -214,16 +214,7 @@ fn the_hybrid_reaches_a_fresh_differential_suite() {
             std::fs::read_to_string(again.join(&name)).expect("again")
         );
         assert!(text.contains("drive = \"differential\""), "{text}");
-        let r = report(&planner(&[
-            "plan",
-            "--scenario",
-            &dir.join(&name).display().to_string(),
-            "--algorithm",
-            "hybrid",
-            "--json",
-        ]));
-        assert_eq!(r["outcome"], "reached", "{name}: {r}");
-        assert!(r["min_clearance"].as_f64() > Some(0.0), "{name}: {r}");
+        hybrid_reaches(&dir.join(&name));
     }
 }
 

@@ -120,6 +120,26 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// Runs the hybrid on `file` and holds it to reaching the goal with positive clearance;
+/// returns its report.
+pub fn hybrid_reaches(file: &Path) -> serde_json::Value {
+    let r = report(&planner(&[
+        "plan",
+        "--scenario",
+        &file.display().to_string(),
+        "--algorithm",
+        "hybrid",
+        "--json",
+    ]));
+    assert_eq!(r["outcome"], "reached", "{}: {r}", file.display());
+    assert!(
+        r["min_clearance"].as_f64() > Some(0.0),
+        "{}: {r}",
+        file.display()
+    );
+    r
+}
+
 /// Parses the JSON report of `planner plan --json`.
 pub fn report(out: &Output) -> serde_json::Value {
     let text = String::from_utf8_lossy(&out.stdout);

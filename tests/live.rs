@@ -177,7 +177,9 @@ fn a_viewer_that_goes_away_mid_run_never_stops_the_robot() {
             .run_dir(dir.join("run"))
             .connect(server.url()),
     );
-    std::thread::sleep(Duration::from_millis(2500));
+    // Long enough for the stack to start and both recorders to send a batch (at most 1 s of
+    // rows each) even on a loaded 2-core machine running the other tests; the run lasts 16 s.
+    std::thread::sleep(Duration::from_millis(5000));
     let live = read_rrd(&server.stop());
     // While it ran, both processes streamed: the planner's robot, the bridge's world.
     assert!(rrd_rows(&live, "/planner/robot") > 10, "{live}");
