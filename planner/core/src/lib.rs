@@ -58,8 +58,8 @@ pub use machine::Planner;
 pub use params::{Params, ParamsError};
 pub use sim::{Outcome, RunReport};
 pub use step::{
-    Algorithm, Event, FieldReason, GiveUp, Mode, ModeReason, Observation, PlannerSetup, Released,
-    StepOutput, UnknownAlgorithm, VirtualTarget,
+    Algorithm, Event, FieldReason, GiveUp, Mode, ModeReason, Observation, Placement, PlannerSetup,
+    Released, StepOutput, UnknownAlgorithm, VirtualTarget,
 };
 pub use world::{Scenario, ScenarioError};
 

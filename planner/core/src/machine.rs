@@ -639,12 +639,14 @@ impl Planner {
         let Target {
             point,
             reason,
+            kind,
             conical,
             chain,
             then_group,
         } = target;
         out.events.push(Event::VirtualTargetPlaced {
             point,
+            kind,
             reason: reason.clone(),
         });
         self.set_state(

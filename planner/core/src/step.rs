@@ -231,6 +231,24 @@ impl Released {
     }
 }
 
+/// What kind of virtual target was placed (`VirtualTargetPlaced`'s `kind`); its `reason` says
+/// why in words, with the evaluation's figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// An escape's target at a local minimum or after one was reached while the line stays
+    /// blocked: B-APF's side target, IM-APF's evaluated candidate, Li et al.'s eqs. 7-9.
+    Escape,
+    /// B-APF's next target along the same side, toward its leave condition.
+    Chained,
+    /// Li et al.: the goal itself, near and in straight sight.
+    Goal,
+    /// The fusions' escape: a point of the plan in straight sight.
+    PlanPoint,
+    /// The fusions' escape going on to the next plan point, not yet `rho0` nearer the goal.
+    PlanPointOn,
+}
+
 /// Why an escape left the field on at a local minimum ([`crate::escape::Decision::Field`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FieldReason {
@@ -327,6 +345,8 @@ pub enum Event {
     VirtualTargetPlaced {
         /// Where.
         point: DVec2,
+        /// What kind of target.
+        kind: Placement,
         /// Why: the algorithm and its evaluation, in words with the figures.
         reason: String,
     },

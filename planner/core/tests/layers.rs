@@ -25,7 +25,7 @@ const LAYERS: [(&str, u32); 13] = [
 ];
 
 /// The crate root's re-exports, by the module they come from.
-const ROOT_ITEMS: [(&str, &str); 19] = [
+const ROOT_ITEMS: [(&str, &str); 20] = [
     ("Planner", "machine"),
     ("Params", "params"),
     ("ParamsError", "params"),
@@ -38,6 +38,7 @@ const ROOT_ITEMS: [(&str, &str); 19] = [
     ("Mode", "step"),
     ("ModeReason", "step"),
     ("Observation", "step"),
+    ("Placement", "step"),
     ("PlannerSetup", "step"),
     ("Released", "step"),
     ("StepOutput", "step"),

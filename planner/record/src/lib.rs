@@ -718,7 +718,7 @@ impl Recorder {
                         position.y
                     ),
                 ),
-                Event::VirtualTargetPlaced { point, reason } => (
+                Event::VirtualTargetPlaced { point, reason, .. } => (
                     "INFO",
                     format!(
                         "virtual target placed at ({:.2}, {:.2}): {reason}",

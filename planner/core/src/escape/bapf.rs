@@ -17,7 +17,7 @@
 use glam::DVec2;
 
 use super::{Budget, Ctx, Decision, Escape, Release, Target};
-use crate::step::{FieldReason, GiveUp};
+use crate::step::{FieldReason, GiveUp, Placement};
 use crate::world::GUARD_MARGIN;
 
 /// Angles from the goal direction of the targets placed at a minimum, by escalation (deg).
@@ -104,6 +104,7 @@ impl Escape for BApf {
         Ok(Decision::Target(Target {
             point,
             reason,
+            kind: Placement::Escape,
             conical: None,
             chain: true,
             then_group: None,
@@ -128,6 +129,7 @@ impl Escape for BApf {
         Ok(Release::Next(Target {
             point,
             reason,
+            kind: Placement::Chained,
             conical: None,
             chain: true,
             then_group: None,

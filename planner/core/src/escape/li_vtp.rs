@@ -11,7 +11,7 @@ use glam::DVec2;
 
 use super::{BLOCKED_AT_MINIMUM, Budget, Ctx, Decision, Escape, Target, chained_target};
 use crate::field::{self, Risk, inflated_outline};
-use crate::step::{FieldReason, GiveUp};
+use crate::step::{FieldReason, GiveUp, Placement};
 use crate::world::ObstacleRef;
 
 /// Li et al.'s escape (stateless: the minima it avoids are the run's).
@@ -54,6 +54,7 @@ impl Escape for Li {
                             "local minimum with a clear direct line to the goal {:.2} m away: the goal as the virtual target, k_vir {k_vir:.2}",
                             (ctx.goal - ctx.x).length()
                         ),
+                        kind: Placement::Goal,
                         conical: Some(k_vir),
                         chain: false,
                         then_group: None,
@@ -354,11 +355,7 @@ mod tests {
         };
         assert_eq!(t.point, goal);
         assert!(t.conical.is_some() && !t.chain, "{t:?}");
-        assert!(
-            t.reason.contains("the goal as the virtual target"),
-            "{}",
-            t.reason
-        );
+        assert!(t.kind == Placement::Goal, "{}", t.reason);
     }
 
     #[test]

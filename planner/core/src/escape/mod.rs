@@ -22,7 +22,7 @@ use glam::DVec2;
 
 use crate::field::Repulsion;
 use crate::params::Params;
-use crate::step::{Algorithm, FieldReason, GiveUp};
+use crate::step::{Algorithm, FieldReason, GiveUp, Placement};
 use crate::world::{Environment, ObstacleRef};
 
 pub use contour::contour_direction;
@@ -107,6 +107,8 @@ pub struct Target {
     pub point: DVec2,
     /// Why it was placed (algorithm and evaluation).
     pub reason: String,
+    /// What kind of target it is.
+    pub kind: Placement,
     /// Li: the pull toward it is conical (eq. 10) with this `k_vir`, and the goal's is
     /// suspended; `None`: it pulls together with the goal (B-APF, IM-APF).
     pub conical: Option<f64>,
@@ -137,6 +139,7 @@ pub(crate) fn chained_target(
     Ok(Target {
         point,
         reason: format!("{why}; {reason}"),
+        kind: Placement::Escape,
         conical,
         chain: true,
         then_group,

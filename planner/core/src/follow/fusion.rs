@@ -9,7 +9,7 @@ use super::Follower;
 use crate::field::{self as apf, Repulsion};
 use crate::global::GlobalPath;
 use crate::safety::{self, MoverClearance};
-use crate::step::{Event, PlannerSetup, Released, StepOutput};
+use crate::step::{Event, Placement, PlannerSetup, Released, StepOutput};
 use crate::world::{Environment, GUARD_MARGIN};
 
 /// A `fusion_escape` in progress: the plan point driven to, and the distance from the goal
@@ -54,6 +54,7 @@ impl Follower {
         );
         out.events.push(Event::VirtualTargetPlaced {
             point,
+            kind: Placement::PlanPoint,
             reason: reason.clone(),
         });
         g.escape = Some(WaypointEscape {
@@ -146,6 +147,7 @@ impl Follower {
                         });
                         out.events.push(Event::VirtualTargetPlaced {
                             point: next,
+                            kind: Placement::PlanPointOn,
                             reason: escape.reason.clone(),
                         });
                     }

@@ -3,7 +3,7 @@
 use super::*;
 use crate::Planner;
 use crate::params::Params;
-use crate::step::Mode;
+use crate::step::{Mode, Placement};
 use crate::world::{Bounds, Shape};
 
 pub(crate) fn setup(params: Params) -> PlannerSetup {
@@ -250,7 +250,10 @@ fn a_waypoint_escape_goes_on_until_the_robot_is_nearer_the_goal_than_the_minimum
                 );
                 assert!(out.events.iter().any(|e| matches!(
                     e,
-                    Event::VirtualTargetPlaced { reason, .. } if reason.contains("goes on")
+                    Event::VirtualTargetPlaced {
+                        kind: Placement::PlanPointOn,
+                        ..
+                    }
                 )));
                 target = next.point;
                 chained += 1;
