@@ -612,6 +612,70 @@ pub fn movers(seed: u64, index: u32) -> String {
     }
 }
 
+/// A U-shaped trap open toward the start, across the line to the goal, at a random place, size
+/// and angle, with up to four circles of clutter; drawn again until the disc of radius `DISC`
+/// is clear at both ends and can reach the goal (the `differential` suite's trap scenes).
+pub(super) fn trap(rng: &mut ChaCha8Rng) -> String {
+    let r = super::differential::DISC;
+    loop {
+        let size = DVec2::new(rng.random_range(20.0..30.0), rng.random_range(16.0..24.0));
+        let bounds = Bounds {
+            min: DVec2::ZERO,
+            max: size,
+        };
+        let start = DVec2::new(2.0, mm(size.y * rng.random_range(0.35..0.65)));
+        let goal = DVec2::new(mm(size.x - 2.0), mm(size.y * rng.random_range(0.35..0.65)));
+        let along = (goal - start).normalize();
+        let across = along.perp();
+        let at = start + (goal - start) * rng.random_range(0.4..0.6);
+        let (depth, width, thick) = (
+            rng.random_range(2.0..4.5),
+            rng.random_range(2.5..6.0),
+            rng.random_range(0.15..0.5),
+        );
+        let angle = along.to_angle();
+        let mut d = Draft::default();
+        // The bottom, across the line, and the two arms toward the start.
+        d.rect(at, DVec2::new(thick, width), angle);
+        for side in [1.0, -1.0] {
+            d.rect(
+                at - along * (depth - thick) * 0.5 + across * (width - thick) * side,
+                DVec2::new(depth * 0.5, thick),
+                angle,
+            );
+        }
+        for _ in 0..rng.random_range(0..5) {
+            let c = DVec2::new(
+                rng.random_range(1.0..size.x - 1.0),
+                rng.random_range(1.0..size.y - 1.0),
+            );
+            let cr = rng.random_range(0.2..0.8);
+            if (c - start).length() > cr + 1.0 && (c - goal).length() > cr + 1.0 {
+                d.circle(c, cr);
+            }
+        }
+        if d.clearance(&bounds, start, r) <= 0.0
+            || d.clearance(&bounds, goal, r) <= 0.0
+            || crate::world::shortest_path(&bounds, &d.shapes, r, start, goal).is_none()
+        {
+            continue;
+        }
+        return write_scenario(
+            "A trap of the differential suite.",
+            "trap",
+            "trap",
+            &bounds,
+            start,
+            goal,
+            r,
+            1.0,
+            "max_time = 200.0",
+            &d,
+            &[],
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,18 +6,18 @@
 
 use std::fmt::Write as _;
 
-use glam::DVec2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::world::{Bounds, Scenario, Shape, shortest_path};
+#[cfg(test)]
+use crate::world::Scenario;
 
 /// The kinds of scene, in the order instance indices cycle through them.
 pub const DIFFERENTIAL_KINDS: [&str; 4] = ["trap", "clutter", "near-goal", "movers"];
 
 /// The disc the other generators write: every footprint here fits inside it (its covering
 /// circle at most this radius), so the scene's start and goal stay free at any heading.
-const DISC: f64 = 0.25;
+pub(super) const DISC: f64 = 0.25;
 
 fn rng_for(seed: u64, index: u32) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(
@@ -34,7 +34,7 @@ pub fn differential(seed: u64, index: u32) -> String {
     // A seed of the base generators that this suite's seeds do not share with theirs.
     let base_seed = seed.wrapping_mul(7).wrapping_add(0x5eed);
     let base = match kind {
-        "trap" => trap(&mut rng),
+        "trap" => super::classes::trap(&mut rng),
         "clutter" => super::clutter(base_seed, index),
         "near-goal" => super::near_goal(base_seed, index),
         _ => super::movers(base_seed, index),
@@ -88,106 +88,6 @@ fn robot_block(rng: &mut ChaCha8Rng) -> String {
         f(rng.random_range(3.0..20.0)),
         f(rng.random_range(8.0..25.0)),
     )
-}
-
-/// A U-shaped trap open toward the start, across the line to the goal, drawn again until the
-/// disc can reach the goal.
-fn trap(rng: &mut ChaCha8Rng) -> String {
-    loop {
-        let size = DVec2::new(rng.random_range(20.0..30.0), rng.random_range(16.0..24.0));
-        let bounds = Bounds {
-            min: DVec2::ZERO,
-            max: size,
-        };
-        let start = DVec2::new(2.0, size.y * rng.random_range(0.35..0.65));
-        let goal = DVec2::new(size.x - 2.0, size.y * rng.random_range(0.35..0.65));
-        let along = (goal - start).normalize();
-        let across = along.perp();
-        let at = start + (goal - start) * rng.random_range(0.4..0.6);
-        let (depth, width, thick) = (
-            rng.random_range(2.0..4.5),
-            rng.random_range(2.5..6.0),
-            rng.random_range(0.15..0.5),
-        );
-        let angle = along.to_angle();
-        let rect = |c: DVec2, h: DVec2| Shape::Rect {
-            center: c,
-            half_extents: h,
-            angle,
-        };
-        let mut shapes = vec![
-            // The bottom, across the line, and the two arms toward the start.
-            rect(at, DVec2::new(thick, width)),
-            rect(
-                at - along * (depth - thick) * 0.5 + across * (width - thick),
-                DVec2::new(depth * 0.5, thick),
-            ),
-            rect(
-                at - along * (depth - thick) * 0.5 - across * (width - thick),
-                DVec2::new(depth * 0.5, thick),
-            ),
-        ];
-        for _ in 0..rng.random_range(0..5) {
-            let c = DVec2::new(
-                rng.random_range(1.0..size.x - 1.0),
-                rng.random_range(1.0..size.y - 1.0),
-            );
-            let r = rng.random_range(0.2..0.8);
-            if (c - start).length() > r + 1.0 && (c - goal).length() > r + 1.0 {
-                shapes.push(Shape::Circle {
-                    center: c,
-                    radius: r,
-                });
-            }
-        }
-        if shortest_path(&bounds, &shapes, DISC, start, goal).is_none() {
-            continue;
-        }
-        let mut t = String::new();
-        let _ = writeln!(t, "name = \"trap\"\ndescription = \"trap\"");
-        let _ = writeln!(
-            t,
-            "\n[world]\nmin = [0.0, 0.0]\nmax = [{:?}, {:?}]",
-            size.x, size.y
-        );
-        let _ = writeln!(
-            t,
-            "\n[robot]\nstart = [{:?}, {:?}]\ngoal = [{:?}, {:?}]\nradius = {DISC:?}\nmax_speed = 1.0",
-            start.x, start.y, goal.x, goal.y
-        );
-        let _ = writeln!(t, "\n[sim]\nmax_time = 200.0");
-        for s in &shapes {
-            match s {
-                Shape::Rect {
-                    center,
-                    half_extents,
-                    angle,
-                } => {
-                    let _ = writeln!(
-                        t,
-                        "\n[[obstacle]]\nshape = \"rect\"\ncenter = [{:?}, {:?}]\nhalf_extents = [{:?}, {:?}]\nangle_deg = {:?}",
-                        center.x,
-                        center.y,
-                        half_extents.x,
-                        half_extents.y,
-                        angle.to_degrees()
-                    );
-                }
-                Shape::Circle { center, radius } => {
-                    let _ = writeln!(
-                        t,
-                        "\n[[obstacle]]\nshape = \"circle\"\ncenter = [{:?}, {:?}]\nradius = {radius:?}",
-                        center.x, center.y
-                    );
-                }
-                Shape::Polygon { .. } => {}
-            }
-        }
-        // The start and goal must be free for the disc: the arms may reach them.
-        if Scenario::parse(&t, std::path::Path::new("trap.toml")).is_ok() {
-            return t;
-        }
-    }
 }
 
 #[cfg(test)]
