@@ -391,7 +391,8 @@ fn a_killed_planner_is_restarted_the_robot_waits_and_nothing_is_left_behind() {
         .collect();
     let first_move = speeds.iter().position(|s| *s > 0.1).expect("it moved");
     let stalled = speeds[first_move..].iter().filter(|s| **s == 0.0).count();
-    // 1 s of restart delay at 20 steps a second, less the 3 periods before commands go stale.
+    // 1 s of restart delay at 20 steps a second, less the 0.25 s (`--cmd-timeout`) before
+    // commands go stale.
     assert!(
         stalled >= 10,
         "the robot stood still while no planner answered ({stalled} steps)"

@@ -59,9 +59,10 @@ struct Cli {
     /// Lockstep: how long to wait for a command before ending the run as failed (s).
     #[arg(long, default_value_t = 10.0)]
     command_timeout: f64,
-    /// Realtime: a command older than this many control periods is stale (the robot stops).
-    #[arg(long, default_value_t = 3)]
-    stale_periods: u64,
+    /// Realtime: a command older than this is stale and the robot stops, as the Jackal's
+    /// `diff_drive_controller` does after its `cmd_vel_timeout` (s).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.25, value_parser = cmd_timeout)]
+    cmd_timeout: f64,
     /// End the run as interrupted after this many seconds of wall-clock time.
     #[arg(long, value_name = "SECONDS")]
     stop_after: Option<f64>,
@@ -69,6 +70,20 @@ struct Cli {
     /// up to this many microseconds before blocking (0: block at once). Costs that CPU time.
     #[arg(long, value_name = "US", default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=100_000))]
     spin_us: u32,
+}
+
+/// `--cmd-timeout`: a finite number of seconds, at least 0.
+fn cmd_timeout(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "must be a finite number of seconds >= 0, found {v}"
+        ))
+    }
 }
 
 fn main() -> ExitCode {
@@ -295,7 +310,12 @@ fn run(cli: &Cli) -> Result<Outcome> {
                 }
                 match latest {
                     // Fresh enough: apply it.
-                    Some(c) if c.answers + cli.stale_periods >= step => c,
+                    Some(c)
+                        if (step.saturating_sub(c.answers)) as f64 * dt
+                            <= cli.cmd_timeout + 1e-9 =>
+                    {
+                        c
+                    }
                     // Stale or none yet: the robot stops.
                     _ => CommandSample {
                         answers: step,
