@@ -19,6 +19,8 @@ pub struct Task {
     pub max_time: f64,
     pub sensor_range: Option<f64>,
     pub occlusion: bool,
+    /// The sensor's position noise (m), `None` for none.
+    pub noise_std: Option<f64>,
     /// Free space around the obstacles, the start and the goal inside the walls (m).
     pub margin: f64,
     /// The robot: the disc of `radius`, or the BARN challenge's Jackal.
@@ -36,6 +38,11 @@ pub enum RobotModel {
     Jackal,
 }
 
+/// The Jackal's top reverse speed (m/s): its `diff_drive_controller` limits the forward speed
+/// to 2 m/s and, with no `min_velocity` of its own, backwards to the same. The planners here
+/// never reverse; `dwa` backs up at `escape_vel` when nothing else is legal.
+pub const JACKAL_REVERSE_SPEED: f64 = 2.0;
+
 /// The Jackal's footprint (`costmap_common_params.yaml` of the challenge), x forward.
 pub const JACKAL_FOOTPRINT: [[f64; 2]; 4] = [
     [-0.21, -0.165],
@@ -46,7 +53,7 @@ pub const JACKAL_FOOTPRINT: [[f64; 2]; 4] = [
 
 impl Task {
     /// The BARN challenge's task (see `planner::world::barn`).
-    pub fn barn(occlusion: bool, robot: RobotModel) -> Task {
+    pub fn barn(occlusion: bool, robot: RobotModel, noise_std: Option<f64>) -> Task {
         Task {
             start: barn::START,
             goal: barn::GOAL,
@@ -56,6 +63,7 @@ impl Task {
             max_time: barn::MAX_TIME,
             sensor_range: Some(barn::SENSOR_RANGE),
             occlusion,
+            noise_std,
             margin: 1.0,
             robot,
         }
@@ -150,7 +158,7 @@ pub fn scenario_text(
                 s,
                 "drive = \"differential\"\nheading = 1.57\nfootprint = [{}]\nmax_reverse_speed = {}\nmax_turn_rate = {}\nmax_accel = {}\nmax_turn_accel = {}",
                 fp.join(", "),
-                f(l.max_reverse_speed),
+                f(JACKAL_REVERSE_SPEED),
                 f(l.max_turn_rate),
                 f(l.max_accel),
                 f(l.max_turn_accel)
@@ -169,6 +177,9 @@ pub fn scenario_text(
         let _ = writeln!(s, "range = {}", f(r));
     }
     let _ = writeln!(s, "occlusion = {}", task.occlusion);
+    if let Some(n) = task.noise_std {
+        let _ = writeln!(s, "noise_std = {}", f(n));
+    }
     if let Some(path) = reference {
         let _ = writeln!(
             s,

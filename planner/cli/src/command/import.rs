@@ -40,6 +40,11 @@ pub enum Import {
         /// differential-drive Jackal with its footprint and limits).
         #[arg(long, value_enum, default_value_t = import::RobotModel::Disc)]
         robot: import::RobotModel,
+        /// Gaussian noise on the sensed obstacles' positions (m, standard deviation): runs
+        /// differ by their sensor seed (`planner bench --seeds N`), as the organisers' repeated
+        /// Gazebo runs differ. The Jackal's laser has 0.001 m.
+        #[arg(long, value_name = "M")]
+        noise_std: Option<f64>,
     },
 }
 
@@ -92,6 +97,7 @@ impl TaskArgs {
             max_time: self.max_time,
             sensor_range: self.sensor_range,
             occlusion: self.occlusion,
+            noise_std: None,
             margin: self.margin,
             robot: import::RobotModel::Disc,
         })
@@ -136,8 +142,14 @@ pub fn run(what: Import) -> Result<ExitCode> {
             out,
             occlusion,
             robot,
+            noise_std,
         } => {
-            let task = import::Task::barn(occlusion, robot);
+            if let Some(n) = noise_std
+                && !(n.is_finite() && n >= 0.0)
+            {
+                anyhow::bail!("--noise-std: must be a finite number >= 0, found {n}");
+            }
+            let task = import::Task::barn(occlusion, robot, noise_std);
             let worlds = import::barn_worlds(&dir)?;
             for (index, file, reference) in &worlds {
                 let reference = reference
