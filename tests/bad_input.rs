@@ -142,7 +142,39 @@ fn bad_flags_are_bad_input() {
     let help = planner(&["--help"]);
     assert_eq!(help.status.code(), Some(0));
     let text = String::from_utf8_lossy(&help.stdout);
-    for a in ["apf", "b-apf", "im-apf", "li-vtp", "contour"] {
+    for a in ["apf", "b-apf", "im-apf", "li-vtp", "contour", "dwa"] {
         assert!(text.contains(a), "--help explains {a}");
     }
+    // A `[dwa]` key out of range names the key and the rule.
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        "launch/scenarios/local-minima/u-trap.toml",
+        "--algorithm",
+        "dwa",
+        "--set",
+        "dwa.escape_vel=0.5",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("`dwa.escape_vel`: must be"), "{err}");
+    // A negative command timeout is refused before anything runs.
+    let _ = bin("planner");
+    let out = Command::new(bin("sensor-sim"))
+        .current_dir(root())
+        .args([
+            "--scenario",
+            "launch/scenarios/local-minima/u-trap.toml",
+            "--run-id",
+            "bad-timeout",
+            "--cmd-timeout=-1",
+        ])
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--cmd-timeout") && err.contains(">= 0"),
+        "{err}"
+    );
 }

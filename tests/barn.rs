@@ -357,3 +357,68 @@ fn the_jackal_drives_the_barn_worlds_with_the_hybrid() {
         hybrid_reaches(&out.join(format!("barn-{n}.toml")));
     }
 }
+
+/// `dwa` as the challenge runs it (`launch/params/barn-dwa.toml`) on two shipped worlds
+/// imported with the Jackal, a laser-like sensor (occlusion) and seeded noise, two seeds each:
+/// the bench writes the calibration against the organisers' Gazebo runs of the same worlds.
+#[test]
+fn the_bench_calibrates_dwa_against_gazebo() {
+    let all = scratch("barn-dwa-import");
+    let o = planner(&[
+        "import",
+        "barn",
+        &barn_dir().display().to_string(),
+        "--out",
+        &all.display().to_string(),
+        "--robot",
+        "jackal",
+        "--occlusion",
+        "--noise-std",
+        "0.001",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(all.join("barn-150.toml")).expect("read");
+    assert!(text.contains("noise_std = 0.001"), "{text}");
+    assert!(text.contains("max_reverse_speed = 2"), "{text}");
+    let suite = scratch("barn-dwa-suite");
+    for n in [150, 294] {
+        std::fs::copy(
+            all.join(format!("barn-{n}.toml")),
+            suite.join(format!("barn-{n}.toml")),
+        )
+        .expect("copy");
+    }
+    let out = scratch("barn-dwa-bench");
+    let o = planner(&[
+        "bench",
+        "--suite",
+        &suite.display().to_string(),
+        "--algorithms",
+        "dwa",
+        "--params",
+        "launch/params/barn-dwa.toml",
+        "--seeds",
+        "2",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("results.md")).expect("results.md");
+    assert!(md.contains("## Calibration: `dwa` here against"), "{md}");
+    let cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).expect("json"))
+            .expect("JSON");
+    assert_eq!(cal["worlds"], 2, "{cal}");
+    assert_eq!(cal["runs"], 4.0, "{cal}");
+    assert_eq!(cal["gazebo_runs"], 20.0, "{cal}");
+    // The organisers' runs of these two worlds: all 20 reached.
+    assert_eq!(cal["gazebo_success"], 1.0, "{cal}");
+    let ok = cal["success"].as_f64().expect("success");
+    assert!((0.0..=1.0).contains(&ok), "{cal}");
+    // Every run is an honest outcome, and never a collision of the padded-footprint check
+    // with nothing in the way: here both worlds are reached in every run.
+    let csv = std::fs::read_to_string(out.join("results.csv")).expect("results.csv");
+    for line in csv.lines().skip(1) {
+        assert!(line.contains(",reached,"), "{line}");
+    }
+}

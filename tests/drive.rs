@@ -59,7 +59,12 @@ fn every_planner_drives_the_jackal_through_the_local_minimum_scenes() {
             "fusion",
             "fusion-dd",
             "hybrid",
+            "dwa",
         ] {
+            // The peer, once: it plans with navfn at every step (a few seconds per scene here).
+            if algorithm == "dwa" && !scene.ends_with("u-trap.toml") {
+                continue;
+            }
             let csv = dir.join(format!("{algorithm}.csv"));
             let out = planner(&[
                 "plan",
@@ -81,7 +86,7 @@ fn every_planner_drives_the_jackal_through_the_local_minimum_scenes() {
                 Some(if outcome == "reached" { 0 } else { 1 }),
                 "{r}"
             );
-            if algorithm == "hybrid" {
+            if algorithm == "hybrid" || algorithm == "dwa" {
                 assert_eq!(outcome, "reached", "{scene}: {r}");
             }
             // The trajectory is the unicycle's: each row reaches the next by its own arc, the

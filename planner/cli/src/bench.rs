@@ -44,9 +44,9 @@ fn last_displacement(trajectory: &[DVec2], dt: f64, window: f64) -> f64 {
 }
 
 /// The colours of the algorithms in the figures (by position in [`Algorithm::ALL`]).
-const COLOURS: [&str; 10] = [
+const COLOURS: [&str; 11] = [
     "#7f7f7f", "#e377c2", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#1f77b4",
-    "#bcbd22", "#d62728",
+    "#bcbd22", "#d62728", "#000000",
 ];
 
 fn colour(a: Algorithm) -> &'static str {
@@ -260,6 +260,14 @@ pub fn run(
     }
     if scenarios.iter().any(|s| s.barn.is_some()) {
         md.push_str(&barn_table(scenarios, algorithms, &runs));
+        if let Some((table, json)) = calibration(scenarios, &runs) {
+            md.push_str(&table);
+            std::fs::write(
+                out.join("calibration.json"),
+                serde_json::to_string_pretty(&json)? + "\n",
+            )
+            .context("writing calibration.json")?;
+        }
     }
     std::fs::write(out.join("results.md"), md).context("writing results.md")?;
 
@@ -456,6 +464,137 @@ fn barn_table(scenarios: &[Scenario], algorithms: &[Algorithm], runs: &[Run]) ->
     md
 }
 
+/// Ranks with ties averaged (1-based), for Spearman's rho.
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+    let mut out = vec![0.0; v.len()];
+    let mut i = 0;
+    while i < order.len() {
+        let mut j = i;
+        while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+            j += 1;
+        }
+        let rank = (i + j) as f64 / 2.0 + 1.0;
+        for &k in &order[i..=j] {
+            out[k] = rank;
+        }
+        i = j + 1;
+    }
+    out
+}
+
+/// Spearman's rank correlation: Pearson's on the tie-averaged ranks; `None` when either side
+/// has no spread.
+pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
+    let (ra, rb) = (ranks(a), ranks(b));
+    let n = ra.len() as f64;
+    let (ma, mb) = (ra.iter().sum::<f64>() / n, rb.iter().sum::<f64>() / n);
+    let cov: f64 = ra.iter().zip(&rb).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = ra.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = rb.iter().map(|y| (y - mb).powi(2)).sum();
+    (va > 0.0 && vb > 0.0).then(|| cov / (va * vb).sqrt())
+}
+
+/// The calibration of `dwa` against the organisers' Gazebo runs of the same worlds: per world,
+/// the success rate over the seeds here and there; overall success, the mean time of the
+/// successful runs, and the rank correlation of the per-world success rates.
+fn calibration(scenarios: &[Scenario], runs: &[Run]) -> Option<(String, serde_json::Value)> {
+    let first = scenarios.iter().find(|s| s.barn.is_some())?;
+    let gazebo = dwa_runs(first)?;
+    // Per world: (ours: runs, successes, time sum, collisions), (Gazebo's likewise).
+    let mut worlds: BTreeMap<u32, ([f64; 4], [f64; 4])> = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.algorithm == Algorithm::Dwa) {
+        let s = &scenarios[r.scenario];
+        let Some(w) = barn_index(s) else { continue };
+        let Some(theirs) = gazebo.get(&w) else {
+            continue;
+        };
+        let e = worlds.entry(w).or_insert_with(|| {
+            let mut g = [0.0; 4];
+            for &(ok, hit, _, t) in theirs {
+                g[0] += 1.0;
+                if ok {
+                    g[1] += 1.0;
+                    g[2] += t;
+                }
+                g[3] += f64::from(u8::from(hit));
+            }
+            ([0.0; 4], g)
+        });
+        e.0[0] += 1.0;
+        if r.report.outcome == Outcome::Reached {
+            e.0[1] += 1.0;
+            e.0[2] += r.report.sim_time;
+        }
+        e.0[3] += f64::from(u8::from(r.report.outcome == Outcome::Collision));
+    }
+    if worlds.is_empty() {
+        return None;
+    }
+    let total = |side: usize, k: usize| -> f64 {
+        worlds
+            .values()
+            .map(|(o, g)| if side == 0 { o[k] } else { g[k] })
+            .sum()
+    };
+    let ours_rate: Vec<f64> = worlds.values().map(|(o, _)| o[1] / o[0]).collect();
+    let theirs_rate: Vec<f64> = worlds.values().map(|(_, g)| g[1] / g[0]).collect();
+    let rho = spearman(&ours_rate, &theirs_rate);
+    let mean_time = |side: usize| {
+        let ok = total(side, 1);
+        (ok > 0.0).then(|| total(side, 2) / ok)
+    };
+    let fmt = |v: Option<f64>, digits: usize| v.map_or("-".into(), |v| format!("{v:.digits$}"));
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "## Calibration: `dwa` here against the organisers' DWA in Gazebo ({} worlds)\n\nPer world, the share of runs that reached the goal (here over the sensor seeds, there over their 10 runs); the rank correlation is Spearman's, ties averaged, of the per-world shares.\n",
+        worlds.len()
+    );
+    let _ = writeln!(
+        md,
+        "| | runs | success | collisions | mean time of the successful runs (s) |\n|---|---:|---:|---:|---:|"
+    );
+    for (side, name) in [(0, "`dwa` here"), (1, "DWA in Gazebo (`dwa_out.txt`)")] {
+        let _ = writeln!(
+            md,
+            "| {name} | {} | {} ({:.0} %) | {} | {} |",
+            total(side, 0),
+            total(side, 1),
+            100.0 * total(side, 1) / total(side, 0),
+            total(side, 3),
+            fmt(mean_time(side), 1)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nRank correlation of the per-world success rates: {}.\n",
+        fmt(rho, 3)
+    );
+    let _ = writeln!(md, "| world | here | Gazebo |\n|---:|---:|---:|");
+    for (w, (o, g)) in &worlds {
+        let _ = writeln!(md, "| {w} | {}/{} | {}/{} |", o[1], o[0], g[1], g[0]);
+    }
+    md.push('\n');
+    let json = serde_json::json!({
+        "worlds": worlds.len(),
+        "runs": total(0, 0),
+        "success": total(0, 1) / total(0, 0),
+        "collisions": total(0, 3),
+        "mean_success_time_s": mean_time(0),
+        "gazebo_runs": total(1, 0),
+        "gazebo_success": total(1, 1) / total(1, 0),
+        "gazebo_collisions": total(1, 3),
+        "gazebo_mean_success_time_s": mean_time(1),
+        "spearman_success_rate": rho,
+        "per_world": worlds.iter().map(|(w, (o, g))| serde_json::json!({
+            "world": w, "runs": o[0], "success": o[1], "gazebo_runs": g[0], "gazebo_success": g[1],
+        })).collect::<Vec<_>>(),
+    });
+    Some((md, json))
+}
+
 /// An SVG figure: obstacles, start, goal, each algorithm's trajectory in its colour with a
 /// legend, virtual targets (x) and replan points (o).
 fn figure(s: &Scenario, runs: &[&Run]) -> String {
@@ -637,4 +776,22 @@ fn figure(s: &Scenario, runs: &[&Run]) -> String {
     }
     o.push_str("</svg>\n");
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spearman_averages_ties_and_knows_no_spread() {
+        let r = spearman(&[1.0, 2.0, 3.0, 4.0], &[10.0, 20.0, 30.0, 40.0]).expect("spread");
+        assert!((r - 1.0).abs() < 1e-12);
+        let r = spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]).expect("spread");
+        assert!((r + 1.0).abs() < 1e-12);
+        assert_eq!(ranks(&[0.5, 1.0, 1.0, 0.0]), vec![2.0, 3.5, 3.5, 1.0]);
+        // Pearson's on the ranks [2, 3.5, 3.5, 1] and [1, 2, 3, 4]: -1.5 / sqrt(4.5 * 5).
+        let r = spearman(&[0.5, 1.0, 1.0, 0.0], &[1.0, 2.0, 3.0, 4.0]).expect("spread");
+        assert!((r + 1.5 / 22.5f64.sqrt()).abs() < 1e-12, "{r}");
+        assert_eq!(spearman(&[1.0, 1.0], &[0.0, 1.0]), None);
+    }
 }

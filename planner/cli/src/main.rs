@@ -43,6 +43,9 @@ Algorithms:
   hybrid            Ours: any-angle plans (visibility graph), a look-ahead target in sight,
                     predicted movers avoided, eq. 11 and blocked-path replans, replans as the
                     escape from local minima.
+  dwa               The peer: the ROS navigation stack's DWA (TrajectoryPlannerROS with
+                    dwa: true) on a costmap, with navfn's plan and move_base's recoveries;
+                    runs when named (launch/params/barn-dwa.toml: the BARN challenge's).
 
 Local minima are detected by eq. 5 (|F| < eps) or eq. 6 (|x - x_a| < alpha s_a over a window).
 Outcomes: reached, collision, local_minimum, timeout, unreachable.

@@ -85,6 +85,7 @@ pub fn run(
         static_map: map.shapes(),
         goal: DVec2::from_array(map.goal),
         radius: map.radius,
+        footprint: map.footprint(),
         max_speed: map.max_speed,
         goal_tolerance: map.goal_tolerance,
         dt: map.dt,

@@ -83,6 +83,7 @@ fn main() {
             static_map,
             goal: bounds.max - DVec2::splat(1.0),
             radius: 0.25,
+            footprint: None,
             max_speed: 1.0,
             goal_tolerance: 0.1,
             dt: 0.05,

@@ -25,6 +25,7 @@
 //! | [`track`] | the tracking law: a differential robot's twist from any planner's velocity |
 //! | [`escape`] | the [`Escape`](escape::Escape) trait and the survey's escapes: B-APF, IM-APF, Li et al., contour tracing |
 //! | [`follow`] | the plan followers: `astar`, Ju et al.'s fusion, eq. 11 (`fusion-dd`), `fusion-lookahead`, `hybrid` |
+//! | [`dwa`] | the peer: move_base's DWA (`TrajectoryPlannerROS`), its costmap and navfn |
 //! | `machine` | the state machine every algorithm shares: [`Planner`] |
 //! | [`sim`] | the closed loop: true world, sensor, metrics, outcomes |
 //! | [`generate`] | the generated suites (`grid15`, `clutter`) |
@@ -40,6 +41,7 @@
 //! # Ok::<(), planner::world::ScenarioError>(())
 //! ```
 
+pub mod dwa;
 pub mod escape;
 pub mod field;
 pub mod follow;

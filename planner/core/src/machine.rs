@@ -8,6 +8,7 @@
 
 use glam::DVec2;
 
+use crate::dwa::Dwa;
 use crate::escape::{self, Budget, Ctx, Decision, Escape, Release, Target, Traced};
 use crate::field::{self as apf, Criterion, MinimumDetector, Repulsion, Risk};
 use crate::follow::Follower;
@@ -18,7 +19,7 @@ use crate::step::{
     VirtualTarget,
 };
 use crate::track;
-use crate::world::{Environment, ObstacleRef};
+use crate::world::{Environment, ObstacleRef, Twist};
 
 #[derive(Debug, Clone)]
 enum State {
@@ -51,6 +52,8 @@ enum Driver {
     Local(Box<dyn Escape>),
     /// An A*-based algorithm and its plan follower.
     Global(Box<Follower>),
+    /// `dwa`, which chooses its twist itself.
+    Dwa(Box<Dwa>),
 }
 
 /// The planner of one run.
@@ -94,6 +97,9 @@ impl Planner {
         let env = Environment::new(setup.bounds, setup.static_map.clone());
         let (driver, state) = match escape::for_algorithm(algorithm) {
             Some(escape) => (Driver::Local(escape), State::Apf),
+            None if algorithm == Algorithm::Dwa => {
+                (Driver::Dwa(Box::new(Dwa::new(&setup))), State::Follow)
+            }
             None => (
                 Driver::Global(Box::new(Follower::new(algorithm, &setup))),
                 State::Follow,
@@ -122,6 +128,9 @@ impl Planner {
 
     /// The current mode.
     pub fn mode(&self) -> Mode {
+        if let Driver::Dwa(dwa) = &self.driver {
+            return dwa.mode();
+        }
         match self.state {
             State::Apf => Mode::Apf,
             State::Direct { .. } => Mode::Direct,
@@ -155,6 +164,44 @@ impl Planner {
         out.lookahead = None;
         out.path_segment = None;
         self.env.set_sensed(obs.obstacles);
+        if let Driver::Dwa(dwa) = &mut self.driver {
+            // The peer is its own controller: no field, no guard, no tracking law.
+            out.f_att = DVec2::ZERO;
+            out.f_rep = DVec2::ZERO;
+            out.f_total = DVec2::ZERO;
+            out.clearance = self
+                .env
+                .nearest(obs.position, self.setup.params.rho0 + self.setup.radius)
+                .map_or(self.setup.params.rho0, |(_, s)| {
+                    s.distance - self.setup.radius
+                });
+            let before = dwa.mode();
+            let twist = match dwa.step(obs, &self.env, &mut out.path, &mut out.events) {
+                Ok(t) => t,
+                Err(g) => {
+                    out.give_up = Some(g);
+                    Twist::default()
+                }
+            };
+            out.mode = Some(dwa.mode());
+            if dwa.mode() != before {
+                out.events.push(Event::ModeChanged {
+                    from: before,
+                    to: dwa.mode(),
+                    reason: ModeReason::Judged(dwa.why().to_string()),
+                });
+            }
+            if self.setup.drive.is_some() {
+                out.velocity = DVec2::from_angle(obs.heading) * twist.v;
+                out.twist = Some(twist);
+            } else {
+                // A holonomic robot drives the unicycle along the heading the planner keeps.
+                let heading = dwa.own_heading() - twist.omega * self.setup.dt;
+                out.velocity = DVec2::from_angle(heading) * twist.v;
+                out.twist = None;
+            }
+            return;
+        }
         let x = obs.position;
         let p = self.setup.params;
         let goal = self.setup.goal;
@@ -440,7 +487,7 @@ impl Planner {
                     )
             }
             // The followers cap their own motion near movers.
-            Driver::Global(_) => heading * speed.min(self.setup.max_speed),
+            Driver::Global(_) | Driver::Dwa(_) => heading * speed.min(self.setup.max_speed),
         }
     }
 
@@ -744,6 +791,7 @@ mod tests {
                 static_map: Vec::new(),
                 goal: DVec2::new(90.0, 50.0),
                 radius: 0.25,
+                footprint: None,
                 max_speed: 1.0,
                 goal_tolerance: 0.1,
                 dt: 0.05,

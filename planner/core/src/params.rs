@@ -110,6 +110,180 @@ pub struct Params {
     /// after point until the robot is `rho0` nearer the goal than the minimum (Bug's leave
     /// condition); with `false` they end there, as Ju et al.'s fusion does.
     pub fusion_escape: bool,
+    /// `dwa`: the ROS navigation stack's `TrajectoryPlannerROS` (`dwa: true`), its costmap,
+    /// navfn and move_base's recovery, under the ROS names (section `[dwa]` of a params file,
+    /// `--set dwa.KEY=VALUE`).
+    pub dwa: DwaParams,
+}
+
+/// The `dwa` planner's parameters, named and defaulted as the ROS navigation stack names and
+/// defaults them (`base_local_planner`'s `TrajectoryPlannerROS`, `costmap_2d`, `move_base`);
+/// `launch/params/barn-dwa.toml` sets the BARN challenge's values. Distances are scored in
+/// metres (`meter_scoring: true`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DwaParams {
+    /// `max_vel_x`: the fastest forward speed sampled (m/s).
+    pub max_vel_x: f64,
+    /// `min_vel_x`: the slowest forward speed sampled when driving (m/s).
+    pub min_vel_x: f64,
+    /// `max_vel_theta`: the fastest turn rate sampled, either way (rad/s).
+    pub max_vel_theta: f64,
+    /// `min_in_place_vel_theta`: the slowest turn rate of an in-place rotation (rad/s).
+    pub min_in_place_vel_theta: f64,
+    /// `acc_lim_x`: the forward acceleration of the window and the rollouts (m/s^2).
+    pub acc_lim_x: f64,
+    /// `acc_lim_theta`: the angular acceleration of the window and the rollouts (rad/s^2).
+    pub acc_lim_theta: f64,
+    /// `escape_vel`: the speed of backing up when nothing is legal (m/s, negative).
+    pub escape_vel: f64,
+    /// `sim_time`: how long each sampled twist is rolled out (s).
+    pub sim_time: f64,
+    /// `sim_granularity`: the rollout's step along its length (m).
+    pub sim_granularity: f64,
+    /// `angular_sim_granularity`: the rollout's step in heading (rad).
+    pub angular_sim_granularity: f64,
+    /// `vx_samples`: forward speeds sampled in the window.
+    pub vx_samples: u32,
+    /// `vtheta_samples`: turn rates sampled in the window.
+    pub vtheta_samples: u32,
+    /// `pdist_scale`: weight of the rollout end's distance to the global plan (per m).
+    pub pdist_scale: f64,
+    /// `gdist_scale`: weight of its distance to the local goal (per m).
+    pub gdist_scale: f64,
+    /// `occdist_scale`: weight of the largest costmap cost (0-254) under the footprint, per
+    /// metre of cell (`meter_scoring` multiplies it by the resolution, as ROS does).
+    pub occdist_scale: f64,
+    /// `heading_lookahead`: how far ahead of an in-place rotation's end its goal distance is
+    /// read (m).
+    pub heading_lookahead: f64,
+    /// `oscillation_reset_dist`: travel that clears the in-place rotation flags (m).
+    pub oscillation_reset_dist: f64,
+    /// `escape_reset_dist`: travel that ends an escape (m).
+    pub escape_reset_dist: f64,
+    /// `escape_reset_theta`: turn that ends an escape (rad).
+    pub escape_reset_theta: f64,
+    /// `controller_frequency`: the window is what the accelerations reach in
+    /// `1 / controller_frequency` (Hz).
+    pub controller_frequency: f64,
+    /// costmap `resolution` (m per cell).
+    pub resolution: f64,
+    /// costmap `footprint_padding`: added to the footprint for checking (m).
+    pub footprint_padding: f64,
+    /// costmap `inflation_radius` (m).
+    pub inflation_radius: f64,
+    /// costmap `cost_scaling_factor` of the inflation's exponential decay (1/m).
+    pub cost_scaling_factor: f64,
+    /// The local costmap's `width` and `height` (m, a rolling window about the robot).
+    pub local_costmap_size: f64,
+    /// move_base `controller_patience`: how long the controller may fail before a recovery (s).
+    pub controller_patience: f64,
+    /// move_base `planner_patience`: how long navfn may find no plan before a recovery (s).
+    pub planner_patience: f64,
+}
+
+impl Default for DwaParams {
+    fn default() -> Self {
+        DwaParams {
+            max_vel_x: 0.5,
+            min_vel_x: 0.1,
+            max_vel_theta: 1.0,
+            min_in_place_vel_theta: 0.4,
+            acc_lim_x: 2.5,
+            acc_lim_theta: 3.2,
+            escape_vel: -0.1,
+            sim_time: 1.0,
+            sim_granularity: 0.025,
+            angular_sim_granularity: 0.025,
+            vx_samples: 3,
+            vtheta_samples: 20,
+            pdist_scale: 0.6,
+            gdist_scale: 0.8,
+            occdist_scale: 0.01,
+            heading_lookahead: 0.325,
+            oscillation_reset_dist: 0.05,
+            escape_reset_dist: 0.1,
+            escape_reset_theta: std::f64::consts::FRAC_PI_4,
+            controller_frequency: 20.0,
+            resolution: 0.05,
+            footprint_padding: 0.01,
+            inflation_radius: 0.55,
+            cost_scaling_factor: 10.0,
+            local_costmap_size: 10.0,
+            controller_patience: 15.0,
+            planner_patience: 5.0,
+        }
+    }
+}
+
+impl DwaParams {
+    /// Checks every range; the error names the key (`dwa.KEY`) and the rule.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let positive = [
+            ("dwa.max_vel_x", self.max_vel_x),
+            ("dwa.max_vel_theta", self.max_vel_theta),
+            ("dwa.acc_lim_x", self.acc_lim_x),
+            ("dwa.acc_lim_theta", self.acc_lim_theta),
+            ("dwa.sim_time", self.sim_time),
+            ("dwa.sim_granularity", self.sim_granularity),
+            ("dwa.angular_sim_granularity", self.angular_sim_granularity),
+            ("dwa.controller_frequency", self.controller_frequency),
+            ("dwa.resolution", self.resolution),
+            ("dwa.cost_scaling_factor", self.cost_scaling_factor),
+            ("dwa.local_costmap_size", self.local_costmap_size),
+        ];
+        for (k, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((k, format!("must be a finite number > 0, found {v}")));
+            }
+        }
+        let non_negative = [
+            ("dwa.min_vel_x", self.min_vel_x),
+            ("dwa.min_in_place_vel_theta", self.min_in_place_vel_theta),
+            ("dwa.pdist_scale", self.pdist_scale),
+            ("dwa.gdist_scale", self.gdist_scale),
+            ("dwa.occdist_scale", self.occdist_scale),
+            ("dwa.heading_lookahead", self.heading_lookahead),
+            ("dwa.oscillation_reset_dist", self.oscillation_reset_dist),
+            ("dwa.escape_reset_dist", self.escape_reset_dist),
+            ("dwa.escape_reset_theta", self.escape_reset_theta),
+            ("dwa.footprint_padding", self.footprint_padding),
+            ("dwa.inflation_radius", self.inflation_radius),
+            ("dwa.controller_patience", self.controller_patience),
+            ("dwa.planner_patience", self.planner_patience),
+        ];
+        for (k, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((k, format!("must be a finite number >= 0, found {v}")));
+            }
+        }
+        if self.min_vel_x > self.max_vel_x {
+            return Err(("dwa.min_vel_x", "must be at most dwa.max_vel_x".into()));
+        }
+        if !(self.escape_vel.is_finite() && self.escape_vel <= 0.0) {
+            return Err((
+                "dwa.escape_vel",
+                format!(
+                    "must be a finite number <= 0 (it backs up), found {}",
+                    self.escape_vel
+                ),
+            ));
+        }
+        if self.vx_samples < 1 || self.vtheta_samples < 2 {
+            return Err((
+                "dwa.vx_samples",
+                "vx_samples must be at least 1 and vtheta_samples at least 2".into(),
+            ));
+        }
+        if self.resolution < 1e-3 || self.local_costmap_size / self.resolution > 2000.0 {
+            return Err((
+                "dwa.resolution",
+                "must be at least 0.001 m and leave the local costmap at most 2000 cells wide"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for Params {
@@ -158,6 +332,7 @@ impl Default for Params {
             replan_blocked: true,
             followers_predict_movers: true,
             fusion_escape: true,
+            dwa: DwaParams::default(),
         }
     }
 }
@@ -184,7 +359,16 @@ impl Params {
         })?;
         let mut p = *self;
         for (k, v) in table {
-            p = p.with_value(&k, v, source_name)?;
+            match v {
+                // A section (`[dwa]`): each of its keys on its own, so that the others keep
+                // their values.
+                toml::Value::Table(section) => {
+                    for (sk, sv) in section {
+                        p = p.with_value(&format!("{k}.{sk}"), sv, source_name)?;
+                    }
+                }
+                v => p = p.with_value(&k, v, source_name)?,
+            }
         }
         Ok(p)
     }
@@ -219,11 +403,28 @@ impl Params {
             rule,
         };
         let mut table = toml::Table::try_from(self).map_err(|e| err(e.to_string()))?;
-        let Some(slot) = table.get_mut(key) else {
-            let known: Vec<String> = table.keys().cloned().collect();
+        let known = |t: &toml::Table, prefix: &str| -> Vec<String> {
+            t.iter()
+                .flat_map(|(k, v)| match v {
+                    toml::Value::Table(sub) => {
+                        sub.keys().map(|sk| format!("{prefix}{k}.{sk}")).collect()
+                    }
+                    _ => vec![format!("{prefix}{k}")],
+                })
+                .collect()
+        };
+        let names = known(&table, "");
+        let slot = match key.split_once('.') {
+            Some((section, sub)) => table
+                .get_mut(section)
+                .and_then(|t| t.as_table_mut())
+                .and_then(|t| t.get_mut(sub)),
+            None => table.get_mut(key).filter(|v| !v.is_table()),
+        };
+        let Some(slot) = slot else {
             return Err(err(format!(
                 "unknown parameter; known: {}",
-                known.join(", ")
+                names.join(", ")
             )));
         };
         // Integers are accepted where a float is expected.
@@ -331,7 +532,7 @@ impl Params {
         if self.rho_min >= self.rho0 {
             return Err(("rho_min", "must be smaller than rho0".to_string()));
         }
-        Ok(())
+        self.dwa.validate()
     }
 }
 
@@ -373,5 +574,39 @@ mod tests {
             .with_toml("alpha = 1.5", "p.toml")
             .expect_err("alpha");
         assert!(e.to_string().starts_with("p.toml: `alpha`"), "{e}");
+    }
+
+    #[test]
+    fn the_dwa_section_takes_its_keys_one_by_one() {
+        let p = Params::default()
+            .with_toml(
+                "eta = 0.5\n[dwa]\nmax_vel_x = 0.4\nvx_samples = 6\n",
+                "d.toml",
+            )
+            .expect("section");
+        assert_eq!((p.eta, p.dwa.max_vel_x, p.dwa.vx_samples), (0.5, 0.4, 6));
+        assert_eq!(p.dwa.sim_time, DwaParams::default().sim_time);
+        let p = p.with_assignment("dwa.sim_time=2").expect("dotted --set");
+        assert_eq!((p.dwa.sim_time, p.dwa.max_vel_x), (2.0, 0.4));
+        let e = Params::default()
+            .with_assignment("dwa.max_vel=1")
+            .expect_err("unknown");
+        assert!(
+            e.to_string().contains("`dwa.max_vel`: unknown parameter"),
+            "{e}"
+        );
+        assert!(e.to_string().contains("dwa.max_vel_x"), "{e}");
+        let e = Params::default()
+            .with_toml("[dwa]\nescape_vel = 0.5\n", "d.toml")
+            .expect_err("range");
+        assert!(
+            e.to_string()
+                .starts_with("d.toml: `dwa.escape_vel`: must be"),
+            "{e}"
+        );
+        let e = Params::default()
+            .with_assignment("dwa=1")
+            .expect_err("a section is not a value");
+        assert!(e.to_string().contains("unknown parameter"), "{e}");
     }
 }

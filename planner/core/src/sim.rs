@@ -600,6 +600,7 @@ pub fn planner_setup(scenario: &Scenario, params: &Params) -> PlannerSetup {
         static_map: scenario.static_map(),
         goal: scenario.robot.goal,
         radius: scenario.robot.radius,
+        footprint: scenario.robot.footprint.clone(),
         max_speed: scenario.robot.max_speed,
         goal_tolerance: scenario.robot.goal_tolerance,
         dt: scenario.sim.dt,

@@ -58,11 +58,33 @@ pub enum Algorithm {
     #[serde(rename = "hybrid")]
     #[cfg_attr(feature = "clap", value(name = "hybrid"))]
     Hybrid,
+    /// The peer: the ROS navigation stack's dynamic window approach (`TrajectoryPlannerROS`
+    /// with `dwa: true`) on a costmap, with navfn's global plan and move_base's recoveries.
+    #[serde(rename = "dwa")]
+    #[cfg_attr(feature = "clap", value(name = "dwa"))]
+    Dwa,
 }
 
 impl Algorithm {
     /// Every algorithm, in report order.
-    pub const ALL: [Algorithm; 10] = [
+    pub const ALL: [Algorithm; 11] = [
+        Algorithm::Apf,
+        Algorithm::BApf,
+        Algorithm::ImApf,
+        Algorithm::LiVtp,
+        Algorithm::Contour,
+        Algorithm::AStar,
+        Algorithm::Fusion,
+        Algorithm::FusionDd,
+        Algorithm::FusionLookahead,
+        Algorithm::Hybrid,
+        Algorithm::Dwa,
+    ];
+
+    /// What `compare` and `bench` run when no algorithm is named: every one but `dwa`, the
+    /// ROS peer, which runs when named (with its own parameter file, e.g.
+    /// `launch/params/barn-dwa.toml`).
+    pub const DEFAULT: [Algorithm; 10] = [
         Algorithm::Apf,
         Algorithm::BApf,
         Algorithm::ImApf,
@@ -88,6 +110,7 @@ impl Algorithm {
             Algorithm::FusionDd => "fusion-dd",
             Algorithm::FusionLookahead => "fusion-lookahead",
             Algorithm::Hybrid => "hybrid",
+            Algorithm::Dwa => "dwa",
         }
     }
 
@@ -157,6 +180,10 @@ pub enum Mode {
     Path = 5,
     /// The fused field: goal, path (waypoints or look-ahead point) and obstacles.
     Fusion = 6,
+    /// `dwa`: choosing a twist in the dynamic window.
+    Window = 7,
+    /// `dwa`: backing up, or one of move_base's recoveries.
+    Recovery = 8,
 }
 
 crate::wire_codes!(Mode {
@@ -165,7 +192,9 @@ crate::wire_codes!(Mode {
     Direct,
     Contour,
     Path,
-    Fusion
+    Fusion,
+    Window,
+    Recovery
 });
 
 impl Mode {
@@ -178,6 +207,8 @@ impl Mode {
             Mode::Contour => "contour",
             Mode::Path => "path",
             Mode::Fusion => "fusion",
+            Mode::Window => "window",
+            Mode::Recovery => "recovery",
         }
     }
 }
@@ -457,8 +488,10 @@ pub struct PlannerSetup {
     pub static_map: Vec<Shape>,
     /// The goal.
     pub goal: DVec2,
-    /// The robot disc's radius (m).
+    /// The robot disc's radius (m); with a footprint, the circle that covers it.
     pub radius: f64,
+    /// The footprint polygon in the robot frame (x forward), if the robot has one.
+    pub footprint: Option<Vec<DVec2>>,
     /// The top speed (m/s).
     pub max_speed: f64,
     /// Reached within this distance of the goal (m).

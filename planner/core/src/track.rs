@@ -168,6 +168,7 @@ mod tests {
             static_map: Vec::new(),
             goal: DVec2::new(18.0, 10.0),
             radius: 0.27,
+            footprint: None,
             max_speed: 2.0,
             goal_tolerance: 0.1,
             dt: 0.05,

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Each top-level module and its layer.
-const LAYERS: [(&str, u32); 13] = [
+const LAYERS: [(&str, u32); 14] = [
     ("params", 0),
     ("ids", 0),
     ("world", 1),
@@ -19,6 +19,7 @@ const LAYERS: [(&str, u32); 13] = [
     ("track", 4),
     ("escape", 5),
     ("follow", 5),
+    ("dwa", 5),
     ("machine", 6),
     ("sim", 7),
     ("generate", 7),

@@ -39,7 +39,7 @@ pub struct SuiteArgs {
     /// A folder of scenario files (searched recursively for *.toml).
     #[arg(long, value_name = "DIR")]
     pub suite: PathBuf,
-    /// Comma-separated algorithm names (default: all).
+    /// Comma-separated algorithm names (default: all but `dwa`, which runs when named).
     #[arg(long, value_enum, value_delimiter = ',', value_name = "A,B,...")]
     pub algorithms: Vec<Algorithm>,
     #[command(flatten)]
@@ -144,10 +144,10 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     Scenario::load(path).map_err(|e| bad(e.to_string()))
 }
 
-/// The named algorithms (all of them when none is named).
+/// The named algorithms ([`Algorithm::DEFAULT`], all but `dwa`, when none is named).
 pub fn all_if_none(algorithms: Vec<Algorithm>) -> Vec<Algorithm> {
     if algorithms.is_empty() {
-        Algorithm::ALL.to_vec()
+        Algorithm::DEFAULT.to_vec()
     } else {
         algorithms
     }

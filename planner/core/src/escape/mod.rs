@@ -271,7 +271,8 @@ impl Escape for NoEscape {
     }
 }
 
-/// The escape of a local algorithm; `None` for the A*-based ones (they replan instead).
+/// The escape of a local algorithm; `None` for the A*-based ones (they replan instead) and
+/// for `dwa` (its own controller).
 pub fn for_algorithm(algorithm: Algorithm) -> Option<Box<dyn Escape>> {
     match algorithm {
         Algorithm::Apf => Some(Box::new(NoEscape)),
@@ -283,7 +284,8 @@ pub fn for_algorithm(algorithm: Algorithm) -> Option<Box<dyn Escape>> {
         | Algorithm::Fusion
         | Algorithm::FusionDd
         | Algorithm::FusionLookahead
-        | Algorithm::Hybrid => None,
+        | Algorithm::Hybrid
+        | Algorithm::Dwa => None,
     }
 }
 

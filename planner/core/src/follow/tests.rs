@@ -15,6 +15,7 @@ pub(crate) fn setup(params: Params) -> PlannerSetup {
         static_map: Vec::new(),
         goal: DVec2::new(30.0, 10.0),
         radius: 0.25,
+        footprint: None,
         max_speed: 1.0,
         goal_tolerance: 0.1,
         dt: 0.05,

@@ -31,6 +31,8 @@ pub enum ReplanReason {
     },
     /// The robot is stuck (a local minimum was detected): plan around what holds it.
     Stuck,
+    /// `dwa`: the costmap changed (something newly seen, or a mover moved).
+    Costmap,
 }
 
 impl ReplanReason {
@@ -45,6 +47,7 @@ impl ReplanReason {
                 format!("blocked path: obstacle {obstacle} lies on the path ahead")
             }
             ReplanReason::Stuck => "stuck: local minimum detected".into(),
+            ReplanReason::Costmap => "the costmap changed".into(),
         }
     }
 }
@@ -73,6 +76,8 @@ pub enum PlanMethod {
     /// The exact tangent visibility graph over the obstacles inflated by radius plus margin
     /// (any-angle, shortest); used by the hybrid when few obstacles are known.
     VisibilityGraph,
+    /// `dwa`: navfn's Dijkstra on the inflated costmap, the cells of its descent.
+    Navfn,
 }
 
 /// Most obstacles for which the hybrid plans on the visibility graph (its cost grows with
