@@ -612,11 +612,16 @@ pub fn movers(seed: u64, index: u32) -> String {
     }
 }
 
+/// The disc the class generators write: every footprint of the `differential` suite fits
+/// inside it (its covering circle at most this radius), so a scene's start and goal stay free
+/// at any heading.
+pub(super) const DISC: f64 = 0.25;
+
 /// A U-shaped trap open toward the start, across the line to the goal, at a random place, size
 /// and angle, with up to four circles of clutter; drawn again until the disc of radius `DISC`
 /// is clear at both ends and can reach the goal (the `differential` suite's trap scenes).
 pub(super) fn trap(rng: &mut ChaCha8Rng) -> String {
-    let r = super::differential::DISC;
+    let r = DISC;
     loop {
         let size = DVec2::new(rng.random_range(20.0..30.0), rng.random_range(16.0..24.0));
         let bounds = Bounds {

@@ -9,15 +9,12 @@ use std::fmt::Write as _;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::classes::DISC;
 #[cfg(test)]
 use crate::world::Scenario;
 
 /// The kinds of scene, in the order instance indices cycle through them.
 pub const DIFFERENTIAL_KINDS: [&str; 4] = ["trap", "clutter", "near-goal", "movers"];
-
-/// The disc the other generators write: every footprint here fits inside it (its covering
-/// circle at most this radius), so the scene's start and goal stay free at any heading.
-pub(super) const DISC: f64 = 0.25;
 
 fn rng_for(seed: u64, index: u32) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(
