@@ -126,7 +126,8 @@ fn every_planner_drives_the_jackal_through_the_local_minimum_scenes() {
 }
 
 /// A lockstep stack run of a differential robot (twists on the bus, the pose carrying the
-/// heading and the twist, `sensor-sim` applying the limits) equals `planner plan` bit for bit.
+/// heading and the twist, `sensor-sim` applying the limits) equals `planner plan` bit for bit,
+/// for a field planner, the hybrid and `dwa`.
 #[test]
 fn a_differential_lockstep_stack_equals_planner_plan_bit_for_bit() {
     use launch::StackOptions;
@@ -138,6 +139,8 @@ fn a_differential_lockstep_stack_equals_planner_plan_bit_for_bit() {
             Algorithm::Contour,
         ),
         ("launch/scenarios/dynamic/crossing.toml", Algorithm::Hybrid),
+        // The peer over the bus too: its own twists, its plan recorded.
+        ("launch/scenarios/local-minima/u-trap.toml", Algorithm::Dwa),
     ] {
         let file = jackal_version(scene, &dir);
         let run = dir.join(format!("run-{}", algorithm.name()));

@@ -94,3 +94,27 @@ fn the_python_example_prints_the_poses_of_a_running_stack() {
     assert!(steps >= 10, "{steps} poses printed:\n{text}");
     assert!(text.contains("the run ended:"), "{text}");
 }
+
+/// The module's `Mode` names every wire code of the Rust `Mode`, by its label (`window` is
+/// `WINDOW`, `virtual-target` `VIRTUAL_TARGET`), and no other.
+#[test]
+fn the_python_modes_are_the_wire_codes() {
+    let text = std::fs::read_to_string(root().join("clients/python/apf_bus.py")).expect("module");
+    let body = text
+        .split("class Mode(enum.IntEnum):")
+        .nth(1)
+        .and_then(|rest| rest.split("\nclass ").next())
+        .expect("a Mode class");
+    let py: Vec<(String, u32)> = body
+        .lines()
+        .filter_map(|l| {
+            let (name, code) = l.trim().split_once(" = ")?;
+            Some((name.to_string(), code.parse().ok()?))
+        })
+        .collect();
+    let rust: Vec<(String, u32)> = (1..64)
+        .filter_map(|c| planner::Mode::try_from(c).ok())
+        .map(|m| (m.label().to_uppercase().replace('-', "_"), m as u32))
+        .collect();
+    assert_eq!(py, rust);
+}

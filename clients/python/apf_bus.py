@@ -51,6 +51,8 @@ class Mode(enum.IntEnum):
     CONTOUR = 4
     PATH = 5
     FUSION = 6
+    WINDOW = 7
+    RECOVERY = 8
 
 
 class GiveUp(enum.IntEnum):
