@@ -22,6 +22,8 @@ and the prose around it is left as it is. KIND is one of:
 - `barn [FLAGS]`: the 50 BARN worlds of the data folder (APF_DATA, else ../shared/barn),
   imported (`--occlusion` and `--robot NAME` among FLAGS go to the import) and benched with
   the other FLAGS; the block gets the BARN table of the bench;
+- `calibration [FLAGS]`: as `barn`, with `--noise-std M` also going to the import; the block
+  gets the bench's calibration of `dwa` against the organisers' Gazebo runs;
 - `barn-split`: the same three BARN runs (defaults; barn.toml; barn.toml with occlusion), split
   into all 50 worlds and the 25 held out from the parameter choice (index 150 to 294);
 - `cargo-bench PACKAGE BENCH`: the Markdown table that `cargo bench -p PACKAGE --bench BENCH`
@@ -129,11 +131,11 @@ class Regenerator:
             f = rest.pop(0)
             if f == "--occlusion":
                 import_flags.append(f)
-            elif f == "--robot":
+            elif f in ("--robot", "--noise-std"):
                 import_flags += [f, rest.pop(0)]
             else:
                 bench_flags.append(f)
-        suite = self.tmp / ("barn" + "".join(import_flags).replace("-", "_"))
+        suite = self.tmp / ("barn" + "".join(import_flags).replace("-", "_").replace(".", "_"))
         if not suite.exists():
             cmd = [self.planner, "import", "barn", self.barn_folder(), "--out", suite]
             run(cmd + import_flags)
@@ -146,8 +148,18 @@ class Regenerator:
         out = self.barn_run(args.split())
         md = (out / "results.md").read_text()
         at = md.index("## BARN")
-        rows = [l for l in md[at:].splitlines() if l.startswith("|")]
+        section = md[at:].split("\n## ", 1)[0]
+        rows = [l for l in section.splitlines() if l.startswith("|")]
         return "\n".join(rows) + "\n"
+
+    def calibration(self, args):
+        out = self.barn_run(args.split())
+        md = (out / "results.md").read_text()
+        if "## Calibration" not in md:
+            raise Skip("the bench wrote no calibration (no `dwa` runs on BARN worlds?)")
+        at = md.index("## Calibration")
+        body = md[at:].split("\n", 1)[1]
+        return body.strip("\n") + "\n"
 
     def barn_split(self, _args):
         runs = [
