@@ -66,6 +66,9 @@ const RECOVERIES: [&str; 4] = [
     "aggressive reset",
     "rotate recovery",
 ];
+/// The most costmap cells `dwa` allocates (its potential, floods and two maps take about
+/// 14 bytes a cell): a larger world is refused with the resolution that would fit.
+const MAX_CELLS: f64 = 64e6;
 /// Why a recovery runs when navfn finds no plan.
 const NO_PLAN: &str = "navfn found no plan";
 /// The conservative reset clears the costmap beyond this (m).
@@ -99,6 +102,8 @@ pub struct Dwa {
     started: bool,
     /// Why it is in its mode, in words.
     why: String,
+    /// Why the world is too large for its costmap, if it is.
+    too_large: Option<String>,
     /// Patience counts from the next step (after a recovery).
     restart: bool,
     /// A holonomic robot's heading and twist, which the planner keeps itself.
@@ -119,11 +124,37 @@ impl Dwa {
             radius: p.inflation_radius,
             scaling: p.cost_scaling_factor,
         };
-        let mut statics = Costmap::new(&setup.bounds, p.resolution);
-        statics.stamp_walls(&setup.bounds, &inflation);
-        for s in &setup.static_map {
-            if let Some(g) = Geom::new(s) {
-                statics.stamp(&g, &inflation);
+        let size = setup.bounds.size() / p.resolution;
+        let cells = size.x.ceil() * size.y.ceil();
+        let too_large = (cells > MAX_CELLS).then(|| {
+            format!(
+                "dwa: the world ({:.0} x {:.0} m) needs {:.1} M costmap cells at dwa.resolution {} m, more than {:.0} M; set dwa.resolution to at least {:.3} m",
+                setup.bounds.size().x,
+                setup.bounds.size().y,
+                cells / 1e6,
+                p.resolution,
+                MAX_CELLS / 1e6,
+                p.resolution * (cells / MAX_CELLS).sqrt()
+            )
+        });
+        let mut statics = if too_large.is_some() {
+            // Nothing is planned on it: the first step says why.
+            Costmap::new(
+                &crate::world::Bounds {
+                    min: setup.bounds.min,
+                    max: setup.bounds.min + DVec2::splat(p.resolution),
+                },
+                p.resolution,
+            )
+        } else {
+            Costmap::new(&setup.bounds, p.resolution)
+        };
+        if too_large.is_none() {
+            statics.stamp_walls(&setup.bounds, &inflation);
+            for s in &setup.static_map {
+                if let Some(g) = Geom::new(s) {
+                    statics.stamp(&g, &inflation);
+                }
             }
         }
         let robot = match setup.drive {
@@ -156,6 +187,7 @@ impl Dwa {
             started: false,
             restart: false,
             why: String::new(),
+            too_large,
             own: (0.0, Twist::default()),
         }
     }
@@ -176,6 +208,9 @@ impl Dwa {
         path: &mut Option<GlobalPath>,
         events: &mut Vec<Event>,
     ) -> Result<Twist, GiveUp> {
+        if let Some(why) = &self.too_large {
+            return Err(GiveUp::Unreachable(why.clone()));
+        }
         if !self.started {
             self.started = true;
             self.own = (obs.heading, Twist::default());

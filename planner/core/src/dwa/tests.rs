@@ -121,3 +121,20 @@ fn a_walled_in_goal_ends_as_unreachable_after_every_recovery() {
     assert!(r.reason.contains("navfn found no plan"), "{}", r.reason);
     assert!(r.reason.contains("every recovery"), "{}", r.reason);
 }
+
+#[test]
+fn a_world_too_large_for_the_costmap_is_refused_with_the_resolution_that_fits() {
+    // 1000 m x 600 m at 0.05 m: 240 M cells.
+    let text = WALL
+        .replace("ROBOT", JACKAL)
+        .replace("max = [10.0, 6.0]", "max = [1000.0, 600.0]");
+    let s = Scenario::parse(&text, Path::new("dwa-huge.toml")).expect("scenario");
+    let r = sim::run(&s, Algorithm::Dwa, &Params::default(), |_: &StepRecord| {});
+    assert_eq!(r.outcome, Outcome::Unreachable, "{r:?}");
+    assert_eq!(r.iterations, 1, "refused at once: {r:?}");
+    assert!(
+        r.reason.contains("240.0 M costmap cells") && r.reason.contains("at least 0.097 m"),
+        "{}",
+        r.reason
+    );
+}
