@@ -196,8 +196,7 @@ impl Planner {
                 out.twist = Some(twist);
             } else {
                 // A holonomic robot drives the unicycle along the heading the planner keeps.
-                let heading = dwa.own_heading() - twist.omega * self.setup.dt;
-                out.velocity = DVec2::from_angle(heading) * twist.v;
+                out.velocity = DVec2::from_angle(dwa.own_heading()) * twist.v;
                 out.twist = None;
             }
             return;

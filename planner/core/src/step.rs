@@ -81,21 +81,12 @@ impl Algorithm {
         Algorithm::Dwa,
     ];
 
-    /// What `compare` and `bench` run when no algorithm is named: every one but `dwa`, the
-    /// ROS peer, which runs when named (with its own parameter file, e.g.
+    /// Whether `compare` and `bench` run it when no algorithm is named: every one but `dwa`,
+    /// the ROS peer, which runs when named (with its own parameter file, e.g.
     /// `launch/params/barn-dwa.toml`).
-    pub const DEFAULT: [Algorithm; 10] = [
-        Algorithm::Apf,
-        Algorithm::BApf,
-        Algorithm::ImApf,
-        Algorithm::LiVtp,
-        Algorithm::Contour,
-        Algorithm::AStar,
-        Algorithm::Fusion,
-        Algorithm::FusionDd,
-        Algorithm::FusionLookahead,
-        Algorithm::Hybrid,
-    ];
+    pub fn runs_by_default(self) -> bool {
+        self != Algorithm::Dwa
+    }
 
     /// The command-line name.
     pub fn name(self) -> &'static str {

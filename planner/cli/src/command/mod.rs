@@ -144,10 +144,14 @@ pub fn load_scenario(path: &Path) -> Result<Scenario> {
     Scenario::load(path).map_err(|e| bad(e.to_string()))
 }
 
-/// The named algorithms ([`Algorithm::DEFAULT`], all but `dwa`, when none is named).
+/// The named algorithms (those that [run by default](Algorithm::runs_by_default), all but
+/// `dwa`, when none is named).
 pub fn all_if_none(algorithms: Vec<Algorithm>) -> Vec<Algorithm> {
     if algorithms.is_empty() {
-        Algorithm::DEFAULT.to_vec()
+        Algorithm::ALL
+            .into_iter()
+            .filter(|a| a.runs_by_default())
+            .collect()
     } else {
         algorithms
     }

@@ -59,18 +59,56 @@ enum Phase {
     Rotate { left: f64 },
 }
 
+/// One of move_base's recovery behaviours.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Recovery {
+    /// Forget what was seen farther than [`CONSERVATIVE_RESET`].
+    ConservativeReset,
+    /// Forget what was seen farther than four circumscribed radii.
+    AggressiveReset,
+    /// Turn a full circle in place.
+    Rotate,
+}
+
+impl Recovery {
+    fn name(self) -> &'static str {
+        match self {
+            Recovery::ConservativeReset => "conservative reset",
+            Recovery::AggressiveReset => "aggressive reset",
+            Recovery::Rotate => "rotate recovery",
+        }
+    }
+}
+
 /// move_base's default recoveries, in order.
-const RECOVERIES: [&str; 4] = [
-    "conservative reset",
-    "rotate recovery",
-    "aggressive reset",
-    "rotate recovery",
+const RECOVERIES: [Recovery; 4] = [
+    Recovery::ConservativeReset,
+    Recovery::Rotate,
+    Recovery::AggressiveReset,
+    Recovery::Rotate,
 ];
+
+/// What failed for longer than its patience.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Failure {
+    /// navfn found no plan (`planner_patience`).
+    NoPlan,
+    /// No rollout was legal (`controller_patience`).
+    NoTrajectory,
+}
+
+impl Failure {
+    fn text(self) -> &'static str {
+        match self {
+            Failure::NoPlan => "navfn found no plan",
+            Failure::NoTrajectory => "the controller found no legal trajectory",
+        }
+    }
+}
+
 /// The most costmap cells `dwa` allocates (its potential, floods and two maps take about
 /// 14 bytes a cell): a larger world is refused with the resolution that would fit.
 const MAX_CELLS: f64 = 64e6;
-/// Why a recovery runs when navfn finds no plan.
-const NO_PLAN: &str = "navfn found no plan";
 /// The conservative reset clears the costmap beyond this (m).
 const CONSERVATIVE_RESET: f64 = 3.0;
 
@@ -222,7 +260,10 @@ impl Dwa {
             self.last_valid_plan = obs.time;
         }
         let (x, theta, now) = if self.holonomic {
-            (obs.position, self.own.0, self.own.1)
+            // The last command, driven for a step along the heading it was chosen at.
+            let (h, last) = self.own;
+            self.own.0 = wrap(h + last.omega * self.dt);
+            (obs.position, self.own.0, last)
         } else {
             (obs.position, obs.heading, obs.twist)
         };
@@ -231,10 +272,7 @@ impl Dwa {
             Phase::Rotate { left } => self.rotate(x, theta, now, left),
             Phase::Control => self.control(obs, x, theta, now, path, events)?,
         };
-        if self.holonomic {
-            let (h, _) = self.own;
-            self.own = (wrap(h + twist.omega * self.dt), twist);
-        }
+        self.own.1 = twist;
         Ok(twist)
     }
 
@@ -249,7 +287,8 @@ impl Dwa {
         }
     }
 
-    /// The heading the planner drives a holonomic robot along (its own, kept by it).
+    /// The heading the planner drives a holonomic robot along this step (its own, kept by
+    /// it: the last step's, turned by the last step's command).
     pub fn own_heading(&self) -> f64 {
         self.own.0
     }
@@ -327,7 +366,7 @@ impl Dwa {
             }
             None => {
                 if obs.time - self.last_valid_plan > self.p.planner_patience {
-                    return self.recover(x, theta, NO_PLAN);
+                    return self.recover(x, theta, Failure::NoPlan);
                 }
                 if self.plan.is_empty() {
                     return Ok(Twist::default());
@@ -375,7 +414,7 @@ impl Dwa {
         );
         if choice.cost < 0.0 {
             if obs.time - self.last_valid_control > self.p.controller_patience {
-                return self.recover(x, theta, "the controller found no legal trajectory");
+                return self.recover(x, theta, Failure::NoTrajectory);
             }
             return Ok(Twist::default());
         }
@@ -385,30 +424,35 @@ impl Dwa {
     }
 
     /// The next of move_base's recoveries, or the end of the run when they are spent.
-    fn recover(&mut self, x: DVec2, theta: f64, why: &str) -> Result<Twist, GiveUp> {
-        let Some(&name) = RECOVERIES.get(self.recovery) else {
+    fn recover(&mut self, x: DVec2, theta: f64, why: Failure) -> Result<Twist, GiveUp> {
+        let Some(&recovery) = RECOVERIES.get(self.recovery) else {
+            let names: Vec<&str> = RECOVERIES.iter().map(|r| r.name()).collect();
             let text = format!(
-                "dwa: {why} and every recovery of move_base ({}) is spent: aborting",
-                RECOVERIES.join(", ")
+                "dwa: {} and every recovery of move_base ({}) is spent: aborting",
+                why.text(),
+                names.join(", ")
             );
             // No plan: the goal cannot be reached as far as navfn knows; no trajectory: stuck.
-            return Err(if why == NO_PLAN {
-                GiveUp::Unreachable(text)
-            } else {
-                GiveUp::LocalMinimum(text)
+            return Err(match why {
+                Failure::NoPlan => GiveUp::Unreachable(text),
+                Failure::NoTrajectory => GiveUp::LocalMinimum(text),
             });
         };
         self.recovery += 1;
-        self.why = format!("{why} for longer than its patience: move_base's {name}");
-        match name {
-            "rotate recovery" => {
+        self.why = format!(
+            "{} for longer than its patience: move_base's {}",
+            why.text(),
+            recovery.name()
+        );
+        match recovery {
+            Recovery::Rotate => {
                 self.phase = Phase::Rotate {
                     left: std::f64::consts::TAU,
                 };
                 Ok(self.rotate(x, theta, Twist::default(), std::f64::consts::TAU))
             }
-            _ => {
-                let reach = if name == "conservative reset" {
+            Recovery::ConservativeReset | Recovery::AggressiveReset => {
+                let reach = if recovery == Recovery::ConservativeReset {
                     CONSERVATIVE_RESET
                 } else {
                     4.0 * self.footprint.circumscribed
