@@ -319,22 +319,23 @@ fn malformed_worlds_are_exit_2_naming_the_element() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("X,Y"));
 }
 
+/// The BARN worlds imported with `--robot jackal` and `flags` into a scratch folder `name`.
+fn import_jackal(name: &str, flags: &[&str]) -> PathBuf {
+    let out = scratch(name);
+    let (dir, to) = (barn_dir().display().to_string(), out.display().to_string());
+    let mut args = vec!["import", "barn", &dir, "--out", &to, "--robot", "jackal"];
+    args.extend_from_slice(flags);
+    let o = planner(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
 /// `--robot jackal`: the challenge's robot (differential drive, its footprint and limits,
 /// facing +y at 20 Hz); the hybrid drives it through the shipped worlds (and, with the data
 /// folder, ten of the 50) with no collision.
 #[test]
 fn the_jackal_drives_the_barn_worlds_with_the_hybrid() {
-    let out = scratch("barn-jackal");
-    let o = planner(&[
-        "import",
-        "barn",
-        &barn_dir().display().to_string(),
-        "--out",
-        &out.display().to_string(),
-        "--robot",
-        "jackal",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = import_jackal("barn-jackal", &[]);
     let text = std::fs::read_to_string(out.join("barn-0.toml")).expect("read");
     let v: toml::Table = text.parse().expect("TOML");
     let robot = v["robot"].as_table().expect("robot");
@@ -363,20 +364,7 @@ fn the_jackal_drives_the_barn_worlds_with_the_hybrid() {
 /// the bench writes the calibration against the organisers' Gazebo runs of the same worlds.
 #[test]
 fn the_bench_calibrates_dwa_against_gazebo() {
-    let all = scratch("barn-dwa-import");
-    let o = planner(&[
-        "import",
-        "barn",
-        &barn_dir().display().to_string(),
-        "--out",
-        &all.display().to_string(),
-        "--robot",
-        "jackal",
-        "--occlusion",
-        "--noise-std",
-        "0.001",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let all = import_jackal("barn-dwa-import", &["--occlusion", "--noise-std", "0.001"]);
     let text = std::fs::read_to_string(all.join("barn-150.toml")).expect("read");
     assert!(text.contains("noise_std = 0.001"), "{text}");
     assert!(text.contains("max_reverse_speed = 2"), "{text}");

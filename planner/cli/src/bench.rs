@@ -496,55 +496,81 @@ pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
     (va > 0.0 && vb > 0.0).then(|| cov / (va * vb).sqrt())
 }
 
+/// Runs of one side of the calibration, counted (as floats: they are averaged).
+#[derive(Debug, Clone, Copy, Default)]
+struct Tally {
+    runs: f64,
+    reached: f64,
+    /// The sum of the successful runs' times (s).
+    time: f64,
+    collisions: f64,
+}
+
+impl Tally {
+    fn add(&mut self, reached: bool, collided: bool, time: f64) {
+        self.runs += 1.0;
+        if reached {
+            self.reached += 1.0;
+            self.time += time;
+        }
+        if collided {
+            self.collisions += 1.0;
+        }
+    }
+
+    fn sum<'a>(tallies: impl Iterator<Item = &'a Tally>) -> Tally {
+        tallies.fold(Tally::default(), |a, t| Tally {
+            runs: a.runs + t.runs,
+            reached: a.reached + t.reached,
+            time: a.time + t.time,
+            collisions: a.collisions + t.collisions,
+        })
+    }
+
+    fn rate(&self) -> f64 {
+        self.reached / self.runs
+    }
+
+    fn mean_time(&self) -> Option<f64> {
+        (self.reached > 0.0).then(|| self.time / self.reached)
+    }
+}
+
 /// The calibration of `dwa` against the organisers' Gazebo runs of the same worlds: per world,
 /// the success rate over the seeds here and there; overall success, the mean time of the
 /// successful runs, and the rank correlation of the per-world success rates.
 fn calibration(scenarios: &[Scenario], runs: &[Run]) -> Option<(String, serde_json::Value)> {
     let first = scenarios.iter().find(|s| s.barn.is_some())?;
     let gazebo = dwa_runs(first)?;
-    // Per world: (ours: runs, successes, time sum, collisions), (Gazebo's likewise).
-    let mut worlds: BTreeMap<u32, ([f64; 4], [f64; 4])> = BTreeMap::new();
+    // Per world: ours, and Gazebo's.
+    let mut worlds: BTreeMap<u32, (Tally, Tally)> = BTreeMap::new();
     for r in runs.iter().filter(|r| r.algorithm == Algorithm::Dwa) {
         let s = &scenarios[r.scenario];
         let Some(w) = barn_index(s) else { continue };
         let Some(theirs) = gazebo.get(&w) else {
             continue;
         };
-        let e = worlds.entry(w).or_insert_with(|| {
-            let mut g = [0.0; 4];
+        let (ours, _) = worlds.entry(w).or_insert_with(|| {
+            let mut g = Tally::default();
             for &(ok, hit, _, t) in theirs {
-                g[0] += 1.0;
-                if ok {
-                    g[1] += 1.0;
-                    g[2] += t;
-                }
-                g[3] += f64::from(u8::from(hit));
+                g.add(ok, hit, t);
             }
-            ([0.0; 4], g)
+            (Tally::default(), g)
         });
-        e.0[0] += 1.0;
-        if r.report.outcome == Outcome::Reached {
-            e.0[1] += 1.0;
-            e.0[2] += r.report.sim_time;
-        }
-        e.0[3] += f64::from(u8::from(r.report.outcome == Outcome::Collision));
+        ours.add(
+            r.report.outcome == Outcome::Reached,
+            r.report.outcome == Outcome::Collision,
+            r.report.sim_time,
+        );
     }
     if worlds.is_empty() {
         return None;
     }
-    let total = |side: usize, k: usize| -> f64 {
-        worlds
-            .values()
-            .map(|(o, g)| if side == 0 { o[k] } else { g[k] })
-            .sum()
-    };
-    let ours_rate: Vec<f64> = worlds.values().map(|(o, _)| o[1] / o[0]).collect();
-    let theirs_rate: Vec<f64> = worlds.values().map(|(_, g)| g[1] / g[0]).collect();
+    let ours = Tally::sum(worlds.values().map(|(o, _)| o));
+    let theirs = Tally::sum(worlds.values().map(|(_, g)| g));
+    let ours_rate: Vec<f64> = worlds.values().map(|(o, _)| o.rate()).collect();
+    let theirs_rate: Vec<f64> = worlds.values().map(|(_, g)| g.rate()).collect();
     let rho = spearman(&ours_rate, &theirs_rate);
-    let mean_time = |side: usize| {
-        let ok = total(side, 1);
-        (ok > 0.0).then(|| total(side, 2) / ok)
-    };
     let fmt = |v: Option<f64>, digits: usize| v.map_or("-".into(), |v| format!("{v:.digits$}"));
     let mut md = String::new();
     let _ = writeln!(
@@ -556,15 +582,18 @@ fn calibration(scenarios: &[Scenario], runs: &[Run]) -> Option<(String, serde_js
         md,
         "| | runs | success | collisions | mean time of the successful runs (s) |\n|---|---:|---:|---:|---:|"
     );
-    for (side, name) in [(0, "`dwa` here"), (1, "DWA in Gazebo (`dwa_out.txt`)")] {
+    for (t, name) in [
+        (&ours, "`dwa` here"),
+        (&theirs, "DWA in Gazebo (`dwa_out.txt`)"),
+    ] {
         let _ = writeln!(
             md,
             "| {name} | {} | {} ({:.0} %) | {} | {} |",
-            total(side, 0),
-            total(side, 1),
-            100.0 * total(side, 1) / total(side, 0),
-            total(side, 3),
-            fmt(mean_time(side), 1)
+            t.runs,
+            t.reached,
+            100.0 * t.rate(),
+            t.collisions,
+            fmt(t.mean_time(), 1)
         );
     }
     let _ = writeln!(
@@ -574,22 +603,26 @@ fn calibration(scenarios: &[Scenario], runs: &[Run]) -> Option<(String, serde_js
     );
     let _ = writeln!(md, "| world | here | Gazebo |\n|---:|---:|---:|");
     for (w, (o, g)) in &worlds {
-        let _ = writeln!(md, "| {w} | {}/{} | {}/{} |", o[1], o[0], g[1], g[0]);
+        let _ = writeln!(
+            md,
+            "| {w} | {}/{} | {}/{} |",
+            o.reached, o.runs, g.reached, g.runs
+        );
     }
     md.push('\n');
     let json = serde_json::json!({
         "worlds": worlds.len(),
-        "runs": total(0, 0),
-        "success": total(0, 1) / total(0, 0),
-        "collisions": total(0, 3),
-        "mean_success_time_s": mean_time(0),
-        "gazebo_runs": total(1, 0),
-        "gazebo_success": total(1, 1) / total(1, 0),
-        "gazebo_collisions": total(1, 3),
-        "gazebo_mean_success_time_s": mean_time(1),
+        "runs": ours.runs,
+        "success": ours.rate(),
+        "collisions": ours.collisions,
+        "mean_success_time_s": ours.mean_time(),
+        "gazebo_runs": theirs.runs,
+        "gazebo_success": theirs.rate(),
+        "gazebo_collisions": theirs.collisions,
+        "gazebo_mean_success_time_s": theirs.mean_time(),
         "spearman_success_rate": rho,
         "per_world": worlds.iter().map(|(w, (o, g))| serde_json::json!({
-            "world": w, "runs": o[0], "success": o[1], "gazebo_runs": g[0], "gazebo_success": g[1],
+            "world": w, "runs": o.runs, "success": o.reached, "gazebo_runs": g.runs, "gazebo_success": g.reached,
         })).collect::<Vec<_>>(),
     });
     Some((md, json))
