@@ -19,7 +19,7 @@ use crate::step::{
     VirtualTarget,
 };
 use crate::track;
-use crate::world::{Environment, ObstacleRef, Twist};
+use crate::world::{Body, Environment, ObstacleRef, Twist};
 
 #[derive(Debug, Clone)]
 enum State {
@@ -77,6 +77,8 @@ pub struct Planner {
     reached: Vec<DVec2>,
     /// How long the hybrid has given way to movers in a row (s).
     yielded_s: f64,
+    /// A footprint's straight move to where it can turn ([`track::Room`]), under way.
+    room: Option<track::Room>,
 }
 
 /// Minima in a row at one place, the last a stall, at which a local planner gives up.
@@ -118,6 +120,7 @@ impl Planner {
             minima_here: 0,
             reached: Vec::new(),
             yielded_s: 0.0,
+            room: None,
         }
     }
 
@@ -171,10 +174,12 @@ impl Planner {
             out.f_total = DVec2::ZERO;
             out.clearance = self
                 .env
-                .nearest(obs.position, self.setup.params.rho0 + self.setup.radius)
-                .map_or(self.setup.params.rho0, |(_, s)| {
-                    s.distance - self.setup.radius
-                });
+                .nearest_body(
+                    obs.position,
+                    self.setup.body(obs.heading),
+                    self.setup.params.rho0,
+                )
+                .map_or(self.setup.params.rho0, |(_, s)| s.distance);
             let before = dwa.mode();
             let twist = match dwa.step(obs, &self.env, &mut out.path, &mut out.events) {
                 Ok(t) => t,
@@ -205,16 +210,17 @@ impl Planner {
         let p = self.setup.params;
         let goal = self.setup.goal;
         let r = self.setup.radius;
+        let body = self.setup.body(obs.heading);
         if !self.ignored.is_empty() {
             // A bypassed obstacle that comes back onto the direct line repels again.
-            if let Risk::Blocked(b) = apf::judge(&self.env, x, goal, r, p.risk_margin) {
+            if let Risk::Blocked(b) = apf::judge(&self.env, x, goal, body, p.risk_margin) {
                 self.ignored.retain(|i| !b.contains(i));
             }
         }
         let ignored = &self.ignored;
         // Ge and Cui's goal-scaled repulsion for every improved planner; `apf` stays T-APF.
         let scale_at = (self.algorithm != Algorithm::Apf).then_some(goal);
-        let rep = apf::repulsion(&self.env, x, r, &p, scale_at, |o| !ignored.contains(&o));
+        let rep = apf::repulsion(&self.env, x, body, &p, scale_at, |o| !ignored.contains(&o));
         out.f_att = apf::attractive_force(p.k_att, x, goal);
         out.clearance = rep.min_clearance;
 
@@ -253,7 +259,8 @@ impl Planner {
             // The hybrid's own safety shield does the guard's work (and more).
             velocity
         } else {
-            let guarded = step_guard(&self.env, x, velocity, r, self.setup.dt);
+            let body = self.setup.body(obs.heading);
+            let guarded = step_guard(&self.env, x, velocity, body, self.setup.dt);
             // Near a mover, the hybrid's shield as well: the step swept relative to each
             // mover's own motion must stay clear of it (the guard sees it where it is now).
             let near_mover = self.env.sensed_geoms().any(|(o, g)| {
@@ -263,14 +270,21 @@ impl Planner {
                             + safety::SHIELD_MARGIN
             });
             if near_mover {
-                safety::shield(&self.setup, &self.env, x, guarded)
+                safety::shield(&self.setup, &self.env, x, obs.heading, guarded)
             } else {
                 guarded
             }
         };
         // A differential robot: the velocity becomes a forward speed and a turn rate.
         out.twist = self.setup.drive.map(|limits| {
-            let twist = track::track(&self.setup, &self.env, obs, &limits, out.velocity);
+            let twist = track::track(
+                &self.setup,
+                &self.env,
+                obs,
+                &limits,
+                out.velocity,
+                &mut self.room,
+            );
             out.velocity = DVec2::from_angle(obs.heading) * twist.v;
             twist
         });
@@ -316,7 +330,7 @@ impl Planner {
         if waypoint_escape {
             self.budget.spend()?;
             let mut found = follower
-                .escape_to_waypoint(&self.setup, &self.env, obs.position, out)
+                .escape_to_waypoint(&self.setup, &self.env, obs, out)
                 .is_some();
             // No waypoint of the plan in sight: the fused algorithm restarts from here (step 1
             // again, as eq. 11 restarts it on a deviation), and the new plan's first waypoints
@@ -328,7 +342,7 @@ impl Planner {
                     .is_ok()
             {
                 found = follower
-                    .escape_to_waypoint(&self.setup, &self.env, obs.position, out)
+                    .escape_to_waypoint(&self.setup, &self.env, obs, out)
                     .is_some();
             }
             if !found {
@@ -431,7 +445,7 @@ impl Planner {
         let ctx = Ctx {
             x: obs.position,
             goal: self.setup.goal,
-            radius: self.setup.radius,
+            body: self.setup.body(obs.heading),
             max_speed: self.setup.max_speed,
             dt: self.setup.dt,
             p: &self.setup.params,
@@ -501,7 +515,7 @@ impl Planner {
         let x = obs.position;
         let p = self.setup.params;
         let goal = self.setup.goal;
-        let r = self.setup.radius;
+        let body = self.setup.body(obs.heading);
         // Match on a borrow and copy out only what each arm needs: this runs every control
         // step.
         match &self.state {
@@ -510,7 +524,7 @@ impl Planner {
                 Ok(self.follow(x, out.f_total, rep.static_clearance))
             }
             State::Direct { margin } => {
-                if !self.env.sweep_free(x, goal, r, *margin) {
+                if !self.env.body_sweep_free(x, goal, body, *margin) {
                     self.set_state(State::Apf, ModeReason::BlockedAgain, out);
                     out.f_total = out.f_att + rep.total;
                 } else {
@@ -635,7 +649,7 @@ impl Planner {
             &self.env,
             obs.position,
             self.setup.goal,
-            self.setup.radius,
+            self.setup.body(obs.heading),
             p.risk_margin,
         ) {
             Risk::Clear => {
@@ -748,23 +762,26 @@ impl Planner {
 /// checked against every obstacle and wall, and the step stops [`GUARD_MARGIN`](crate::world::GUARD_MARGIN) short of the
 /// first contact (found by bisection). A robot the guard holds still is then a stall for
 /// local-minimum detection, never a collision.
-fn step_guard(env: &Environment, x: DVec2, v: DVec2, r: f64, dt: f64) -> DVec2 {
+fn step_guard(env: &Environment, x: DVec2, v: DVec2, body: Body<'_>, dt: f64) -> DVec2 {
     let step = v * dt;
     let len = step.length();
     if len < 1e-12 {
         return v;
     }
     // Nothing within reach of the step: nothing to check (the common case, one query).
-    let Some(margin) = env.guard_margin(x, r, len) else {
+    // A footprint as it stands, swept along the step: where it will face is the tracking
+    // law's to check, along the arc it drives.
+    let Some(margin) = env.body_guard_margin(x, body, len) else {
         return v;
     };
-    if env.sweep_free(x, x + step, r, margin) {
+    let free = |to: DVec2| env.body_translate_free(x, to, body, margin);
+    if free(x + step) {
         return v;
     }
     let (mut lo, mut hi) = (0.0, 1.0);
     for _ in 0..12 {
         let mid = 0.5 * (lo + hi);
-        if env.sweep_free(x, x + step * mid, r, margin) {
+        if free(x + step * mid) {
             lo = mid;
         } else {
             hi = mid;

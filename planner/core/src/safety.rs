@@ -156,8 +156,16 @@ pub const SHIELD_MARGIN: f64 = 0.005;
 /// grazes an obstacle, a look-ahead point that cuts a corner, an obstacle sensed since the
 /// last plan, or a mover closing in can then slow or bend the robot, never run it into what
 /// it knows.
-pub(crate) fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2) -> DVec2 {
+pub(crate) fn shield(
+    setup: &PlannerSetup,
+    env: &Environment,
+    x: DVec2,
+    heading: f64,
+    v: DVec2,
+) -> DVec2 {
     let (r, dt) = (setup.radius, setup.dt);
+    // A footprint faces along each step it is checked for (standing still, its heading).
+    let body = setup.body(heading);
     // The movers a step could meet: within the robot's and their own reach over it.
     let reach = r + SHIELD_MARGIN + (v.length() + setup.max_speed) * dt;
     let movers: Vec<(DVec2, &Geom)> = env
@@ -168,10 +176,11 @@ pub(crate) fn shield(setup: &PlannerSetup, env: &Environment, x: DVec2, v: DVec2
         .map(|(o, g)| (o.velocity, g))
         .collect();
     let free = |u: DVec2| {
-        env.sweep_free(x, x + u * dt, r, SHIELD_MARGIN)
+        let b = body.facing_along(x, x + u * dt);
+        env.body_sweep_free(x, x + u * dt, b, SHIELD_MARGIN)
             && movers
                 .iter()
-                .all(|(w, g)| g.sweep_clear(x, x + (u - *w) * dt, r, SHIELD_MARGIN))
+                .all(|(w, g)| b.sweep_clear(g, x, x + (u - *w) * dt, SHIELD_MARGIN))
     };
     if free(v) {
         return v;
@@ -239,7 +248,7 @@ mod tests {
         env.set_sensed(&mover);
         let (_, geom) = env.sensed_geoms().next().expect("the mover");
         for v in [DVec2::ZERO, DVec2::new(0.1, 0.0)] {
-            let u = shield(&s, &env, x, v);
+            let u = shield(&s, &env, x, 0.0, v);
             assert!(u.length() > v.length(), "{v} -> {u}");
             assert!(geom.sweep_clear(
                 x,
@@ -250,7 +259,7 @@ mod tests {
         }
         // With no mover, standing still stays standing still.
         let env = Environment::new(s.bounds, Vec::new());
-        assert_eq!(shield(&s, &env, x, DVec2::ZERO), DVec2::ZERO);
+        assert_eq!(shield(&s, &env, x, 0.0, DVec2::ZERO), DVec2::ZERO);
     }
 
     #[test]
@@ -264,7 +273,7 @@ mod tests {
         env.set_sensed(&mover);
         let v = DVec2::new(0.5, 0.0);
         assert!(env.sweep_free(x, x + v * s.dt, s.radius, SHIELD_MARGIN));
-        let u = shield(&s, &env, x, v);
+        let u = shield(&s, &env, x, 0.0, v);
         assert_ne!(u, v);
         let (_, geom) = env.sensed_geoms().next().expect("the mover");
         assert!(geom.sweep_clear(

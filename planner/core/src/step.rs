@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::field::Criterion;
 use crate::global::{GlobalPath, ReplanReason};
 use crate::params::Params;
-use crate::world::{Bounds, DriveLimits, ObstacleRef, SensedObstacle, Shape, Twist};
+use crate::world::{Body, Bounds, DriveLimits, ObstacleRef, SensedObstacle, Shape, Twist};
 
 /// The algorithms, by their command-line names (serde and, with the `clap` feature, clap use
 /// the same names).
@@ -494,4 +494,16 @@ pub struct PlannerSetup {
     pub drive: Option<DriveLimits>,
     /// The parameters.
     pub params: Params,
+}
+
+impl PlannerSetup {
+    /// The robot's body facing `heading`: its footprint if it has one, else its disc. Every
+    /// planner's clearance and check goes through it.
+    pub fn body(&self, heading: f64) -> Body<'_> {
+        Body {
+            radius: self.radius,
+            footprint: self.footprint.as_deref(),
+            heading,
+        }
+    }
 }

@@ -29,7 +29,7 @@ use glam::DVec2;
 
 use crate::step::{Observation, PlannerSetup};
 use crate::world::unicycle::{arc, wrap};
-use crate::world::{DriveLimits, Environment, GUARD_MARGIN, Twist};
+use crate::world::{Body, DriveLimits, Environment, GUARD_MARGIN, TURN_SLACK, Twist};
 
 /// The time constant of heading alignment (s).
 pub const TURN_TIME: f64 = 0.25;
@@ -44,6 +44,7 @@ pub fn track(
     obs: &Observation,
     limits: &DriveLimits,
     desired: DVec2,
+    room: &mut Option<Room>,
 ) -> Twist {
     let dt = setup.dt;
     let speed = desired.length().min(limits.max_speed);
@@ -60,12 +61,33 @@ pub fn track(
         Twist { v, omega }
     };
     let twist = limits.window(obs.twist, wanted, dt);
-    let r = setup.radius;
+    let r = setup.body(obs.heading);
     let margin = env
-        .guard_margin(obs.position, r, speed * dt)
+        .body_guard_margin(obs.position, r, speed * dt)
         .unwrap_or(GUARD_MARGIN);
-    // The step, then braking from its speed.
-    let ahead = |t: Twist| dt + t.v.abs() / limits.max_accel;
+    // Making room: straight on to where the footprint can turn, while that stays clear.
+    if let Some(m) = *room {
+        let ahead = |t: Twist| {
+            dt + (t.v.abs() / limits.max_accel).max(t.omega.abs() / limits.max_turn_accel)
+        };
+        match m.twist(obs, limits, dt) {
+            Some(t) if arc_free(env, obs.position, obs.heading, t, ahead(t), r, margin) => {
+                return t;
+            }
+            _ => *room = None,
+        }
+    }
+    // The step, then braking from its speed (a footprint's corners also sweep on while its
+    // turn brakes: then the longer of the two).
+    let turning = r.footprint.is_some();
+    let ahead = |t: Twist| {
+        let brake = t.v.abs() / limits.max_accel;
+        if turning {
+            dt + brake.max(t.omega.abs() / limits.max_turn_accel)
+        } else {
+            dt + brake
+        }
+    };
     if arc_free(
         env,
         obs.position,
@@ -103,22 +125,149 @@ pub fn track(
             return slower;
         }
     }
+    if r.footprint.is_some() {
+        if let Some(m) = Room::find(env, obs, limits, desired, r) {
+            *room = Some(m);
+            if let Some(t) = m.twist(obs, limits, dt)
+                && arc_free(env, obs.position, obs.heading, t, ahead(t), r, margin)
+            {
+                return t;
+            }
+            *room = None;
+        }
+        return make_room(env, obs, limits, desired, r, margin, dt, &ahead);
+    }
     least
+}
+
+/// A footprint's way out of a wedge, where it can neither follow the law nor turn in place: a
+/// straight move along its heading (backward where the robot may reverse) to the nearest
+/// point from which it can turn to the desired heading in place, driven at up to [`CREEP`];
+/// the law takes over again once it is there, or as soon as the move is not clear.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Room {
+    from: DVec2,
+    heading: f64,
+    /// Signed distance along the heading (m; negative: backward).
+    distance: f64,
+}
+
+impl Room {
+    /// Distances tried along the heading (m).
+    const DISTANCES: [f64; 8] = [0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5];
+
+    /// The nearest straight move, forward or backward, from whose end the footprint turns
+    /// to `desired` in place; `None` if there is none within half a metre.
+    fn find(
+        env: &Environment,
+        obs: &Observation,
+        limits: &DriveLimits,
+        desired: DVec2,
+        body: Body<'_>,
+    ) -> Option<Room> {
+        let want = desired.to_angle();
+        let dir = DVec2::from_angle(obs.heading);
+        let signs: &[f64] = if limits.max_reverse_speed > 0.0 {
+            &[-1.0, 1.0]
+        } else {
+            &[1.0]
+        };
+        Self::DISTANCES.iter().find_map(|&d| {
+            signs.iter().find_map(|&sign| {
+                let end = obs.position + dir * (sign * d);
+                (env.body_translate_free(obs.position, end, body, 0.0)
+                    && env.body_turn_free(end, body, want, 0.0))
+                .then_some(Room {
+                    from: obs.position,
+                    heading: obs.heading,
+                    distance: sign * d,
+                })
+            })
+        })
+    }
+
+    /// This step's twist toward the move's end; `None` once it is there.
+    fn twist(&self, obs: &Observation, limits: &DriveLimits, dt: f64) -> Option<Twist> {
+        let done = (obs.position - self.from).dot(DVec2::from_angle(self.heading));
+        let left = self.distance - done;
+        if left.abs() < 1e-3 || left * self.distance < 0.0 {
+            return None;
+        }
+        // No faster than it can stop at the end, nor than CREEP.
+        let stop = (2.0 * limits.max_accel * left.abs()).sqrt();
+        let v = left.signum() * CREEP.min(stop).min(left.abs() / dt);
+        Some(limits.window(obs.twist, Twist { v, omega: 0.0 }, dt))
+    }
+}
+
+/// The fastest a footprint creeps while it makes room to turn (m/s).
+const CREEP: f64 = 0.5;
+
+/// A footprint that can neither follow the law nor turn in place (a corner would sweep into
+/// what is beside it): of the twists the window reaches (forward and, where the robot may,
+/// backward at up to [`CREEP`], every turn rate), the clear ones are ranked by the heading
+/// error to `desired` they leave; the first from whose end the footprint can turn to
+/// `desired` in place is taken, else the best aligned that moves; with none clear, the stop
+/// the window allows.
+#[allow(clippy::too_many_arguments)]
+fn make_room(
+    env: &Environment,
+    obs: &Observation,
+    limits: &DriveLimits,
+    desired: DVec2,
+    body: Body<'_>,
+    margin: f64,
+    dt: f64,
+    ahead: &dyn Fn(Twist) -> f64,
+) -> Twist {
+    let (dv, dw) = (limits.max_accel * dt, limits.max_turn_accel * dt);
+    let v_lo = (obs.twist.v - dv).max(-limits.max_reverse_speed.min(CREEP));
+    let v_hi = (obs.twist.v + dv).min(limits.max_speed.min(CREEP));
+    let w_lo = (obs.twist.omega - dw).max(-limits.max_turn_rate);
+    let w_hi = (obs.twist.omega + dw).min(limits.max_turn_rate);
+    let want = desired.to_angle();
+    // (heading error left, the twist, its end pose)
+    let mut clear: Vec<(f64, Twist, DVec2, f64)> = Vec::new();
+    for i in 0..=4 {
+        for j in 0..=8 {
+            let command = Twist {
+                v: v_lo + (v_hi - v_lo).max(0.0) * i as f64 / 4.0,
+                omega: w_lo + (w_hi - w_lo).max(0.0) * j as f64 / 8.0,
+            };
+            let t = limits.window(obs.twist, command, dt);
+            let moves = t.v.abs() > 1e-9 || t.omega.abs() > 1e-9;
+            if moves && arc_free(env, obs.position, obs.heading, t, ahead(t), body, margin) {
+                let (p, h) = arc(obs.position, obs.heading, t, dt);
+                clear.push((wrap(want - h).abs(), t, p, h));
+            }
+        }
+    }
+    clear.sort_by(|a, b| a.0.total_cmp(&b.0));
+    clear
+        .iter()
+        .find(|(_, _, p, h)| env.body_turn_free(*p, body.facing(*h), want, 0.0))
+        .or(clear.first())
+        .map_or_else(|| limits.window(obs.twist, Twist::default(), dt), |c| c.1)
 }
 
 /// Whether a disc of radius `r` swept along the arc of `twist` over `dt` from `x`, `theta`
 /// keeps `margin` from everything known: the arc as chords of at most 0.1 rad each, each chord
 /// swept with the disc grown by its sagitta (the arc's farthest departure from the chord),
 /// against everything where it is now and against each mover along its reported motion.
-pub fn arc_free(
+pub fn arc_free<'b>(
     env: &Environment,
     x: DVec2,
     theta: f64,
     twist: Twist,
     dt: f64,
-    r: f64,
+    body: impl Into<Body<'b>>,
     margin: f64,
 ) -> bool {
+    let body = body.into();
+    if body.footprint.is_some() {
+        return footprint_arc_free(env, x, theta, twist, dt, body, margin);
+    }
+    let r = body.radius;
     let turn = (twist.omega * dt).abs();
     let n = (turn / 0.1).ceil().max(1.0) as usize;
     let sagitta = if twist.omega.abs() > 1e-9 {
@@ -147,6 +296,44 @@ pub fn arc_free(
                 });
         a = b;
         free
+    })
+}
+
+/// [`arc_free`] for a footprint: the poses along the arc at most [`TURN_SLACK`] of travel
+/// apart at the footprint's farthest point (and of each mover's), each keeping the margin
+/// and half that travel from everything where it is then.
+fn footprint_arc_free(
+    env: &Environment,
+    x: DVec2,
+    theta: f64,
+    twist: Twist,
+    dt: f64,
+    body: Body<'_>,
+    margin: f64,
+) -> bool {
+    let fastest = env
+        .sensed()
+        .map(|o| o.velocity.length())
+        .fold(0.0, f64::max);
+    let travel = body.reach(twist.v.abs() * dt, twist.omega * dt) + fastest * dt;
+    // Finer near what it could touch: the slack within a quarter of the clearance now.
+    let now = env
+        .nearest_body(x, body.facing(theta), TURN_SLACK)
+        .map_or(TURN_SLACK, |(_, s)| s.distance.max(0.0));
+    let step = (0.5 * now).clamp(1e-5, TURN_SLACK);
+    let n = ((travel / step).ceil() as usize).clamp(1, 4000);
+    let slack = 0.5 * travel / n as f64;
+    let movers: Vec<_> = env.sensed_geoms().filter(|(o, _)| o.is_moving()).collect();
+    (0..=n).all(|k| {
+        let t = dt * k as f64 / n as f64;
+        let (p, h) = arc(x, theta, twist, t);
+        let b = body.facing(h);
+        // Everything where it is now (a mover there too: it is checked again where it
+        // will be), then each mover where it will be.
+        env.body_free(p, b, margin + slack)
+            && movers
+                .iter()
+                .all(|(o, g)| b.clearance_to(&g.translated(o.velocity * t), p) >= margin + slack)
     })
 }
 
@@ -189,6 +376,107 @@ mod tests {
         }
     }
 
+    /// The Jackal's footprint on `setup()`, with `reverse` m/s of reversing, among `posts`
+    /// (centre, radius): drives the law toward `desired` for `steps` steps from (10, 10)
+    /// heading 0; the poses, and whether the footprint kept clear at every one.
+    fn drive_footprint(
+        posts: &[(DVec2, f64)],
+        reverse: f64,
+        desired: DVec2,
+        steps: usize,
+    ) -> (Vec<(DVec2, f64)>, bool) {
+        let mut s = setup();
+        s.footprint = Some(vec![
+            DVec2::new(-0.21, -0.165),
+            DVec2::new(0.21, -0.165),
+            DVec2::new(0.21, 0.165),
+            DVec2::new(-0.21, 0.165),
+        ]);
+        s.radius = 0.21f64.hypot(0.165);
+        let limits = DriveLimits {
+            max_reverse_speed: reverse,
+            ..JACKAL
+        };
+        s.drive = Some(limits);
+        let shapes: Vec<Shape> = posts
+            .iter()
+            .map(|&(center, radius)| Shape::Circle { center, radius })
+            .collect();
+        let env = Environment::new(s.bounds, shapes);
+        let (mut x, mut h, mut tw) = (DVec2::new(10.0, 10.0), 0.0, Twist::default());
+        let mut room = None;
+        let mut poses = vec![(x, h)];
+        let mut clear = true;
+        for step in 0..steps {
+            let o = Observation {
+                step: step as u64,
+                time: step as f64 * s.dt,
+                position: x,
+                velocity: DVec2::from_angle(h) * tw.v,
+                heading: h,
+                twist: tw,
+                obstacles: &[],
+            };
+            tw = limits.window(tw, track(&s, &env, &o, &limits, desired, &mut room), s.dt);
+            (x, h) = arc(x, h, tw, s.dt);
+            clear &= env.body_free(x, s.body(h), 0.0);
+            poses.push((x, h));
+        }
+        (poses, clear)
+    }
+
+    #[test]
+    fn a_footprint_wedged_beside_a_post_backs_out_to_turn() {
+        // A post inside the covering circle, beside the front-left corner: turning toward +y
+        // in place would sweep that corner into it.
+        let post = (
+            DVec2::new(10.0, 10.0) + DVec2::from_angle(50f64.to_radians()) * 0.25,
+            0.01,
+        );
+        let (poses, clear) = drive_footprint(&[post], 0.5, DVec2::new(0.0, 1.0), 80);
+        assert!(clear, "the footprint touched the post");
+        let (x, h) = *poses.last().expect("the start at least");
+        assert!((h - PI / 2.0).abs() < 0.1, "turned to +y: {h}");
+        // It made room by backing out, not through the post.
+        assert!(poses.iter().any(|(p, _)| p.x < 9.95), "{x}");
+        // The way out, found where it stands: straight back, the nearest distance from which
+        // the turn is clear.
+        let mut s = setup();
+        s.footprint = Some(vec![
+            DVec2::new(-0.21, -0.165),
+            DVec2::new(0.21, -0.165),
+            DVec2::new(0.21, 0.165),
+            DVec2::new(-0.21, 0.165),
+        ]);
+        s.radius = 0.21f64.hypot(0.165);
+        let env = Environment::new(
+            s.bounds,
+            vec![Shape::Circle {
+                center: post.0,
+                radius: post.1,
+            }],
+        );
+        let o = obs(0.0, Twist::default());
+        let up = DVec2::new(0.0, 1.0);
+        assert!(!env.body_turn_free(o.position, s.body(0.0), PI / 2.0, 0.0));
+        let reversing = DriveLimits {
+            max_reverse_speed: 0.5,
+            ..JACKAL
+        };
+        let m = Room::find(&env, &o, &reversing, up, s.body(0.0)).expect("a way back");
+        assert!(m.distance < 0.0 && m.distance > -0.2, "{m:?}");
+        let end = o.position + DVec2::X * m.distance;
+        assert!(env.body_turn_free(end, s.body(0.0), PI / 2.0, 0.0));
+        // Without reversing, forward: past the post, where the rear corner clears it.
+        let m = Room::find(&env, &o, &JACKAL, up, s.body(0.0)).expect("a way forward");
+        assert!(m.distance > 0.0, "{m:?}");
+        // A robot that may not reverse, with the way ahead closed too, stops short: it never
+        // turns its corner into the post.
+        let ahead = (DVec2::new(10.0 + 0.21 + 0.02 + 0.05, 10.0), 0.05);
+        let (_, clear) = drive_footprint(&[post, ahead], 0.0, DVec2::new(0.0, 1.0), 80);
+        assert!(clear, "the footprint touched a post");
+    }
+
     #[test]
     fn it_turns_in_place_before_driving_away_from_its_heading() {
         let s = setup();
@@ -200,6 +488,7 @@ mod tests {
             &obs(0.0, Twist::default()),
             &JACKAL,
             DVec2::new(-1.0, 0.1),
+            &mut None,
         );
         assert_eq!(t.v, 0.0);
         assert!((t.omega - 25.0 * 0.05).abs() < 1e-12, "{t:?}");
@@ -210,6 +499,7 @@ mod tests {
             &obs(0.0, Twist { v: 1.5, omega: 0.0 }),
             &JACKAL,
             DVec2::new(2.0, 0.0),
+            &mut None,
         );
         assert!((t.v - 2.0).abs() < 1e-12 && t.omega.abs() < 1e-12, "{t:?}");
         // 60 degrees off: half the speed, turning toward it.
@@ -219,6 +509,7 @@ mod tests {
             &obs(0.0, Twist { v: 1.0, omega: 3.0 }),
             &JACKAL,
             DVec2::from_angle(PI / 3.0) * 2.0,
+            &mut None,
         );
         assert!((t.v - 1.0).abs() < 1e-9, "{t:?}");
         assert!(
@@ -242,7 +533,7 @@ mod tests {
         }];
         env.set_sensed(&post);
         let o = obs(0.0, Twist { v: 2.0, omega: 0.0 });
-        let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0));
+        let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0), &mut None);
         assert!(t.v < 2.0, "{t:?}");
         assert!(
             arc_free(&env, o.position, o.heading, t, s.dt, s.radius, 0.0) || t.v <= 1.0 + 1e-12,
@@ -269,7 +560,7 @@ mod tests {
         assert!(arc_free(
             &env, o.position, 0.0, o.twist, s.dt, s.radius, 0.05
         ));
-        let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0));
+        let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0), &mut None);
         assert!((t.v - 1.0).abs() < 1e-12, "{t:?}");
     }
 }

@@ -180,8 +180,7 @@ fn place_along(ctx: &Ctx, side: f64) -> Option<(DVec2, String)> {
 fn first_reachable(ctx: &Ctx, side: f64, angles: &[f64], dist: f64) -> Option<(DVec2, f64, f64)> {
     let to_goal = (ctx.goal - ctx.x).normalize_or(DVec2::X);
     let b = ctx.env.bounds;
-    let m = DVec2::splat(ctx.radius * 2.0);
-    let r = ctx.radius;
+    let m = DVec2::splat(ctx.body.radius * 2.0);
     for share in NEARER {
         let d = dist * share;
         for &a in angles {
@@ -190,8 +189,13 @@ fn first_reachable(ctx: &Ctx, side: f64, angles: &[f64], dist: f64) -> Option<(D
             if (point - ctx.x).length() < 2.0 * ctx.p.vt_reach {
                 continue;
             }
-            if ctx.env.disc_free(point, r, ctx.p.risk_margin)
-                && ctx.env.sweep_free(ctx.x, point, r, GUARD_MARGIN)
+            if ctx.env.body_free(
+                point,
+                ctx.body.facing_along(ctx.x, point),
+                ctx.p.risk_margin,
+            ) && ctx
+                .env
+                .body_sweep_free(ctx.x, point, ctx.body, GUARD_MARGIN)
             {
                 return Some((point, a, d));
             }
@@ -230,7 +234,7 @@ mod tests {
             |ctx| {
                 for side in [1.0, -1.0] {
                     let (p, _) = place_at_minimum(ctx, side, 0).expect("a reachable target");
-                    assert!(ctx.env.sweep_free(ctx.x, p, ctx.radius, 0.0), "{p}");
+                    assert!(ctx.env.sweep_free(ctx.x, p, ctx.body.radius, 0.0), "{p}");
                     if side > 0.0 {
                         assert!(p.x < -0.5 && p.y > 0.0, "round the wall's end: {p}");
                     }

@@ -15,7 +15,7 @@ use super::{Budget, Ctx, Decision, Escape, Traced};
 use crate::field::{self as risk, Risk};
 use crate::params::Params;
 use crate::step::{FieldReason, GiveUp};
-use crate::world::{Environment, ObstacleRef};
+use crate::world::{Body, Environment, ObstacleRef};
 
 /// The contour tracing escape: the trace under way, if any, and where each trace started
 /// in which direction.
@@ -35,8 +35,8 @@ const SAME_START: f64 = 0.5;
 impl Escape for Contour {
     fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
         budget.spend()?;
-        let (x, goal, r, p) = (ctx.x, ctx.goal, ctx.radius, ctx.p);
-        match risk::judge(ctx.env, x, goal, r, p.risk_margin) {
+        let (x, goal, body, p) = (ctx.x, ctx.goal, ctx.body, ctx.p);
+        match risk::judge(ctx.env, x, goal, body, p.risk_margin) {
             Risk::Clear => Ok(Decision::Direct {
                 reason: "local minimum; the obstacle is off the direct line and the gap is wide enough: repulsion ignored".into(),
             }),
@@ -46,7 +46,7 @@ impl Escape for Contour {
                 // Eq. 6 also fires when the robot turns back in free space (after a trace
                 // that led away): with no contour within reach there is nothing to trace yet,
                 // and the field leads on toward the obstacle.
-                if contour_step(ctx.env, x, r, p, 1.0).is_none() {
+                if contour_step(ctx.env, x, body, p, 1.0).is_none() {
                     return Ok(Decision::Field {
                         reason: FieldReason::NoContourInReach,
                     });
@@ -54,7 +54,7 @@ impl Escape for Contour {
                 let first = ctx.env.first_along(&blockers, x);
                 let group =
                     ctx.env
-                        .cluster(&first, 2.0 * r + p.risk_margin, x, (goal - x).length() + p.rho0);
+                        .cluster(&first, 2.0 * body.inscribed() + p.risk_margin, x, (goal - x).length() + p.rho0);
                 // Back where a trace started: the way it took led back here, so the other
                 // way is taken (as a Bug robot alternates), if its trace found an exit.
                 let failed = self
@@ -67,7 +67,7 @@ impl Escape for Contour {
                     ctx.env,
                     x,
                     goal,
-                    r,
+                    body,
                     p,
                     ctx.max_speed,
                     ctx.dt,
@@ -109,7 +109,7 @@ impl Escape for Contour {
         // A contour traced closer than the risk margin (through a gap its first clearance
         // closed) is left with a margin it can keep.
         let margin = ctx.p.risk_margin.min(0.5 * tracing.offset);
-        match risk::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, margin) {
+        match risk::judge(ctx.env, ctx.x, ctx.goal, ctx.body, margin) {
             Risk::Clear => {
                 return Ok(Traced::Direct {
                     reason: "the direct line is clear and wide enough".into(),
@@ -126,7 +126,7 @@ impl Escape for Contour {
             }
             Risk::Blocked(_) => {}
         }
-        let v = tracing.advance(ctx.env, ctx.x, ctx.radius, ctx.p, ctx.max_speed, ctx.dt)?;
+        let v = tracing.advance(ctx.env, ctx.x, ctx.body, ctx.p, ctx.max_speed, ctx.dt)?;
         Ok(if std::mem::take(&mut tracing.turned) {
             Traced::Turned(v)
         } else {
@@ -179,23 +179,23 @@ const MIN_OFFSET: f64 = 0.03;
 pub fn contour_direction(
     env: &Environment,
     x: DVec2,
-    radius: f64,
+    body: Body<'_>,
     p: &Params,
     direction: f64,
 ) -> Option<DVec2> {
-    contour_step(env, x, radius, p, direction).map(|(d, _, _)| d)
+    contour_step(env, x, body, p, direction).map(|(d, _, _)| d)
 }
 
 /// The contour direction and the obstacle it follows.
 fn contour_step(
     env: &Environment,
     x: DVec2,
-    radius: f64,
+    body: Body<'_>,
     p: &Params,
     direction: f64,
 ) -> Option<(DVec2, ObstacleRef, f64)> {
-    let (nearest, sep) = env.nearest(x, radius + p.rho0.max(3.0 * p.contour_offset))?;
-    let clearance = sep.distance - radius;
+    let (nearest, sep) = env.nearest_body(x, body, p.rho0.max(3.0 * p.contour_offset))?;
+    let clearance = sep.distance;
     let tangent = sep.normal.perp() * direction;
     let correction = p.contour_gain * (p.contour_offset - clearance);
     Some((
@@ -211,26 +211,29 @@ fn trace_ahead(
     env: &Environment,
     x0: DVec2,
     goal: DVec2,
-    radius: f64,
+    body: Body<'_>,
     p: &Params,
     direction: f64,
     step: f64,
     group: &[ObstacleRef],
 ) -> (f64, Vec<DVec2>) {
     let mut x = x0;
+    let mut body = body;
     let mut len = 0.0;
     let mut points = vec![x0];
     let mut k = 0usize;
     while len < p.contour_lookahead {
-        let Some(d) = contour_direction(env, x, radius, p, direction) else {
+        let Some(d) = contour_direction(env, x, body, p, direction) else {
             return (len + (goal - x).length(), points);
         };
         x += d * step;
+        // A footprint traced ahead faces the way it goes.
+        body = body.facing(d.to_angle());
         len += step;
         k += 1;
         if k.is_multiple_of(4) {
             points.push(x);
-            let off_line = match risk::judge(env, x, goal, radius, p.risk_margin) {
+            let off_line = match risk::judge(env, x, goal, body, p.risk_margin) {
                 Risk::Clear => true,
                 Risk::Blocked(b) => !b.iter().any(|o| group.contains(o)),
             };
@@ -250,7 +253,7 @@ impl Tracing {
         env: &Environment,
         x: DVec2,
         goal: DVec2,
-        radius: f64,
+        body: Body<'_>,
         p: &Params,
         speed: f64,
         dt: f64,
@@ -258,8 +261,8 @@ impl Tracing {
         failed: Option<f64>,
     ) -> Result<Tracing, GiveUp> {
         let step = (speed * dt).max(1e-3);
-        let (ccw, ccw_pts) = trace_ahead(env, x, goal, radius, p, 1.0, step, &group);
-        let (cw, cw_pts) = trace_ahead(env, x, goal, radius, p, -1.0, step, &group);
+        let (ccw, ccw_pts) = trace_ahead(env, x, goal, body, p, 1.0, step, &group);
+        let (cw, cw_pts) = trace_ahead(env, x, goal, body, p, -1.0, step, &group);
         if ccw_pts.len() < 2 && cw_pts.len() < 2 {
             return Err(GiveUp::LocalMinimum("no influence contour to trace".into()));
         }
@@ -303,7 +306,7 @@ impl Tracing {
         &self,
         env: &Environment,
         x: DVec2,
-        radius: f64,
+        body: Body<'_>,
         p: &Params,
         step: f64,
         length: f64,
@@ -320,7 +323,7 @@ impl Tracing {
             };
             for direction in [self.direction, -self.direction] {
                 let (cost, points) =
-                    trace_ahead(env, x, self.goal, radius, &q, direction, step, &self.group);
+                    trace_ahead(env, x, self.goal, body, &q, direction, step, &self.group);
                 if cost < NO_EXIT {
                     return Some((offset, direction, points));
                 }
@@ -334,7 +337,7 @@ impl Tracing {
         &mut self,
         env: &Environment,
         x: DVec2,
-        radius: f64,
+        body: Body<'_>,
         p: &Params,
         speed: f64,
         dt: f64,
@@ -343,7 +346,7 @@ impl Tracing {
             contour_offset: self.offset,
             ..*p
         };
-        let Some((d, nearest, clearance)) = contour_step(env, x, radius, p, self.direction) else {
+        let Some((d, nearest, clearance)) = contour_step(env, x, body, p, self.direction) else {
             // Nothing left to trace around: head for the goal.
             return Ok((self.goal - x).normalize_or_zero() * speed);
         };
@@ -383,7 +386,7 @@ impl Tracing {
                     // the closed loop was long; the first that finds an exit is followed.
                     let loop_length = self.traced - since;
                     if let Some((offset, direction, preview)) =
-                        self.tighter_exit(env, x, radius, p, step, loop_length)
+                        self.tighter_exit(env, x, body, p, step, loop_length)
                     {
                         self.offset = offset;
                         self.turned = direction != self.direction;

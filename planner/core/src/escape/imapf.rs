@@ -28,7 +28,7 @@ const REVERSAL_COST: f64 = 2.0;
 
 impl Escape for ImApf {
     fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
-        match field::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, ctx.p.risk_margin) {
+        match field::judge(ctx.env, ctx.x, ctx.goal, ctx.body, ctx.p.risk_margin) {
             Risk::Clear => {
                 budget.spend()?;
                 Ok(Decision::Direct {
@@ -125,9 +125,9 @@ fn evaluate_targets(
     side: Option<f64>,
 ) -> Option<(DVec2, String)> {
     let p = ctx.p;
-    let r = ctx.radius;
+    let r = ctx.body.radius;
     let to_goal = (ctx.goal - ctx.x).normalize_or(DVec2::X);
-    let gap = 2.0 * r + p.risk_margin;
+    let gap = 2.0 * ctx.body.inscribed() + p.risk_margin;
     let reach = (ctx.goal - ctx.x).length() + p.rho0;
     let group = ctx.env.cluster(blockers, gap, ctx.x, reach);
     let inflate = r + 2.0 * p.risk_margin + 0.1;
@@ -181,8 +181,10 @@ fn evaluate_targets(
     for tier in 0..=3 {
         for (vt, angle, label, _) in candidates.iter().copied().filter(|c| c.3 == tier) {
             if (vt - ctx.x).length() < 2.0 * p.vt_reach
-                || !ctx.env.disc_free(vt, r, p.risk_margin)
-                || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)
+                || !ctx
+                    .env
+                    .body_free(vt, ctx.body.facing_along(ctx.x, vt), p.risk_margin)
+                || !ctx.env.body_sweep_free(ctx.x, vt, ctx.body, 0.0)
             {
                 continue;
             }
@@ -270,7 +272,10 @@ mod tests {
                     evaluate_targets(ctx, &[ObstacleRef::Static(0)], None).expect("a candidate");
                 assert!(label.contains("boundary angle"), "{label}");
                 let margin = ctx.p.risk_margin;
-                assert!(ctx.env.sweep_free(vt, ctx.goal, ctx.radius, margin), "{vt}");
+                assert!(
+                    ctx.env.sweep_free(vt, ctx.goal, ctx.body.radius, margin),
+                    "{vt}"
+                );
             },
         );
     }

@@ -20,7 +20,7 @@ pub(super) struct Li;
 
 impl Escape for Li {
     fn on_minimum(&mut self, ctx: &Ctx, budget: &mut Budget) -> Result<Decision, GiveUp> {
-        match field::judge(ctx.env, ctx.x, ctx.goal, ctx.radius, ctx.p.risk_margin) {
+        match field::judge(ctx.env, ctx.x, ctx.goal, ctx.body, ctx.p.risk_margin) {
             Risk::Clear => {
                 // The direct line is clear, yet the fields balance: blame every obstacle that
                 // repels here (the group that holds the robot back).
@@ -134,13 +134,15 @@ pub fn offsets(a: f64, b: f64, lambda: f64, mu: f64) -> (f64, f64, f64) {
 #[allow(clippy::type_complexity)]
 fn place(ctx: &Ctx, blame: &[ObstacleRef]) -> Option<(DVec2, String, Option<Vec<ObstacleRef>>)> {
     let p = ctx.p;
-    let r = ctx.radius;
     let along = (ctx.goal - ctx.x).normalize_or(DVec2::X);
     let across = along.perp();
     let reach = (ctx.goal - ctx.x).length() + p.rho0;
-    let group = ctx
-        .env
-        .cluster(blame, 2.0 * r + p.risk_margin, ctx.x, reach);
+    let group = ctx.env.cluster(
+        blame,
+        2.0 * ctx.body.inscribed() + p.risk_margin,
+        ctx.x,
+        reach,
+    );
     let outline = inflated_outline(ctx.env, &group, 0.0);
     if outline.is_empty() {
         return None;
@@ -195,9 +197,14 @@ fn place(ctx: &Ctx, blame: &[ObstacleRef]) -> Option<(DVec2, String, Option<Vec<
             for &(s1, s2) in placements {
                 let vt = centre + along * (s1 * l1) + across * (s2 * l2);
                 if (vt - ctx.x).length() < 2.0 * p.vt_reach
-                    || !ctx.env.bounds.contains_disc(vt, r, p.risk_margin)
-                    || !ctx.env.disc_free(vt, r, p.risk_margin)
-                    || !ctx.env.sweep_free(ctx.x, vt, r, 0.0)
+                    || !ctx
+                        .env
+                        .bounds
+                        .contains_disc(vt, ctx.body.inscribed(), p.risk_margin)
+                    || !ctx
+                        .env
+                        .body_free(vt, ctx.body.facing_along(ctx.x, vt), p.risk_margin)
+                    || !ctx.env.body_sweep_free(ctx.x, vt, ctx.body, 0.0)
                     || (fresh
                         && ctx
                             .reached
@@ -256,13 +263,16 @@ fn place(ctx: &Ctx, blame: &[ObstacleRef]) -> Option<(DVec2, String, Option<Vec<
 /// distance.
 fn back_out(ctx: &Ctx, along: DVec2) -> Option<(DVec2, f64)> {
     let p = ctx.p;
-    let r = ctx.radius;
     [2.0, 1.5, 1.0, 0.5].iter().find_map(|share| {
         let d = share * p.vt_distance;
         let vt = ctx.x - along * d;
-        (ctx.env.bounds.contains_disc(vt, r, p.risk_margin)
-            && ctx.env.disc_free(vt, r, p.risk_margin)
-            && ctx.env.sweep_free(ctx.x, vt, r, 0.0))
+        (ctx.env
+            .bounds
+            .contains_disc(vt, ctx.body.inscribed(), p.risk_margin)
+            && ctx
+                .env
+                .body_free(vt, ctx.body.facing_along(ctx.x, vt), p.risk_margin)
+            && ctx.env.body_sweep_free(ctx.x, vt, ctx.body, 0.0))
         .then_some((vt, d))
     })
 }

@@ -23,7 +23,7 @@ use glam::DVec2;
 use crate::field::Repulsion;
 use crate::params::Params;
 use crate::step::{Algorithm, FieldReason, GiveUp, Placement};
-use crate::world::{Environment, ObstacleRef};
+use crate::world::{Body, Environment, ObstacleRef};
 
 pub use contour::contour_direction;
 pub use imapf::{angle_between, boundary_angles};
@@ -36,8 +36,8 @@ pub struct Ctx<'a> {
     pub x: DVec2,
     /// The goal.
     pub goal: DVec2,
-    /// The robot's radius (m).
-    pub radius: f64,
+    /// The robot's body facing its heading (its disc, or its footprint).
+    pub body: Body<'a>,
     /// The robot's top speed (m/s).
     pub max_speed: f64,
     /// The control period (s).
@@ -324,7 +324,7 @@ mod testing {
         f(&Ctx {
             x,
             goal,
-            radius: 0.25,
+            body: crate::world::Body::disc(0.25),
             max_speed: 1.0,
             dt: 0.05,
             p: &p,

@@ -5,7 +5,7 @@
 use glam::DVec2;
 
 use crate::params::Params;
-use crate::world::{Environment, ObstacleRef};
+use crate::world::{Body, Environment, ObstacleRef};
 
 /// Eq. 1: `U = 1/2 k |x - x_d|^2`.
 pub fn attractive_potential(k: f64, x: DVec2, goal: DVec2) -> f64 {
@@ -78,14 +78,15 @@ pub struct Repulsion {
 /// says yes. With `goal`, each term is Ge and Cui's ([`goal_factor`], `goal_power` and
 /// `goal_radius`): the eq. 4 force times the factor, plus the eq. 2 potential times the
 /// factor's pull toward the goal (the minus gradient of the product).
-pub fn repulsion(
+pub fn repulsion<'b>(
     env: &Environment,
     x: DVec2,
-    robot_radius: f64,
+    body: impl Into<Body<'b>>,
     p: &Params,
     goal: Option<DVec2>,
     keep: impl Fn(ObstacleRef) -> bool,
 ) -> Repulsion {
+    let body = body.into();
     let mut rep = Repulsion {
         total: DVec2::ZERO,
         terms: Vec::new(),
@@ -96,11 +97,11 @@ pub fn repulsion(
         Some(g) => goal_factor(x, g, p.goal_power, p.goal_radius),
         None => (1.0, DVec2::ZERO),
     };
-    env.for_each_near(x, robot_radius + p.rho0, |r, sep| {
+    env.for_each_near_body(x, body, p.rho0, |r, sep| {
         if !keep(r) {
             return;
         }
-        let rho = sep.distance - robot_radius;
+        let rho = sep.distance;
         rep.min_clearance = rep.min_clearance.min(rho);
         if rho < rep.static_clearance && env.velocity(r) == DVec2::ZERO {
             rep.static_clearance = rho;
@@ -118,22 +119,23 @@ pub fn repulsion(
 
 /// The total potential at `x` (eq. 1 plus eq. 2 over all obstacles, with Ge and Cui's factor
 /// when `scaled`), for tests and plots.
-pub fn total_potential(
+pub fn total_potential<'b>(
     env: &Environment,
     x: DVec2,
     goal: DVec2,
-    robot_radius: f64,
+    body: impl Into<Body<'b>>,
     p: &Params,
     scaled: bool,
 ) -> f64 {
+    let body = body.into();
     let s = if scaled {
         goal_factor(x, goal, p.goal_power, p.goal_radius).0
     } else {
         1.0
     };
     let mut u = attractive_potential(p.k_att, x, goal);
-    env.for_each_near(x, robot_radius + p.rho0, |_, sep| {
-        u += s * repulsive_potential(p.eta, (sep.distance - robot_radius).max(p.rho_min), p.rho0);
+    env.for_each_near_body(x, body, p.rho0, |_, sep| {
+        u += s * repulsive_potential(p.eta, sep.distance.max(p.rho_min), p.rho0);
     });
     u
 }
@@ -142,6 +144,7 @@ pub fn total_potential(
 mod tests {
     use super::*;
     use crate::world::{Bounds, Shape};
+    use std::f64::consts::PI;
 
     fn env() -> Environment {
         Environment::new(
@@ -224,6 +227,58 @@ mod tests {
                 -grad
             );
         }
+    }
+
+    #[test]
+    fn a_footprint_repulsion_is_minus_gradient_and_depends_on_its_heading() {
+        let e = env();
+        let p = Params::default();
+        let jackal = [
+            DVec2::new(-0.21, -0.165),
+            DVec2::new(0.21, -0.165),
+            DVec2::new(0.21, 0.165),
+            DVec2::new(-0.21, 0.165),
+        ];
+        let body = |heading: f64| Body {
+            radius: 0.21f64.hypot(0.165),
+            footprint: Some(&jackal),
+            heading,
+        };
+        // Near the circle, the rotated rect, the polygon and a wall; the footprint at a slant.
+        for x in [
+            DVec2::new(12.2, 10.3),
+            DVec2::new(6.2, 5.4),
+            DVec2::new(13.0, 1.2),
+            DVec2::new(0.9, 15.0),
+        ] {
+            let b = body(0.7);
+            let grad = fd_gradient(|y| total_potential(&e, y, y, b, &p, false), x);
+            let rep = repulsion(&e, x, b, &p, None, |_| true);
+            assert!(!rep.terms.is_empty(), "{x}");
+            let err = (rep.total + grad).length();
+            assert!(
+                err < 1e-4 * (1.0 + grad.length()),
+                "at {x}: {} vs {}",
+                rep.total,
+                -grad
+            );
+        }
+        // In front of the circle's right-hand side: facing it, the footprint's front is 0.21
+        // from the centre; side on, its flank 0.165: less clearance facing it, more force.
+        let x = DVec2::new(11.5 + 0.21 + 0.3, 10.0);
+        let facing = repulsion(&e, x, body(PI), &p, None, |_| true);
+        let side = repulsion(&e, x, body(PI / 2.0), &p, None, |_| true);
+        assert!(
+            (facing.min_clearance - 0.3).abs() < 1e-9,
+            "{}",
+            facing.min_clearance
+        );
+        assert!(
+            (side.min_clearance - 0.345).abs() < 1e-9,
+            "{}",
+            side.min_clearance
+        );
+        assert!(facing.total.x > side.total.x && side.total.x > 0.0);
     }
 
     #[test]

@@ -1,11 +1,11 @@
 //! Collision-risk judgement (Hao 2023, and step 1 of the survey's contour tracing mode): does
 //! an obstacle lie on the direct line to the goal, and is the line wide enough for the robot?
-//! The "line" is the corridor swept by the robot's disc (plus a margin) from its position to
-//! the goal.
+//! The "line" is the corridor swept by the robot's body (plus a margin) from its position to
+//! the goal: its disc, or its footprint facing the goal.
 
 use glam::DVec2;
 
-use crate::world::{Environment, ObstacleRef};
+use crate::world::{Body, Environment, ObstacleRef};
 
 /// The verdict on the direct line from the robot to the goal.
 #[derive(Debug, Clone, PartialEq)]
@@ -16,10 +16,17 @@ pub enum Risk {
     Blocked(Vec<ObstacleRef>),
 }
 
-/// Judges the corridor of half-width `radius + margin` from `x` to `goal`.
-pub fn judge(env: &Environment, x: DVec2, goal: DVec2, radius: f64, margin: f64) -> Risk {
+/// Judges the corridor the body sweeps (a disc's half-width `radius + margin`; a footprint
+/// facing the goal, `margin` around it) from `x` to `goal`.
+pub fn judge<'b>(
+    env: &Environment,
+    x: DVec2,
+    goal: DVec2,
+    body: impl Into<Body<'b>>,
+    margin: f64,
+) -> Risk {
     let blockers: Vec<ObstacleRef> = env
-        .sweep_blockers(x, goal, radius, margin)
+        .body_sweep_blockers(x, goal, body.into(), margin)
         .into_iter()
         .filter(|r| !matches!(r, ObstacleRef::Wall(_)))
         .collect();

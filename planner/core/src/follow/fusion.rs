@@ -9,8 +9,8 @@ use super::Follower;
 use crate::field::{self as apf, Repulsion};
 use crate::global::GlobalPath;
 use crate::safety::{self, MoverClearance};
-use crate::step::{Event, Placement, PlannerSetup, Released, StepOutput};
-use crate::world::{Environment, GUARD_MARGIN};
+use crate::step::{Event, Observation, Placement, PlannerSetup, Released, StepOutput};
+use crate::world::{Body, Environment, GUARD_MARGIN};
 
 /// A `fusion_escape` in progress: the plan point driven to, and the distance from the goal
 /// the robot must get below before the field takes over again.
@@ -40,13 +40,15 @@ impl Follower {
         &mut self,
         setup: &PlannerSetup,
         env: &Environment,
-        x: DVec2,
+        obs: &Observation,
         out: &mut StepOutput,
     ) -> Option<DVec2> {
+        let x = obs.position;
         let g = &mut self.plan;
         let path = g.path.as_ref()?;
         let from = path.project(x, g.segment).1;
-        let (at, point, margin) = plan_point_in_sight(setup, env, x, path, from)?;
+        let body = setup.body(obs.heading);
+        let (at, point, margin) = plan_point_in_sight(setup, env, x, body, path, from)?;
         let reason = format!(
             "{}: local minimum; plan point {:.2} m ahead in straight sight, repulsion ignored",
             self.algorithm,
@@ -100,10 +102,11 @@ impl Follower {
         &mut self,
         setup: &PlannerSetup,
         env: &Environment,
-        x: DVec2,
+        obs: &Observation,
         rep: &Repulsion,
         out: &mut StepOutput,
     ) -> DVec2 {
+        let (x, body) = (obs.position, setup.body(obs.heading));
         let p = setup.params;
         let g = &mut self.plan;
         let Some(path) = &g.path else {
@@ -126,7 +129,7 @@ impl Follower {
                 // the point itself (round a corner of the plan).
                 let to_goal = (setup.goal - x).length();
                 let next = (to_goal >= escape.floor)
-                    .then(|| plan_point_in_sight(setup, env, x, path, escape.at))
+                    .then(|| plan_point_in_sight(setup, env, x, body, path, escape.at))
                     .flatten();
                 match next {
                     Some((at, next, margin)) => {
@@ -154,11 +157,13 @@ impl Follower {
                     None if to_goal >= escape.floor && d > setup.max_speed * setup.dt => {}
                     None => release = Some(Released::Reached),
                 }
-            } else if !env.sweep_free(
+            } else if !env.body_sweep_free(
                 x,
                 point,
-                setup.radius,
-                escape.margin.min(guard_margin(env, x, setup.radius)),
+                body,
+                escape
+                    .margin
+                    .min(guard_margin(env, x, body.facing_along(x, point))),
             ) {
                 // Something was sensed on the way: the fused field takes over again.
                 release = Some(Released::OutOfSight);
@@ -231,6 +236,7 @@ fn plan_point_in_sight(
     setup: &PlannerSetup,
     env: &Environment,
     x: DVec2,
+    body: Body<'_>,
     path: &GlobalPath,
     from: f64,
 ) -> Option<(f64, DVec2, f64)> {
@@ -248,17 +254,17 @@ fn plan_point_in_sight(
         })
         .filter(|(_, q)| (*q - x).length() > p.vt_reach)
         .collect();
-    [p.risk_margin, guard_margin(env, x, setup.radius)]
+    [p.risk_margin, guard_margin(env, x, body)]
         .iter()
         .find_map(|&margin| {
             points
                 .iter()
-                .find(|(_, q)| env.sweep_free(x, *q, setup.radius, margin))
+                .find(|(_, q)| env.body_sweep_free(x, *q, body, margin))
                 .map(|&(at, q)| (at, q, margin))
         })
 }
 
 /// The margin the step guard keeps at `x` ([`Environment::guard_margin`]).
-fn guard_margin(env: &Environment, x: DVec2, r: f64) -> f64 {
-    env.guard_margin(x, r, 0.0).unwrap_or(GUARD_MARGIN)
+fn guard_margin(env: &Environment, x: DVec2, body: Body<'_>) -> f64 {
+    env.body_guard_margin(x, body, 0.0).unwrap_or(GUARD_MARGIN)
 }

@@ -96,7 +96,11 @@ impl Follower {
             }
             None
         };
-        let statically_ok = |v: DVec2| env.sweep_free(x, x + v * (4.0 * dt).max(0.3), r, 0.0);
+        // (Over the horizon the robot may turn: the prediction keeps the covering disc's
+        // margin; what does not move is checked for the body along the way.)
+        let body = setup.body(obs.heading);
+        let statically_ok =
+            |v: DVec2| env.body_sweep_free(x, x + v * (4.0 * dt).max(0.3), body, 0.0);
         if conflict(preferred).is_none() {
             return preferred;
         }

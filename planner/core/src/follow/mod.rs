@@ -80,7 +80,8 @@ impl Follower {
                     &setup.static_map,
                     setup.radius,
                     &setup.params,
-                ),
+                )
+                .with_footprint(setup.footprint.clone()),
                 path: None,
                 next_waypoint: 0,
                 segment: 0,
@@ -140,11 +141,11 @@ impl Follower {
         }
         let v = match self.algorithm {
             Algorithm::AStar => self.follow_key_points(setup, x),
-            Algorithm::Fusion | Algorithm::FusionDd => self.fusion_field(setup, env, x, rep, out),
+            Algorithm::Fusion | Algorithm::FusionDd => self.fusion_field(setup, env, obs, rep, out),
             Algorithm::FusionLookahead => self.lookahead_field(setup, env, x, rep, out),
             _ => {
                 let v = self.hybrid_velocity(setup, env, obs, out);
-                let safe = crate::safety::shield(setup, env, x, v);
+                let safe = crate::safety::shield(setup, env, x, obs.heading, v);
                 if safe != v {
                     out.f_total = safe;
                     self.yielding |= env.sensed().any(|o| o.is_moving());
@@ -171,10 +172,13 @@ impl Follower {
         // within `path_check_distance` ahead.
         let (seg, s, _) = path.project(x, g.segment);
         let ahead = polyline_ahead(path, seg, s, p.path_check_distance);
+        let body = setup.body(obs.heading);
         let blocks = |geom: &Geom| {
-            ahead
-                .windows(2)
-                .any(|w| !geom.sweep_clear(w[0], w[1], setup.radius, 0.0))
+            ahead.windows(2).any(|w| {
+                !body
+                    .facing_along(w[0], w[1])
+                    .sweep_clear(geom, w[0], w[1], 0.0)
+            })
         };
         for (o, geom) in env.sensed_geoms().filter(|_| p.replan_blocked) {
             let candidate = if o.is_moving() {

@@ -231,7 +231,7 @@ fn a_waypoint_escape_goes_on_until_the_robot_is_nearer_the_goal_than_the_minimum
     let rep = first_plan(&mut follower, &s, &env, minimum);
     let mut out = StepOutput::default();
     let mut target = follower
-        .escape_to_waypoint(&s, &env, minimum, &mut out)
+        .escape_to_waypoint(&s, &env, &observe(0, minimum, &[]), &mut out)
         .expect("the way out is in sight");
     let mut x = minimum;
     let mut chained = 0;
@@ -283,7 +283,7 @@ fn a_waypoint_escape_gives_way_to_a_mover() {
     let rep = first_plan(&mut follower, &s, &env, x);
     let mut out = StepOutput::default();
     let target = follower
-        .escape_to_waypoint(&s, &env, x, &mut out)
+        .escape_to_waypoint(&s, &env, &observe(0, x, &[]), &mut out)
         .expect("the plan's waypoints are in sight in an empty world");
     assert!((target - x).length() > p.vt_reach);
     // Nothing near: the robot heads for it, the repulsion ignored.

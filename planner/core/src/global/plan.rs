@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::global::{AStar, WorldGrid};
 use crate::params::Params;
-use crate::world::{Bounds, Geom, Shape};
+use crate::world::{Body, Bounds, Geom, Shape};
 use crate::world::{Environment, SensedObstacle};
 
 /// Why a global plan was made.
@@ -78,6 +78,10 @@ pub enum PlanMethod {
     VisibilityGraph,
     /// `dwa`: navfn's Dijkstra on the inflated costmap, the cells of its descent.
     Navfn,
+    /// A footprint's plan where its covering disc finds none: A* on the grid inflated by the
+    /// footprint's inscribed radius, every segment and every turn between two checked for
+    /// the footprint facing along its way.
+    FootprintGrid,
 }
 
 /// Most obstacles for which the hybrid plans on the visibility graph (its cost grows with
@@ -152,6 +156,11 @@ pub enum PlanError {
 pub struct GlobalPlanner {
     base: WorldGrid,
     radius: f64,
+    /// The footprint (counter-clockwise, robot frame), if the robot has one.
+    footprint: Option<Vec<DVec2>>,
+    /// The static map's grid inflated by the footprint's inscribed radius, built when first
+    /// needed.
+    narrow: Option<WorldGrid>,
     /// Sensed obstacles that never moved, remembered by id (their latest report).
     known_static: BTreeMap<u32, Shape>,
     /// The static map plus the obstacles of the last plan, for line-of-sight checks.
@@ -173,9 +182,27 @@ impl GlobalPlanner {
         GlobalPlanner {
             base,
             radius,
+            footprint: None,
+            narrow: None,
             known_static: BTreeMap::new(),
             env: Environment::new(bounds, static_map.to_vec()),
             astar: AStar::new(),
+        }
+    }
+
+    /// Plans for `footprint` too (counter-clockwise, robot frame; `radius` covers it): where
+    /// the covering disc finds no way, a way the footprint fits along.
+    pub fn with_footprint(mut self, footprint: Option<Vec<DVec2>>) -> GlobalPlanner {
+        self.footprint = footprint;
+        self
+    }
+
+    /// The body the plan is checked for, facing `heading`.
+    fn body(&self, heading: f64) -> Body<'_> {
+        Body {
+            radius: self.radius,
+            footprint: self.footprint.as_deref(),
+            heading,
         }
     }
 
@@ -243,6 +270,101 @@ impl GlobalPlanner {
             Err(e) if any_angle && !few => self.visibility_plan(start, goal, &extra, p).ok_or(e),
             planned => planned,
         }
+        .or_else(|e| {
+            // A footprint passes lengthwise where the disc that covers it does not.
+            if self.footprint.is_some() {
+                self.footprint_plan(start, goal, &extra, p).map_err(|_| e)
+            } else {
+                Err(e)
+            }
+        })
+    }
+
+    /// [`PlanMethod::FootprintGrid`]: A* on the grid inflated by the footprint's inscribed
+    /// radius (a cell closer than that to an obstacle collides at every heading), pruned by
+    /// the footprint's sweeps, and kept only if every segment is clear for the footprint
+    /// facing along it and every turn between two segments is clear where it turns.
+    fn footprint_plan(
+        &mut self,
+        start: DVec2,
+        goal: DVec2,
+        extra: &[SensedObstacle],
+        p: &Params,
+    ) -> Result<GlobalPath, PlanError> {
+        let inscribed = self.body(0.0).inscribed();
+        if self.narrow.is_none() {
+            let geoms: Vec<Geom> = self
+                .env
+                .static_shapes()
+                .iter()
+                .filter_map(Geom::new)
+                .collect();
+            self.narrow = Some(WorldGrid::rasterize(
+                &self.env.bounds,
+                &geoms,
+                inscribed,
+                p.inflation_margin,
+                p.grid_resolution,
+            ));
+        }
+        let mut grid = self.narrow.clone().expect("built above");
+        let (cells, cost) = self.search(&mut grid, start, goal, extra, inscribed, p)?;
+        let mut points = Vec::with_capacity(cells.len() + 2);
+        points.push(start);
+        points.extend(cells.iter().map(|&(x, y)| grid.center(x, y)));
+        points.push(goal);
+        let key_points = self.prune_for(&points, p.inflation_margin * 0.5, self.body(0.0));
+        let body = self.body(0.0);
+        let segments_clear = key_points
+            .windows(2)
+            .all(|w| self.env.body_sweep_free(w[0], w[1], body, 0.0));
+        let turns_clear = key_points.windows(3).all(|w| {
+            let (a, b) = ((w[1] - w[0]).to_angle(), (w[2] - w[1]).to_angle());
+            self.env.body_turn_free(w[1], body.facing(a), b, 0.0)
+        });
+        if !(segments_clear && turns_clear) {
+            return Err(PlanError::NoPath(start));
+        }
+        let length = key_points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+        let waypoints = resample(&key_points, p.waypoint_spacing);
+        Ok(GlobalPath {
+            key_points,
+            waypoints,
+            grid_cost: cost * grid.resolution,
+            length,
+            method: PlanMethod::FootprintGrid,
+        })
+    }
+
+    /// A* on `grid` with `extra` blocked, inflated by `radius` plus the margin: the cells and
+    /// the cost.
+    fn search(
+        &mut self,
+        grid: &mut WorldGrid,
+        start: DVec2,
+        goal: DVec2,
+        extra: &[SensedObstacle],
+        radius: f64,
+        p: &Params,
+    ) -> Result<(Vec<(usize, usize)>, f64), PlanError> {
+        for o in extra {
+            if let Some(g) = Geom::new(&o.shape) {
+                grid.block_inflated(&g, radius + p.inflation_margin);
+            }
+        }
+        let s = nearest_free(grid, start).ok_or(PlanError::NoFreeCell {
+            at: start,
+            what: "the robot",
+        })?;
+        let t = nearest_free(grid, goal).ok_or(PlanError::NoFreeCell {
+            at: goal,
+            what: "the goal",
+        })?;
+        let cost = self
+            .astar
+            .search(&grid.grid, s, t)
+            .ok_or(PlanError::NoPath(start))?;
+        Ok((self.astar.path(&grid.grid, t), cost))
     }
 
     /// The exact any-angle plan on the visibility graph of what is known, or `None`.
@@ -288,24 +410,7 @@ impl GlobalPlanner {
         p: &Params,
     ) -> Result<GlobalPath, PlanError> {
         let mut grid = self.base.clone();
-        for o in extra {
-            if let Some(g) = Geom::new(&o.shape) {
-                grid.block_inflated(&g, self.radius + p.inflation_margin);
-            }
-        }
-        let s = nearest_free(&grid, start).ok_or(PlanError::NoFreeCell {
-            at: start,
-            what: "the robot",
-        })?;
-        let t = nearest_free(&grid, goal).ok_or(PlanError::NoFreeCell {
-            at: goal,
-            what: "the goal",
-        })?;
-        let cost = self
-            .astar
-            .search(&grid.grid, s, t)
-            .ok_or(PlanError::NoPath(start))?;
-        let cells = self.astar.path(&grid.grid, t);
+        let (cells, cost) = self.search(&mut grid, start, goal, extra, self.radius, p)?;
         let mut points = Vec::with_capacity(cells.len() + 2);
         points.push(start);
         points.extend(cells.iter().map(|&(x, y)| grid.center(x, y)));
@@ -325,6 +430,11 @@ impl GlobalPlanner {
     /// Line-of-sight pruning: from each key point, the farthest path point reachable by a
     /// straight sweep of the robot's disc that keeps `margin` from everything known.
     fn prune(&self, points: &[DVec2], margin: f64) -> Vec<DVec2> {
+        self.prune_for(points, margin, Body::disc(self.radius))
+    }
+
+    /// [`GlobalPlanner::prune`] for `body` (a footprint facing along each sight line).
+    fn prune_for(&self, points: &[DVec2], margin: f64, body: Body<'_>) -> Vec<DVec2> {
         let mut out = vec![points[0]];
         let mut anchor = 0;
         let mut i = 1;
@@ -335,7 +445,7 @@ impl GlobalPlanner {
             while j + 1 < points.len()
                 && self
                     .env
-                    .sweep_free(points[anchor], points[j + 1], self.radius, margin)
+                    .body_sweep_free(points[anchor], points[j + 1], body, margin)
             {
                 j += 1;
             }
@@ -347,10 +457,11 @@ impl GlobalPlanner {
         out
     }
 
-    /// Whether a disc of the robot's radius moving from `a` to `b` is clear of the obstacles
-    /// of the last plan (static map and remembered obstacles).
+    /// Whether the robot moving straight from `a` to `b` (its disc, or its footprint facing
+    /// along the move) is clear of the obstacles of the last plan (static map and remembered
+    /// obstacles).
     pub fn segment_clear(&self, a: DVec2, b: DVec2, margin: f64) -> bool {
-        self.env.sweep_free(a, b, self.radius, margin)
+        self.env.body_sweep_free(a, b, self.body(0.0), margin)
     }
 }
 
@@ -417,6 +528,42 @@ mod tests {
         Bounds {
             min: DVec2::ZERO,
             max: DVec2::new(20.0, 10.0),
+        }
+    }
+
+    #[test]
+    fn a_footprint_plans_lengthwise_through_a_gap_its_covering_disc_does_not_fit() {
+        // A wall across the world with a 0.6 m gap: the Jackal's covering disc (0.267 m)
+        // with the 0.1 m margin needs 0.73 m, its footprint driving through along its length
+        // (0.33 m wide) 0.53 m.
+        let wall = |y0: f64, y1: f64| Shape::Rect {
+            center: DVec2::new(10.0, 0.5 * (y0 + y1)),
+            half_extents: DVec2::new(0.1, 0.5 * (y1 - y0)),
+            angle: 0.0,
+        };
+        let map = [wall(0.0, 4.7), wall(5.3, 10.0)];
+        let p = Params {
+            grid_resolution: 0.05,
+            ..Params::default()
+        };
+        let jackal = vec![
+            DVec2::new(-0.21, -0.165),
+            DVec2::new(0.21, -0.165),
+            DVec2::new(0.21, 0.165),
+            DVec2::new(-0.21, 0.165),
+        ];
+        let r = 0.21f64.hypot(0.165);
+        let (start, goal) = (DVec2::new(5.0, 5.0), DVec2::new(15.0, 5.0));
+        let mut disc = GlobalPlanner::new(bounds(), &map, r, &p);
+        assert!(disc.plan(start, goal, &[], &p, false).is_err());
+        let mut planner = GlobalPlanner::new(bounds(), &map, r, &p).with_footprint(Some(jackal));
+        let path = planner
+            .plan(start, goal, &[], &p, false)
+            .expect("lengthwise");
+        assert_eq!(path.method, PlanMethod::FootprintGrid);
+        let body = planner.body(0.0);
+        for w in path.key_points.windows(2) {
+            assert!(planner.env.body_sweep_free(w[0], w[1], body, 0.0), "{w:?}");
         }
     }
 

@@ -55,10 +55,10 @@ impl std::fmt::Display for ObstacleRef {
 pub struct Environment {
     /// The world's walls.
     pub bounds: Bounds,
-    statics: Vec<Geom>,
+    pub(super) statics: Vec<Geom>,
     static_shapes: Vec<Shape>,
-    index: GridIndex,
-    sensed: Vec<(SensedObstacle, Geom)>,
+    pub(super) index: GridIndex,
+    pub(super) sensed: Vec<(SensedObstacle, Geom)>,
 }
 
 impl Environment {

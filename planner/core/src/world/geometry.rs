@@ -280,6 +280,21 @@ impl Geom {
             .unwrap_or(0.0)
     }
 
+    /// The separation of `robot` (a placed footprint) from this shape when they are within
+    /// `range` of each other: the signed distance (negative: overlapping), the direction
+    /// that moves the robot away, and this shape's nearest point.
+    pub fn contact_with(&self, robot: &Geom, range: f64) -> Option<Separation> {
+        let c =
+            parry2d::query::contact(&robot.pose, robot.shape(), &self.pose, self.shape(), range)
+                .ok()
+                .flatten()?;
+        (c.dist <= range).then(|| Separation {
+            distance: c.dist,
+            normal: -c.normal1,
+            closest: c.point2,
+        })
+    }
+
     /// The distance along the ray from `origin` in the unit direction `dir` to this shape's
     /// boundary, up to `max`; `Some(0)` when `origin` is inside.
     pub fn ray_hit(&self, origin: DVec2, dir: DVec2, max: f64) -> Option<f64> {

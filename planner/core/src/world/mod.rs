@@ -5,6 +5,7 @@
 //! |---|---|---|
 //! | shapes, clearances, sweeps, the spatial index (parry2d, `f64`) | `geometry` | [`Shape`], [`Geom`], [`Bounds`], [`GridIndex`] |
 //! | what the planner knows: walls, static map, sensed obstacles | `env` | [`Environment`], [`SensedObstacle`], [`ObstacleRef`] |
+//! | the robot's body as the planners check it: a disc, or a footprint at a heading | `body` | [`Body`] |
 //! | scenario files (`docs/scenario-format.md`), validated | `scenario` | [`Scenario`], [`ScenarioError`] |
 //! | MovingAI `.map` and `.scen` files | `movingai` | [`GridMap`], [`ScenProblem`], [`load_scen`] |
 //! | ROS map_server occupancy grids (YAML + PGM/PNG), Nav2's loading rules | [`rosmap`] | [`rosmap::OccupancyGrid`] |
@@ -16,6 +17,7 @@
 //! This is the bottom layer of the crate: it depends on nothing else in it.
 
 pub mod barn;
+mod body;
 mod env;
 mod geometry;
 mod movingai;
@@ -25,6 +27,7 @@ mod scenario;
 pub mod sdf;
 pub mod unicycle;
 
+pub use body::{Body, TURN_SLACK};
 pub use env::{Environment, GUARD_MARGIN, ObstacleRef, SensedObstacle};
 pub use geometry::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 pub use movingai::{GridFileError, GridMap, SCEN_TOLERANCE, ScenProblem, load_scen};
