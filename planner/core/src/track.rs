@@ -125,6 +125,14 @@ pub fn track(
             return slower;
         }
     }
+    // A mover will reach the robot even if it brakes: get out of its way.
+    if env.sensed().any(|o| o.is_moving())
+        && !arc_free(env, obs.position, obs.heading, least, ahead(least), r, 0.0)
+        && let Some(t) = evade(env, obs, limits, r, dt, &ahead)
+    {
+        *room = None;
+        return t;
+    }
     if r.footprint.is_some() {
         if let Some(m) = Room::find(env, obs, limits, desired, r) {
             *room = Some(m);
@@ -138,6 +146,64 @@ pub fn track(
         return make_room(env, obs, limits, desired, r, margin, dt, &ahead);
     }
     least
+}
+
+/// How far ahead an evasion looks (s).
+const EVADE_HORIZON: f64 = 1.0;
+
+/// A robot that a mover will reach even if it brakes: of the twists the window reaches (five
+/// speeds from the most reverse to the most forward it may, five turn rates), those whose arc
+/// and braking stay clear of what does not move, the one that keeps the most clearance from
+/// every mover over [`EVADE_HORIZON`] (its covering circle driving the twist, each mover
+/// along its reported velocity); `None` with no mover near or no twist clear.
+fn evade(
+    env: &Environment,
+    obs: &Observation,
+    limits: &DriveLimits,
+    body: Body<'_>,
+    dt: f64,
+    ahead: &dyn Fn(Twist) -> f64,
+) -> Option<Twist> {
+    let movers: Vec<_> = env.sensed_geoms().filter(|(o, _)| o.is_moving()).collect();
+    if movers.is_empty() {
+        return None;
+    }
+    let mut still = env.clone();
+    let fixed: Vec<_> = env.sensed().filter(|o| !o.is_moving()).cloned().collect();
+    still.set_sensed(&fixed);
+    let (dv, dw) = (limits.max_accel * dt, limits.max_turn_accel * dt);
+    let v_lo = (obs.twist.v - dv).max(-limits.max_reverse_speed);
+    let v_hi = (obs.twist.v + dv).min(limits.max_speed);
+    let w_lo = (obs.twist.omega - dw).max(-limits.max_turn_rate);
+    let w_hi = (obs.twist.omega + dw).min(limits.max_turn_rate);
+    let mut best: Option<(f64, Twist)> = None;
+    for i in 0..=4 {
+        for j in 0..=4 {
+            let command = Twist {
+                v: v_lo + (v_hi - v_lo).max(0.0) * i as f64 / 4.0,
+                omega: w_lo + (w_hi - w_lo).max(0.0) * j as f64 / 4.0,
+            };
+            let t = limits.window(obs.twist, command, dt);
+            if !arc_free(&still, obs.position, obs.heading, t, ahead(t), body, 0.0) {
+                continue;
+            }
+            let least = (0..=10)
+                .map(|k| {
+                    let at = EVADE_HORIZON * k as f64 / 10.0;
+                    let (p, _) = arc(obs.position, obs.heading, t, at);
+                    movers
+                        .iter()
+                        .map(|(o, g)| g.translated(o.velocity * at).separation(p).distance)
+                        .fold(f64::INFINITY, f64::min)
+                        - body.radius
+                })
+                .fold(f64::INFINITY, f64::min);
+            if best.is_none_or(|(b, _)| least > b) {
+                best = Some((least, t));
+            }
+        }
+    }
+    best.map(|b| b.1)
 }
 
 /// A footprint's way out of a wedge, where it can neither follow the law nor turn in place: a
@@ -475,6 +541,32 @@ mod tests {
         let ahead = (DVec2::new(10.0 + 0.21 + 0.02 + 0.05, 10.0), 0.05);
         let (_, clear) = drive_footprint(&[post, ahead], 0.0, DVec2::new(0.0, 1.0), 80);
         assert!(clear, "the footprint touched a post");
+    }
+
+    #[test]
+    fn a_robot_a_mover_will_reach_drives_out_of_its_way() {
+        let s = setup();
+        let mut env = Environment::new(s.bounds, Vec::new());
+        // A mover 0.08 m from the robot's circle, coming straight down at it at 2 m/s: braking
+        // where it stands is no escape; driving on along its heading is.
+        let mover = [SensedObstacle {
+            id: 0,
+            shape: Shape::Circle {
+                center: DVec2::new(10.0, 10.0 + 0.27 + 0.3 + 0.08),
+                radius: 0.3,
+            },
+            velocity: DVec2::new(0.0, -2.0),
+        }];
+        env.set_sensed(&mover);
+        let o = obs(0.0, Twist::default());
+        let still = limits_window_zero();
+        assert!(!arc_free(&env, o.position, 0.0, still, s.dt, s.radius, 0.0));
+        let t = track(&s, &env, &o, &JACKAL, DVec2::ZERO, &mut None);
+        assert!(t.v > 0.5, "{t:?}");
+    }
+
+    fn limits_window_zero() -> Twist {
+        JACKAL.window(Twist::default(), Twist::default(), 0.05)
     }
 
     #[test]
