@@ -2,16 +2,20 @@
 //! sizes and limits, in four kinds of scene by `index % 4`: a **trap** (a U open toward the
 //! start, at a random place, size and angle), **clutter**, a goal **near** obstacles, and
 //! **movers**. The scenes of the last three are the `clutter`, `near-goal` and `movers`
-//! generators' own (a seed derived from this suite's), with their disc replaced.
+//! generators' own (a seed derived from this suite's), with their disc replaced; a mover,
+//! which in the `movers` class drives through the static obstacles, here patrols back and
+//! forth along its own line between the obstacles it would meet ([`patrols`]): a robot
+//! that cannot step aside is not run down by a mover coming out of a wall.
 
 use std::fmt::Write as _;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use glam::DVec2;
+
 use super::classes::DISC;
-#[cfg(test)]
-use crate::world::Scenario;
+use crate::world::{Geom, Motion, Scenario, Shape};
 
 /// The kinds of scene, in the order instance indices cycle through them.
 pub const DIFFERENTIAL_KINDS: [&str; 4] = ["trap", "clutter", "near-goal", "movers"];
@@ -63,7 +67,92 @@ pub fn differential(seed: u64, index: u32) -> String {
             let _ = writeln!(out, "{line}");
         }
     }
+    if kind == "movers" {
+        out = patrols(&out);
+    }
     out
+}
+
+/// Clearance a patrol keeps from the static obstacles and the walls (m).
+const PATROL_MARGIN: f64 = 0.1;
+/// The longest a patrol runs each way from where the mover starts (m).
+const PATROL_REACH: f64 = 8.0;
+
+/// The scene `text` with each mover's constant velocity replaced by a patrol along the same
+/// line: from where it starts, on along its velocity as far as its disc stays
+/// [`PATROL_MARGIN`] clear of every static obstacle and wall (at most [`PATROL_REACH`]),
+/// then back through the start as far the other way, and round again at the same speed. A
+/// mover whose line leaves it less than a metre keeps its velocity.
+fn patrols(text: &str) -> String {
+    let Ok(scene) = Scenario::parse(text, std::path::Path::new("movers.toml")) else {
+        return text.to_string();
+    };
+    let statics: Vec<Geom> = scene
+        .obstacles
+        .iter()
+        .filter(|o| !o.is_moving())
+        .filter_map(|o| Geom::new(&o.shape))
+        .collect();
+    let patrol = |o: &crate::world::ObstacleSpec| -> Option<String> {
+        let (Motion::Velocity(v), Shape::Circle { center, radius }) = (&o.motion, &o.shape) else {
+            return None;
+        };
+        let speed = v.length();
+        let dir = v.try_normalize()?;
+        let clear = |a: DVec2, b: DVec2| {
+            scene.bounds.contains_disc(b, *radius, PATROL_MARGIN)
+                && statics
+                    .iter()
+                    .all(|g| g.sweep_clear(a, b, *radius, PATROL_MARGIN))
+        };
+        let reach = |d: DVec2| {
+            let mut l = 0.0;
+            while l + 0.1 <= PATROL_REACH && clear(*center, *center + d * (l + 0.1)) {
+                l += 0.1;
+            }
+            l
+        };
+        let (ahead, back) = (reach(dir), reach(-dir));
+        if ahead + back < 1.0 || !clear(*center, *center) {
+            return None;
+        }
+        let f = |p: DVec2| format!("[{:?}, {:?}]", round(p.x), round(p.y));
+        let mut points = vec![*center];
+        if ahead > 0.0 {
+            points.push(*center + dir * ahead);
+        }
+        if back > 0.0 {
+            points.push(*center - dir * back);
+        }
+        Some(format!(
+            "path = [{}]\nspeed = {:?}\nloop = true\n",
+            points.iter().map(|p| f(*p)).collect::<Vec<_>>().join(", "),
+            round(speed)
+        ))
+    };
+    let mut out = String::new();
+    let mut index: Option<usize> = None;
+    for line in text.lines() {
+        if line == "[[obstacle]]" {
+            index = Some(index.map_or(0, |i| i + 1));
+        }
+        let replaced = match index {
+            Some(i) if line.starts_with("velocity = ") => scene.obstacles.get(i).and_then(patrol),
+            _ => None,
+        };
+        match replaced {
+            Some(p) => out.push_str(&p),
+            None => {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+fn round(v: f64) -> f64 {
+    (v * 1000.0).round() / 1000.0
 }
 
 /// A differential robot: a rectangle whose covering circle fits the disc it replaces, any
@@ -113,5 +202,41 @@ mod tests {
             })
             .collect();
         assert!(sizes.len() >= 4, "{sizes:?}");
+    }
+
+    #[test]
+    fn movers_patrol_their_lines_clear_of_the_static_obstacles() {
+        let mut patrols = 0;
+        for seed in [5, 6] {
+            for index in (3..40).step_by(4) {
+                let text = differential(seed, index);
+                let s = Scenario::parse(&text, std::path::Path::new("d.toml")).expect("valid");
+                let statics: Vec<Geom> = s
+                    .obstacles
+                    .iter()
+                    .filter(|o| !o.is_moving())
+                    .filter_map(|o| Geom::new(&o.shape))
+                    .collect();
+                for o in &s.obstacles {
+                    let (Motion::Path { points, looped, .. }, Shape::Circle { radius, .. }) =
+                        (&o.motion, &o.shape)
+                    else {
+                        continue;
+                    };
+                    patrols += 1;
+                    assert!(*looped);
+                    let mut legs: Vec<_> = points.windows(2).map(|w| (w[0], w[1])).collect();
+                    legs.push((points[points.len() - 1], points[0]));
+                    for (a, b) in legs {
+                        assert!(
+                            statics.iter().all(|g| g.sweep_clear(a, b, *radius, 0.0)),
+                            "seed {seed} instance {index}: {a} -> {b}"
+                        );
+                        assert!(s.bounds.contains_disc(b, *radius, 0.0));
+                    }
+                }
+            }
+        }
+        assert!(patrols >= 40, "{patrols}");
     }
 }
