@@ -17,7 +17,7 @@
 
 use glam::DVec2;
 
-use crate::world::{Environment, Geom, ObstacleRef, Separation, Shape};
+use crate::world::{Environment, Geom, ObstacleRef, Separation};
 
 /// The most any point of a footprint travels between two poses a turn or an arc is checked
 /// at (m).
@@ -75,9 +75,7 @@ impl<'a> Body<'a> {
 
     /// The footprint placed at `x`, facing the body's heading.
     pub fn placed(&self, x: DVec2) -> Option<Geom> {
-        Geom::new(&Shape::Polygon {
-            points: self.vertices(x)?,
-        })
+        Geom::convex_ccw(&self.vertices(x)?)
     }
 
     /// The least distance from the centre to the footprint's edge (the inscribed circle's
@@ -100,9 +98,7 @@ impl<'a> Body<'a> {
                 pts.push(pts[i] + d);
             }
         }
-        let hull = Geom::new(&Shape::Polygon {
-            points: parry2d::transformation::convex_hull(&pts),
-        })?;
+        let hull = Geom::convex_ccw(&hull_ccw(&pts))?;
         Some((hull, pts))
     }
 
@@ -129,6 +125,37 @@ impl<'a> Body<'a> {
     pub fn reach(&self, d: f64, turn: f64) -> f64 {
         d + turn.abs() * self.radius
     }
+}
+
+/// The convex hull of `points`, counter-clockwise, without collinear points (Andrew's
+/// monotone chain: a footprint's hulls have a handful of points).
+fn hull_ccw(points: &[DVec2]) -> Vec<DVec2> {
+    let mut pts = points.to_vec();
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    pts.dedup_by(|a, b| (*a - *b).length_squared() < 1e-24);
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<DVec2> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 1e-15
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 impl Environment {
@@ -209,8 +236,13 @@ impl Environment {
 
     /// Whether the body at `x` keeps `margin` from everything.
     pub fn body_free(&self, x: DVec2, body: Body<'_>, margin: f64) -> bool {
+        // A footprint lies inside its covering circle: a clear circle is a clear footprint
+        // (and the cheaper query).
+        if self.disc_free(x, body.radius, margin) {
+            return true;
+        }
         if body.footprint.is_none() {
-            return self.disc_free(x, body.radius, margin);
+            return false;
         }
         self.nearest_body(x, body, margin)
             .is_none_or(|(_, s)| s.distance >= margin)
@@ -256,8 +288,12 @@ impl Environment {
     /// Whether the body translated from `a` to `b` at its own heading keeps `margin` from
     /// everything.
     pub fn body_translate_free(&self, a: DVec2, b: DVec2, body: Body<'_>, margin: f64) -> bool {
+        // The hull lies inside the covering circle's capsule: a clear capsule is a clear hull.
+        if self.sweep_free(a, b, body.radius, margin) {
+            return true;
+        }
         let Some((hull, pts)) = body.swept(a, b) else {
-            return self.sweep_free(a, b, body.radius, margin);
+            return false;
         };
         if pts
             .iter()
@@ -307,7 +343,7 @@ impl Environment {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::{Bounds, SensedObstacle};
+    use crate::world::{Bounds, SensedObstacle, Shape};
 
     const JACKAL: [DVec2; 4] = [
         DVec2::new(-0.21, -0.165),
@@ -339,6 +375,29 @@ mod tests {
             center: DVec2::new(x, y),
             radius: 0.05,
         }
+    }
+
+    #[test]
+    fn the_hull_is_counter_clockwise_without_inner_collinear_or_repeated_points() {
+        let pts = [
+            DVec2::new(1.0, 1.0),
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 2.0),
+            DVec2::new(0.0, 2.0),
+            DVec2::new(1.0, 0.0),
+            DVec2::new(2.0, 2.0),
+        ];
+        let h = hull_ccw(&pts);
+        assert_eq!(
+            h,
+            vec![
+                DVec2::new(0.0, 0.0),
+                DVec2::new(2.0, 0.0),
+                DVec2::new(2.0, 2.0),
+                DVec2::new(0.0, 2.0)
+            ]
+        );
     }
 
     #[test]

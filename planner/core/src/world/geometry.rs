@@ -212,6 +212,20 @@ impl Geom {
         Some(Geom { kind, pose, aabb })
     }
 
+    /// A convex polygon from its vertices in counter-clockwise order (not checked: the
+    /// caller's, as a placed footprint's or a hull's), without computing a hull again.
+    pub fn convex_ccw(points: &[DVec2]) -> Option<Geom> {
+        let aabb = Aabb::around(points);
+        let c = points.iter().copied().sum::<DVec2>() / points.len().max(1) as f64;
+        let local: Vec<DVec2> = points.iter().map(|p| *p - c).collect();
+        let poly = ConvexPolygon::from_convex_polyline(local)?;
+        Some(Geom {
+            kind: GeomKind::Polygon(poly),
+            pose: Pose::from_translation(c),
+            aabb,
+        })
+    }
+
     /// Bounding box in world coordinates.
     pub fn aabb(&self) -> Aabb {
         self.aabb
