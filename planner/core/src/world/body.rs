@@ -225,12 +225,38 @@ impl Environment {
                 )
             });
         }
+        // The footprint lies between its inscribed and its covering circle: an obstacle at
+        // `d` from the centre is between `d - covering` and `d - inscribed` from it, so only
+        // those within the least upper bound of the covering one can be the nearest.
+        let (Some(robot), Some(vs)) = (body.placed(x), body.vertices(x)) else {
+            return None;
+        };
+        let (inner, outer) = (body.inscribed(), body.radius);
+        let mut near: Vec<(ObstacleRef, f64)> = Vec::new();
+        self.for_each_near(x, outer + range, |r, s| near.push((r, s.distance)));
+        let upper = near
+            .iter()
+            .map(|(_, d)| d - inner)
+            .fold(f64::INFINITY, f64::min);
         let mut best: Option<(ObstacleRef, Separation)> = None;
-        self.for_each_near_body(x, body, range, |r, s| {
-            if best.as_ref().is_none_or(|b| s.distance < b.1.distance) {
+        for (r, d) in near {
+            if d - outer > upper {
+                continue;
+            }
+            let sep = match r {
+                ObstacleRef::Wall(i) => vs
+                    .iter()
+                    .map(|v| self.bounds.walls(*v)[i as usize])
+                    .min_by(|a, b| a.distance.total_cmp(&b.distance))
+                    .filter(|w| w.distance <= range),
+                _ => self.geom(r).and_then(|g| g.contact_with(&robot, range)),
+            };
+            if let Some(s) = sep
+                && best.as_ref().is_none_or(|b| s.distance < b.1.distance)
+            {
                 best = Some((r, s));
             }
-        });
+        }
         best
     }
 
@@ -455,6 +481,28 @@ mod tests {
             jackal(std::f64::consts::FRAC_PI_2),
             0.0
         ));
+    }
+
+    #[test]
+    fn the_nearest_is_the_least_of_all_contacts() {
+        // A field of posts and a wall near: the pruned search finds what the exhaustive one
+        // does, at every heading.
+        let posts: Vec<Shape> = (0..40)
+            .map(|i| post(3.0 + 0.37 * (i % 8) as f64, 4.0 + 0.41 * (i / 8) as f64))
+            .collect();
+        let e = env(posts);
+        for k in 0..24 {
+            let x = DVec2::new(3.2 + 0.11 * k as f64, 4.3 + 0.07 * k as f64);
+            let b = jackal(0.29 * k as f64);
+            let mut all: Option<(ObstacleRef, f64)> = None;
+            e.for_each_near_body(x, b, 1.0, |r, s| {
+                if all.is_none_or(|a| s.distance < a.1) {
+                    all = Some((r, s.distance));
+                }
+            });
+            let got = e.nearest_body(x, b, 1.0).map(|(r, s)| (r, s.distance));
+            assert_eq!(got, all, "at {x}");
+        }
     }
 
     #[test]

@@ -127,7 +127,7 @@ impl Environment {
         }
     }
 
-    fn geom(&self, r: ObstacleRef) -> Option<&Geom> {
+    pub(super) fn geom(&self, r: ObstacleRef) -> Option<&Geom> {
         match r {
             ObstacleRef::Wall(_) => None,
             ObstacleRef::Static(i) => self.statics.get(i as usize),
