@@ -215,7 +215,10 @@ def main():
     ap.add_argument("--planner", help="the planner binary (default: target/release/planner)")
     ap.add_argument("--benches", action="store_true", help="also run the cargo benches")
     ap.add_argument("--data", default=os.environ.get("APF_DATA"), help="the data folder")
-    ap.add_argument("--only", help="regenerate only the blocks whose command contains this")
+    ap.add_argument(
+        "--only",
+        help="regenerate only the blocks whose command contains this (ending in `$`: is this)",
+    )
     ap.add_argument("files", nargs="*", default=["docs/results.md"])
     a = ap.parse_args()
     gen = Regenerator(planner_bin(a.planner), a.benches, a.data)
@@ -225,7 +228,9 @@ def main():
 
         def replace(m):
             spec = m.group(2)
-            if a.only and a.only not in spec:
+            if a.only and not (
+                spec == a.only[:-1] if a.only.endswith("$") else a.only in spec
+            ):
                 return m.group(0)
             try:
                 body = gen.block(spec)
