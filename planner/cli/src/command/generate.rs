@@ -36,6 +36,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Suite::Clutter => planner::generate::clutter,
         Suite::BarnLike => planner::generate::barn_like,
         Suite::NearGoal => planner::generate::near_goal,
+        Suite::TightGoal => planner::generate::tight_goal,
         Suite::FastThin => planner::generate::fast_thin,
         Suite::Deviation => planner::generate::deviation,
         Suite::Movers => planner::generate::movers,
@@ -69,6 +70,9 @@ pub enum Suite {
     /// Goals within rho0 of obstacles: in a corner, in front of a wall, between two
     /// obstacles, inside a niche open toward the robot.
     NearGoal,
+    /// The same four kinds of goal with only 0.01-0.10 m between the robot's disc at the goal
+    /// and the nearest obstacle (and on each side between two, and in a niche).
+    TightGoal,
     /// A robot at 3-5 m/s with dt 0.1 among walls 0.02-0.05 m thick.
     FastThin,
     /// The survey's Fig. 8: a moving disc pushes the robot off its A* path before a slanted
@@ -89,6 +93,7 @@ impl Suite {
             Suite::Clutter => "clutter",
             Suite::BarnLike => "barn-like",
             Suite::NearGoal => "near-goal",
+            Suite::TightGoal => "tight-goal",
             Suite::FastThin => "fast-thin",
             Suite::Deviation => "deviation",
             Suite::Movers => "movers",

@@ -163,6 +163,39 @@ const RADIUS: f64 = 0.25;
 /// Goal clearances of the `near-goal` class: from the robot's disc at the goal to the nearest
 /// obstacle or wall (m), all within the default `rho0` of 1.5 m.
 const GOAL_CLEARANCE: std::ops::Range<f64> = 0.1..1.0;
+/// Goal clearances of the `tight-goal` class (m): a few centimetres to spare.
+pub const TIGHT_GOAL_CLEARANCE: std::ops::Range<f64> = 0.01..0.10;
+
+/// How much room a goal class leaves: the clearance of the goal in a corner, before a wall and
+/// at the back of a niche; the gap beyond the disc to each of the two obstacles it lies
+/// between; the room beyond the disc to each side of a niche; the clearance an instance must
+/// have to be kept.
+struct GoalRoom {
+    name: &'static str,
+    salt: u64,
+    clearance: std::ops::Range<f64>,
+    between: std::ops::Range<f64>,
+    niche_side: std::ops::Range<f64>,
+    keep: std::ops::Range<f64>,
+}
+
+const NEAR_GOAL: GoalRoom = GoalRoom {
+    name: "near-goal",
+    salt: 0x9ea7,
+    clearance: GOAL_CLEARANCE,
+    between: 0.1..0.8,
+    niche_side: 0.15..0.8,
+    keep: GOAL_CLEARANCE.start - 0.01..1.5,
+};
+
+const TIGHT_GOAL: GoalRoom = GoalRoom {
+    name: "tight-goal",
+    salt: 0x719e,
+    clearance: TIGHT_GOAL_CLEARANCE,
+    between: TIGHT_GOAL_CLEARANCE,
+    niche_side: TIGHT_GOAL_CLEARANCE,
+    keep: TIGHT_GOAL_CLEARANCE.start - 0.001..TIGHT_GOAL_CLEARANCE.end + 0.001,
+};
 
 /// The TOML text of `near-goal` instance `index` of the suite seeded with `seed`: the goal
 /// within `rho0` of what repels it, in one of four kinds by `index % 4`: in a **corner** of
@@ -172,7 +205,19 @@ const GOAL_CLEARANCE: std::ops::Range<f64> = 0.1..1.0;
 /// sizes and angles, a few obstacles of clutter away from the goal; drawn again until the
 /// start is clear and the disc can reach the goal.
 pub fn near_goal(seed: u64, index: u32) -> String {
-    let mut rng = rng_for(seed, index, 0x9ea7);
+    goal_in_room(seed, index, &NEAR_GOAL)
+}
+
+/// The TOML text of `tight-goal` instance `index` of the suite seeded with `seed`: the four
+/// kinds of [`near_goal`], with only [`TIGHT_GOAL_CLEARANCE`] (0.01 to 0.10 m) between the
+/// robot's disc at the goal and the nearest obstacle or wall, on each side of it between two
+/// obstacles and in a niche.
+pub fn tight_goal(seed: u64, index: u32) -> String {
+    goal_in_room(seed, index, &TIGHT_GOAL)
+}
+
+fn goal_in_room(seed: u64, index: u32, room: &GoalRoom) -> String {
+    let mut rng = rng_for(seed, index, room.salt);
     let kind = NEAR_GOAL_KINDS[index as usize % NEAR_GOAL_KINDS.len()];
     let mut draws = 0;
     loop {
@@ -194,8 +239,8 @@ pub fn near_goal(seed: u64, index: u32) -> String {
             "corner" => {
                 let (cx, cy) = (rng.random_bool(0.5), rng.random_bool(0.5));
                 let g = DVec2::new(
-                    r + rng.random_range(GOAL_CLEARANCE),
-                    r + rng.random_range(GOAL_CLEARANCE),
+                    r + rng.random_range(room.clearance.clone()),
+                    r + rng.random_range(room.clearance.clone()),
                 );
                 DVec2::new(
                     if cx { bounds.max.x - g.x } else { g.x },
@@ -210,13 +255,14 @@ pub fn near_goal(seed: u64, index: u32) -> String {
                 let along = DVec2::from_angle(angle);
                 let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
                 let u = rng.random_range(-0.8..0.8) * h.x;
-                c + along * u + along.perp() * side * (h.y + r + rng.random_range(GOAL_CLEARANCE))
+                c + along * u
+                    + along.perp() * side * (h.y + r + rng.random_range(room.clearance.clone()))
             }
             "between" => {
                 let g = inner(&mut rng, 4.0);
                 let axis = DVec2::from_angle(rng.random_range(0.0..PI));
                 for s in [1.0, -1.0] {
-                    let gap = r + rng.random_range(0.1..0.8);
+                    let gap = r + rng.random_range(room.between.clone());
                     if rng.random_bool(0.5) {
                         let rad = rng.random_range(0.3..1.2);
                         d.circle(g + axis * s * (gap + rad), rad);
@@ -230,7 +276,7 @@ pub fn near_goal(seed: u64, index: u32) -> String {
             _ => {
                 // The niche: inner half-width w, depth D, walls t thick, opening along `out`.
                 let back = inner(&mut rng, 4.5);
-                let w = r + rng.random_range(0.15..0.8);
+                let w = r + rng.random_range(room.niche_side.clone());
                 let depth = rng.random_range(0.8..2.5_f64).max(r + 0.5);
                 let t = rng.random_range(0.1..0.4);
                 // Open toward the middle of the world (where the start will be), within 35 deg.
@@ -247,7 +293,8 @@ pub fn near_goal(seed: u64, index: u32) -> String {
                         a,
                     );
                 }
-                let c_back = rng.random_range(GOAL_CLEARANCE.start..(depth - r).min(1.0));
+                let c_back =
+                    rng.random_range(room.clearance.start..(depth - r).min(room.clearance.end));
                 let u = rng.random_range(-1.0..1.0) * (w - r - 0.1).max(0.0);
                 back + out * (r + c_back) + across * u
             }
@@ -277,7 +324,7 @@ pub fn near_goal(seed: u64, index: u32) -> String {
             &[(goal, r + 2.0 + 1.5), (start, r + 0.8)],
         );
         let c_goal = d.clearance(&bounds, goal, r);
-        if !(GOAL_CLEARANCE.start - 0.01..1.5).contains(&c_goal)
+        if !room.keep.contains(&c_goal)
             || d.clearance(&bounds, start, r) <= 0.5
             || !d.inside(&bounds)
             || crate::world::shortest_path(&bounds, &d.shapes, r, start, goal).is_none()
@@ -285,8 +332,11 @@ pub fn near_goal(seed: u64, index: u32) -> String {
             continue;
         }
         return write_scenario(
-            &format!("Generated by `planner generate near-goal --seed {seed}`: instance {index}."),
-            &format!("near-goal-{index:03}"),
+            &format!(
+                "Generated by `planner generate {} --seed {seed}`: instance {index}.",
+                room.name
+            ),
+            &format!("{}-{index:03}", room.name),
             &format!(
                 "goal {c_goal:.2} m from the nearest obstacle ({kind}), {} obstacle(s) of clutter (seed {seed}, {draws} draw(s) until valid and solvable)",
                 d.shapes.len() - structure
@@ -700,6 +750,27 @@ mod tests {
             assert!(s.optimal_length().is_some(), "instance {i} solvable");
             let kind = NEAR_GOAL_KINDS[i as usize % 4];
             assert!(a.contains(&format!("({kind})")), "{a}");
+        }
+    }
+
+    #[test]
+    fn tight_goal_instances_leave_centimetres_and_are_solvable() {
+        for i in 0..12 {
+            let a = tight_goal(1, i);
+            assert_eq!(a, tight_goal(1, i), "deterministic");
+            let s = parse(&a);
+            assert!(s.optimal_length().is_some(), "instance {i} solvable");
+            let kind = NEAR_GOAL_KINDS[i as usize % 4];
+            assert!(a.contains(&format!("({kind})")), "{a}");
+            let statics: Vec<Shape> = s.obstacles.iter().map(|o| o.shape.clone()).collect();
+            let c = Environment::new(s.bounds, statics)
+                .nearest(s.robot.goal, 5.0)
+                .map_or(f64::INFINITY, |(_, sep)| sep.distance)
+                - s.robot.radius;
+            assert!(
+                (TIGHT_GOAL_CLEARANCE.start - 0.002..TIGHT_GOAL_CLEARANCE.end + 0.002).contains(&c),
+                "instance {i}: {c}"
+            );
         }
     }
 

@@ -13,7 +13,9 @@ use crate::world::{Bounds, Shape};
 mod classes;
 mod differential;
 
-pub use classes::{NEAR_GOAL_KINDS, deviation, fast_thin, movers, near_goal};
+pub use classes::{
+    NEAR_GOAL_KINDS, TIGHT_GOAL_CLEARANCE, deviation, fast_thin, movers, near_goal, tight_goal,
+};
 pub use differential::{DIFFERENTIAL_KINDS, differential};
 
 /// The survey's Table 2 set-up: a 15 x 15 world of unit cells, 50 unit-square obstacles on
