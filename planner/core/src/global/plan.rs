@@ -158,9 +158,6 @@ pub struct GlobalPlanner {
     radius: f64,
     /// The footprint (counter-clockwise, robot frame), if the robot has one.
     footprint: Option<Vec<DVec2>>,
-    /// The static map's grid inflated by the footprint's inscribed radius, built when first
-    /// needed.
-    narrow: Option<WorldGrid>,
     /// Sensed obstacles that never moved, remembered by id (their latest report).
     known_static: BTreeMap<u32, Shape>,
     /// The static map plus the obstacles of the last plan, for line-of-sight checks.
@@ -183,7 +180,6 @@ impl GlobalPlanner {
             base,
             radius,
             footprint: None,
-            narrow: None,
             known_static: BTreeMap::new(),
             env: Environment::new(bounds, static_map.to_vec()),
             astar: AStar::new(),
@@ -280,10 +276,13 @@ impl GlobalPlanner {
         })
     }
 
-    /// [`PlanMethod::FootprintGrid`]: A* on the grid inflated by the footprint's inscribed
-    /// radius (a cell closer than that to an obstacle collides at every heading), pruned by
-    /// the footprint's sweeps, and kept only if every segment is clear for the footprint
-    /// facing along it and every turn between two segments is clear where it turns.
+    /// [`PlanMethod::FootprintGrid`]: a way for the footprint where its covering disc has none.
+    /// Candidates, each kept only if every segment is clear for the footprint facing along it
+    /// and every turn between two is clear where it turns: the exact visibility graph (when at
+    /// most [`VISIBILITY_GRAPH_LIMIT`] obstacles are known) of the footprint's inscribed
+    /// circle (a centre nearer than that to an obstacle collides at every heading) grown by
+    /// the room to turn (covering less inscribed radius) plus the margin, then by less, down
+    /// to none; then A* on a grid as fine as 5 cm (at most 4 M cells) inflated the same ways.
     fn footprint_plan(
         &mut self,
         start: DVec2,
@@ -292,48 +291,73 @@ impl GlobalPlanner {
         p: &Params,
     ) -> Result<GlobalPath, PlanError> {
         let inscribed = self.body(0.0).inscribed();
-        if self.narrow.is_none() {
-            let geoms: Vec<Geom> = self
-                .env
-                .static_shapes()
-                .iter()
-                .filter_map(Geom::new)
-                .collect();
-            self.narrow = Some(WorldGrid::rasterize(
-                &self.env.bounds,
-                &geoms,
-                inscribed,
-                p.inflation_margin,
-                p.grid_resolution,
-            ));
+        let turn_room = self.radius - inscribed;
+        let margins = [
+            turn_room + p.inflation_margin,
+            turn_room,
+            p.inflation_margin,
+            0.1 * p.inflation_margin,
+            0.0,
+        ];
+        let valid = |planner: &GlobalPlanner, key: &[DVec2]| {
+            let body = planner.body(0.0);
+            key.windows(2)
+                .all(|w| planner.env.body_sweep_free(w[0], w[1], body, 0.0))
+                && key.windows(3).all(|w| {
+                    let (a, b) = ((w[1] - w[0]).to_angle(), (w[2] - w[1]).to_angle());
+                    planner.env.body_turn_free(w[1], body.facing(a), b, 0.0)
+                })
+        };
+        let mut shapes = self.env.static_shapes().to_vec();
+        shapes.extend(extra.iter().map(|o| o.shape.clone()));
+        let few = shapes.len() <= VISIBILITY_GRAPH_LIMIT;
+        let finish = |key_points: Vec<DVec2>, cost: f64| {
+            let length = key_points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+            let waypoints = resample(&key_points, p.waypoint_spacing);
+            GlobalPath {
+                key_points,
+                waypoints,
+                grid_cost: cost,
+                length,
+                method: PlanMethod::FootprintGrid,
+            }
+        };
+        for margin in margins {
+            if few
+                && let Some(opt) = crate::world::shortest_path(
+                    &self.env.bounds,
+                    &shapes,
+                    inscribed + margin,
+                    start,
+                    goal,
+                )
+                && valid(self, &opt.points)
+            {
+                return Ok(finish(opt.points, opt.length));
+            }
         }
-        let mut grid = self.narrow.clone().expect("built above");
-        let (cells, cost) = self.search(&mut grid, start, goal, extra, inscribed, p)?;
-        let mut points = Vec::with_capacity(cells.len() + 2);
-        points.push(start);
-        points.extend(cells.iter().map(|&(x, y)| grid.center(x, y)));
-        points.push(goal);
-        let key_points = self.prune_for(&points, p.inflation_margin * 0.5, self.body(0.0));
-        let body = self.body(0.0);
-        let segments_clear = key_points
-            .windows(2)
-            .all(|w| self.env.body_sweep_free(w[0], w[1], body, 0.0));
-        let turns_clear = key_points.windows(3).all(|w| {
-            let (a, b) = ((w[1] - w[0]).to_angle(), (w[2] - w[1]).to_angle());
-            self.env.body_turn_free(w[1], body.facing(a), b, 0.0)
-        });
-        if !(segments_clear && turns_clear) {
-            return Err(PlanError::NoPath(start));
+        let size = self.env.bounds.size();
+        let resolution = p
+            .grid_resolution
+            .min(0.05)
+            .max((size.x * size.y / 4e6).sqrt());
+        let geoms: Vec<Geom> = shapes.iter().filter_map(Geom::new).collect();
+        for margin in margins {
+            let mut grid =
+                WorldGrid::rasterize(&self.env.bounds, &geoms, inscribed, margin, resolution);
+            let Ok((cells, cost)) = self.search(&mut grid, start, goal, &[], inscribed, p) else {
+                continue;
+            };
+            let mut points = Vec::with_capacity(cells.len() + 2);
+            points.push(start);
+            points.extend(cells.iter().map(|&(x, y)| grid.center(x, y)));
+            points.push(goal);
+            let key_points = self.prune_for(&points, 0.5 * margin, self.body(0.0));
+            if valid(self, &key_points) {
+                return Ok(finish(key_points, cost * grid.resolution));
+            }
         }
-        let length = key_points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
-        let waypoints = resample(&key_points, p.waypoint_spacing);
-        Ok(GlobalPath {
-            key_points,
-            waypoints,
-            grid_cost: cost * grid.resolution,
-            length,
-            method: PlanMethod::FootprintGrid,
-        })
+        Err(PlanError::NoPath(start))
     }
 
     /// A* on `grid` with `extra` blocked, inflated by `radius` plus the margin: the cells and
