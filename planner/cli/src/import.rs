@@ -39,8 +39,9 @@ pub enum RobotModel {
 }
 
 /// The Jackal's top reverse speed (m/s): its `diff_drive_controller` limits the forward speed
-/// to 2 m/s and, with no `min_velocity` of its own, backwards to the same. The planners here
-/// never reverse; `dwa` backs up at `escape_vel` when nothing else is legal.
+/// to 2 m/s and, with no `min_velocity` of its own, backwards to the same. The tracking law
+/// backs up only to make room to turn or to evade a mover; `dwa` at `escape_vel` when nothing
+/// else is legal.
 pub const JACKAL_REVERSE_SPEED: f64 = 2.0;
 
 /// The Jackal's footprint (`costmap_common_params.yaml` of the challenge), x forward.
@@ -50,6 +51,25 @@ pub const JACKAL_FOOTPRINT: [[f64; 2]; 4] = [
     [0.21, 0.165],
     [0.21, -0.165],
 ];
+
+/// The `[robot]` lines of the Jackal but its start, goal, top speed and tolerance: the
+/// differential drive, facing +y, its footprint and limits.
+pub fn jackal_robot() -> String {
+    let f = |v: f64| format!("{v:?}");
+    let fp: Vec<String> = JACKAL_FOOTPRINT
+        .iter()
+        .map(|p| format!("[{}, {}]", f(p[0]), f(p[1])))
+        .collect();
+    let l = planner::world::DriveLimits::JACKAL;
+    format!(
+        "drive = \"differential\"\nheading = 1.57\nfootprint = [{}]\nmax_reverse_speed = {}\nmax_turn_rate = {}\nmax_accel = {}\nmax_turn_accel = {}\n",
+        fp.join(", "),
+        f(JACKAL_REVERSE_SPEED),
+        f(l.max_turn_rate),
+        f(l.max_accel),
+        f(l.max_turn_accel)
+    )
+}
 
 impl Task {
     /// The BARN challenge's task (see `planner::world::barn`).
@@ -148,22 +168,7 @@ pub fn scenario_text(
         RobotModel::Disc => {
             let _ = writeln!(s, "radius = {}", f(task.radius));
         }
-        RobotModel::Jackal => {
-            let fp: Vec<String> = JACKAL_FOOTPRINT
-                .iter()
-                .map(|p| format!("[{}, {}]", f(p[0]), f(p[1])))
-                .collect();
-            let l = planner::world::DriveLimits::JACKAL;
-            let _ = writeln!(
-                s,
-                "drive = \"differential\"\nheading = 1.57\nfootprint = [{}]\nmax_reverse_speed = {}\nmax_turn_rate = {}\nmax_accel = {}\nmax_turn_accel = {}",
-                fp.join(", "),
-                f(JACKAL_REVERSE_SPEED),
-                f(l.max_turn_rate),
-                f(l.max_accel),
-                f(l.max_turn_accel)
-            );
-        }
+        RobotModel::Jackal => s.push_str(&jackal_robot()),
     }
     let _ = writeln!(
         s,

@@ -4,6 +4,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
+
+use crate::import::{RobotModel, jackal_robot};
 use clap::ValueEnum;
 
 /// Write a generated benchmark suite (deterministic given --seed).
@@ -21,6 +23,10 @@ pub struct Args {
     /// Seed of the suite.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The robot of a `barn-like` suite: the disc (the default), or the challenge's Jackal as
+    /// `planner import barn --robot jackal` writes it.
+    #[arg(long, value_enum, default_value_t = RobotModel::Disc)]
+    pub robot: RobotModel,
 }
 
 /// Runs `planner generate`.
@@ -30,7 +36,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         out,
         count,
         seed,
+        robot,
     } = args;
+    if robot == RobotModel::Jackal && suite != Suite::BarnLike {
+        eprintln!(
+            "error: --robot jackal: the robot of a barn-like suite only (`{}` has its own robots)",
+            suite.name()
+        );
+        return Ok(ExitCode::from(2));
+    }
     let generate: fn(u64, u32) -> String = match suite {
         Suite::Grid15 => planner::generate::grid15,
         Suite::Clutter => planner::generate::clutter,
@@ -47,14 +61,47 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .with_context(|| format!("{}: cannot create the folder", out.display()))?;
     for i in 0..count {
         let path = out.join(format!("{suite}-{i:03}.toml"));
-        std::fs::write(&path, generate(seed, i))
-            .with_context(|| format!("{}: cannot write", path.display()))?;
+        let text = match robot {
+            RobotModel::Disc => generate(seed, i),
+            RobotModel::Jackal => with_jackal(&generate(seed, i)),
+        };
+        std::fs::write(&path, text).with_context(|| format!("{}: cannot write", path.display()))?;
     }
     println!(
         "wrote {count} {suite} scenarios (seed {seed}) to {}",
         out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A BARN-like scene's text with the Jackal instead of its disc, controlled at 20 Hz.
+fn with_jackal(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 256);
+    let mut table = "";
+    for line in text.lines() {
+        if line.starts_with('[') {
+            table = if line == "[robot]" {
+                "robot"
+            } else if line == "[sim]" {
+                "sim"
+            } else {
+                ""
+            };
+        }
+        if table == "robot" && line.starts_with("radius = ") {
+            out.push_str(&jackal_robot());
+            continue;
+        }
+        if table == "sim" && line.starts_with("dt = ") {
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+        if line == "[sim]" {
+            out.push_str("dt = 0.05\n");
+        }
+    }
+    out
 }
 
 /// The generated suites.
@@ -99,5 +146,24 @@ impl Suite {
             Suite::Movers => "movers",
             Suite::Differential => "differential",
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_barn_like_scene_with_the_jackal_is_the_import_s_robot_at_20_hz() {
+        let text = with_jackal(&planner::generate::barn_like(3, 1));
+        let s = planner::world::Scenario::parse(&text, std::path::Path::new("b.toml"))
+            .unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(s.robot.drive, planner::world::Drive::Differential);
+        let f = s.robot.footprint.as_ref().expect("a footprint");
+        assert_eq!(f.len(), 4);
+        assert!((s.robot.radius - 0.21f64.hypot(0.165)).abs() < 1e-12);
+        assert_eq!(s.sim.dt, 0.05);
+        assert_eq!(text.matches("dt = ").count(), 1);
+        assert!((s.robot.heading - 1.57).abs() < 1e-12);
     }
 }
