@@ -524,7 +524,8 @@ impl Planner {
                 Ok(self.follow(x, out.f_total, rep.static_clearance))
             }
             State::Direct { margin } => {
-                if !self.env.body_sweep_free(x, goal, body, *margin) {
+                let margin = apf::corridor_margin(&self.env, x, goal, body, *margin);
+                if !self.env.body_sweep_free(x, goal, body, margin) {
                     self.set_state(State::Apf, ModeReason::BlockedAgain, out);
                     out.f_total = out.f_att + rep.total;
                 } else {

@@ -15,4 +15,4 @@ pub use apf::{
     repulsive_potential, total_potential,
 };
 pub use minimum::{Criterion, MinimumDetector};
-pub use risk::{Risk, inflated_outline, judge};
+pub use risk::{Risk, corridor_margin, inflated_outline, judge};

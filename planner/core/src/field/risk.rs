@@ -25,8 +25,10 @@ pub fn judge<'b>(
     body: impl Into<Body<'b>>,
     margin: f64,
 ) -> Risk {
+    let body = body.into();
+    let margin = corridor_margin(env, x, goal, body, margin);
     let blockers: Vec<ObstacleRef> = env
-        .body_sweep_blockers(x, goal, body.into(), margin)
+        .body_sweep_blockers(x, goal, body, margin)
         .into_iter()
         .filter(|r| !matches!(r, ObstacleRef::Wall(_)))
         .collect();
@@ -35,6 +37,21 @@ pub fn judge<'b>(
     } else {
         Risk::Blocked(blockers)
     }
+}
+
+/// The margin of the corridor from `x` to `goal`: `margin`, or what the goal itself leaves
+/// (its clearance for the body arriving from `x`, less a millimetre) when that is less. A goal
+/// nearer than the margin to an obstacle would otherwise block its own corridor, and every
+/// planner that waits for a clear line would circle it.
+pub fn corridor_margin(
+    env: &Environment,
+    x: DVec2,
+    goal: DVec2,
+    body: Body<'_>,
+    margin: f64,
+) -> f64 {
+    env.nearest_body(goal, body.facing_along(x, goal), margin)
+        .map_or(margin, |(_, s)| margin.min((s.distance - 1e-3).max(0.0)))
 }
 
 /// Points around the boundary of the obstacles `members`, pushed outward by `inflate`
@@ -68,6 +85,45 @@ pub fn inflated_outline(env: &Environment, members: &[ObstacleRef], inflate: f64
 mod tests {
     use super::*;
     use crate::world::{Bounds, Shape};
+
+    #[test]
+    fn a_goal_inside_the_margin_does_not_block_its_own_corridor() {
+        // The goal between two posts with 0.04 m to spare on each side of the 0.25 m disc;
+        // the line to it runs along the gap's axis.
+        let post = |y: f64| Shape::Circle {
+            center: DVec2::new(10.0, y),
+            radius: 0.5,
+        };
+        let gap = 0.25 + 0.04 + 0.5;
+        let env = Environment::new(
+            Bounds {
+                min: DVec2::ZERO,
+                max: DVec2::new(20.0, 20.0),
+            },
+            vec![post(10.0 - gap), post(10.0 + gap)],
+        );
+        let (x, goal) = (DVec2::new(4.0, 10.0), DVec2::new(10.0, 10.0));
+        // The margin is what the goal leaves, less a millimetre: 0.039 m, not 0.15.
+        let m = corridor_margin(&env, x, goal, Body::disc(0.25), 0.15);
+        assert!((m - 0.039).abs() < 1e-9, "{m}");
+        assert_eq!(judge(&env, x, goal, 0.25, 0.15), Risk::Clear);
+        // Coming at the gap across it, the line is blocked whatever the margin.
+        assert!(matches!(
+            judge(
+                &env,
+                DVec2::new(10.0, 4.0),
+                DVec2::new(10.0, 10.0) + DVec2::X * 0.6,
+                0.25,
+                0.15
+            ),
+            Risk::Blocked(_)
+        ));
+        // A goal in the open keeps the margin.
+        assert_eq!(
+            corridor_margin(&env, x, DVec2::new(15.0, 10.0), Body::disc(0.25), 0.15),
+            0.15
+        );
+    }
 
     #[test]
     fn judges_obstacles_on_and_off_the_line() {
