@@ -264,6 +264,9 @@ impl GlobalPlanner {
             // grid's cells lead through (its cells close passages narrower than about two
             // cells plus the inflation): the exact plan, slower, rather than no plan.
             Err(e) if any_angle && !few => self.visibility_plan(start, goal, &extra, p).ok_or(e),
+            // The grid closes gaps narrower than about two cells plus the inflation: the
+            // exact plan, where it is affordable, says whether a way exists.
+            Err(e) if !any_angle && few => self.visibility_plan(start, goal, &extra, p).ok_or(e),
             planned => planned,
         }
         .or_else(|e| {
@@ -556,16 +559,39 @@ mod tests {
     }
 
     #[test]
-    fn a_footprint_plans_lengthwise_through_a_gap_its_covering_disc_does_not_fit() {
-        // A wall across the world with a 0.6 m gap: the Jackal's covering disc (0.267 m)
-        // with the 0.1 m margin needs 0.73 m, its footprint driving through along its length
-        // (0.33 m wide) 0.53 m.
+    fn a_gap_the_grid_closes_is_planned_through_exactly_not_called_unreachable() {
+        // A wall with a 0.6 m gap: a 0.25 m disc passes with 0.05 m to spare on each side;
+        // the 0.25 m grid inflated by the radius and the 0.1 m margin has no free cell in it.
         let wall = |y0: f64, y1: f64| Shape::Rect {
             center: DVec2::new(10.0, 0.5 * (y0 + y1)),
             half_extents: DVec2::new(0.1, 0.5 * (y1 - y0)),
             angle: 0.0,
         };
         let map = [wall(0.0, 4.7), wall(5.3, 10.0)];
+        let p = Params::default();
+        let mut planner = GlobalPlanner::new(bounds(), &map, 0.25, &p);
+        let path = planner
+            .plan(DVec2::new(5.0, 3.0), DVec2::new(15.0, 7.0), &[], &p, false)
+            .expect("the exact plan");
+        assert_eq!(path.method, PlanMethod::VisibilityGraph);
+        assert!(
+            path.key_points
+                .windows(2)
+                .all(|w| planner.segment_clear(w[0], w[1], 0.0))
+        );
+    }
+
+    #[test]
+    fn a_footprint_plans_lengthwise_through_a_gap_its_covering_disc_does_not_fit() {
+        // A wall across the world with a 0.45 m gap: the Jackal's covering disc (0.267 m)
+        // needs 0.534 m even with no margin, its footprint driving through along its length
+        // (0.33 m wide) fits.
+        let wall = |y0: f64, y1: f64| Shape::Rect {
+            center: DVec2::new(10.0, 0.5 * (y0 + y1)),
+            half_extents: DVec2::new(0.1, 0.5 * (y1 - y0)),
+            angle: 0.0,
+        };
+        let map = [wall(0.0, 4.775), wall(5.225, 10.0)];
         let p = Params {
             grid_resolution: 0.05,
             ..Params::default()
