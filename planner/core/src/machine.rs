@@ -15,8 +15,8 @@ use crate::follow::Follower;
 use crate::global::ReplanReason;
 use crate::safety::{self, MoverClearance};
 use crate::step::{
-    Algorithm, Event, GiveUp, Mode, ModeReason, Observation, PlannerSetup, Released, StepOutput,
-    VirtualTarget,
+    Algorithm, Event, GiveUp, Mode, ModeReason, Observation, Placement, PlannerSetup, Released,
+    StepOutput, VirtualTarget,
 };
 use crate::track;
 use crate::world::{Body, Environment, ObstacleRef, Twist};
@@ -38,6 +38,9 @@ enum State {
         chain: bool,
         /// A way out of a trap: on reaching it, place the next target by this group at once.
         then_group: Option<Vec<ObstacleRef>>,
+        /// The start of a straight approach to a goal with little room
+        /// ([`escape::approach`]): on reaching it, straight to the goal if the line is clear.
+        approach: bool,
     },
     /// Contour tracing: the escape steers ([`Escape::trace`]).
     Trace,
@@ -539,8 +542,9 @@ impl Planner {
                 conical,
                 chain,
                 then_group,
+                approach,
             } => {
-                let (point, conical, chain) = (vt.point, *conical, *chain);
+                let (point, conical, chain, approach) = (vt.point, *conical, *chain, *approach);
                 let d = (point - x).length();
                 let reached = d <= p.vt_reach;
                 if reached || obs.time - placed_at > p.vt_timeout_s {
@@ -560,6 +564,16 @@ impl Planner {
                     match way_out {
                         Some(group) => {
                             self.chain_target(obs, rep, &group, "chained after the way out", out)?
+                        }
+                        None if approach => {
+                            let body = self.setup.body(obs.heading);
+                            let next = match apf::judge(&self.env, x, goal, body, p.risk_margin) {
+                                Risk::Clear => State::Direct {
+                                    margin: p.risk_margin,
+                                },
+                                Risk::Blocked(_) => State::Apf,
+                            };
+                            self.set_state(next, ModeReason::TargetReleased, out);
                         }
                         None => self.after_target(obs, rep, chain, out)?,
                     }
@@ -721,6 +735,7 @@ impl Planner {
                 conical,
                 chain,
                 then_group,
+                approach: kind == Placement::Approach,
             },
             ModeReason::TargetPlaced,
             out,
@@ -734,13 +749,27 @@ impl Planner {
         rep: &Repulsion,
         out: &mut StepOutput,
     ) -> Result<(), GiveUp> {
+        let approaches = matches!(
+            self.algorithm,
+            Algorithm::BApf | Algorithm::ImApf | Algorithm::LiVtp
+        );
         let Some((escape, ctx, budget)) = self.escape_and_ctx(obs, rep) else {
             return Err(GiveUp::LocalMinimum(format!(
                 "{} has no local escape",
                 self.algorithm
             )));
         };
-        match escape.on_minimum(&ctx, budget)? {
+        // A goal with little room, near: straight to it, or first to the start of a straight
+        // approach, keeping its clearance (the virtual-target planners; T-APF has no escape,
+        // contour tracing follows the contour there).
+        let decision = match approaches.then(|| escape::approach(&ctx)).flatten() {
+            Some(decision) => {
+                budget.spend()?;
+                decision
+            }
+            None => escape.on_minimum(&ctx, budget)?,
+        };
+        match decision {
             Decision::Direct { reason } => {
                 let margin = self.setup.params.risk_margin;
                 self.set_state(State::Direct { margin }, ModeReason::Judged(reason), out)
@@ -830,6 +859,7 @@ mod tests {
             conical,
             chain: true,
             then_group: None,
+            approach: false,
         }
     }
 

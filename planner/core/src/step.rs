@@ -269,6 +269,10 @@ pub enum Placement {
     PlanPoint,
     /// The fusions' escape going on to the next plan point, not yet `rho0` nearer the goal.
     PlanPointOn,
+    /// A goal with less room than the risk margin: the start of a straight approach to it
+    /// that keeps the goal's own clearance, which the robot reaches in a straight line; from
+    /// there, straight to the goal.
+    Approach,
 }
 
 /// Why an escape left the field on at a local minimum ([`crate::escape::Decision::Field`]).

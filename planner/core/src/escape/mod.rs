@@ -20,7 +20,7 @@ mod li_vtp;
 
 use glam::DVec2;
 
-use crate::field::Repulsion;
+use crate::field::{Repulsion, Risk};
 use crate::params::Params;
 use crate::step::{Algorithm, FieldReason, GiveUp, Placement};
 use crate::world::{Body, Environment, ObstacleRef};
@@ -144,6 +144,76 @@ pub(crate) fn chained_target(
         chain: true,
         then_group,
     })
+}
+
+/// Directions around a goal an approach is sought along.
+const APPROACH_DIRECTIONS: usize = 72;
+/// Lengths of the straight approach to a goal (m).
+const APPROACH_LENGTHS: [f64; 3] = [0.6, 1.0, 1.5];
+
+/// At a local minimum near a goal that leaves less room than `risk_margin` (in a corner, a
+/// gap, a niche): straight to it if the line keeps the goal's own clearance
+/// ([`crate::field::corridor_margin`]); otherwise the start of a straight approach, a
+/// point `L` from the goal ([`APPROACH_LENGTHS`], in [`APPROACH_DIRECTIONS`] directions)
+/// from which the body reaches the goal keeping the goal's own clearance
+/// ([`crate::field::corridor_margin`]), that keeps `risk_margin` itself and that the robot
+/// reaches in a straight line; of those, the one with the shortest way (to it, then on to the
+/// goal). `None` when the goal has room, is far (beyond `rho0 + 2 vt_distance`), or has no
+/// such approach.
+pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
+    let (x, goal, p, env) = (ctx.x, ctx.goal, ctx.p, ctx.env);
+    if (goal - x).length() > p.rho0 + 2.0 * p.vt_distance {
+        return None;
+    }
+    let (room, n) = env
+        .nearest_body(goal, ctx.body.facing_along(x, goal), p.risk_margin)
+        .map(|(_, s)| (s.distance, s.normal))?;
+    if matches!(
+        crate::field::judge(env, x, goal, ctx.body, p.risk_margin),
+        Risk::Clear
+    ) {
+        return Some(Decision::Direct {
+            reason: format!(
+                "local minimum {:.2} m from a goal with {room:.3} m of room, in straight sight keeping it: repulsion ignored",
+                (goal - x).length()
+            ),
+        });
+    }
+    let mut best: Option<(f64, DVec2, f64)> = None;
+    // Along and across the nearest obstacle's face at the goal (the axis of a gap or a niche
+    // is one of them), then all round.
+    let axes = [n, -n, n.perp(), -n.perp()];
+    let round = (0..APPROACH_DIRECTIONS)
+        .map(|k| DVec2::from_angle(std::f64::consts::TAU * k as f64 / APPROACH_DIRECTIONS as f64));
+    for dir in axes.into_iter().chain(round) {
+        for l in APPROACH_LENGTHS {
+            let start = goal + dir * l;
+            let cost = (start - x).length() + l;
+            if best.is_some_and(|b| cost >= b.0) {
+                continue;
+            }
+            let inward = ctx.body.facing_along(start, goal);
+            let margin = crate::field::corridor_margin(env, start, goal, ctx.body, p.risk_margin);
+            if env.body_free(start, inward, p.risk_margin)
+                && env.body_sweep_free(start, goal, inward, margin)
+                && env.body_sweep_free(x, start, ctx.body, crate::world::GUARD_MARGIN)
+            {
+                best = Some((cost, start, l));
+            }
+        }
+    }
+    let (_, point, l) = best?;
+    Some(Decision::Target(Target {
+        point,
+        reason: format!(
+            "local minimum {:.2} m from a goal with {room:.3} m of room: the start of a {l:.1} m straight approach that keeps it",
+            (goal - x).length()
+        ),
+        kind: Placement::Approach,
+        conical: None,
+        chain: false,
+        then_group: None,
+    }))
 }
 
 /// An escape's decision on a local minimum.
@@ -292,7 +362,7 @@ pub fn for_algorithm(algorithm: Algorithm) -> Option<Box<dyn Escape>> {
 /// The escapes' tests: a robot of radius 0.25 at 1 m/s with the default parameters.
 #[cfg(test)]
 mod testing {
-    use super::Ctx;
+    use super::{Ctx, Decision, Placement, approach};
     use crate::field;
     use crate::params::Params;
     use crate::world::{Bounds, Environment, Shape};
@@ -342,6 +412,45 @@ mod testing {
             half_extents: DVec2::new(0.5 * (b - a).length(), 0.02),
             angle: (b - a).to_angle(),
         }
+    }
+
+    #[test]
+    fn a_goal_in_a_narrow_niche_is_approached_along_its_axis() {
+        // A niche open toward +x, 0.58 m wide inside (0.04 m to spare on each side of the
+        // 0.25 m disc) and 1.5 m deep, its goal 0.04 m from the back wall; the robot stands
+        // off the axis, where the straight line clips the niche's mouth.
+        let goal = DVec2::new(0.0, 0.0);
+        let (w, t) = (0.29, 0.1);
+        let back = goal.x - 0.25 - 0.04;
+        let shapes = vec![
+            wall(DVec2::new(back - t, -w - t), DVec2::new(back - t, w + t)),
+            wall(DVec2::new(back, w + 0.02), DVec2::new(back + 1.5, w + 0.02)),
+            wall(
+                DVec2::new(back, -w - 0.02),
+                DVec2::new(back + 1.5, -w - 0.02),
+            ),
+        ];
+        let x = DVec2::new(2.0, 1.6);
+        with_ctx(square(5.0), shapes.clone(), x, goal, |ctx| {
+            let Some(Decision::Target(t)) = approach(ctx) else {
+                panic!("an approach target");
+            };
+            assert_eq!(t.kind, Placement::Approach);
+            // On the niche's axis, outside it, and straight in from there keeping the goal's
+            // room.
+            assert!(t.point.y.abs() < 1e-9 && t.point.x > 1.2, "{}", t.point);
+            let m = field::corridor_margin(ctx.env, t.point, goal, ctx.body, 0.15);
+            assert!(ctx.env.body_sweep_free(t.point, goal, ctx.body, m));
+            assert!(ctx.env.body_sweep_free(x, t.point, ctx.body, 0.0));
+        });
+        // On the axis already: straight in.
+        with_ctx(square(5.0), shapes, DVec2::new(2.0, 0.0), goal, |ctx| {
+            assert!(matches!(approach(ctx), Some(Decision::Direct { .. })));
+        });
+        // A goal with room is none of its business.
+        with_ctx(square(5.0), Vec::new(), DVec2::new(2.0, 1.6), goal, |ctx| {
+            assert!(approach(ctx).is_none());
+        });
     }
 
     #[test]
