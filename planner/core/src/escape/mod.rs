@@ -149,15 +149,15 @@ pub(crate) fn chained_target(
 /// Directions around a goal an approach is sought along.
 const APPROACH_DIRECTIONS: usize = 72;
 /// Lengths of the straight approach to a goal (m).
-const APPROACH_LENGTHS: [f64; 3] = [0.6, 1.0, 1.5];
+const APPROACH_LENGTHS: [f64; 6] = [0.6, 1.0, 1.5, 2.0, 2.5, 3.0];
 
 /// At a local minimum near a goal that leaves less room than `risk_margin` (in a corner, a
 /// gap, a niche): straight to it if the line keeps the goal's own clearance
 /// ([`crate::field::corridor_margin`]); otherwise the start of a straight approach, a
 /// point `L` from the goal ([`APPROACH_LENGTHS`], in [`APPROACH_DIRECTIONS`] directions)
 /// from which the body reaches the goal keeping the goal's own clearance
-/// ([`crate::field::corridor_margin`]), that keeps `risk_margin` itself and that the robot
-/// reaches in a straight line; of those, the one with the shortest way (to it, then on to the
+/// ([`crate::field::corridor_margin`]), that keeps it itself and that the robot reaches in a
+/// straight line; of those, the one with the shortest way (to it, then on to the
 /// goal). `None` when the goal has room, is far (beyond `rho0 + 2 vt_distance`), or has no
 /// such approach.
 pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
@@ -194,7 +194,7 @@ pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
             }
             let inward = ctx.body.facing_along(start, goal);
             let margin = crate::field::corridor_margin(env, start, goal, ctx.body, p.risk_margin);
-            if env.body_free(start, inward, p.risk_margin)
+            if env.body_free(start, inward, margin)
                 && env.body_sweep_free(start, goal, inward, margin)
                 && env.body_sweep_free(x, start, ctx.body, crate::world::GUARD_MARGIN)
             {
