@@ -381,3 +381,36 @@ fn the_hybrid_keeps_clear_of_the_pushing_bar_on_a_fresh_deviation_set() {
             .collect::<Vec<_>>()
     );
 }
+
+#[test]
+fn tight_goals_end_honestly_and_the_approach_takes_the_target_planners_in() {
+    // 12 tight-goal scenes of seed 5 (goals with 0.01-0.10 m to spare): T-APF ends each as
+    // `local_minimum` (never `timeout`), nothing collides, the hybrid reaches every one, and
+    // each virtual-target planner reaches at least 9 (12 now; 6 of 12 each before the
+    // corridor kept the goal's own clearance and the approach targets).
+    let dir = scratch("tight-goal-5");
+    let o = planner(&[
+        "generate",
+        "tight-goal",
+        "--out",
+        &dir.display().to_string(),
+        "--count",
+        "12",
+        "--seed",
+        "5",
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    let rows = bench(
+        &dir.display().to_string(),
+        &["--algorithms", "apf,b-apf,im-apf,li-vtp,hybrid"],
+        "tight-goal-5-bench",
+    );
+    let suite = rows[0]["suite"].clone();
+    assert_eq!(count(&rows, &suite, "apf", "local_minimum"), 12);
+    assert!(rows.iter().all(|r| r["outcome"] != "collision"));
+    assert_eq!(count(&rows, &suite, "hybrid", "reached"), 12);
+    for a in ["b-apf", "im-apf", "li-vtp"] {
+        let reached = count(&rows, &suite, a, "reached");
+        assert!(reached >= 9, "{a}: {reached} of 12");
+    }
+}
