@@ -148,6 +148,32 @@ pub fn track(
     least
 }
 
+/// The twists the window reaches from `obs`'s twist in one step of `dt`, on a grid: `n.0 + 1`
+/// speeds from the most backward (at most `reach.0` back) to the most forward (at most
+/// `reach.1`), each with `n.1 + 1` turn rates across the window.
+fn window_grid<'a>(
+    obs: &'a Observation,
+    limits: &'a DriveLimits,
+    dt: f64,
+    reach: (f64, f64),
+    n: (usize, usize),
+) -> impl Iterator<Item = Twist> + 'a {
+    let (dv, dw) = (limits.max_accel * dt, limits.max_turn_accel * dt);
+    let v_lo = (obs.twist.v - dv).max(-reach.0);
+    let v_hi = (obs.twist.v + dv).min(reach.1);
+    let w_lo = (obs.twist.omega - dw).max(-limits.max_turn_rate);
+    let w_hi = (obs.twist.omega + dw).min(limits.max_turn_rate);
+    (0..=n.0).flat_map(move |i| {
+        (0..=n.1).map(move |j| {
+            let command = Twist {
+                v: v_lo + (v_hi - v_lo).max(0.0) * i as f64 / n.0 as f64,
+                omega: w_lo + (w_hi - w_lo).max(0.0) * j as f64 / n.1 as f64,
+            };
+            limits.window(obs.twist, command, dt)
+        })
+    })
+}
+
 /// How far ahead an evasion looks (s).
 const EVADE_HORIZON: f64 = 1.0;
 
@@ -171,36 +197,25 @@ fn evade(
     let mut still = env.clone();
     let fixed: Vec<_> = env.sensed().filter(|o| !o.is_moving()).cloned().collect();
     still.set_sensed(&fixed);
-    let (dv, dw) = (limits.max_accel * dt, limits.max_turn_accel * dt);
-    let v_lo = (obs.twist.v - dv).max(-limits.max_reverse_speed);
-    let v_hi = (obs.twist.v + dv).min(limits.max_speed);
-    let w_lo = (obs.twist.omega - dw).max(-limits.max_turn_rate);
-    let w_hi = (obs.twist.omega + dw).min(limits.max_turn_rate);
     let mut best: Option<(f64, Twist)> = None;
-    for i in 0..=4 {
-        for j in 0..=4 {
-            let command = Twist {
-                v: v_lo + (v_hi - v_lo).max(0.0) * i as f64 / 4.0,
-                omega: w_lo + (w_hi - w_lo).max(0.0) * j as f64 / 4.0,
-            };
-            let t = limits.window(obs.twist, command, dt);
-            if !arc_free(&still, obs.position, obs.heading, t, ahead(t), body, 0.0) {
-                continue;
-            }
-            let least = (0..=10)
-                .map(|k| {
-                    let at = EVADE_HORIZON * k as f64 / 10.0;
-                    let (p, _) = arc(obs.position, obs.heading, t, at);
-                    movers
-                        .iter()
-                        .map(|(o, g)| g.translated(o.velocity * at).separation(p).distance)
-                        .fold(f64::INFINITY, f64::min)
-                        - body.radius
-                })
-                .fold(f64::INFINITY, f64::min);
-            if best.is_none_or(|(b, _)| least > b) {
-                best = Some((least, t));
-            }
+    let reach = (limits.max_reverse_speed, limits.max_speed);
+    for t in window_grid(obs, limits, dt, reach, (4, 4)) {
+        if !arc_free(&still, obs.position, obs.heading, t, ahead(t), body, 0.0) {
+            continue;
+        }
+        let least = (0..=10)
+            .map(|k| {
+                let at = EVADE_HORIZON * k as f64 / 10.0;
+                let (p, _) = arc(obs.position, obs.heading, t, at);
+                movers
+                    .iter()
+                    .map(|(o, g)| g.translated(o.velocity * at).separation(p).distance)
+                    .fold(f64::INFINITY, f64::min)
+                    - body.radius
+            })
+            .fold(f64::INFINITY, f64::min);
+        if best.is_none_or(|(b, _)| least > b) {
+            best = Some((least, t));
         }
     }
     best.map(|b| b.1)
@@ -286,26 +301,18 @@ fn make_room(
     dt: f64,
     ahead: &dyn Fn(Twist) -> f64,
 ) -> Twist {
-    let (dv, dw) = (limits.max_accel * dt, limits.max_turn_accel * dt);
-    let v_lo = (obs.twist.v - dv).max(-limits.max_reverse_speed.min(CREEP));
-    let v_hi = (obs.twist.v + dv).min(limits.max_speed.min(CREEP));
-    let w_lo = (obs.twist.omega - dw).max(-limits.max_turn_rate);
-    let w_hi = (obs.twist.omega + dw).min(limits.max_turn_rate);
     let want = desired.to_angle();
     // (heading error left, the twist, its end pose)
     let mut clear: Vec<(f64, Twist, DVec2, f64)> = Vec::new();
-    for i in 0..=4 {
-        for j in 0..=8 {
-            let command = Twist {
-                v: v_lo + (v_hi - v_lo).max(0.0) * i as f64 / 4.0,
-                omega: w_lo + (w_hi - w_lo).max(0.0) * j as f64 / 8.0,
-            };
-            let t = limits.window(obs.twist, command, dt);
-            let moves = t.v.abs() > 1e-9 || t.omega.abs() > 1e-9;
-            if moves && arc_free(env, obs.position, obs.heading, t, ahead(t), body, margin) {
-                let (p, h) = arc(obs.position, obs.heading, t, dt);
-                clear.push((wrap(want - h).abs(), t, p, h));
-            }
+    let reach = (
+        limits.max_reverse_speed.min(CREEP),
+        limits.max_speed.min(CREEP),
+    );
+    for t in window_grid(obs, limits, dt, reach, (4, 8)) {
+        let moves = t.v.abs() > 1e-9 || t.omega.abs() > 1e-9;
+        if moves && arc_free(env, obs.position, obs.heading, t, ahead(t), body, margin) {
+            let (p, h) = arc(obs.position, obs.heading, t, dt);
+            clear.push((wrap(want - h).abs(), t, p, h));
         }
     }
     clear.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -430,6 +437,29 @@ mod tests {
         }
     }
 
+    /// [`setup`] with the Jackal's footprint.
+    fn jackal_setup() -> PlannerSetup {
+        PlannerSetup {
+            footprint: Some(vec![
+                DVec2::new(-0.21, -0.165),
+                DVec2::new(0.21, -0.165),
+                DVec2::new(0.21, 0.165),
+                DVec2::new(-0.21, 0.165),
+            ]),
+            radius: 0.21f64.hypot(0.165),
+            ..setup()
+        }
+    }
+
+    /// One sensed disc (id 0).
+    fn sensed_disc(center: DVec2, radius: f64, velocity: DVec2) -> [SensedObstacle; 1] {
+        [SensedObstacle {
+            id: 0,
+            shape: Shape::Circle { center, radius },
+            velocity,
+        }]
+    }
+
     fn obs(heading: f64, twist: Twist) -> Observation<'static> {
         Observation {
             step: 0,
@@ -451,14 +481,7 @@ mod tests {
         desired: DVec2,
         steps: usize,
     ) -> (Vec<(DVec2, f64)>, bool) {
-        let mut s = setup();
-        s.footprint = Some(vec![
-            DVec2::new(-0.21, -0.165),
-            DVec2::new(0.21, -0.165),
-            DVec2::new(0.21, 0.165),
-            DVec2::new(-0.21, 0.165),
-        ]);
-        s.radius = 0.21f64.hypot(0.165);
+        let mut s = jackal_setup();
         let limits = DriveLimits {
             max_reverse_speed: reverse,
             ..JACKAL
@@ -507,14 +530,7 @@ mod tests {
         assert!(poses.iter().any(|(p, _)| p.x < 9.95), "{x}");
         // The way out, found where it stands: straight back, the nearest distance from which
         // the turn is clear.
-        let mut s = setup();
-        s.footprint = Some(vec![
-            DVec2::new(-0.21, -0.165),
-            DVec2::new(0.21, -0.165),
-            DVec2::new(0.21, 0.165),
-            DVec2::new(-0.21, 0.165),
-        ]);
-        s.radius = 0.21f64.hypot(0.165);
+        let s = jackal_setup();
         let env = Environment::new(
             s.bounds,
             vec![Shape::Circle {
@@ -549,14 +565,11 @@ mod tests {
         let mut env = Environment::new(s.bounds, Vec::new());
         // A mover 0.08 m from the robot's circle, coming straight down at it at 2 m/s: braking
         // where it stands is no escape; driving on along its heading is.
-        let mover = [SensedObstacle {
-            id: 0,
-            shape: Shape::Circle {
-                center: DVec2::new(10.0, 10.0 + 0.27 + 0.3 + 0.08),
-                radius: 0.3,
-            },
-            velocity: DVec2::new(0.0, -2.0),
-        }];
+        let mover = sensed_disc(
+            DVec2::new(10.0, 10.0 + 0.27 + 0.3 + 0.08),
+            0.3,
+            DVec2::new(0.0, -2.0),
+        );
         env.set_sensed(&mover);
         let o = obs(0.0, Twist::default());
         let still = limits_window_zero();
@@ -615,14 +628,11 @@ mod tests {
         let s = setup();
         let mut env = Environment::new(s.bounds, Vec::new());
         // A post 0.3 m ahead of the disc's edge: a full-speed step would reach it.
-        let post = [SensedObstacle {
-            id: 0,
-            shape: Shape::Circle {
-                center: DVec2::new(10.0 + 0.27 + 0.05 + 0.08, 10.0),
-                radius: 0.05,
-            },
-            velocity: DVec2::ZERO,
-        }];
+        let post = sensed_disc(
+            DVec2::new(10.0 + 0.27 + 0.05 + 0.08, 10.0),
+            0.05,
+            DVec2::ZERO,
+        );
         env.set_sensed(&post);
         let o = obs(0.0, Twist { v: 2.0, omega: 0.0 });
         let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0), &mut None);
@@ -639,14 +649,11 @@ mod tests {
         let mut env = Environment::new(s.bounds, Vec::new());
         // 0.18 m ahead of the disc's edge: a step at 2 m/s (0.1 m) would stay clear, but
         // braking from 2 m/s at 20 m/s^2 takes 0.1 m more, which would not.
-        let post = [SensedObstacle {
-            id: 0,
-            shape: Shape::Circle {
-                center: DVec2::new(10.0 + 0.27 + 0.18 + 0.05, 10.0),
-                radius: 0.05,
-            },
-            velocity: DVec2::ZERO,
-        }];
+        let post = sensed_disc(
+            DVec2::new(10.0 + 0.27 + 0.18 + 0.05, 10.0),
+            0.05,
+            DVec2::ZERO,
+        );
         env.set_sensed(&post);
         let o = obs(0.0, Twist { v: 2.0, omega: 0.0 });
         assert!(arc_free(

@@ -558,16 +558,21 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_gap_the_grid_closes_is_planned_through_exactly_not_called_unreachable() {
-        // A wall with a 0.6 m gap: a 0.25 m disc passes with 0.05 m to spare on each side;
-        // the 0.25 m grid inflated by the radius and the 0.1 m margin has no free cell in it.
+    /// A wall 0.2 m thick across `bounds()` at x = 10, open from y = `lo` to `hi`.
+    fn gap_in_a_wall(lo: f64, hi: f64) -> [Shape; 2] {
         let wall = |y0: f64, y1: f64| Shape::Rect {
             center: DVec2::new(10.0, 0.5 * (y0 + y1)),
             half_extents: DVec2::new(0.1, 0.5 * (y1 - y0)),
             angle: 0.0,
         };
-        let map = [wall(0.0, 4.7), wall(5.3, 10.0)];
+        [wall(0.0, lo), wall(hi, 10.0)]
+    }
+
+    #[test]
+    fn a_gap_the_grid_closes_is_planned_through_exactly_not_called_unreachable() {
+        // A wall with a 0.6 m gap: a 0.25 m disc passes with 0.05 m to spare on each side;
+        // the 0.25 m grid inflated by the radius and the 0.1 m margin has no free cell in it.
+        let map = gap_in_a_wall(4.7, 5.3);
         let p = Params::default();
         let mut planner = GlobalPlanner::new(bounds(), &map, 0.25, &p);
         let path = planner
@@ -586,12 +591,7 @@ mod tests {
         // A wall across the world with a 0.45 m gap: the Jackal's covering disc (0.267 m)
         // needs 0.534 m even with no margin, its footprint driving through along its length
         // (0.33 m wide) fits.
-        let wall = |y0: f64, y1: f64| Shape::Rect {
-            center: DVec2::new(10.0, 0.5 * (y0 + y1)),
-            half_extents: DVec2::new(0.1, 0.5 * (y1 - y0)),
-            angle: 0.0,
-        };
-        let map = [wall(0.0, 4.775), wall(5.225, 10.0)];
+        let map = gap_in_a_wall(4.775, 5.225);
         let p = Params {
             grid_resolution: 0.05,
             ..Params::default()
