@@ -9,19 +9,26 @@
 //!    the turn rate is `alpha / TURN_TIME`, within `max_turn_rate`: the heading error decays
 //!    with a time constant of [`TURN_TIME`].
 //! 2. **Regulate the speed by the heading error.** The forward speed is the desired speed
-//!    times `cos(alpha)`; beyond [`ROTATE_IN_PLACE`] of error the robot turns in place. A
-//!    robot never reverses by this law.
+//!    times `cos(alpha)`; beyond [`ROTATE_IN_PLACE`] of error the robot turns in place. The
+//!    law itself never reverses (making room and evading, below, may).
 //! 3. **Within its window.** Both are brought within what the accelerations reach in one
 //!    step ([`DriveLimits::window`]).
-//! 4. **Safe along the arc, and able to stop.** The robot's disc (for a footprint, the circle
-//!    that covers it at every heading) swept along the arc the twist drives, for the step and
-//!    then as long as braking from that speed takes (`|v| / max_accel`), must keep the step
-//!    guard's margin from everything the planner knows (each mover swept along its own
-//!    motion); if it does not, the speed is cut (a half, a quarter, the least the window
-//!    allows), the turn kept. A robot at speed cannot
-//!    stop at once, so checking the step alone lets it close on an obstacle it then cannot
-//!    brake for. Turning in place never moves the covering disc, so a robot that cannot go on
-//!    can always turn.
+//! 4. **Safe along the arc, and able to stop.** The robot's body (its disc, or its footprint
+//!    turning along the arc) swept along the arc the twist drives, for the step and then as
+//!    long as braking takes (`|v| / max_accel`; for a footprint, whose corners sweep on while
+//!    a turn brakes, the longer of that and `|omega| / max_turn_accel`), must keep the step
+//!    guard's margin from everything the planner knows (each mover along its own motion); if
+//!    it does not, the speed is cut (a half, a quarter, the least the window allows), the turn
+//!    kept. A robot at speed cannot stop at once, so checking the step alone lets it close on
+//!    an obstacle it then cannot brake for.
+//! 5. **Out of a mover's way.** When even the least of those is reached by a mover, the twist
+//!    of the window that keeps the most clearance from every mover over [`EVADE_HORIZON`]
+//!    ([`evade`]).
+//! 6. **Room to turn.** A disc turns in place without moving; a footprint's corner may sweep
+//!    into what is beside it. A footprint that can neither go on nor turn drives straight to
+//!    the nearest point along its heading from which the turn is clear ([`Room`]), or else
+//!    takes the clear twist of the window that leaves the least heading error
+//!    ([`make_room`]).
 //!
 //! A holonomic robot does not pass here: its planners' velocities are its commands.
 
@@ -65,18 +72,6 @@ pub fn track(
     let margin = env
         .body_guard_margin(obs.position, r, speed * dt)
         .unwrap_or(GUARD_MARGIN);
-    // Making room: straight on to where the footprint can turn, while that stays clear.
-    if let Some(m) = *room {
-        let ahead = |t: Twist| {
-            dt + (t.v.abs() / limits.max_accel).max(t.omega.abs() / limits.max_turn_accel)
-        };
-        match m.twist(obs, limits, dt) {
-            Some(t) if arc_free(env, obs.position, obs.heading, t, ahead(t), r, margin) => {
-                return t;
-            }
-            _ => *room = None,
-        }
-    }
     // The step, then braking from its speed (a footprint's corners also sweep on while its
     // turn brakes: then the longer of the two).
     let turning = r.footprint.is_some();
@@ -88,6 +83,15 @@ pub fn track(
             dt + brake
         }
     };
+    // Making room: straight on to where the footprint can turn, while that stays clear.
+    if let Some(m) = *room {
+        match m.twist(obs, limits, dt) {
+            Some(t) if arc_free(env, obs.position, obs.heading, t, ahead(t), r, margin) => {
+                return t;
+            }
+            _ => *room = None,
+        }
+    }
     if arc_free(
         env,
         obs.position,

@@ -75,7 +75,13 @@ impl<'a> Body<'a> {
 
     /// The footprint placed at `x`, facing the body's heading.
     pub fn placed(&self, x: DVec2) -> Option<Geom> {
-        Geom::convex_ccw(&self.vertices(x)?)
+        self.placed_with_vertices(x).map(|(g, _)| g)
+    }
+
+    /// [`Body::placed`] with the vertices it was made of.
+    fn placed_with_vertices(&self, x: DVec2) -> Option<(Geom, Vec<DVec2>)> {
+        let vs = self.vertices(x)?;
+        Some((Geom::convex_ccw(&vs)?, vs))
     }
 
     /// The least distance from the centre to the footprint's edge (the inscribed circle's
@@ -138,14 +144,10 @@ fn hull_ccw(points: &[DVec2]) -> Vec<DVec2> {
     }
     let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
     let mut hull: Vec<DVec2> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
+    // The lower chain left to right, then the upper one right to left.
+    for chain in [pts.clone(), pts.iter().rev().copied().collect()] {
         let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for &p in iter {
+        for p in chain {
             while hull.len() >= start + 2
                 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 1e-15
             {
@@ -169,7 +171,7 @@ impl Environment {
         range: f64,
         mut f: impl FnMut(ObstacleRef, Separation),
     ) {
-        let (Some(robot), Some(vs)) = (body.placed(x), body.vertices(x)) else {
+        let Some((robot, vs)) = body.placed_with_vertices(x) else {
             self.for_each_near(x, body.radius + range, |r, s| {
                 f(
                     r,
@@ -181,13 +183,8 @@ impl Environment {
             });
             return;
         };
-        // The world is a convex box and the footprint convex: a vertex is nearest a wall.
         for i in 0..4 {
-            let w = vs
-                .iter()
-                .map(|v| self.bounds.walls(*v)[i])
-                .min_by(|a, b| a.distance.total_cmp(&b.distance))
-                .expect("a footprint has vertices");
+            let w = self.footprint_wall(&vs, i);
             if w.distance <= range {
                 f(ObstacleRef::Wall(i as u8), w);
             }
@@ -228,9 +225,7 @@ impl Environment {
         // The footprint lies between its inscribed and its covering circle: an obstacle at
         // `d` from the centre is between `d - covering` and `d - inscribed` from it, so only
         // those within the least upper bound of the covering one can be the nearest.
-        let (Some(robot), Some(vs)) = (body.placed(x), body.vertices(x)) else {
-            return None;
-        };
+        let (robot, vs) = body.placed_with_vertices(x)?;
         let (inner, outer) = (body.inscribed(), body.radius);
         let mut near: Vec<(ObstacleRef, f64)> = Vec::new();
         self.for_each_near(x, outer + range, |r, s| near.push((r, s.distance)));
@@ -244,11 +239,9 @@ impl Environment {
                 continue;
             }
             let sep = match r {
-                ObstacleRef::Wall(i) => vs
-                    .iter()
-                    .map(|v| self.bounds.walls(*v)[i as usize])
-                    .min_by(|a, b| a.distance.total_cmp(&b.distance))
-                    .filter(|w| w.distance <= range),
+                ObstacleRef::Wall(i) => {
+                    Some(self.footprint_wall(&vs, i as usize)).filter(|w| w.distance <= range)
+                }
                 _ => self.geom(r).and_then(|g| g.contact_with(&robot, range)),
             };
             if let Some(s) = sep
@@ -258,6 +251,15 @@ impl Environment {
             }
         }
         best
+    }
+
+    /// Wall `i`'s separation from a footprint with vertices `vs`: the world is a convex box
+    /// and the footprint convex, so a vertex is nearest it.
+    fn footprint_wall(&self, vs: &[DVec2], i: usize) -> Separation {
+        vs.iter()
+            .map(|v| self.bounds.walls(*v)[i])
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+            .expect("a footprint has vertices")
     }
 
     /// Whether the body at `x` keeps `margin` from everything.
@@ -281,11 +283,7 @@ impl Environment {
             return self.guard_margin(x, body.radius, reach);
         }
         let (_, near) = self.nearest_body(x, body, reach + crate::world::GUARD_MARGIN)?;
-        Some(if near.distance < crate::world::GUARD_MARGIN {
-            0.5 * near.distance.max(0.0)
-        } else {
-            crate::world::GUARD_MARGIN
-        })
+        Some(super::env::guard_margin_at(near.distance))
     }
 
     /// Whether the body turning in place at `x` from its heading to `to` (the shorter way)

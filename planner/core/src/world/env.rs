@@ -7,6 +7,16 @@ use crate::world::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 
 /// Clearance the step guard keeps from every known obstacle (m).
 pub const GUARD_MARGIN: f64 = 0.01;
+/// The step guard's margin at `clearance`: [`GUARD_MARGIN`], or half the clearance when the
+/// robot is already closer than that.
+pub(super) fn guard_margin_at(clearance: f64) -> f64 {
+    if clearance < GUARD_MARGIN {
+        0.5 * clearance.max(0.0)
+    } else {
+        GUARD_MARGIN
+    }
+}
+
 /// One obstacle as the sensor reports it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensedObstacle {
@@ -202,12 +212,7 @@ impl Environment {
     /// than that. `None` when nothing is within `reach` and the margin.
     pub fn guard_margin(&self, p: DVec2, r: f64, reach: f64) -> Option<f64> {
         let (_, near) = self.nearest(p, r + reach + GUARD_MARGIN)?;
-        let clearance = near.distance - r;
-        Some(if clearance < GUARD_MARGIN {
-            0.5 * clearance.max(0.0)
-        } else {
-            GUARD_MARGIN
-        })
+        Some(guard_margin_at(near.distance - r))
     }
 
     /// Whether a disc of radius `r` swept from `a` to `b` keeps `margin` from everything.
