@@ -25,7 +25,13 @@ fn movingai_reproduces_every_optimal_length_of_the_shipped_maps() {
         let keys: Vec<&String> = r.as_object().expect("object").keys().collect();
         assert_eq!(
             keys,
-            ["max_abs_error", "mean_us", "mismatches", "problems"],
+            [
+                "max_abs_error",
+                "mean_us",
+                "mismatches",
+                "preprocess_ms",
+                "problems"
+            ],
             "{m}"
         );
         assert_eq!(r["mismatches"], 0, "{m}: {r}");

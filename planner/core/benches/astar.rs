@@ -1,4 +1,6 @@
-//! A* on the shipped MovingAI problems: this crate's exact A* against the `pathfinding`
+//! A* on the shipped MovingAI problems: this crate's exact A* (as `planner movingai` runs it:
+//! jump point search with precomputed jumps and landmarks, the one-off preprocessing timed
+//! apart) against the `pathfinding`
 //! crate's `astar` on the same grid, the same moves (8-connected, no corner cutting) and the
 //! same octile heuristic, twice: with `f64` costs (ordered-float), and with integer octile
 //! costs (`u64`, straight 10^8 and diagonal round(10^8 sqrt 2)), as a Rust user would write it,
@@ -73,9 +75,9 @@ use bench_json::write_json;
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     println!(
-        "| map | problems | ours: jump points, scanning (us/search) | ours: jump points, precomputed jumps (us/search; table) | ours: plain A* (us/search) | pathfinding::astar, f64 costs (us/search) | speed-up vs f64 | pathfinding::astar, u64 costs (us/search) | speed-up vs u64 | expanded: jump points / plain | max cost difference |"
+        "| map | problems | ours: jump points, scanning (us/search) | ours: precomputed jumps (us/search; table) | ours: precomputed jumps and landmarks (us/search; landmarks) | ours: plain A* (us/search) | pathfinding::astar, f64 costs (us/search) | speed-up vs f64 | pathfinding::astar, u64 costs (us/search) | speed-up vs u64 | expanded: jump points / plain | max cost difference |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let (mut ours_all, mut theirs_all, mut int_all) = (0.0, 0.0, 0.0);
     let mut json_maps = Vec::new();
     for map_path in maps() {
@@ -97,11 +99,22 @@ fn main() {
             let _ = astar.search(&scanning, p.start, p.goal);
         }
         let scan_s = started.elapsed().as_secs_f64();
-        // As `planner movingai` searches a map: with the straight jumps precomputed once.
+        // With the jumps precomputed once (JPS+) ...
         let started = Instant::now();
-        let mut grid = scanning.clone();
-        grid.precompute_jumps();
+        let mut jps_plus = scanning.clone();
+        jps_plus.precompute_jumps();
         let table_ms = started.elapsed().as_secs_f64() * 1e3;
+        let _ = astar.search(&jps_plus, problems[0].start, problems[0].goal);
+        let started = Instant::now();
+        for p in &problems {
+            let _ = astar.search(&jps_plus, p.start, p.goal);
+        }
+        let table_s = started.elapsed().as_secs_f64();
+        // ... and, as `planner movingai` searches a map, the landmarks too.
+        let started = Instant::now();
+        let mut grid = jps_plus.clone();
+        grid.precompute_landmarks();
+        let landmarks_ms = started.elapsed().as_secs_f64() * 1e3;
         let _ = astar.search(&grid, problems[0].start, problems[0].goal);
         let started = Instant::now();
         let ours: Vec<Option<f64>> = problems
@@ -195,7 +208,9 @@ fn main() {
             "problems": problems.len(),
             "ours_us": ours_s * 1e6 / n,
             "ours_scanning_us": scan_s * 1e6 / n,
+            "ours_jump_table_us": table_s * 1e6 / n,
             "jump_table_ms": table_ms,
+            "landmarks_ms": landmarks_ms,
             "plain_us": plain_s * 1e6 / n,
             "pathfinding_us": theirs_s * 1e6 / n,
             "speedup": theirs_s / ours_s,
@@ -204,13 +219,14 @@ fn main() {
             "mismatches": mismatches,
         }));
         println!(
-            "| {} | {} | {:.1} | {:.1} ({table_ms:.1} ms once) | {:.1} | {:.1} | {:.1}x | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
+            "| {} | {} | {:.1} | {:.1} ({table_ms:.1} ms once) | {:.1} ({landmarks_ms:.0} ms once) | {:.1} | {:.1} | {:.1}x | {:.1} | {:.1}x | {:.0} / {:.0} | {:.1e} |",
             map_path
                 .file_name()
                 .map(|f| f.to_string_lossy())
                 .unwrap_or_default(),
             problems.len(),
             scan_s * 1e6 / n,
+            table_s * 1e6 / n,
             ours_s * 1e6 / n,
             plain_s * 1e6 / n,
             theirs_s * 1e6 / n,
@@ -223,7 +239,7 @@ fn main() {
         );
     }
     println!(
-        "| all | | | | | | {:.1}x | | {:.1}x | | |",
+        "| all | | | | | | | {:.1}x | | {:.1}x | | |",
         theirs_all / ours_all,
         int_all / ours_all
     );

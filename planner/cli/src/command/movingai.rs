@@ -18,7 +18,7 @@ pub struct Args {
     /// The `.scen` file (its problems must name this map).
     #[arg(long, value_name = "FILE.scen")]
     pub scen: PathBuf,
-    /// Print one JSON object (keys problems, mismatches, max_abs_error, mean_us).
+    /// Print one JSON object (keys problems, mismatches, max_abs_error, mean_us, preprocess_ms).
     #[arg(long)]
     pub json: bool,
 }
@@ -38,6 +38,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         println!("mismatches     {}", check.mismatches);
         println!("max abs error  {:.3e}", check.max_abs_error);
         println!("mean search    {:.1} us", check.mean_us);
+        println!("preprocessing  {:.1} ms (once)", check.preprocess_ms);
     }
     for (i, expected, found) in &check.first_mismatches {
         tracing::warn!(
