@@ -463,7 +463,7 @@ fn the_planner_process_rejects_bad_samples_and_holds_the_robot() {
         goal_tolerance: 0.1,
         dt: 0.05,
         drive: 0,
-        _reserved: 0,
+        map_cell_um: 0,
         max_reverse_speed: 0.0,
         max_turn_rate: 0.0,
         max_accel: 0.0,

@@ -152,7 +152,7 @@ class MapSample(_sample("apf::MapSample")):
         ("goal_tolerance", ctypes.c_double),
         ("dt", ctypes.c_double),
         ("drive", ctypes.c_uint32),
-        ("_reserved", ctypes.c_uint32),
+        ("map_cell_um", ctypes.c_uint32),
         ("max_reverse_speed", ctypes.c_double),
         ("max_turn_rate", ctypes.c_double),
         ("max_accel", ctypes.c_double),

@@ -133,6 +133,7 @@ fn write_map(m: &mut MapSample, s: &Scenario, rects: &[MapRect]) {
     m.goal_tolerance = s.robot.goal_tolerance;
     m.dt = s.sim.dt;
     m.drive = s.robot.drive.into();
+    m.map_cell_um = planner::sim::map_cell_um(s);
     if let Some(l) = s.robot.limits {
         m.max_reverse_speed = l.max_reverse_speed;
         m.max_turn_rate = l.max_turn_rate;

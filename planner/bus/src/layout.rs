@@ -89,7 +89,7 @@ pub fn layouts() -> Vec<SampleLayout> {
             goal_tolerance,
             dt,
             drive,
-            _reserved,
+            map_cell_um,
             max_reverse_speed,
             max_turn_rate,
             max_accel,

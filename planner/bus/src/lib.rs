@@ -201,7 +201,9 @@ pub struct MapSample {
     pub dt: f64,
     /// The robot's drive: `planner::world::Drive`'s code (0 holonomic, 1 differential).
     pub drive: u32,
-    pub _reserved: u32,
+    /// The static map's cell size in micrometres when it comes from a grid map (a MovingAI or
+    /// ROS map), 0 otherwise: the A* planners plan on its cells.
+    pub map_cell_um: u32,
     /// A differential robot's limits (0 for a holonomic one; `max_speed` is above).
     pub max_reverse_speed: f64,
     pub max_turn_rate: f64,
@@ -472,6 +474,11 @@ impl MapSample {
             max_accel: self.max_accel,
             max_turn_accel: self.max_turn_accel,
         })
+    }
+
+    /// The static map's cell size (m), when it comes from a grid map.
+    pub fn map_cell(&self) -> Option<f64> {
+        (self.map_cell_um > 0).then(|| f64::from(self.map_cell_um) / 1e6)
     }
 
     /// The footprint polygon in the robot frame (`None` for a disc).

@@ -356,7 +356,7 @@ impl Session {
             goal_tolerance: 0.1,
             dt: 0.05,
             drive: 0,
-            _reserved: 0,
+            map_cell_um: 0,
             max_reverse_speed: 0.0,
             max_turn_rate: 0.0,
             max_accel: 0.0,

@@ -83,6 +83,7 @@ pub fn run(
     let setup = PlannerSetup {
         bounds: map.bounds(),
         static_map: map.shapes(),
+        map_cell: map.map_cell(),
         goal: DVec2::from_array(map.goal),
         radius: map.radius,
         footprint: map.footprint(),

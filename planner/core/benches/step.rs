@@ -81,6 +81,7 @@ fn main() {
         let setup = |static_map: Vec<Shape>| PlannerSetup {
             bounds,
             static_map,
+            map_cell: None,
             goal: bounds.max - DVec2::splat(1.0),
             radius: 0.25,
             footprint: None,

@@ -546,7 +546,19 @@ impl Planner {
             } => {
                 let (point, conical, chain, approach) = (vt.point, *conical, *chain, *approach);
                 let d = (point - x).length();
-                let reached = d <= p.vt_reach;
+                // An approach's start is where the straight way in begins: reached only on it
+                // (within 1 cm; 5 cm for a differential robot, which cannot side-step), not
+                // within `vt_reach`.
+                let reached = if approach {
+                    let on: f64 = if self.setup.drive.is_some() {
+                        0.05
+                    } else {
+                        0.01
+                    };
+                    d <= on.min(p.vt_reach)
+                } else {
+                    d <= p.vt_reach
+                };
                 if reached || obs.time - placed_at > p.vt_timeout_s {
                     let way_out = then_group.clone().filter(|_| reached);
                     out.events.push(Event::VirtualTargetReleased {
@@ -566,20 +578,55 @@ impl Planner {
                             self.chain_target(obs, rep, &group, "chained after the way out", out)?
                         }
                         None if approach => {
-                            let body = self.setup.body(obs.heading);
-                            let next = match apf::judge(&self.env, x, goal, body, p.risk_margin) {
-                                Risk::Clear => State::Direct {
-                                    margin: p.risk_margin,
+                            // On the way in: straight to the goal, or on to the start of the
+                            // way in (from a point round the obstacle; each leg spends an
+                            // escape, so that legs cannot go round for ever), else the field.
+                            let next = match self.escape_and_ctx(obs, rep) {
+                                Some((_, ctx, budget)) if reached => match escape::approach(&ctx) {
+                                    Some(Decision::Target(t)) => {
+                                        budget.spend()?;
+                                        Some(t)
+                                    }
+                                    _ => None,
                                 },
-                                Risk::Blocked(_) => State::Apf,
+                                _ => None,
                             };
-                            self.set_state(next, ModeReason::TargetReleased, out);
+                            match next {
+                                Some(t) => self.activate_target(t, obs.time, out),
+                                _ => {
+                                    let body = self.setup.body(obs.heading);
+                                    let next =
+                                        match apf::judge(&self.env, x, goal, body, p.risk_margin) {
+                                            Risk::Clear => State::Direct {
+                                                margin: p.risk_margin,
+                                            },
+                                            Risk::Blocked(_) => State::Apf,
+                                        };
+                                    self.set_state(next, ModeReason::TargetReleased, out);
+                                }
+                            }
                         }
                         None => self.after_target(obs, rep, chain, out)?,
                     }
                     return self.steer(obs, rep, out);
                 }
                 let toward = (point - x) / d;
+                // To an approach's start in straight sight (the step guard's margin, as it was
+                // placed), the repulsion ignored: near a goal with centimetres of room the
+                // walls' repulsion is what holds the robot at the minimum.
+                if approach {
+                    let body = self.setup.body(obs.heading).facing_along(x, point);
+                    if self
+                        .env
+                        .body_sweep_free(x, point, body, crate::world::GUARD_MARGIN)
+                    {
+                        // At most the speed that lands on it this step.
+                        let pull = out.f_att.length().max(p.k_att) * p.vt_gain;
+                        let land = d / (self.setup.dt * p.force_to_speed);
+                        out.f_total = pull.min(land) * toward;
+                        return Ok(self.follow(x, out.f_total, rep.static_clearance));
+                    }
+                }
                 out.f_total = match conical {
                     // Eq. 10: U = k_vir |x - x_vt|, a pull of constant magnitude k_vir; the
                     // goal's pull is suspended until the target is reached.
@@ -835,6 +882,7 @@ mod tests {
                     max: DVec2::new(100.0, 100.0),
                 },
                 static_map: Vec::new(),
+                map_cell: None,
                 goal: DVec2::new(90.0, 50.0),
                 radius: 0.25,
                 footprint: None,

@@ -73,8 +73,19 @@ pub struct Params {
     pub contour_max_length: f64,
     /// A* planners: side of an occupancy-grid cell (m).
     pub grid_resolution: f64,
-    /// A* planners: clearance demanded beyond the robot's radius when inflating obstacles (m).
+    /// A* planners: clearance kept beyond the robot's radius by the exact any-angle plan and
+    /// by line-of-sight pruning (m).
     pub inflation_margin: f64,
+    /// A* planners' costmap: how far beyond the footprint's inscribed radius the inflation's
+    /// cost reaches (m); Nav2's `inflation_radius` is the inscribed radius plus this.
+    pub costmap_inflation: f64,
+    /// A* planners' costmap: Nav2's `cost_scaling_factor`, the exponential decay of the cost
+    /// `252 exp(-cost_scaling_factor (d - inscribed))` away from an obstacle (1/m).
+    pub cost_scaling_factor: f64,
+    /// A* planners' costmap: a move into a cell of cost `c` costs its length times
+    /// `1 + cost_travel_multiplier * c / 252` (Smac's `cost_travel_multiplier`); 0 plans the
+    /// shortest way that the inscribed circle passes.
+    pub cost_travel_multiplier: f64,
     /// Fusion: spacing of the waypoints along the pruned A* path (m).
     pub waypoint_spacing: f64,
     /// Fusion: radius `r` of the detection circle; waypoints inside it attract (m).
@@ -319,6 +330,9 @@ impl Default for Params {
             contour_max_length: 400.0,
             grid_resolution: 0.25,
             inflation_margin: 0.1,
+            costmap_inflation: 0.5,
+            cost_scaling_factor: 3.0,
+            cost_travel_multiplier: 2.0,
             waypoint_spacing: 0.5,
             detection_radius: 2.0,
             k_wp: 6.0,
@@ -468,6 +482,7 @@ impl Params {
             ("contour_lookahead", self.contour_lookahead),
             ("contour_max_length", self.contour_max_length),
             ("grid_resolution", self.grid_resolution),
+            ("cost_scaling_factor", self.cost_scaling_factor),
             ("waypoint_spacing", self.waypoint_spacing),
             ("detection_radius", self.detection_radius),
             ("k_wp", self.k_wp),
@@ -492,6 +507,8 @@ impl Params {
             ("turn_weight", self.turn_weight),
             ("risk_gain", self.risk_gain),
             ("inflation_margin", self.inflation_margin),
+            ("costmap_inflation", self.costmap_inflation),
+            ("cost_travel_multiplier", self.cost_travel_multiplier),
             ("replan_interval_s", self.replan_interval_s),
         ];
         for (k, v) in non_negative {

@@ -593,11 +593,20 @@ impl Sensor {
     }
 }
 
+/// The scenario's map cell in micrometres as the bus carries it (0: no grid map), so that
+/// `planner plan` and the process stack plan on the same cells, bit for bit.
+pub fn map_cell_um(scenario: &Scenario) -> u32 {
+    scenario.grid.as_ref().map_or(0, |g| {
+        (g.cell_size * 1e6).round().clamp(1.0, f64::from(u32::MAX)) as u32
+    })
+}
+
 /// The planner set-up of a scenario.
 pub fn planner_setup(scenario: &Scenario, params: &Params) -> PlannerSetup {
     PlannerSetup {
         bounds: scenario.bounds,
         static_map: scenario.static_map(),
+        map_cell: (map_cell_um(scenario) > 0).then(|| f64::from(map_cell_um(scenario)) / 1e6),
         goal: scenario.robot.goal,
         radius: scenario.robot.radius,
         footprint: scenario.robot.footprint.clone(),

@@ -483,6 +483,9 @@ pub struct PlannerSetup {
     pub static_map: Vec<Shape>,
     /// The goal.
     pub goal: DVec2,
+    /// The static map's cell size (m) when it comes from a grid map (a MovingAI or ROS map):
+    /// the A* planners plan on its cells. `None`: `grid_resolution`.
+    pub map_cell: Option<f64>,
     /// The robot disc's radius (m); with a footprint, the circle that covers it.
     pub radius: f64,
     /// The footprint polygon in the robot frame (x forward), if the robot has one.

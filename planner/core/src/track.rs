@@ -430,6 +430,7 @@ mod tests {
                 max: DVec2::new(20.0, 20.0),
             },
             static_map: Vec::new(),
+            map_cell: None,
             goal: DVec2::new(18.0, 10.0),
             radius: 0.27,
             footprint: None,

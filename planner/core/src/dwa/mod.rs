@@ -5,7 +5,7 @@
 //!
 //! | idea | file | main items |
 //! |---|---|---|
-//! | the costmap: lethal, inscribed, inflated cells; the padded footprint and its cost | `costmap` | [`Costmap`], [`Footprint`], [`Inflation`] |
+//! | the costmap (shared with the A* planners, in [`crate::global`]): lethal, inscribed, inflated cells; the padded footprint and its cost | `global::costmap` | [`Costmap`], [`Footprint`], [`Inflation`] |
 //! | navfn's Dijkstra from the goal; `MapGrid`'s distances to the plan and the local goal | `navfn` | [`Navfn`], [`DistanceGrid`] |
 //! | the window, the rollouts and their score, the rotations, backing up | `rollout` | [`rollout::choose`] |
 //! | move_base: the plan each step, the local goal, patience and recoveries | here | [`Dwa`] |
@@ -32,7 +32,6 @@
 //! read exactly, not from odometry. A holonomic robot drives the unicycle the planner
 //! commands, with the heading the planner keeps.
 
-mod costmap;
 mod navfn;
 pub mod rollout;
 #[cfg(test)]
@@ -40,7 +39,7 @@ mod tests;
 
 use glam::DVec2;
 
-pub use costmap::{Costmap, Footprint, INSCRIBED, Inflation, LETHAL};
+pub use crate::global::{Costmap, Footprint, INSCRIBED, Inflation, LETHAL};
 pub use navfn::{DistanceGrid, Navfn, UNREACHABLE};
 
 use crate::global::{GlobalPath, PlanMethod, ReplanReason};

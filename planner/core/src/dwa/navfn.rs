@@ -10,7 +10,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use super::costmap::{Costmap, INSCRIBED};
+use crate::global::{Costmap, INSCRIBED};
 
 /// navfn's `COST_NEUTRAL`.
 const NEUTRAL: f32 = 50.0;
@@ -221,7 +221,7 @@ mod tests {
     use glam::DVec2;
 
     use super::*;
-    use crate::dwa::costmap::Inflation;
+    use crate::global::Inflation;
     use crate::world::{Bounds, Geom, Shape};
 
     #[test]

@@ -5,8 +5,8 @@
 
 use glam::DVec2;
 
-use super::costmap::{Costmap, Footprint};
 use super::navfn::{DistanceGrid, UNREACHABLE};
+use crate::global::{Costmap, Footprint};
 use crate::params::DwaParams;
 use crate::world::Twist;
 use crate::world::unicycle::wrap;

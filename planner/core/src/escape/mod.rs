@@ -179,41 +179,85 @@ pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
             ),
         });
     }
-    let mut best: Option<(f64, DVec2, f64)> = None;
     // Along and across the nearest obstacle's face at the goal (the axis of a gap or a niche
-    // is one of them), then all round.
+    // is one of them), then all round: every start from which the body goes straight in
+    // keeping the goal's own clearance, and keeps it there.
     let axes = [n, -n, n.perp(), -n.perp()];
     let round = (0..APPROACH_DIRECTIONS)
         .map(|k| DVec2::from_angle(std::f64::consts::TAU * k as f64 / APPROACH_DIRECTIONS as f64));
+    let mut starts: Vec<(DVec2, f64)> = Vec::new();
     for dir in axes.into_iter().chain(round) {
         for l in APPROACH_LENGTHS {
             let start = goal + dir * l;
-            let cost = (start - x).length() + l;
-            if best.is_some_and(|b| cost >= b.0) {
-                continue;
-            }
             let inward = ctx.body.facing_along(start, goal);
             let margin = crate::field::corridor_margin(env, start, goal, ctx.body, p.risk_margin);
             if env.body_free(start, inward, margin)
                 && env.body_sweep_free(start, goal, inward, margin)
-                && env.body_sweep_free(x, start, ctx.body, crate::world::GUARD_MARGIN)
             {
-                best = Some((cost, start, l));
+                starts.push((start, l));
             }
         }
     }
-    let (_, point, l) = best?;
-    Some(Decision::Target(Target {
-        point,
-        reason: format!(
-            "local minimum {:.2} m from a goal with {room:.3} m of room: the start of a {l:.1} m straight approach that keeps it",
+    let sight = |a: DVec2, b: DVec2| {
+        env.body_sweep_free(
+            a,
+            b,
+            ctx.body.facing_along(a, b),
+            crate::world::GUARD_MARGIN,
+        )
+    };
+    let reason = |what: String| {
+        format!(
+            "local minimum {:.2} m from a goal with {room:.3} m of room: {what}",
             (goal - x).length()
-        ),
-        kind: Placement::Approach,
-        conical: None,
-        chain: false,
-        then_group: None,
-    }))
+        )
+    };
+    let target = |point: DVec2, reason: String| {
+        Some(Decision::Target(Target {
+            point,
+            reason,
+            kind: Placement::Approach,
+            conical: None,
+            chain: false,
+            then_group: None,
+        }))
+    };
+    // The start in straight sight with the shortest way (to it, then on to the goal) ...
+    let direct = starts
+        .iter()
+        .filter(|(s, _)| sight(x, *s))
+        .map(|&(s, l)| ((s - x).length() + l, s, l))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((_, point, l)) = direct {
+        return target(
+            point,
+            reason(format!(
+                "the start of a {l:.1} m straight approach that keeps it"
+            )),
+        );
+    }
+    // ... or, none in sight (the goal is in a niche whose back faces the robot), a point in
+    // straight sight of both the robot and a start: round the obstacle to the way in.
+    let mut best: Option<(f64, DVec2)> = None;
+    for r in APPROACH_LENGTHS {
+        for k in 0..APPROACH_DIRECTIONS / 2 {
+            let via = x + DVec2::from_angle(std::f64::consts::TAU * k as f64 / 36.0) * r;
+            if best.is_some_and(|b| r >= b.0) || !sight(x, via) {
+                continue;
+            }
+            for &(s, l) in &starts {
+                let cost = r + (s - via).length() + l;
+                if best.is_none_or(|b| cost < b.0) && sight(via, s) {
+                    best = Some((cost, via));
+                }
+            }
+        }
+    }
+    let (_, via) = best?;
+    target(
+        via,
+        reason("on the way round to the start of a straight approach that keeps it".into()),
+    )
 }
 
 /// An escape's decision on a local minimum.
@@ -442,6 +486,23 @@ mod testing {
             let m = field::corridor_margin(ctx.env, t.point, goal, ctx.body, 0.15);
             assert!(ctx.env.body_sweep_free(t.point, goal, ctx.body, m));
             assert!(ctx.env.body_sweep_free(x, t.point, ctx.body, 0.0));
+        });
+        // Behind the niche's back wall, where no start is in sight: a point round the wall in
+        // sight of the robot and of a start (the next leg's start is then in sight).
+        let behind = DVec2::new(back - 1.2, 0.3);
+        with_ctx(square(5.0), shapes.clone(), behind, goal, |ctx| {
+            let Some(Decision::Target(t)) = approach(ctx) else {
+                panic!("a target on the way round");
+            };
+            assert_eq!(t.kind, Placement::Approach);
+            assert!(t.reason.contains("on the way round"), "{}", t.reason);
+            assert!(ctx.env.body_sweep_free(behind, t.point, ctx.body, 0.0));
+            with_ctx(square(5.0), shapes.clone(), t.point, goal, |next| {
+                let Some(Decision::Target(s)) = approach(next) else {
+                    panic!("the start, in sight from there");
+                };
+                assert!(s.reason.contains("straight approach"), "{}", s.reason);
+            });
         });
         // On the axis already: straight in.
         with_ctx(square(5.0), shapes, DVec2::new(2.0, 0.0), goal, |ctx| {

@@ -6,7 +6,7 @@
 use glam::DVec2;
 
 use super::Follower;
-use crate::field::{self as apf, Repulsion};
+use crate::field::{self as apf, Repulsion, corridor_margin};
 use crate::global::GlobalPath;
 use crate::safety::{self, MoverClearance};
 use crate::step::{Event, Observation, Placement, PlannerSetup, Released, StepOutput};
@@ -123,7 +123,10 @@ impl Follower {
             };
             let mut release = None;
             let d = (point - x).length();
-            if d < p.vt_reach {
+            // An escape to the goal itself goes on until the run ends there: released
+            // within `vt_reach`, the repulsion of a tight goal's walls would push the robot
+            // back out.
+            if d < p.vt_reach && point != setup.goal {
                 // Reached: on to the next plan point in sight while the robot is not yet
                 // `rho0` nearer the goal than the minimum was; with none in sight yet, on to
                 // the point itself (round a corner of the plan).
@@ -230,7 +233,9 @@ const SIGHT_STEP: f64 = 0.05;
 /// The farthest point of the plan's key-point polyline past arc length `from` (within twice
 /// the detection circle's diameter of it) that the robot's disc at `x` reaches in a straight
 /// line keeping `risk_margin` from everything sensed, or if none does, the step guard's margin
-/// (a line the guard would stop on is no way out), and farther than `vt_reach`: its arc
+/// (a line the guard would stop on is no way out), and farther than `vt_reach` (the goal at
+/// any distance); near a goal that leaves less room than the margin, the goal's own room
+/// (less a millimetre) is the margin: its arc
 /// length, the point and the margin.
 fn plan_point_in_sight(
     setup: &PlannerSetup,
@@ -252,14 +257,26 @@ fn plan_point_in_sight(
             let at = from + (end - from) * k as f64 / n as f64;
             (at, path.point_at(at))
         })
-        .filter(|(_, q)| (*q - x).length() > p.vt_reach)
+        .filter(|(_, q)| (*q - x).length() > p.vt_reach || *q == setup.goal)
         .collect();
+    // Near a goal that leaves the robot less room than the margin, the margin is what the
+    // goal itself leaves (less a millimetre): a line into a tight goal is a way out, not a
+    // risk (the risk judgement's corridor rule).
+    let tight = corridor_margin(env, x, setup.goal, body, p.risk_margin);
+    let near_goal = |q: DVec2| (q - setup.goal).length() < p.rho0;
     [p.risk_margin, guard_margin(env, x, body)]
         .iter()
         .find_map(|&margin| {
             points
                 .iter()
-                .find(|(_, q)| env.body_sweep_free(x, *q, body, margin))
+                .find(|(_, q)| {
+                    let m = if near_goal(*q) {
+                        margin.min(tight)
+                    } else {
+                        margin
+                    };
+                    env.body_sweep_free(x, *q, body, m)
+                })
                 .map(|&(at, q)| (at, q, margin))
         })
 }

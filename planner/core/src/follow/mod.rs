@@ -81,7 +81,8 @@ impl Follower {
                     setup.radius,
                     &setup.params,
                 )
-                .with_footprint(setup.footprint.clone()),
+                .with_footprint(setup.footprint.clone())
+                .with_map_cell(setup.map_cell),
                 path: None,
                 next_waypoint: 0,
                 segment: 0,

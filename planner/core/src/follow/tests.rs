@@ -13,6 +13,7 @@ pub(crate) fn setup(params: Params) -> PlannerSetup {
             max: DVec2::new(40.0, 20.0),
         },
         static_map: Vec::new(),
+        map_cell: None,
         goal: DVec2::new(30.0, 10.0),
         radius: 0.25,
         footprint: None,

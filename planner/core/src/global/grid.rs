@@ -567,6 +567,35 @@ impl AStar {
         start: (usize, usize),
         goal: (usize, usize),
     ) -> Option<f64> {
+        self.plain_with(grid, start, goal, |_| 1.0)
+    }
+
+    /// The cost of a least-cost path from `start` to `goal` where a move into cell `(x, y)`
+    /// costs its length times `weight(x, y)` (at least 1, so that the octile heuristic stays
+    /// consistent and the search exact for these costs), or `None` when there is none. A
+    /// costmap's planner: see [`crate::global::Costmap::weight`].
+    pub fn search_weighted(
+        &mut self,
+        grid: &Grid,
+        start: (usize, usize),
+        goal: (usize, usize),
+        weight: impl Fn(usize, usize) -> f64,
+    ) -> Option<f64> {
+        let stride = grid.stride;
+        self.plain_with(grid, start, goal, |i| {
+            weight(i % stride - 1, i / stride - 1).max(1.0)
+        })
+    }
+
+    /// Plain A* with a move into padded cell `i` costing its length times `weight(i)`.
+    #[inline(always)]
+    fn plain_with(
+        &mut self,
+        grid: &Grid,
+        start: (usize, usize),
+        goal: (usize, usize),
+        weight: impl Fn(usize) -> f64,
+    ) -> Option<f64> {
         if !self.begin(grid, start, goal) {
             return None;
         }
@@ -606,7 +635,7 @@ impl AStar {
                 if st == closed {
                     return;
                 }
-                let gn = gc + cost;
+                let gn = gc + cost * weight(n);
                 if st != open || gn < this.g[n] {
                     this.g[n] = gn;
                     this.nodes[n].link = Link {

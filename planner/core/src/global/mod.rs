@@ -4,15 +4,18 @@
 //!
 //! | idea | submodule | main items |
 //! |---|---|---|
+//! | costmaps as `costmap_2d` and Nav2 build them: lethal, inscribed, the inflation's decay; the padded footprint and its cost (the A* planners and `dwa`) | `costmap` | [`Costmap`], [`Inflation`], [`Footprint`] |
 //! | occupancy grids, 8-connected A* without corner cutting, MovingAI checks | `grid` | [`Grid`], [`AStar`], [`WorldGrid`], [`check_scen`] |
 //! | the plan of what is known: inflation, pruning, waypoints, replan reasons | `plan` | [`GlobalPlanner`], [`GlobalPath`], [`ReplanReason`] |
 //!
 //! The controllers that follow these plans (fusion, eq. 11, hybrid) are in [`crate::follow`],
 //! one layer up, because they speak the step interface ([`crate::step`]).
 
+mod costmap;
 mod grid;
 mod plan;
 
+pub use costmap::{Costmap, Footprint, INSCRIBED, Inflation, LETHAL};
 pub use grid::{AStar, Grid, SQRT2, ScenCheck, WorldGrid, check_scen, octile};
 pub use plan::{
     GlobalPath, GlobalPlanner, PlanError, PlanMethod, ReplanReason, VISIBILITY_GRAPH_LIMIT,

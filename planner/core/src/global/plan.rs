@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use glam::DVec2;
 use serde::Serialize;
 
-use crate::global::{AStar, WorldGrid};
+use crate::global::{AStar, Costmap, Grid, Inflation, WorldGrid};
 use crate::params::Params;
 use crate::world::{Body, Bounds, Geom, Shape};
 use crate::world::{Environment, SensedObstacle};
@@ -84,6 +84,20 @@ pub enum PlanMethod {
     FootprintGrid,
 }
 
+/// One costmap plan's set-up: its cell size, the robot's padding, and whether the plan is the
+/// shortest way (the hybrid's) or the least-cost one.
+#[derive(Debug, Clone, Copy)]
+struct Pass {
+    resolution: f64,
+    padding: f64,
+    shortest: bool,
+}
+
+/// Lengths of the straight approach to a goal whose own cell the costmap closes (m).
+const APPROACHES: [f64; 7] = [0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0];
+/// Directions the approach is sought in.
+const APPROACH_DIRECTIONS: usize = 72;
+
 /// Most obstacles for which the hybrid plans on the visibility graph (its cost grows with
 /// the square of the corner count); beyond, the grid A*.
 pub const VISIBILITY_GRAPH_LIMIT: usize = 300;
@@ -151,10 +165,16 @@ pub enum PlanError {
     },
 }
 
-/// The global planner of one run: the static map's grid, built once, and what was sensed.
+/// The global planner of one run: the static map's costmap, built once, and what was sensed.
 #[derive(Debug, Clone)]
 pub struct GlobalPlanner {
-    base: WorldGrid,
+    /// The walls and the static map on a costmap, by (cell size, padding) bits, each made at
+    /// the first plan that needs it (when the footprint and the map's cells are known).
+    bases: Vec<((u64, u64), Costmap)>,
+    /// The static map, for the costmap.
+    static_geoms: Vec<Geom>,
+    /// The costmap's cell size: the map's own cells, or `grid_resolution`.
+    resolution: f64,
     radius: f64,
     /// The footprint (counter-clockwise, robot frame), if the robot has one.
     footprint: Option<Vec<DVec2>>,
@@ -166,18 +186,13 @@ pub struct GlobalPlanner {
 }
 
 impl GlobalPlanner {
-    /// Rasterizes the static map for a robot of `radius`.
+    /// The planner of a robot of `radius` around the static map, on a costmap of cells of
+    /// `grid_resolution` (see [`GlobalPlanner::with_map_cell`]).
     pub fn new(bounds: Bounds, static_map: &[Shape], radius: f64, p: &Params) -> GlobalPlanner {
-        let geoms: Vec<Geom> = static_map.iter().filter_map(Geom::new).collect();
-        let base = WorldGrid::rasterize(
-            &bounds,
-            &geoms,
-            radius,
-            p.inflation_margin,
-            p.grid_resolution,
-        );
         GlobalPlanner {
-            base,
+            bases: Vec::new(),
+            static_geoms: static_map.iter().filter_map(Geom::new).collect(),
+            resolution: p.grid_resolution,
             radius,
             footprint: None,
             known_static: BTreeMap::new(),
@@ -190,7 +205,41 @@ impl GlobalPlanner {
     /// the covering disc finds no way, a way the footprint fits along.
     pub fn with_footprint(mut self, footprint: Option<Vec<DVec2>>) -> GlobalPlanner {
         self.footprint = footprint;
+        self.bases.clear();
         self
+    }
+
+    /// Plans on the static map's own cells when it comes from a grid map of `cell` metres.
+    pub fn with_map_cell(mut self, cell: Option<f64>) -> GlobalPlanner {
+        if let Some(c) = cell {
+            self.resolution = c;
+            self.bases.clear();
+        }
+        self
+    }
+
+    /// The inflation of the costmap: lethal within the body's inscribed radius (the disc's
+    /// radius, the footprint's inscribed circle) plus `padding`, decaying over
+    /// `costmap_inflation` beyond.
+    fn inflation(&self, p: &Params, padding: f64) -> Inflation {
+        let inscribed = self.body(0.0).inscribed() + padding;
+        Inflation {
+            inscribed,
+            radius: inscribed + p.costmap_inflation,
+            scaling: p.cost_scaling_factor,
+        }
+    }
+
+    /// The walls and the static map on a costmap of `resolution`, the robot padded by
+    /// `padding`.
+    fn static_costmap(&self, p: &Params, resolution: f64, padding: f64) -> Costmap {
+        let inflation = self.inflation(p, padding);
+        let mut map = Costmap::new(&self.env.bounds, resolution);
+        map.stamp_walls(&self.env.bounds, &inflation);
+        for g in &self.static_geoms {
+            map.stamp(g, &inflation);
+        }
+        map
     }
 
     /// The body the plan is checked for, facing `heading`.
@@ -259,7 +308,7 @@ impl GlobalPlanner {
         {
             return Ok(path);
         }
-        match self.grid_plan(start, goal, &extra, p) {
+        let planned = match self.grid_plan(start, goal, &extra, p, any_angle) {
             // More obstacles than the visibility graph is tried on first, and none of the
             // grid's cells lead through (its cells close passages narrower than about two
             // cells plus the inflation): the exact plan, slower, rather than no plan.
@@ -268,15 +317,36 @@ impl GlobalPlanner {
             // exact plan, where it is affordable, says whether a way exists.
             Err(e) if !any_angle && few => self.visibility_plan(start, goal, &extra, p).ok_or(e),
             planned => planned,
-        }
-        .or_else(|e| {
-            // A footprint passes lengthwise where the disc that covers it does not.
-            if self.footprint.is_some() {
-                self.footprint_plan(start, goal, &extra, p).map_err(|_| e)
-            } else {
-                Err(e)
+        };
+        match planned {
+            // The costmap lets the centre within the covering radius of obstacles (lethal is
+            // within the inscribed one): a plan the footprint cannot follow at every heading
+            // gives way to one it can, if there is one.
+            Ok(path)
+                if self.footprint.is_some()
+                    && path.method == PlanMethod::GridAStar
+                    && !self.footprint_valid(&path.key_points) =>
+            {
+                Ok(self.footprint_plan(start, goal, &extra, p).unwrap_or(path))
             }
-        })
+            // A footprint passes lengthwise where the disc that covers it does not.
+            Err(e) if self.footprint.is_some() => {
+                self.footprint_plan(start, goal, &extra, p).map_err(|_| e)
+            }
+            planned => planned,
+        }
+    }
+
+    /// Whether the footprint, facing along each segment of `key`, sweeps it clear, and turns
+    /// clear at each key point from one segment's heading to the next.
+    fn footprint_valid(&self, key: &[DVec2]) -> bool {
+        let body = self.body(0.0);
+        key.windows(2)
+            .all(|w| self.env.body_sweep_free(w[0], w[1], body, 0.0))
+            && key.windows(3).all(|w| {
+                let (a, b) = ((w[1] - w[0]).to_angle(), (w[2] - w[1]).to_angle());
+                self.env.body_turn_free(w[1], body.facing(a), b, 0.0)
+            })
     }
 
     /// [`PlanMethod::FootprintGrid`]: a way for the footprint where its covering disc has none.
@@ -302,15 +372,7 @@ impl GlobalPlanner {
             0.1 * p.inflation_margin,
             0.0,
         ];
-        let valid = |planner: &GlobalPlanner, key: &[DVec2]| {
-            let body = planner.body(0.0);
-            key.windows(2)
-                .all(|w| planner.env.body_sweep_free(w[0], w[1], body, 0.0))
-                && key.windows(3).all(|w| {
-                    let (a, b) = ((w[1] - w[0]).to_angle(), (w[2] - w[1]).to_angle());
-                    planner.env.body_turn_free(w[1], body.facing(a), b, 0.0)
-                })
-        };
+        let valid = |planner: &GlobalPlanner, key: &[DVec2]| planner.footprint_valid(key);
         let mut shapes = self.env.static_shapes().to_vec();
         shapes.extend(extra.iter().map(|o| o.shape.clone()));
         let few = shapes.len() <= VISIBILITY_GRAPH_LIMIT;
@@ -379,14 +441,30 @@ impl GlobalPlanner {
                 grid.block_inflated(&g, radius + p.inflation_margin);
             }
         }
-        let s = nearest_free(grid, start).ok_or(PlanError::NoFreeCell {
+        let body = Body::disc(radius);
+        let env = &self.env;
+        let reach = |from: DVec2| {
+            move |c: DVec2, whole: bool| {
+                env.body_sweep_free(from, c, if whole { body } else { Body::disc(0.0) }, 0.0)
+            }
+        };
+        let s = nearest_free(
+            &grid.grid,
+            grid.origin,
+            grid.resolution,
+            start,
+            reach(start),
+        )
+        .ok_or(PlanError::NoFreeCell {
             at: start,
             what: "the robot",
         })?;
-        let t = nearest_free(grid, goal).ok_or(PlanError::NoFreeCell {
-            at: goal,
-            what: "the goal",
-        })?;
+        let t = nearest_free(&grid.grid, grid.origin, grid.resolution, goal, reach(goal)).ok_or(
+            PlanError::NoFreeCell {
+                at: goal,
+                what: "the goal",
+            },
+        )?;
         let cost = self
             .astar
             .search(&grid.grid, s, t)
@@ -428,39 +506,199 @@ impl GlobalPlanner {
         None
     }
 
-    /// The exact A* plan on the inflated grid of what is known, pruned to key points.
+    /// The least-cost A* plan on the costmap of what is known (at `resolution`, the robot
+    /// padded by `padding`), pruned to key points that keep the clearance the cells had; or,
+    /// `shortest` (the hybrid's any-angle plan), the shortest way on it (the lethal cells
+    /// alone, `cost_travel_multiplier` 0) pruned by line of sight with half the margin.
+    fn costmap_plan(
+        &mut self,
+        start: DVec2,
+        goal: DVec2,
+        extra: &[SensedObstacle],
+        p: &Params,
+        pass: Pass,
+    ) -> Result<GlobalPath, PlanError> {
+        let Pass {
+            resolution,
+            padding,
+            shortest,
+        } = pass;
+        let key = (resolution.to_bits(), padding.to_bits());
+        let mut map = match self.bases.iter().find(|(k, _)| *k == key) {
+            Some((_, map)) => map.clone(),
+            None => {
+                let map = self.static_costmap(p, resolution, padding);
+                self.bases.push((key, map.clone()));
+                map
+            }
+        };
+        let inflation = self.inflation(p, padding);
+        for o in extra {
+            if let Some(g) = Geom::new(&o.shape) {
+                map.stamp(&g, &inflation);
+            }
+        }
+        let grid = map.blocked_grid();
+        let (origin, res) = (map.origin(), map.resolution());
+        let body = Body::disc(self.radius);
+        let env = &self.env;
+        let reach = |from: DVec2| {
+            move |c: DVec2, whole: bool| {
+                env.body_sweep_free(from, c, if whole { body } else { Body::disc(0.0) }, 0.0)
+            }
+        };
+        let s =
+            nearest_free(&grid, origin, res, start, reach(start)).ok_or(PlanError::NoFreeCell {
+                at: start,
+                what: "the robot",
+            })?;
+        // A goal whose own cell the costmap closes (centimetres to spare in a niche, a
+        // corner, a gap) is entered along a straight approach: the nearest point from which
+        // the robot reaches it in a straight line whose cell reaches that point; the plan
+        // ends there, then goes straight in.
+        let goal_free = map.cell_of(goal).is_some_and(|(x, y)| grid.is_free(x, y));
+        let entry = (!goal_free)
+            .then(|| {
+                APPROACHES.iter().find_map(|&l| {
+                    (0..APPROACH_DIRECTIONS).find_map(|k| {
+                        let dir = DVec2::from_angle(
+                            std::f64::consts::TAU * k as f64 / APPROACH_DIRECTIONS as f64,
+                        );
+                        let q = goal + dir * l;
+                        let cell = map.cell_of(q)?;
+                        (grid.is_free(cell.0, cell.1) && env.body_sweep_free(q, goal, body, 0.0))
+                            .then_some(q)
+                    })
+                })
+            })
+            .flatten();
+        let target = entry.unwrap_or(goal);
+        let t = nearest_free(&grid, origin, res, target, reach(target)).ok_or(
+            PlanError::NoFreeCell {
+                at: goal,
+                what: "the goal",
+            },
+        )?;
+        let multiplier = if shortest {
+            0.0
+        } else {
+            p.cost_travel_multiplier
+        };
+        let cost = self
+            .astar
+            .search_weighted(&grid, s, t, |x, y| map.weight(x, y, multiplier))
+            .ok_or(PlanError::NoPath(start))?;
+        let cells = self.astar.path(&grid, t);
+        let mut points = Vec::with_capacity(cells.len() + 2);
+        points.push(start);
+        points.extend(cells.iter().map(|&(x, y)| map.center(x, y)));
+        points.extend(entry);
+        points.push(goal);
+        // The cost of each point's own cell: a shortcut may not pass nearer an obstacle than
+        // the cells it skips.
+        let costs: Vec<u8> = points
+            .iter()
+            .map(|&q| map.cell_of(q).map_or(0, |(x, y)| map.get(x, y)))
+            .collect();
+        let key_points = if shortest {
+            self.prune_for(&points, 0.5 * p.inflation_margin, Body::disc(self.radius))
+        } else {
+            self.prune_costed(&points, &costs, &map)
+        };
+        let length = key_points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+        let waypoints = resample(&key_points, p.waypoint_spacing);
+        Ok(GlobalPath {
+            key_points,
+            waypoints,
+            grid_cost: cost * res,
+            length,
+            method: PlanMethod::GridAStar,
+        })
+    }
+
+    /// The costmap plan at the planner's resolution with the robot padded by
+    /// `inflation_margin` (costmap_2d's `footprint_padding`: the clearance kept where the way
+    /// allows it); where it finds none, unpadded (a doorway the robot fits with less than the
+    /// padding to spare); then on costmaps of half and a quarter of the cells (at most 4 M
+    /// cells, no finer than 1 cm): a doorway the inscribed circle passes with less than a cell
+    /// to spare is found on a finer grid, and no plan on any of them is what `unreachable`
+    /// says for maps of many obstacles.
     fn grid_plan(
         &mut self,
         start: DVec2,
         goal: DVec2,
         extra: &[SensedObstacle],
         p: &Params,
+        shortest: bool,
     ) -> Result<GlobalPath, PlanError> {
-        let mut grid = self.base.clone();
-        let (cells, cost) = self.search(&mut grid, start, goal, extra, self.radius, p)?;
-        let mut points = Vec::with_capacity(cells.len() + 2);
-        points.push(start);
-        points.extend(cells.iter().map(|&(x, y)| grid.center(x, y)));
-        points.push(goal);
-        let key_points = self.prune(&points, p.inflation_margin * 0.5);
-        let length = key_points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
-        let waypoints = resample(&key_points, p.waypoint_spacing);
-        Ok(GlobalPath {
-            key_points,
-            waypoints,
-            grid_cost: cost * grid.resolution,
-            length,
-            method: PlanMethod::GridAStar,
-        })
+        let pass = |resolution: f64, padding: f64| Pass {
+            resolution,
+            padding,
+            shortest,
+        };
+        let first = self.costmap_plan(
+            start,
+            goal,
+            extra,
+            p,
+            pass(self.resolution, p.inflation_margin),
+        );
+        let Err(error) = first else {
+            return first;
+        };
+        if p.inflation_margin > 0.0
+            && let Ok(path) = self.costmap_plan(start, goal, extra, p, pass(self.resolution, 0.0))
+        {
+            return Ok(path);
+        }
+        let area = self.env.bounds.size().x * self.env.bounds.size().y;
+        for k in [2.0, 4.0] {
+            let r = self.resolution / k;
+            if r < 0.01 || area / (r * r) > 4e6 {
+                break;
+            }
+            if let Ok(path) = self.costmap_plan(start, goal, extra, p, pass(r, 0.0)) {
+                return Ok(path);
+            }
+        }
+        Err(error)
+    }
+
+    /// Line-of-sight pruning on a costmap plan: from each key point, the farthest path point
+    /// reachable by a straight sweep of the robot's disc that stays clear of everything known
+    /// and whose cells cost no more than the most costly of the path points it skips (so the
+    /// clearance the plan keeps where there is room is kept, and a doorway is still passed).
+    fn prune_costed(&self, points: &[DVec2], costs: &[u8], map: &Costmap) -> Vec<DVec2> {
+        let body = Body::disc(self.radius);
+        let mut out = vec![points[0]];
+        let mut anchor = 0;
+        let mut i = 1;
+        while i < points.len() {
+            let mut j = i;
+            let mut worst = costs[anchor].max(costs[i]);
+            while j + 1 < points.len() {
+                let w = worst.max(costs[j + 1]);
+                if map.segment_cost(points[anchor], points[j + 1]) > w
+                    || !self
+                        .env
+                        .body_sweep_free(points[anchor], points[j + 1], body, 0.0)
+                {
+                    break;
+                }
+                worst = w;
+                j += 1;
+            }
+            out.push(points[j]);
+            anchor = j;
+            i = j + 1;
+        }
+        out.dedup_by(|a, b| (*a - *b).length_squared() < 1e-18);
+        out
     }
 
     /// Line-of-sight pruning: from each key point, the farthest path point reachable by a
-    /// straight sweep of the robot's disc that keeps `margin` from everything known.
-    fn prune(&self, points: &[DVec2], margin: f64) -> Vec<DVec2> {
-        self.prune_for(points, margin, Body::disc(self.radius))
-    }
-
-    /// [`GlobalPlanner::prune`] for `body` (a footprint facing along each sight line).
+    /// straight sweep of `body` (a footprint facing along each sight line) that keeps
+    /// `margin` from everything known.
     fn prune_for(&self, points: &[DVec2], margin: f64, body: Body<'_>) -> Vec<DVec2> {
         let mut out = vec![points[0]];
         let mut anchor = 0;
@@ -492,21 +730,36 @@ impl GlobalPlanner {
     }
 }
 
-/// The free cell nearest to `p` (its own cell when free), searched in growing rings.
-fn nearest_free(grid: &WorldGrid, p: DVec2) -> Option<(usize, usize)> {
-    let clamped = p.clamp(
-        grid.origin,
-        grid.origin
-            + DVec2::new(grid.grid.width() as f64, grid.grid.height() as f64) * grid.resolution
-            - 1e-9,
+/// The free cell of `grid` (cells of `resolution` from `origin`) nearest to `p` (its own cell
+/// when free) that `p` reaches in a straight line: `reach(c, body)` of the cell's centre `c`,
+/// with the robot's body (`true`) or as a point (`false`), searched in growing rings out to
+/// 3 m; the nearest the body reaches, else the nearest in a point's sight, else the nearest
+/// free cell. A goal the padded cells close in (a niche, a corner with centimetres to spare)
+/// is entered from a cell in sight of it, never from one behind the thin wall at its back.
+fn nearest_free(
+    grid: &Grid,
+    origin: DVec2,
+    resolution: f64,
+    p: DVec2,
+    reach: impl Fn(DVec2, bool) -> bool,
+) -> Option<(usize, usize)> {
+    let size = DVec2::new(grid.width() as f64, grid.height() as f64);
+    let clamped = p.clamp(origin, origin + size * resolution - 1e-9);
+    let c = ((clamped - origin) / resolution).floor();
+    let (cx, cy) = (
+        (c.x.max(0.0) as usize).min(grid.width() - 1),
+        (c.y.max(0.0) as usize).min(grid.height() - 1),
     );
-    let (cx, cy) = grid.cell_of(clamped)?;
-    if grid.grid.is_free(cx, cy) {
+    let center = |x: usize, y: usize| origin + (DVec2::new(x as f64, y as f64) + 0.5) * resolution;
+    if grid.is_free(cx, cy) {
         return Some((cx, cy));
     }
-    let max_ring = grid.grid.width().max(grid.grid.height());
-    for ring in 1..=max_ring as isize {
-        let mut best: Option<((usize, usize), f64)> = None;
+    let max_ring = grid.width().max(grid.height()) as isize;
+    let reach_rings = (3.0 / resolution).ceil() as isize;
+    let (mut nearest, mut in_sight) = (None, None);
+    let mut ring_cells = Vec::new();
+    for ring in 1..=max_ring {
+        ring_cells.clear();
         for dy in -ring..=ring {
             for dx in -ring..=ring {
                 if dx.abs() != ring && dy.abs() != ring {
@@ -517,19 +770,28 @@ fn nearest_free(grid: &WorldGrid, p: DVec2) -> Option<(usize, usize)> {
                     continue;
                 }
                 let (x, y) = (x as usize, y as usize);
-                if grid.grid.is_free(x, y) {
-                    let d = (grid.center(x, y) - p).length_squared();
-                    if best.is_none_or(|b| d < b.1) {
-                        best = Some(((x, y), d));
-                    }
+                if grid.is_free(x, y) {
+                    ring_cells.push(((center(x, y) - p).length_squared(), (x, y)));
                 }
             }
         }
-        if let Some((c, _)) = best {
-            return Some(c);
+        ring_cells.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if nearest.is_none() {
+            nearest = ring_cells.first().map(|c| c.1);
+        }
+        if ring > reach_rings {
+            return in_sight.or(nearest);
+        }
+        for &(_, (x, y)) in &ring_cells {
+            if reach(center(x, y), true) {
+                return Some((x, y));
+            }
+            if in_sight.is_none() && reach(center(x, y), false) {
+                in_sight = Some((x, y));
+            }
         }
     }
-    None
+    in_sight.or(nearest)
 }
 
 /// The polyline resampled every `spacing` along each segment, its vertices included.
@@ -569,21 +831,105 @@ mod tests {
     }
 
     #[test]
-    fn a_gap_the_grid_closes_is_planned_through_exactly_not_called_unreachable() {
-        // A wall with a 0.6 m gap: a 0.25 m disc passes with 0.05 m to spare on each side;
-        // the 0.25 m grid inflated by the radius and the 0.1 m margin has no free cell in it.
+    fn a_gap_the_disc_fits_is_planned_through_not_called_unreachable() {
+        // A wall with a 0.6 m gap: a 0.25 m disc passes with 0.05 m to spare on each side.
+        // The costmap is lethal only within the radius: its cells (or, where none of them
+        // lies in the 0.1 m band, a finer costmap's) lead through.
         let map = gap_in_a_wall(4.7, 5.3);
         let p = Params::default();
         let mut planner = GlobalPlanner::new(bounds(), &map, 0.25, &p);
         let path = planner
             .plan(DVec2::new(5.0, 3.0), DVec2::new(15.0, 7.0), &[], &p, false)
-            .expect("the exact plan");
-        assert_eq!(path.method, PlanMethod::VisibilityGraph);
+            .expect("through the gap");
         assert!(
             path.key_points
                 .windows(2)
                 .all(|w| planner.segment_clear(w[0], w[1], 0.0))
         );
+        // With the costmap off its exact fallback would find it too; a gap the disc does not
+        // fit is unreachable on every grid and on the visibility graph.
+        let closed = gap_in_a_wall(4.76, 5.24);
+        let mut planner = GlobalPlanner::new(bounds(), &closed, 0.25, &p);
+        let e = planner
+            .plan(DVec2::new(5.0, 3.0), DVec2::new(15.0, 7.0), &[], &p, false)
+            .expect_err("0.48 m is narrower than the disc");
+        assert!(matches!(e, PlanError::NoPath(_)), "{e}");
+    }
+
+    #[test]
+    fn a_goal_in_a_niche_is_entered_from_its_mouth_not_through_the_wall_behind_it() {
+        // A niche open toward -x, its back a 0.1 m wall at x = 9.9-10.0; the goal inside
+        // leaves the 0.25 m disc 0.03 m a side, so its own cell (and every cell in the niche)
+        // is lethal on the padded 0.25 m costmap. The nearest free cell is behind the back
+        // wall, 0.8 m from the goal; the one the plan must end at is at the mouth.
+        let rect = |x0: f64, y0: f64, x1: f64, y1: f64| Shape::Rect {
+            center: DVec2::new(0.5 * (x0 + x1), 0.5 * (y0 + y1)),
+            half_extents: DVec2::new(0.5 * (x1 - x0), 0.5 * (y1 - y0)),
+            angle: 0.0,
+        };
+        let map = vec![
+            rect(9.9, 4.62, 10.0, 5.38),
+            rect(8.9, 4.62, 10.0, 4.72),
+            rect(8.9, 5.28, 10.0, 5.38),
+        ];
+        let goal = DVec2::new(9.9 - 0.25 - 0.03, 5.0);
+        let p = Params::default();
+        for any_angle in [false, true] {
+            let mut planner = GlobalPlanner::new(bounds(), &map, 0.25, &p);
+            let path = planner
+                .plan(DVec2::new(15.0, 5.0), goal, &[], &p, any_angle)
+                .expect("round to the mouth");
+            for w in path.key_points.windows(2) {
+                assert!(
+                    planner.segment_clear(w[0], w[1], 0.0),
+                    "{any_angle}: {w:?} {:?} {:?}",
+                    path.method,
+                    path.key_points
+                );
+            }
+            assert!(path.length > 6.0, "{}", path.length);
+        }
+    }
+
+    #[test]
+    fn doorways_are_passed_on_a_map_of_many_cells_and_clearance_kept_where_there_is_room() {
+        // A map of 0.05 m cells (a ROS map's): a room cut by a wall of cells (0.15 m thick) with a 0.5 m
+        // doorway, more cells than the visibility graph is tried on. A 0.2 m disc passes
+        // with 0.05 m a side; in the open the plan keeps away from the wall.
+        let cell = 0.05;
+        let mut shapes = Vec::new();
+        for k in 0..200 {
+            let y = k as f64 * cell;
+            if (4.75..5.25).contains(&(y + 0.5 * cell)) {
+                continue;
+            }
+            // Three cells thick.
+            for i in 0..3 {
+                shapes.push(Shape::Rect {
+                    center: DVec2::new(10.0 + (i as f64 + 0.5) * cell, y + 0.5 * cell),
+                    half_extents: DVec2::splat(0.5 * cell),
+                    angle: 0.0,
+                });
+            }
+        }
+        assert!(shapes.len() > VISIBILITY_GRAPH_LIMIT);
+        let p = Params::default();
+        let mut planner = GlobalPlanner::new(bounds(), &shapes, 0.2, &p).with_map_cell(Some(cell));
+        let (a, b) = (DVec2::new(2.0, 2.0), DVec2::new(18.0, 8.0));
+        let path = planner
+            .plan(a, b, &[], &p, false)
+            .expect("through the door");
+        assert_eq!(path.method, PlanMethod::GridAStar);
+        let env = Environment::new(bounds(), shapes.clone());
+        for w in path.key_points.windows(2) {
+            assert!(
+                env.body_sweep_free(w[0], w[1], Body::disc(0.2), 0.0),
+                "{w:?}"
+            );
+        }
+        // Through the doorway's middle, within a couple of cells.
+        let at_wall = path.point_at(path.project(DVec2::new(10.0, 5.0), 0).1);
+        assert!((at_wall.y - 5.0).abs() < 0.1, "{at_wall:?}");
     }
 
     #[test]
@@ -610,7 +956,6 @@ mod tests {
         let path = planner
             .plan(start, goal, &[], &p, false)
             .expect("lengthwise");
-        assert_eq!(path.method, PlanMethod::FootprintGrid);
         let body = planner.body(0.0);
         for w in path.key_points.windows(2) {
             assert!(planner.env.body_sweep_free(w[0], w[1], body, 0.0), "{w:?}");
@@ -644,10 +989,17 @@ mod tests {
         let taut =
             (DVec2::new(9.5, 8.25) - a).length() + 1.0 + (b - DVec2::new(10.5, 8.25)).length();
         assert!(
-            path.length >= taut * 0.99 && path.length < taut * 1.05,
+            path.length >= taut * 0.99 && path.length < taut * 1.1,
             "{} vs {taut}",
             path.length
         );
+        // The costmap's decay keeps it off the wall where there is room (2 m above it).
+        let clearance = path
+            .key_points
+            .windows(2)
+            .map(|w| geom.sweep_distance(w[0], w[1], 0.0))
+            .fold(f64::INFINITY, f64::min);
+        assert!(clearance > 0.25 + 0.1, "{clearance}");
         assert!(
             path.grid_cost >= path.length - 1e-9,
             "pruning only shortens"

@@ -1,10 +1,12 @@
-//! The costmap, as `costmap_2d` builds it for the ROS navigation stack: one byte a cell, 254 on
-//! an obstacle, 253 within the footprint's inscribed radius of one, an exponential decay out to
-//! `inflation_radius`, 0 beyond; and the cost of the footprint laid on it (its outline, as
-//! `base_local_planner`'s `CostmapModel` lays it).
+//! The costmap, as `costmap_2d` and Nav2 build it: one byte a cell, 254 on an obstacle, 253
+//! within the footprint's inscribed radius of one, an exponential decay out to
+//! `inflation_radius`, 0 beyond; the cost of the footprint laid on it (its outline, as
+//! `base_local_planner`'s `CostmapModel` lays it), for `dwa`; and, for the A* planners, the
+//! cells a centre may not enter and the weight of entering the others.
 
 use glam::DVec2;
 
+use crate::global::Grid;
 use crate::world::{Bounds, Geom};
 
 /// An obstacle cell.
@@ -83,6 +85,44 @@ impl Costmap {
     /// The cell size (m).
     pub fn resolution(&self) -> f64 {
         self.resolution
+    }
+
+    /// The world position of cell (0, 0)'s corner.
+    pub fn origin(&self) -> DVec2 {
+        self.origin
+    }
+
+    /// The occupancy grid of the cells a robot's centre may not enter: those at
+    /// [`INSCRIBED`] or [`LETHAL`] (within the footprint's inscribed radius of an obstacle).
+    pub fn blocked_grid(&self) -> Grid {
+        let mut g = Grid::new(self.width, self.height);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                if self.cost[y * self.width + x] >= INSCRIBED {
+                    g.set_blocked(x, y, true);
+                }
+            }
+        }
+        g
+    }
+
+    /// The weight of a move into cell `(x, y)`: `1 + multiplier * cost / 252` (Smac's
+    /// traversal cost), at least 1, so that the octile distance stays a consistent heuristic.
+    pub fn weight(&self, x: usize, y: usize, multiplier: f64) -> f64 {
+        1.0 + multiplier * f64::from(self.cost[y * self.width + x]) / 252.0
+    }
+
+    /// The highest cost of the cells under the segment from `a` to `b`, sampled every half
+    /// cell (`LETHAL` where it leaves the map).
+    pub fn segment_cost(&self, a: DVec2, b: DVec2) -> u8 {
+        let n = ((b - a).length() / (0.5 * self.resolution)).ceil().max(1.0) as usize;
+        let mut worst = 0u8;
+        for k in 0..=n {
+            let q = a.lerp(b, k as f64 / n as f64);
+            let c = self.cell_of(q).map_or(LETHAL, |(x, y)| self.get(x, y));
+            worst = worst.max(c);
+        }
+        worst
     }
 
     /// The cell containing `p`, if inside the map (`worldToMap`).
