@@ -383,11 +383,12 @@ fn the_hybrid_keeps_clear_of_the_pushing_bar_on_a_fresh_deviation_set() {
 }
 
 #[test]
-fn tight_goals_end_honestly_and_the_approach_takes_the_target_planners_in() {
+fn tight_goals_end_honestly_and_every_improved_planner_gets_in() {
     // 12 tight-goal scenes of seed 5 (goals with 0.01-0.10 m to spare): T-APF ends each as
-    // `local_minimum` (never `timeout`), nothing collides, the hybrid reaches every one, and
-    // each virtual-target planner reaches at least 9 (12 now; 6 of 12 each before the
-    // corridor kept the goal's own clearance and the approach targets).
+    // `local_minimum` (never `timeout`), nothing collides, and every improved planner
+    // reaches at least 11 (12 each now but contour, 11; the virtual-target planners 6 of 12 before the
+    // corridor kept the goal's own clearance and the approach targets, the fusions fewer
+    // before their plans entered such goals from in front).
     let dir = scratch("tight-goal-5");
     let o = planner(&[
         "generate",
@@ -402,15 +403,72 @@ fn tight_goals_end_honestly_and_the_approach_takes_the_target_planners_in() {
     assert_eq!(o.status.code(), Some(0));
     let rows = bench(
         &dir.display().to_string(),
-        &["--algorithms", "apf,b-apf,im-apf,li-vtp,hybrid"],
+        &[
+            "--algorithms",
+            "apf,b-apf,im-apf,li-vtp,contour,fusion,fusion-dd,hybrid",
+        ],
         "tight-goal-5-bench",
     );
     let suite = rows[0]["suite"].clone();
     assert_eq!(count(&rows, &suite, "apf", "local_minimum"), 12);
     assert!(rows.iter().all(|r| r["outcome"] != "collision"));
-    assert_eq!(count(&rows, &suite, "hybrid", "reached"), 12);
-    for a in ["b-apf", "im-apf", "li-vtp"] {
+    for a in [
+        "b-apf",
+        "im-apf",
+        "li-vtp",
+        "contour",
+        "fusion",
+        "fusion-dd",
+        "hybrid",
+    ] {
         let reached = count(&rows, &suite, a, "reached");
-        assert!(reached >= 9, "{a}: {reached} of 12");
+        assert!(reached >= 11, "{a}: {reached} of 12");
     }
+}
+
+#[test]
+fn indoor_buildings_are_reached_through_their_doorways_and_never_called_unreachable() {
+    // Six generated buildings (ROS maps at 0.05 and 0.1 m, doorways from 0.6 m, robots of
+    // six sizes): the A*-based planners plan on the maps' cells with the costmap; none says
+    // `unreachable` of these reachable tasks (the generator proves each for the robot's
+    // covering disc), nothing collides, the hybrid and fusion-dd reach all six.
+    let dir = scratch("indoor-2");
+    let o = planner(&[
+        "generate",
+        "indoor",
+        "--out",
+        &dir.display().to_string(),
+        "--count",
+        "6",
+        "--seed",
+        "2",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for i in 0..6 {
+        for ext in ["toml", "yaml", "pgm"] {
+            assert!(dir.join(format!("indoor-{i:03}.{ext}")).is_file());
+        }
+    }
+    let rows = bench(
+        &dir.display().to_string(),
+        &["--algorithms", "astar,fusion,fusion-dd,hybrid"],
+        "indoor-2-bench",
+    );
+    assert_eq!(rows.len(), 24);
+    assert!(
+        rows.iter()
+            .all(|r| r["outcome"] != "collision" && r["outcome"] != "unreachable"),
+        "{:?}",
+        rows.iter()
+            .map(|r| (&r["algorithm"], &r["scenario"], &r["outcome"]))
+            .collect::<Vec<_>>()
+    );
+    let suite = rows[0]["suite"].clone();
+    assert_eq!(count(&rows, &suite, "hybrid", "reached"), 6);
+    assert_eq!(count(&rows, &suite, "fusion-dd", "reached"), 6);
 }

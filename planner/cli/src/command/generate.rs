@@ -55,6 +55,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Suite::Deviation => planner::generate::deviation,
         Suite::Movers => planner::generate::movers,
         Suite::Differential => planner::generate::differential,
+        Suite::Indoor => return write_indoor(&out, count, seed),
     };
     let suite = suite.name();
     std::fs::create_dir_all(&out)
@@ -69,6 +70,30 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     println!(
         "wrote {count} {suite} scenarios (seed {seed}) to {}",
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes an `indoor` suite: each scenario with its ROS map (PGM and YAML) beside it.
+fn write_indoor(out: &std::path::Path, count: u32, seed: u64) -> Result<ExitCode> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the folder", out.display()))?;
+    for i in 0..count {
+        let scene = planner::generate::indoor(seed, i);
+        let stem = format!("indoor-{i:03}");
+        for (ext, bytes) in [
+            ("pgm", scene.pgm.as_slice()),
+            ("yaml", scene.yaml.as_bytes()),
+            ("toml", scene.toml.as_bytes()),
+        ] {
+            let path = out.join(format!("{stem}.{ext}"));
+            std::fs::write(&path, bytes)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
+    }
+    println!(
+        "wrote {count} indoor scenarios with their ROS maps (seed {seed}) to {}",
         out.display()
     );
     Ok(ExitCode::SUCCESS)
@@ -131,6 +156,9 @@ pub enum Suite {
     /// Differential-drive robots with rectangular footprints of several sizes and limits, in
     /// traps, clutter, near-goal and mover scenes.
     Differential,
+    /// Rooms along a corridor with doorways 0.6-1.2 m wide and furniture, as ROS map_server
+    /// maps (PGM and YAML beside each scenario) at 0.05 or 0.1 m, robots of several sizes.
+    Indoor,
 }
 
 impl Suite {
@@ -145,6 +173,7 @@ impl Suite {
             Suite::Deviation => "deviation",
             Suite::Movers => "movers",
             Suite::Differential => "differential",
+            Suite::Indoor => "indoor",
         }
     }
 }
