@@ -577,6 +577,74 @@ impl GridIndex {
         })
     }
 
+    /// Walks the cells the ray from `origin` along the unit `dir` crosses up to `max`, in
+    /// order (Amanatides and Woo's traversal), calling `f` with each cell's items and the
+    /// distance along the ray at which it leaves the cell; stops when `f` returns `false` or
+    /// the ray leaves the index. An item spanning several cells comes in each.
+    pub fn walk_ray(
+        &self,
+        origin: DVec2,
+        dir: DVec2,
+        max: f64,
+        mut f: impl FnMut(&[u32], f64) -> bool,
+    ) {
+        if self.boxes.is_empty() {
+            return;
+        }
+        let lo = self.origin;
+        let hi = lo + DVec2::new(self.nx as f64, self.ny as f64) * self.cell;
+        // The part of the ray inside the index.
+        let (mut t0, mut t1) = (0.0f64, max);
+        for (o, d, l, h) in [(origin.x, dir.x, lo.x, hi.x), (origin.y, dir.y, lo.y, hi.y)] {
+            if d.abs() < 1e-15 {
+                if o < l || o > h {
+                    return;
+                }
+            } else {
+                let (a, b) = ((l - o) / d, (h - o) / d);
+                t0 = t0.max(a.min(b));
+                t1 = t1.min(a.max(b));
+            }
+        }
+        if t0 > t1 {
+            return;
+        }
+        let p = origin + dir * t0;
+        let (mut cx, mut cy) = self.cell_of(p);
+        let axis = |d: f64, o: f64, l: f64, c: usize| -> (isize, f64, f64) {
+            if d > 1e-15 {
+                (1, (l + (c + 1) as f64 * self.cell - o) / d, self.cell / d)
+            } else if d < -1e-15 {
+                (-1, (l + c as f64 * self.cell - o) / d, -self.cell / d)
+            } else {
+                (0, f64::INFINITY, f64::INFINITY)
+            }
+        };
+        let (sx, mut tx, dx) = axis(dir.x, origin.x, lo.x, cx);
+        let (sy, mut ty, dy) = axis(dir.y, origin.y, lo.y, cy);
+        loop {
+            let exit = tx.min(ty).min(t1);
+            if !f(self.cell_items(cx, cy), exit) || exit >= t1 {
+                return;
+            }
+            if tx < ty {
+                let n = cx as isize + sx;
+                if n < 0 || n >= self.nx as isize {
+                    return;
+                }
+                cx = n as usize;
+                tx += dx;
+            } else {
+                let n = cy as isize + sy;
+                if n < 0 || n >= self.ny as isize {
+                    return;
+                }
+                cy = n as usize;
+                ty += dy;
+            }
+        }
+    }
+
     /// Calls `f` once for every item whose box overlaps `query`.
     pub fn for_each_overlapping(&self, query: &Aabb, mut f: impl FnMut(usize)) {
         let Some((x0, y0, x1, y1)) = self.cells(query) else {

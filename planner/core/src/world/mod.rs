@@ -13,6 +13,7 @@
 //! | Gazebo SDF worlds as obstacles | [`sdf`] | [`sdf::load`], [`sdf::SdfWorld`] |
 //! | the BARN benchmark: task, reference paths (`.npy`), metric | [`barn`] | [`barn::metric`] |
 //! | the differential drive: its limits and its exact arcs | [`unicycle`] | [`Twist`], [`unicycle::arc`], [`DriveLimits`] |
+//! | a planar laser scanner: ray casting against the true world (`sensor_msgs/LaserScan`'s geometry) | [`laser`] | [`laser::Laser`], [`laser::LaserSpec`] |
 //!
 //! This is the bottom layer of the crate: it depends on nothing else in it.
 
@@ -20,6 +21,7 @@ pub mod barn;
 mod body;
 mod env;
 mod geometry;
+pub mod laser;
 mod movingai;
 mod optimal;
 pub mod rosmap;

@@ -1,0 +1,131 @@
+//! The laser's ray casting (720 beams over 270 degrees, the BARN Jackal's scanner) and the
+//! obstacle layer's update from a scan, per control step, against today's shape-sensor step
+//! measured in the same run: the hybrid's control step handed the obstacles' exact shapes.
+//! (The planners' step on the layer is issue 26's next part.) Two worlds: a generated BARN-like world (a few
+//! hundred cylinders) and a generated indoor building (a ROS map: walls and furniture as
+//! rectangles). Prints a table and writes `target/bench/scan.json`.
+//!
+//! Run: `cargo bench -p planner --bench scan`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use glam::DVec2;
+use planner::global::{LayerParams, ScanLayer};
+use planner::params::Params;
+use planner::world::laser::{Laser, LaserSpec};
+use planner::world::{Geom, Scenario, SensedObstacle};
+use planner::{Algorithm, Observation, Planner, StepOutput};
+use rand::SeedableRng;
+
+#[path = "../../bench_json.rs"]
+mod bench_json;
+use bench_json::write_json;
+
+/// Scans (and steps) timed per world.
+const STEPS: usize = 2000;
+
+fn scenarios() -> Vec<(&'static str, Scenario)> {
+    let barn = planner::generate::barn_like(1, 0);
+    let barn = Scenario::parse(&barn, Path::new("barn-like-000.toml")).expect("generated");
+    let dir = std::env::temp_dir().join(format!("scan-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let indoor = planner::generate::indoor(1, 0);
+    std::fs::write(dir.join("indoor-000.pgm"), &indoor.pgm).expect("pgm");
+    std::fs::write(dir.join("indoor-000.yaml"), &indoor.yaml).expect("yaml");
+    let path = dir.join("indoor-000.toml");
+    std::fs::write(&path, &indoor.toml).expect("toml");
+    let indoor = Scenario::load(&path).expect("generated");
+    let _ = std::fs::remove_dir_all(&dir);
+    vec![("barn-like", barn), ("indoor", indoor)]
+}
+
+fn main() {
+    println!(
+        "| world | static shapes | ray casting, 720 beams (us/scan) | obstacle layer update (us/scan) | shape step: hybrid on exact shapes (us/step) | ratio of casting and update to the shape step |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|");
+    let mut json = Vec::new();
+    for (name, s) in scenarios() {
+        let statics: Vec<Geom> = s.static_obstacles().iter().filter_map(Geom::new).collect();
+        let n = statics.len();
+        let mut laser = Laser::new(LaserSpec::jackal(), s.bounds, statics);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut ranges = vec![0f32; LaserSpec::jackal().beams];
+        // Poses along the straight line from start to goal, turning as they go.
+        let pose = |k: usize| {
+            let t = k as f64 / STEPS as f64;
+            (
+                s.robot.start.lerp(s.robot.goal, t),
+                t * std::f64::consts::TAU,
+            )
+        };
+        laser.scan(pose(0).0, 0.0, &[], &mut rng, &mut ranges);
+        let started = Instant::now();
+        let mut sum = 0.0f64;
+        for k in 0..STEPS {
+            let (x, h) = pose(k);
+            laser.scan(x, h, &[], &mut rng, &mut ranges);
+            sum += f64::from(ranges[360]);
+        }
+        let scan_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
+        std::hint::black_box(sum);
+        // The obstacle layer's update from each scan (marking and ray-traced clearing).
+        let spec = LaserSpec::jackal();
+        let mut layer = ScanLayer::new(&s.bounds, 0.05, LayerParams::default());
+        let scans: Vec<Vec<f32>> = (0..64)
+            .map(|k| {
+                let (x, h) = pose(k * STEPS / 64);
+                laser.scan(x, h, &[], &mut rng, &mut ranges);
+                ranges.clone()
+            })
+            .collect();
+        let started = Instant::now();
+        for k in 0..STEPS {
+            let (x, h) = pose(k / 64 * 64);
+            layer.update(&spec, x, h, &scans[k % 64], k as f64 * 0.05, |_| false);
+        }
+        let layer_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
+        // Today's step: the hybrid given the static obstacles as exact shapes.
+        let sensed: Vec<SensedObstacle> = s
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| SensedObstacle {
+                id: i as u32,
+                shape: o.shape.clone(),
+                velocity: DVec2::ZERO,
+            })
+            .collect();
+        let setup = planner::sim::planner_setup(&s, &Params::default());
+        let mut p = Planner::new(Algorithm::Hybrid, setup);
+        let mut out = StepOutput::default();
+        let started = Instant::now();
+        for k in 0..STEPS {
+            let obs = Observation {
+                step: k as u64,
+                time: k as f64 * s.sim.dt,
+                position: s.robot.start + DVec2::new((k % 7) as f64 * 0.01, 0.0),
+                velocity: DVec2::ZERO,
+                heading: s.robot.heading,
+                twist: Default::default(),
+                obstacles: &sensed,
+            };
+            p.step_into(&obs, &mut out);
+        }
+        let step_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
+        println!(
+            "| {name} | {n} | {scan_us:.1} | {layer_us:.1} | {step_us:.1} | {:.2} |",
+            (scan_us + layer_us) / step_us
+        );
+        json.push(serde_json::json!({
+            "world": name,
+            "static_shapes": n,
+            "ray_cast_720_us": scan_us,
+            "layer_update_us": layer_us,
+            "shape_step_us": step_us,
+            "ratio": (scan_us + layer_us) / step_us,
+        }));
+    }
+    write_json("scan", &serde_json::json!({ "worlds": json }));
+}
