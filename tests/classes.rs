@@ -51,6 +51,26 @@ fn bench(suite: &str, extra: &[&str], name: &str) -> Vec<HashMap<String, String>
     rows(&std::fs::read_to_string(out.join("results.csv")).expect("results.csv"))
 }
 
+/// `planner generate SUITE --out DIR --count N --seed S`, which must succeed.
+fn generate(suite: &str, dir: &std::path::Path, count: u32, seed: u64) {
+    let o = planner(&[
+        "generate",
+        suite,
+        "--out",
+        &dir.display().to_string(),
+        "--count",
+        &count.to_string(),
+        "--seed",
+        &seed.to_string(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "generate {suite}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 fn count(rows: &[HashMap<String, String>], suite: &str, algorithm: &str, outcome: &str) -> usize {
     rows.iter()
         .filter(|r| r["suite"] == suite && r["algorithm"] == algorithm && r["outcome"] == outcome)
@@ -355,17 +375,7 @@ fn the_hybrid_keeps_clear_of_the_pushing_bar_on_a_fresh_deviation_set() {
     // Seed 303's deviation set: before the shield swept each step relative to each mover, the
     // bar grazed the hybrid by 3 mm in two of its 30 runs.
     let dir = scratch("deviation-303");
-    let o = planner(&[
-        "generate",
-        "deviation",
-        "--out",
-        &dir.display().to_string(),
-        "--count",
-        "30",
-        "--seed",
-        "303",
-    ]);
-    assert_eq!(o.status.code(), Some(0));
+    generate("deviation", &dir, 30, 303);
     let rows = bench(
         &dir.display().to_string(),
         &["--algorithms", "hybrid"],
@@ -390,17 +400,7 @@ fn tight_goals_end_honestly_and_every_improved_planner_gets_in() {
     // corridor kept the goal's own clearance and the approach targets, the fusions fewer
     // before their plans entered such goals from in front).
     let dir = scratch("tight-goal-5");
-    let o = planner(&[
-        "generate",
-        "tight-goal",
-        "--out",
-        &dir.display().to_string(),
-        "--count",
-        "12",
-        "--seed",
-        "5",
-    ]);
-    assert_eq!(o.status.code(), Some(0));
+    generate("tight-goal", &dir, 12, 5);
     let rows = bench(
         &dir.display().to_string(),
         &[
@@ -433,22 +433,7 @@ fn indoor_buildings_are_reached_through_their_doorways_and_never_called_unreacha
     // `unreachable` of these reachable tasks (the generator proves each for the robot's
     // covering disc), nothing collides, the hybrid and fusion-dd reach all six.
     let dir = scratch("indoor-2");
-    let o = planner(&[
-        "generate",
-        "indoor",
-        "--out",
-        &dir.display().to_string(),
-        "--count",
-        "6",
-        "--seed",
-        "2",
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    generate("indoor", &dir, 6, 2);
     for i in 0..6 {
         for ext in ["toml", "yaml", "pgm"] {
             assert!(dir.join(format!("indoor-{i:03}.{ext}")).is_file());

@@ -127,14 +127,12 @@ impl Costmap {
 
     /// The cell containing `p`, if inside the map (`worldToMap`).
     pub fn cell_of(&self, p: DVec2) -> Option<(usize, usize)> {
-        let c = ((p - self.origin) / self.resolution).floor();
-        (c.x >= 0.0 && c.y >= 0.0 && (c.x as usize) < self.width && (c.y as usize) < self.height)
-            .then_some((c.x as usize, c.y as usize))
+        cell_of(self.origin, self.resolution, (self.width, self.height), p)
     }
 
     /// A cell's centre.
     pub fn center(&self, x: usize, y: usize) -> DVec2 {
-        self.origin + (DVec2::new(x as f64, y as f64) + 0.5) * self.resolution
+        cell_center(self.origin, self.resolution, x, y)
     }
 
     /// A cell's cost.
@@ -258,6 +256,23 @@ impl Costmap {
         }
         changed
     }
+}
+
+/// The cell of a grid of `size` cells of `resolution` from `origin` that contains `p`, if any.
+pub(crate) fn cell_of(
+    origin: DVec2,
+    resolution: f64,
+    size: (usize, usize),
+    p: DVec2,
+) -> Option<(usize, usize)> {
+    let c = ((p - origin) / resolution).floor();
+    (c.x >= 0.0 && c.y >= 0.0 && (c.x as usize) < size.0 && (c.y as usize) < size.1)
+        .then_some((c.x as usize, c.y as usize))
+}
+
+/// The centre of cell `(x, y)` of a grid of cells of `resolution` from `origin`.
+pub(crate) fn cell_center(origin: DVec2, resolution: f64, x: usize, y: usize) -> DVec2 {
+    origin + (DVec2::new(x as f64, y as f64) + 0.5) * resolution
 }
 
 /// The footprint `costmap_2d` checks: the robot's polygon (a disc becomes a 16-gon, as

@@ -670,56 +670,20 @@ impl GlobalPlanner {
     /// clearance the plan keeps where there is room is kept, and a doorway is still passed).
     fn prune_costed(&self, points: &[DVec2], costs: &[u8], map: &Costmap) -> Vec<DVec2> {
         let body = Body::disc(self.radius);
-        let mut out = vec![points[0]];
-        let mut anchor = 0;
-        let mut i = 1;
-        while i < points.len() {
-            let mut j = i;
-            let mut worst = costs[anchor].max(costs[i]);
-            while j + 1 < points.len() {
-                let w = worst.max(costs[j + 1]);
-                if map.segment_cost(points[anchor], points[j + 1]) > w
-                    || !self
-                        .env
-                        .body_sweep_free(points[anchor], points[j + 1], body, 0.0)
-                {
-                    break;
-                }
-                worst = w;
-                j += 1;
-            }
-            out.push(points[j]);
-            anchor = j;
-            i = j + 1;
-        }
-        out.dedup_by(|a, b| (*a - *b).length_squared() < 1e-18);
-        out
+        prune(points, |a, b| {
+            let worst = costs[a..=b].iter().copied().max().unwrap_or(0);
+            map.segment_cost(points[a], points[b]) <= worst
+                && self.env.body_sweep_free(points[a], points[b], body, 0.0)
+        })
     }
 
     /// Line-of-sight pruning: from each key point, the farthest path point reachable by a
     /// straight sweep of `body` (a footprint facing along each sight line) that keeps
     /// `margin` from everything known.
     fn prune_for(&self, points: &[DVec2], margin: f64, body: Body<'_>) -> Vec<DVec2> {
-        let mut out = vec![points[0]];
-        let mut anchor = 0;
-        let mut i = 1;
-        while i < points.len() {
-            // Extend the sight line as far as it stays free; the next point is always kept,
-            // so progress is made even where the grid path grazes a corner.
-            let mut j = i;
-            while j + 1 < points.len()
-                && self
-                    .env
-                    .body_sweep_free(points[anchor], points[j + 1], body, margin)
-            {
-                j += 1;
-            }
-            out.push(points[j]);
-            anchor = j;
-            i = j + 1;
-        }
-        out.dedup_by(|a, b| (*a - *b).length_squared() < 1e-18);
-        out
+        prune(points, |a, b| {
+            self.env.body_sweep_free(points[a], points[b], body, margin)
+        })
     }
 
     /// Whether the robot moving straight from `a` to `b` (its disc, or its footprint facing
@@ -728,6 +692,26 @@ impl GlobalPlanner {
     pub fn segment_clear(&self, a: DVec2, b: DVec2, margin: f64) -> bool {
         self.env.body_sweep_free(a, b, self.body(0.0), margin)
     }
+}
+
+/// `points` pruned to key points: from each key point (index `a`), on to the farthest path
+/// point `b` for which `shortcut(a, b)` holds while it holds for every one before it; the next
+/// point is always kept, so progress is made even where the grid path grazes a corner.
+fn prune(points: &[DVec2], mut shortcut: impl FnMut(usize, usize) -> bool) -> Vec<DVec2> {
+    let mut out = vec![points[0]];
+    let mut anchor = 0;
+    let mut i = 1;
+    while i < points.len() {
+        let mut j = i;
+        while j + 1 < points.len() && shortcut(anchor, j + 1) {
+            j += 1;
+        }
+        out.push(points[j]);
+        anchor = j;
+        i = j + 1;
+    }
+    out.dedup_by(|a, b| (*a - *b).length_squared() < 1e-18);
+    out
 }
 
 /// The free cell of `grid` (cells of `resolution` from `origin`) nearest to `p` (its own cell

@@ -14,6 +14,7 @@
 
 use glam::DVec2;
 
+use super::costmap::{cell_center, cell_of};
 use crate::world::Bounds;
 use crate::world::laser::LaserSpec;
 
@@ -82,14 +83,12 @@ impl ScanLayer {
 
     /// The cell containing `p`, if inside the layer.
     pub fn cell_of(&self, p: DVec2) -> Option<(usize, usize)> {
-        let c = ((p - self.origin) / self.resolution).floor();
-        (c.x >= 0.0 && c.y >= 0.0 && (c.x as usize) < self.width && (c.y as usize) < self.height)
-            .then_some((c.x as usize, c.y as usize))
+        cell_of(self.origin, self.resolution, (self.width, self.height), p)
     }
 
     /// A cell's centre.
     pub fn center(&self, x: usize, y: usize) -> DVec2 {
-        self.origin + (DVec2::new(x as f64, y as f64) + 0.5) * self.resolution
+        cell_center(self.origin, self.resolution, x, y)
     }
 
     /// Whether the cell at `p` holds a mark not yet forgotten at `time`.
