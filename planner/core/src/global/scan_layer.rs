@@ -154,22 +154,50 @@ impl ScanLayer {
         }
     }
 
-    /// Clears the cells the ray from `o` along `dir` crosses up to `len`, but `keep` (the
-    /// hit's own cell): a beam that passed through a cell saw it empty.
+    /// Clears the cells the ray from `o` along the unit `dir` crosses up to `len` (each once,
+    /// walked as Amanatides and Woo do), but `keep` (the hit's own cell): a beam that passed
+    /// through a cell saw it empty.
     fn trace(&mut self, o: DVec2, dir: DVec2, len: f64, keep: Option<(usize, usize)>) {
-        let step = 0.5 * self.resolution;
-        let n = (len / step).floor() as usize;
-        for k in 0..=n {
-            let q = o + dir * (k as f64 * step).min(len);
-            let Some(c) = self.cell_of(q) else {
-                continue;
-            };
-            if Some(c) == keep {
-                continue;
+        let Some((mut cx, mut cy)) = self.cell_of(o) else {
+            return;
+        };
+        let res = self.resolution;
+        let axis = |d: f64, o: f64, lo: f64, c: usize| -> (isize, f64, f64) {
+            if d > 1e-15 {
+                (1, (lo + (c + 1) as f64 * res - o) / d, res / d)
+            } else if d < -1e-15 {
+                (-1, (lo + c as f64 * res - o) / d, -res / d)
+            } else {
+                (0, f64::INFINITY, f64::INFINITY)
             }
-            let i = c.1 * self.width + c.0;
-            self.marked[i] = f32::NEG_INFINITY;
-            self.seen_free[i] = true;
+        };
+        let (sx, mut tx, dx) = axis(dir.x, o.x, self.origin.x, cx);
+        let (sy, mut ty, dy) = axis(dir.y, o.y, self.origin.y, cy);
+        let keep = keep.map(|(x, y)| y * self.width + x);
+        loop {
+            let i = cy * self.width + cx;
+            if Some(i) != keep {
+                self.marked[i] = f32::NEG_INFINITY;
+                self.seen_free[i] = true;
+            }
+            if tx.min(ty) > len {
+                return;
+            }
+            if tx < ty {
+                let n = cx as isize + sx;
+                if n < 0 || n >= self.width as isize {
+                    return;
+                }
+                cx = n as usize;
+                tx += dx;
+            } else {
+                let n = cy as isize + sy;
+                if n < 0 || n >= self.height as isize {
+                    return;
+                }
+                cy = n as usize;
+                ty += dy;
+            }
         }
     }
 }
