@@ -11,7 +11,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use glam::DVec2;
-use planner::global::{LayerParams, ScanLayer};
+use planner::global::{LayerParams, ScanLayer, Tracker, TrackerParams};
 use planner::params::Params;
 use planner::world::laser::{Laser, LaserSpec};
 use planner::world::{Geom, Scenario, SensedObstacle};
@@ -127,5 +127,114 @@ fn main() {
             "ratio": (scan_us + layer_us) / step_us,
         }));
     }
-    write_json("scan", &serde_json::json!({ "worlds": json }));
+    let tracking = tracking_error();
+    write_json(
+        "scan",
+        &serde_json::json!({ "worlds": json, "tracking": tracking }),
+    );
+}
+
+/// The tracker's error on the shipped `movers` scenes: the robot driven straight from start to
+/// goal at its top speed (the planner's path does not matter to the error), a scan each step
+/// (the Jackal's laser at the scene's `dt`), the static obstacles masked, each true mover
+/// within 2.5 m and in view matched to the nearest track within 0.5 m that has been seen in
+/// five scans or more.
+fn tracking_error() -> serde_json::Value {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/scenarios/movers");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("the movers suite")
+        .map(|e| e.expect("entry").path())
+        .collect();
+    files.sort();
+    let spec = LaserSpec::jackal();
+    let (mut pos_err, mut vel_err) = (Vec::new(), Vec::new());
+    let (mut visible, mut matched) = (0usize, 0usize);
+    for f in &files {
+        let s = Scenario::load(f).expect("a shipped scene");
+        let statics: Vec<Geom> = s
+            .obstacles
+            .iter()
+            .filter(|o| !o.is_moving())
+            .filter_map(|o| Geom::new(&o.shape))
+            .collect();
+        let mut laser = Laser::new(spec, s.bounds, statics.clone());
+        let mut tracker = Tracker::new(TrackerParams::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut ranges = vec![0f32; spec.beams];
+        let to_goal = s.robot.goal - s.robot.start;
+        let heading = to_goal.to_angle();
+        let steps = (to_goal.length() / (s.robot.max_speed * s.sim.dt)) as usize;
+        for k in 0..steps {
+            let t = k as f64 * s.sim.dt;
+            let x = s.robot.start + to_goal.normalize() * s.robot.max_speed * t;
+            let movers: Vec<(Geom, DVec2, DVec2)> = s
+                .obstacles
+                .iter()
+                .filter(|o| o.is_moving())
+                .filter_map(|o| {
+                    let (d, v) = o.motion_at(t, &s.bounds);
+                    let shape = o.shape.translated(d);
+                    Some((Geom::new(&shape)?, shape.center(), v))
+                })
+                .collect();
+            let geoms: Vec<Geom> = movers.iter().map(|m| m.0.clone()).collect();
+            laser.scan(x, heading, &geoms, &mut rng, &mut ranges);
+            let known = |p: DVec2| {
+                s.bounds.separation(p).distance < 0.05
+                    || statics.iter().any(|g| g.separation(p).distance < 0.05)
+            };
+            tracker.update(&spec, x, heading, &ranges, t, |p| !known(p));
+            for (_, c, v) in &movers {
+                let rel = *c - x;
+                let in_view = rel.length() < 2.5
+                    && planner::world::unicycle::wrap(rel.to_angle() - heading).abs()
+                        < 0.5 * spec.fov;
+                if !in_view {
+                    continue;
+                }
+                visible += 1;
+                if let Some(tr) = tracker
+                    .tracks()
+                    .iter()
+                    .filter(|tr| tr.hits >= 5 && (tr.position - *c).length() < 0.5)
+                    .min_by(|a, b| {
+                        (a.position - *c)
+                            .length()
+                            .total_cmp(&(b.position - *c).length())
+                    })
+                {
+                    matched += 1;
+                    pos_err.push((tr.position - *c).length());
+                    vel_err.push((tr.velocity - *v).length());
+                }
+            }
+        }
+    }
+    let stats = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let p95 = v.get(v.len() * 95 / 100).copied().unwrap_or(f64::NAN);
+        (mean, p95)
+    };
+    let (pm, p95) = stats(&mut pos_err);
+    let (vm, v95) = stats(&mut vel_err);
+    println!();
+    println!(
+        "| movers scenes | mover-steps in view within 2.5 m | tracked | position error, mean / 95th (m) | velocity error, mean / 95th (m/s) |"
+    );
+    println!("|---:|---:|---:|---:|---:|");
+    println!(
+        "| {} | {visible} | {matched} ({:.0} %) | {pm:.3} / {p95:.3} | {vm:.3} / {v95:.3} |",
+        files.len(),
+        100.0 * matched as f64 / visible.max(1) as f64
+    );
+    serde_json::json!({
+        "scenes": files.len(),
+        "visible": visible,
+        "tracked": matched,
+        "position_error_mean_m": pm,
+        "position_error_p95_m": p95,
+        "velocity_error_mean_mps": vm,
+        "velocity_error_p95_mps": v95,
+    })
 }

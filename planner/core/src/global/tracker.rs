@@ -1,0 +1,336 @@
+//! Movers from scans (section 4.3 without the sensor's velocities): the hits of one scan are
+//! cut into clusters where consecutive beams' points are farther apart than the beams'
+//! spacing allows (an adaptive breakpoint rule), each cluster's centre is estimated as a
+//! circle's (an algebraic least-squares fit when the cluster is wide enough, else its
+//! centroid pushed back by its half-width), and tracks follow the centres from scan to scan
+//! by nearest-neighbour association within a gate, each a constant-velocity Kalman filter on
+//! position and velocity. A track not seen for `max_unseen_s` is dropped. Static obstacles
+//! are tracks too, with a velocity that settles to zero; a planner tells movers by speed.
+
+use glam::DVec2;
+
+use crate::world::laser::LaserSpec;
+
+/// How clusters are cut and tracks kept.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerParams {
+    /// Two consecutive hits belong to one cluster when they are closer than this plus three
+    /// times the beams' spacing at their range (m).
+    pub cluster_gap: f64,
+    /// A cluster is associated with the nearest predicted track within this (m).
+    pub gate: f64,
+    /// A track not seen for this long is dropped (s).
+    pub max_unseen_s: f64,
+    /// The process noise of the constant-velocity model: the acceleration's standard
+    /// deviation (m/s^2).
+    pub accel_std: f64,
+    /// The measurement noise of a cluster's centre (m).
+    pub measure_std: f64,
+}
+
+impl Default for TrackerParams {
+    fn default() -> Self {
+        TrackerParams {
+            cluster_gap: 0.1,
+            gate: 0.6,
+            max_unseen_s: 0.5,
+            accel_std: 2.0,
+            measure_std: 0.03,
+        }
+    }
+}
+
+/// One tracked object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Track {
+    /// Stable while the track lives.
+    pub id: u32,
+    /// The estimated centre (m).
+    pub position: DVec2,
+    /// The estimated velocity (m/s).
+    pub velocity: DVec2,
+    /// The estimated radius of what it tracks (m).
+    pub radius: f64,
+    /// When it was last seen (s).
+    pub seen: f64,
+    /// Scans it was seen in.
+    pub hits: u32,
+    /// The covariance of (x, vx) and of (y, vy): the two axes are independent in this model.
+    cov: [[f64; 2]; 2],
+}
+
+/// The tracker of one run.
+#[derive(Debug, Clone, Default)]
+pub struct Tracker {
+    params: TrackerParams,
+    tracks: Vec<Track>,
+    next_id: u32,
+    time: f64,
+    /// Scratch: this scan's clusters (centre, radius).
+    clusters: Vec<(DVec2, f64)>,
+    points: Vec<DVec2>,
+}
+
+impl Tracker {
+    /// A tracker with no tracks.
+    pub fn new(params: TrackerParams) -> Tracker {
+        Tracker {
+            params,
+            ..Tracker::default()
+        }
+    }
+
+    /// The live tracks.
+    pub fn tracks(&self) -> &[Track] {
+        &self.tracks
+    }
+
+    /// Takes one scan (`ranges` from the robot at `position` facing `heading`, at `time`);
+    /// `keep(p)` says whether a hit at `p` is to be tracked (e.g. not on the static map).
+    pub fn update(
+        &mut self,
+        spec: &LaserSpec,
+        position: DVec2,
+        heading: f64,
+        ranges: &[f32],
+        time: f64,
+        keep: impl Fn(DVec2) -> bool,
+    ) {
+        let dt = (time - self.time).max(0.0);
+        self.time = time;
+        self.cluster(spec, position, heading, ranges, keep);
+        // Predict.
+        let q = self.params.accel_std * self.params.accel_std;
+        for t in &mut self.tracks {
+            t.position += t.velocity * dt;
+            let [[pxx, pxv], [_, pvv]] = t.cov;
+            let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
+            let n_xx = pxx + 2.0 * dt * pxv + dt2 * pvv + 0.25 * dt4 * q;
+            let n_xv = pxv + dt * pvv + 0.5 * dt3 * q;
+            let n_vv = pvv + dt2 * q;
+            t.cov = [[n_xx, n_xv], [n_xv, n_vv]];
+        }
+        // Associate each cluster with the nearest free track within the gate, nearest pairs
+        // first (greedy), and update it; the rest start tracks.
+        let r = self.params.measure_std * self.params.measure_std;
+        let mut taken = vec![false; self.tracks.len()];
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (c, &(centre, _)) in self.clusters.iter().enumerate() {
+            for (k, t) in self.tracks.iter().enumerate() {
+                let d = (t.position - centre).length();
+                if d < self.params.gate {
+                    pairs.push((d, c, k));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut used = vec![false; self.clusters.len()];
+        for (_, c, k) in pairs {
+            if used[c] || taken[k] {
+                continue;
+            }
+            used[c] = true;
+            taken[k] = true;
+            let (centre, radius) = self.clusters[c];
+            let t = &mut self.tracks[k];
+            let [[pxx, pxv], [_, pvv]] = t.cov;
+            let s = pxx + r;
+            let (kx, kv) = (pxx / s, pxv / s);
+            let innovation = centre - t.position;
+            t.position += innovation * kx;
+            t.velocity += innovation * kv;
+            t.cov = [
+                [(1.0 - kx) * pxx, (1.0 - kx) * pxv],
+                [(1.0 - kx) * pxv, pvv - kv * pxv],
+            ];
+            t.radius = 0.7 * t.radius + 0.3 * radius;
+            t.seen = time;
+            t.hits += 1;
+        }
+        for (c, &(centre, radius)) in self.clusters.iter().enumerate() {
+            if !used[c] {
+                self.tracks.push(Track {
+                    id: self.next_id,
+                    position: centre,
+                    velocity: DVec2::ZERO,
+                    radius,
+                    seen: time,
+                    hits: 1,
+                    cov: [[r, 0.0], [0.0, 1.0]],
+                });
+                self.next_id = self.next_id.wrapping_add(1);
+            }
+        }
+        let max_unseen = self.params.max_unseen_s;
+        self.tracks.retain(|t| time - t.seen <= max_unseen);
+    }
+
+    /// Cuts this scan's kept hits into clusters, into `self.clusters`.
+    fn cluster(
+        &mut self,
+        spec: &LaserSpec,
+        position: DVec2,
+        heading: f64,
+        ranges: &[f32],
+        keep: impl Fn(DVec2) -> bool,
+    ) {
+        self.clusters.clear();
+        self.points.clear();
+        let origin = position + DVec2::from_angle(heading).rotate(spec.mount);
+        let (a0, da) = (spec.angle_min(), spec.angle_increment());
+        let mut last: Option<(DVec2, f64)> = None;
+        for (k, &r) in ranges.iter().take(spec.beams).enumerate() {
+            let r = f64::from(r);
+            if r >= spec.range_max - 1e-6 || r <= spec.range_min + 1e-6 {
+                self.flush();
+                last = None;
+                continue;
+            }
+            let p = origin + DVec2::from_angle(heading + a0 + da * k as f64) * r;
+            if !keep(p) {
+                self.flush();
+                last = None;
+                continue;
+            }
+            if let Some((q, rq)) = last
+                && (p - q).length() > self.params.cluster_gap + 3.0 * da * r.max(rq)
+            {
+                self.flush();
+            }
+            self.points.push(p);
+            last = Some((p, r));
+        }
+        self.flush();
+    }
+
+    /// Ends the cluster in `self.points`: its circle's centre and radius.
+    fn flush(&mut self) {
+        let pts = &self.points;
+        if pts.is_empty() {
+            return;
+        }
+        let n = pts.len() as f64;
+        let centroid = pts.iter().copied().sum::<DVec2>() / n;
+        let width = (pts[pts.len() - 1] - pts[0]).length();
+        let fitted = if pts.len() >= 5 && width > 0.05 {
+            fit_circle(pts).filter(|(c, r)| (*c - centroid).length() < 2.0 * r && *r < 2.0)
+        } else {
+            None
+        };
+        let est = fitted.unwrap_or((centroid, 0.5 * width));
+        self.clusters.push(est);
+        self.points.clear();
+    }
+}
+
+/// The circle through `pts` by Kasa's algebraic least squares: (centre, radius).
+fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
+    let n = pts.len() as f64;
+    let mean = pts.iter().copied().sum::<DVec2>() / n;
+    let (mut suu, mut suv, mut svv, mut suuu, mut svvv, mut suvv, mut svuu) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for p in pts {
+        let (u, v) = (p.x - mean.x, p.y - mean.y);
+        suu += u * u;
+        suv += u * v;
+        svv += v * v;
+        suuu += u * u * u;
+        svvv += v * v * v;
+        suvv += u * v * v;
+        svuu += v * u * u;
+    }
+    let det = suu * svv - suv * suv;
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let (b1, b2) = (0.5 * (suuu + suvv), 0.5 * (svvv + svuu));
+    let uc = (b1 * svv - b2 * suv) / det;
+    let vc = (suu * b2 - suv * b1) / det;
+    let r = (uc * uc + vc * vc + (suu + svv) / n).sqrt();
+    Some((mean + DVec2::new(uc, vc), r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::laser::Laser;
+    use crate::world::{Bounds, Geom, Shape};
+    use rand::SeedableRng;
+
+    fn bounds() -> Bounds {
+        Bounds {
+            min: DVec2::ZERO,
+            max: DVec2::new(20.0, 20.0),
+        }
+    }
+
+    #[test]
+    fn a_crossing_disc_is_tracked_with_its_velocity_and_a_standing_one_settles_still() {
+        let spec = LaserSpec::jackal();
+        let mut laser = Laser::new(spec, bounds(), Vec::new());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut tracker = Tracker::new(TrackerParams::default());
+        let x = DVec2::new(10.0, 5.0);
+        let v = DVec2::new(-1.0, 0.0);
+        let mut ranges = vec![0f32; spec.beams];
+        // The walls are not tracked (the static map's part): only what is ahead and nearer
+        // than 9 m.
+        let keep = |p: DVec2| (p - x).length() < 9.0 && p.y > 6.0;
+        for k in 0..=40 {
+            let t = k as f64 * 0.05;
+            let movers: Vec<Geom> = [
+                Shape::Circle {
+                    center: DVec2::new(12.0, 9.0) + v * t,
+                    radius: 0.3,
+                },
+                Shape::Circle {
+                    center: DVec2::new(8.0, 8.0),
+                    radius: 0.4,
+                },
+            ]
+            .iter()
+            .filter_map(Geom::new)
+            .collect();
+            laser.scan(
+                x,
+                std::f64::consts::FRAC_PI_2,
+                &movers,
+                &mut rng,
+                &mut ranges,
+            );
+            tracker.update(&spec, x, std::f64::consts::FRAC_PI_2, &ranges, t, keep);
+        }
+        let tracks = tracker.tracks();
+        assert_eq!(tracks.len(), 2, "{tracks:?}");
+        let moving = tracks
+            .iter()
+            .min_by(|a, b| {
+                (a.position - DVec2::new(10.0, 9.0))
+                    .length()
+                    .total_cmp(&(b.position - DVec2::new(10.0, 9.0)).length())
+            })
+            .expect("a track");
+        assert!(
+            (moving.position - DVec2::new(10.0, 9.0)).length() < 0.05,
+            "{moving:?}"
+        );
+        assert!((moving.velocity - v).length() < 0.1, "{moving:?}");
+        assert!((moving.radius - 0.3).abs() < 0.08, "{moving:?}");
+        let still = tracks.iter().find(|t| t.id != moving.id).expect("two");
+        assert!(still.velocity.length() < 0.05, "{still:?}");
+        assert!(
+            (still.position - DVec2::new(8.0, 8.0)).length() < 0.05,
+            "{still:?}"
+        );
+    }
+
+    #[test]
+    fn a_circle_is_fitted_from_an_arc() {
+        let c = DVec2::new(3.0, -1.0);
+        let arc: Vec<DVec2> = (0..20)
+            .map(|k| c + DVec2::from_angle(2.0 + k as f64 * 0.05) * 0.5)
+            .collect();
+        let (centre, r) = fit_circle(&arc).expect("a fit");
+        assert!((centre - c).length() < 1e-9 && (r - 0.5).abs() < 1e-9);
+    }
+}
