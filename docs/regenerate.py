@@ -26,7 +26,7 @@ and the prose around it is left as it is. KIND is one of:
   gets the bench's calibration of `dwa` against the organisers' Gazebo runs;
 - `barn-split`: the same three BARN runs (defaults; barn.toml; barn.toml with occlusion), split
   into all 50 worlds and the 25 held out from the parameter choice (index 150 to 294);
-- `cargo-bench PACKAGE BENCH`: the Markdown table that `cargo bench -p PACKAGE --bench BENCH`
+- `cargo-bench PACKAGE BENCH`: the Markdown tables that `cargo bench -p PACKAGE --bench BENCH`
   prints (only with --benches; otherwise the block is left as it is).
 
 A block whose data is missing (no BARN folder) is left as it is, and the script says so. The
@@ -202,8 +202,15 @@ class Regenerator:
             raise Skip("the `cargo bench` tables need --benches")
         package, bench = args.split()
         text = run(["cargo", "bench", "--locked", "-p", package, "--bench", bench])
-        rows = [l for l in text.splitlines() if l.startswith("|")]
-        return "\n".join(rows) + "\n"
+        # Every table the bench prints, a blank line between two.
+        tables, rows = [], []
+        for line in text.splitlines() + [""]:
+            if line.startswith("|"):
+                rows.append(line)
+            elif rows:
+                tables.append("\n".join(rows))
+                rows = []
+        return "\n\n".join(tables) + "\n"
 
     def block(self, spec):
         kind, _, args = spec.partition(" ")

@@ -321,6 +321,54 @@ impl Geom {
         }
     }
 
+    /// [`Geom::ray_hit`] in closed form for a circle (the ray's entry into it) and a rectangle
+    /// (the slabs of its own frame), parry's cast for a polygon: the laser's cast, a few times
+    /// cheaper than parry's general one. The same distances to within rounding (tested).
+    pub fn ray_hit_fast(&self, origin: DVec2, dir: DVec2, max: f64) -> Option<f64> {
+        match &self.kind {
+            GeomKind::Ball(b) => {
+                let oc = self.pose.translation - origin;
+                let along = oc.dot(dir);
+                let r2 = b.radius * b.radius;
+                let d2 = oc.length_squared();
+                if d2 <= r2 {
+                    return Some(0.0);
+                }
+                if along < 0.0 {
+                    return None;
+                }
+                let disc = r2 - (d2 - along * along);
+                if disc < 0.0 {
+                    return None;
+                }
+                let t = along - disc.sqrt();
+                (t <= max).then_some(t.max(0.0))
+            }
+            GeomKind::Cuboid(c) => {
+                let o = self.pose.inverse_transform_point(origin);
+                let d = self.pose.inverse_transform_vector(dir);
+                let h = c.half_extents;
+                let (mut t0, mut t1) = (0.0f64, max);
+                for (oa, da, ha) in [(o.x, d.x, h.x), (o.y, d.y, h.y)] {
+                    if da.abs() < 1e-15 {
+                        if oa.abs() > ha {
+                            return None;
+                        }
+                    } else {
+                        let (a, b) = ((-ha - oa) / da, (ha - oa) / da);
+                        t0 = t0.max(a.min(b));
+                        t1 = t1.min(a.max(b));
+                        if t0 > t1 {
+                            return None;
+                        }
+                    }
+                }
+                Some(t0)
+            }
+            GeomKind::Polygon(_) => self.ray_hit(origin, dir, max),
+        }
+    }
+
     /// The distance between a disc of radius `r` swept from `a` to `b` and this shape: the
     /// clearance of the whole step (negative is not reported: overlapping is 0).
     pub fn sweep_distance(&self, a: DVec2, b: DVec2, r: f64) -> f64 {

@@ -188,7 +188,7 @@ impl Laser {
         let max = self.spec.range_max;
         let mut best = wall_hit(&self.bounds, origin, dir).min(max);
         for g in movers {
-            if let Some(t) = g.ray_hit(origin, dir, best) {
+            if let Some(t) = g.ray_hit_fast(origin, dir, best) {
                 best = best.min(t);
             }
         }
@@ -200,7 +200,7 @@ impl Laser {
                     continue;
                 }
                 tested[i] = beam;
-                if let Some(t) = statics[i].ray_hit(origin, dir, best) {
+                if let Some(t) = statics[i].ray_hit_fast(origin, dir, best) {
                     best = best.min(t);
                 }
             }
@@ -392,10 +392,53 @@ mod tests {
             let dir = DVec2::from_angle(k as f64 * std::f64::consts::TAU / 360.0);
             let brute = statics
                 .iter()
-                .filter_map(|g| g.ray_hit(x, dir, 30.0))
+                .filter_map(|g| g.ray_hit_fast(x, dir, 30.0))
                 .fold(wall_hit(&world(), x, dir), f64::min);
             assert_eq!(laser.cast(x, dir, k, &[]), brute, "beam {k}");
         }
+    }
+
+    #[test]
+    fn the_closed_form_casts_equal_parry_s() {
+        use rand::Rng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut compared = 0;
+        for _ in 0..2000 {
+            let c = DVec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0));
+            let shape = if rng.random_bool(0.5) {
+                Shape::Circle {
+                    center: c,
+                    radius: rng.random_range(0.05..1.5),
+                }
+            } else {
+                Shape::Rect {
+                    center: c,
+                    half_extents: DVec2::new(
+                        rng.random_range(0.02..1.5),
+                        rng.random_range(0.02..1.5),
+                    ),
+                    angle: rng.random_range(-3.2..3.2),
+                }
+            };
+            let g = Geom::new(&shape).expect("valid");
+            let o = DVec2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+            // Half the rays aimed near the shape, so that many hit.
+            let dir = if rng.random_bool(0.5) {
+                DVec2::from_angle((c - o).to_angle() + rng.random_range(-0.3..0.3))
+            } else {
+                DVec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU))
+            };
+            let max = rng.random_range(0.5..10.0);
+            match (g.ray_hit(o, dir, max), g.ray_hit_fast(o, dir, max)) {
+                (Some(a), Some(b)) => {
+                    assert!((a - b).abs() < 1e-9, "{shape:?} {o} {dir}: {a} vs {b}");
+                    compared += 1;
+                }
+                (None, None) => {}
+                other => panic!("{shape:?} {o} {dir} {max}: {other:?}"),
+            }
+        }
+        assert!(compared > 300, "{compared}");
     }
 
     #[test]
