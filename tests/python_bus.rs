@@ -52,6 +52,7 @@ fn the_python_module_matches_the_rust_layout_and_settings() {
         (bus::COMMAND.name(), "CommandSample", bus::COMMAND.buffer()),
         (bus::MAP.name(), "MapSample", bus::MAP.buffer()),
         (bus::STATUS.name(), "StatusSample", bus::STATUS.buffer()),
+        (bus::SCAN.name(), "ScanSample", bus::SCAN.buffer()),
     ];
     assert_eq!(s["topics"].as_object().map(|o| o.len()), Some(topics.len()));
     for (name, ty, buffer) in topics {

@@ -20,6 +20,7 @@ MAX_VERTICES = 16
 FOOTPRINT_CAPACITY = 16
 MAP_CAPACITY = 4096
 MAX_KEY_POINTS = 64
+MAX_BEAMS = 2048
 
 # Service settings (planner-bus `topic.rs`): the same on every side, or iceoryx2 refuses to open.
 HISTORY = 1
@@ -201,7 +202,46 @@ class StatusSample(_sample("apf::StatusSample")):
     ]
 
 
-SAMPLES = [PoseSample, WireObstacle, ObstacleSample, MapRect, MapSample, CommandSample, StatusSample]
+class ScanSample(_sample("apf::ScanSample")):
+    """A laser scan with the fields of ROS's sensor_msgs/LaserScan, the pose it was taken from
+    (the robot's centre and heading; `mount` in the robot frame) and its control step."""
+
+    _fields_ = [
+        ("sequence", ctypes.c_uint64),
+        ("sim_time", ctypes.c_double),
+        ("x", ctypes.c_double),
+        ("y", ctypes.c_double),
+        ("heading", ctypes.c_double),
+        ("mount", ctypes.c_double * 2),
+        ("angle_min", ctypes.c_float),
+        ("angle_max", ctypes.c_float),
+        ("angle_increment", ctypes.c_float),
+        ("time_increment", ctypes.c_float),
+        ("scan_time", ctypes.c_float),
+        ("range_min", ctypes.c_float),
+        ("range_max", ctypes.c_float),
+        ("count", ctypes.c_uint32),
+        ("ranges", ctypes.c_float * MAX_BEAMS),
+    ]
+
+    def beams(self):
+        """(angle relative to the heading, range) of each beam."""
+        return [
+            (self.angle_min + i * self.angle_increment, self.ranges[i])
+            for i in range(min(self.count, MAX_BEAMS))
+        ]
+
+
+SAMPLES = [
+    PoseSample,
+    WireObstacle,
+    ObstacleSample,
+    MapRect,
+    MapSample,
+    CommandSample,
+    StatusSample,
+    ScanSample,
+]
 
 # Each service: its payload type and its subscriber buffer.
 TOPICS = {
@@ -210,6 +250,7 @@ TOPICS = {
     "apf/command": (CommandSample, DEEP_BUFFER),
     "apf/map": (MapSample, BUFFER),
     "apf/status": (StatusSample, DEEP_BUFFER),
+    "apf/scan": (ScanSample, BUFFER),
 }
 
 

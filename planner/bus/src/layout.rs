@@ -4,7 +4,8 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::{
-    CommandSample, MapRect, MapSample, ObstacleSample, PoseSample, StatusSample, WireObstacle,
+    CommandSample, MapRect, MapSample, ObstacleSample, PoseSample, ScanSample, StatusSample,
+    WireObstacle,
 };
 
 /// One sample type as it lies in shared memory.
@@ -101,6 +102,23 @@ pub fn layouts() -> Vec<SampleLayout> {
             count,
             overflow,
             rects
+        }),
+        layout!(ScanSample {
+            sequence,
+            sim_time,
+            x,
+            y,
+            heading,
+            mount,
+            angle_min,
+            angle_max,
+            angle_increment,
+            time_increment,
+            scan_time,
+            range_min,
+            range_max,
+            count,
+            ranges
         }),
         layout!(CommandSample {
             answers,

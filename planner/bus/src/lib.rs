@@ -9,9 +9,9 @@
 //!
 //! | item | what |
 //! |---|---|
-//! | [`PoseSample`], [`ObstacleSample`], [`CommandSample`], [`MapSample`], [`StatusSample`] | the `#[repr(C)]` samples, with their iceoryx2 type names |
+//! | [`PoseSample`], [`ObstacleSample`], [`CommandSample`], [`MapSample`], [`StatusSample`], [`ScanSample`] | the `#[repr(C)]` samples, with their iceoryx2 type names |
 //! | [`ShapeKind`], [`GiveUpCode`], [`planner::Mode`], [`planner::Outcome`] | the wire codes (`#[repr(u32)]`, `TryFrom<u32>`) |
-//! | [`Topic`] and [`POSE`], [`OBSTACLES`], [`COMMAND`], [`MAP`], [`STATUS`] | a service name paired with its payload type |
+//! | [`Topic`] and [`POSE`], [`OBSTACLES`], [`COMMAND`], [`MAP`], [`STATUS`], [`SCAN`] | a service name paired with its payload type |
 //! | [`Bus`], [`Sender`], [`Receiver`] | the node of a process and its ports |
 //! | [`InvalidSample`] | what validation rejects, naming the sample, the field and the rule |
 
@@ -29,7 +29,7 @@ pub use layout::{SampleLayout, layouts};
 pub use port::{Bus, ConnectError, PortError, ReceiveError, Receiver, SendError, Sender};
 pub use topic::{
     BUFFER, COMMAND, DEEP_BUFFER, HISTORY, MAP, MAX_NOTIFIERS, MAX_PUBLISHERS, MAX_SUBSCRIBERS,
-    OBSTACLES, POSE, STATUS, Topic,
+    OBSTACLES, POSE, SCAN, STATUS, Topic,
 };
 
 /// Obstacles one obstacle sample carries at most; more are counted in `overflow`, and the
@@ -219,6 +219,127 @@ pub struct MapSample {
     /// Rectangles beyond [`MAP_CAPACITY`]: sensor-sim refuses such a map before publishing.
     pub overflow: u32,
     pub rects: [MapRect; MAP_CAPACITY],
+}
+
+/// Beams a scan sample carries at most (the laser's limit).
+pub const MAX_BEAMS: usize = planner::world::laser::MAX_BEAMS;
+
+/// One laser scan with the fields of ROS's `sensor_msgs/LaserScan` (`angle_*` relative to the
+/// heading the scan was taken at, counter-clockwise; `ranges[i]` along
+/// `angle_min + i angle_increment`; a beam that hit nothing reports `range_max`), the pose it
+/// was taken from and the control step it belongs to. Published by loaning the sample and
+/// writing it in place ([`ScanSample::fill`]).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Zeroable)]
+#[type_name("apf::ScanSample")]
+pub struct ScanSample {
+    /// The control step.
+    pub sequence: u64,
+    /// Simulated time of the scan (s): the `LaserScan` header's stamp.
+    pub sim_time: f64,
+    /// The pose it was taken from: the robot's centre and heading (the mount is applied).
+    pub x: f64,
+    pub y: f64,
+    pub heading: f64,
+    /// The scanner's position in the robot frame (x forward, m).
+    pub mount: [f64; 2],
+    pub angle_min: f32,
+    pub angle_max: f32,
+    pub angle_increment: f32,
+    /// Time between beams and between scans (s): 0 and the control period here.
+    pub time_increment: f32,
+    pub scan_time: f32,
+    pub range_min: f32,
+    pub range_max: f32,
+    /// Beams in `ranges`.
+    pub count: u32,
+    pub ranges: [f32; MAX_BEAMS],
+}
+
+impl ScanSample {
+    /// Writes one scan in place.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fill(
+        &mut self,
+        sequence: u64,
+        sim_time: f64,
+        position: DVec2,
+        heading: f64,
+        spec: &planner::world::laser::LaserSpec,
+        scan_time: f64,
+        ranges: &[f32],
+    ) {
+        self.sequence = sequence;
+        self.sim_time = sim_time;
+        (self.x, self.y, self.heading) = (position.x, position.y, heading);
+        self.mount = spec.mount.to_array();
+        self.angle_min = spec.angle_min() as f32;
+        self.angle_max = spec.angle_max() as f32;
+        self.angle_increment = spec.angle_increment() as f32;
+        self.time_increment = 0.0;
+        self.scan_time = scan_time as f32;
+        self.range_min = spec.range_min as f32;
+        self.range_max = spec.range_max as f32;
+        let n = ranges.len().min(MAX_BEAMS);
+        self.count = n as u32;
+        self.ranges[..n].copy_from_slice(&ranges[..n]);
+    }
+
+    /// The ranges of the scan, or why the sample is invalid (naming the field and the rule).
+    pub fn ranges(&self) -> Result<&[f32], InvalidSample> {
+        let err = |field: String, rule: String| InvalidSample {
+            sample: "scan",
+            sequence: self.sequence,
+            field,
+            rule,
+        };
+        if self.count as usize > MAX_BEAMS || self.count == 0 {
+            return Err(err(
+                "count".into(),
+                format!("must be 1 to {MAX_BEAMS}, found {}", self.count),
+            ));
+        }
+        if !finite(&[
+            self.sim_time,
+            self.x,
+            self.y,
+            self.heading,
+            self.mount[0],
+            self.mount[1],
+        ]) {
+            return Err(err("pose".into(), "must be finite".into()));
+        }
+        if !(self.range_min >= 0.0 && self.range_max > self.range_min && self.range_max.is_finite())
+        {
+            return Err(err(
+                "range_max".into(),
+                format!(
+                    "must be finite and exceed range_min ({}), found {}",
+                    self.range_min, self.range_max
+                ),
+            ));
+        }
+        if !(self.angle_increment.is_finite() && self.angle_increment > 0.0) {
+            return Err(err(
+                "angle_increment".into(),
+                "must be finite and > 0".into(),
+            ));
+        }
+        let ranges = &self.ranges[..self.count as usize];
+        if let Some(i) = ranges
+            .iter()
+            .position(|r| !(r.is_finite() && *r >= self.range_min && *r <= self.range_max))
+        {
+            return Err(err(
+                format!("ranges[{i}]"),
+                format!(
+                    "must lie in [range_min, range_max] = [{}, {}], found {}",
+                    self.range_min, self.range_max, ranges[i]
+                ),
+            ));
+        }
+        Ok(ranges)
+    }
 }
 
 /// A command, answering the pose of `answers`: a holonomic robot's velocity (`vx`, `vy`), or a
@@ -611,6 +732,33 @@ mod tests {
             size_of::<MapSample>(),
             96 + 8 + 32 + 8 + 256 + 16 + 4096 * 32
         );
+        // 40 of step, time and pose, 16 of mount, 28 of LaserScan's fields, 4 of count.
+        assert_eq!(size_of::<ScanSample>(), 40 + 16 + 28 + 4 + 2048 * 4);
+    }
+
+    #[test]
+    fn a_scan_round_trips_with_laserscans_geometry_and_bad_ranges_are_named() {
+        use planner::world::laser::LaserSpec;
+        let spec = LaserSpec::jackal();
+        let ranges: Vec<f32> = (0..spec.beams).map(|i| 0.5 + i as f32 * 0.01).collect();
+        let mut s = bytemuck::Zeroable::zeroed();
+        let sample: &mut ScanSample = &mut s;
+        sample.fill(7, 0.35, DVec2::new(1.0, 2.0), 0.5, &spec, 0.05, &ranges);
+        assert_eq!(sample.ranges().expect("valid"), &ranges[..]);
+        assert_eq!(sample.count, 720);
+        assert!((f64::from(sample.angle_min) + 135f64.to_radians()).abs() < 1e-6);
+        assert!((f64::from(sample.angle_max) - 135f64.to_radians()).abs() < 1e-5);
+        assert_eq!(sample.mount, [0.12, 0.0]);
+        let mut bad = *sample;
+        bad.ranges[3] = 31.0;
+        let e = bad.ranges().expect_err("beyond range_max");
+        assert_eq!((e.sample, e.field.as_str()), ("scan", "ranges[3]"));
+        let mut bad = *sample;
+        bad.count = 4096;
+        assert_eq!(bad.ranges().expect_err("too many").field, "count");
+        let mut bad = *sample;
+        bad.x = f64::NAN;
+        assert_eq!(bad.ranges().expect_err("not finite").field, "pose");
     }
 
     #[test]

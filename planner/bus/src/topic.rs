@@ -4,7 +4,7 @@
 use std::fmt;
 use std::marker::PhantomData;
 
-use crate::{CommandSample, MapSample, ObstacleSample, PoseSample, StatusSample};
+use crate::{CommandSample, MapSample, ObstacleSample, PoseSample, ScanSample, StatusSample};
 
 /// A publish-subscribe service (with the event service of the same name) and its payload
 /// type: a port opened on a `Topic<T>` carries `T` and nothing else.
@@ -73,3 +73,5 @@ pub const COMMAND: Topic<CommandSample> = Topic::new("apf/command", DEEP_BUFFER)
 pub const MAP: Topic<MapSample> = Topic::new("apf/map", BUFFER);
 /// The planner's forces, mode, virtual target and new plans, every step.
 pub const STATUS: Topic<StatusSample> = Topic::new("apf/status", DEEP_BUFFER);
+/// A laser scan, every step before the pose, from `sensor-sim` (a scenario with a laser).
+pub const SCAN: Topic<ScanSample> = Topic::new("apf/scan", BUFFER);
