@@ -17,6 +17,7 @@ use glam::DVec2;
 use super::costmap::{cell_center, cell_of};
 use crate::world::Bounds;
 use crate::world::laser::LaserSpec;
+use crate::world::walk_cells;
 
 /// Most cells of a layer; a world that would need more gets coarser cells.
 pub const MAX_CELLS: usize = 4_000_000;
@@ -158,47 +159,21 @@ impl ScanLayer {
     /// walked as Amanatides and Woo do), but `keep` (the hit's own cell): a beam that passed
     /// through a cell saw it empty.
     fn trace(&mut self, o: DVec2, dir: DVec2, len: f64, keep: Option<(usize, usize)>) {
-        let Some((mut cx, mut cy)) = self.cell_of(o) else {
+        let Some(start) = self.cell_of(o) else {
             return;
         };
-        let res = self.resolution;
-        let axis = |d: f64, o: f64, lo: f64, c: usize| -> (isize, f64, f64) {
-            if d > 1e-15 {
-                (1, (lo + (c + 1) as f64 * res - o) / d, res / d)
-            } else if d < -1e-15 {
-                (-1, (lo + c as f64 * res - o) / d, -res / d)
-            } else {
-                (0, f64::INFINITY, f64::INFINITY)
-            }
-        };
-        let (sx, mut tx, dx) = axis(dir.x, o.x, self.origin.x, cx);
-        let (sy, mut ty, dy) = axis(dir.y, o.y, self.origin.y, cy);
+        let frame = (self.origin, self.resolution, (self.width, self.height));
         let keep = keep.map(|(x, y)| y * self.width + x);
-        loop {
-            let i = cy * self.width + cx;
+        let width = self.width;
+        let (marked, seen_free) = (&mut self.marked, &mut self.seen_free);
+        walk_cells(frame, o, dir, start, len, |cx, cy, _| {
+            let i = cy * width + cx;
             if Some(i) != keep {
-                self.marked[i] = f32::NEG_INFINITY;
-                self.seen_free[i] = true;
+                marked[i] = f32::NEG_INFINITY;
+                seen_free[i] = true;
             }
-            if tx.min(ty) > len {
-                return;
-            }
-            if tx < ty {
-                let n = cx as isize + sx;
-                if n < 0 || n >= self.width as isize {
-                    return;
-                }
-                cx = n as usize;
-                tx += dx;
-            } else {
-                let n = cy as isize + sy;
-                if n < 0 || n >= self.height as isize {
-                    return;
-                }
-                cy = n as usize;
-                ty += dy;
-            }
-        }
+            true
+        });
     }
 }
 

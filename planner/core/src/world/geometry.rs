@@ -487,6 +487,53 @@ impl Bounds {
     }
 }
 
+/// Walks the cells of a grid (`(origin, cell size, (columns, rows))`) that the ray from
+/// `origin` along the unit `dir` crosses, from cell `start` (the one the ray is in) in order
+/// (Amanatides and Woo's traversal), calling `f(column, row, exit)` with the distance along
+/// the ray at which it leaves each; stops when `f` returns `false`, when a cell is left at or
+/// beyond `end`, or when the ray leaves the grid.
+pub(crate) fn walk_cells(
+    (lo, cell, (nx, ny)): (DVec2, f64, (usize, usize)),
+    origin: DVec2,
+    dir: DVec2,
+    (mut cx, mut cy): (usize, usize),
+    end: f64,
+    mut f: impl FnMut(usize, usize, f64) -> bool,
+) {
+    let axis = |d: f64, o: f64, l: f64, c: usize| -> (isize, f64, f64) {
+        if d > 1e-15 {
+            (1, (l + (c + 1) as f64 * cell - o) / d, cell / d)
+        } else if d < -1e-15 {
+            (-1, (l + c as f64 * cell - o) / d, -cell / d)
+        } else {
+            (0, f64::INFINITY, f64::INFINITY)
+        }
+    };
+    let (sx, mut tx, dx) = axis(dir.x, origin.x, lo.x, cx);
+    let (sy, mut ty, dy) = axis(dir.y, origin.y, lo.y, cy);
+    loop {
+        let exit = tx.min(ty).min(end);
+        if !f(cx, cy, exit) || exit >= end {
+            return;
+        }
+        if tx < ty {
+            let n = cx as isize + sx;
+            if n < 0 || n >= nx as isize {
+                return;
+            }
+            cx = n as usize;
+            tx += dx;
+        } else {
+            let n = cy as isize + sy;
+            if n < 0 || n >= ny as isize {
+                return;
+            }
+            cy = n as usize;
+            ty += dy;
+        }
+    }
+}
+
 /// A uniform-grid spatial index over fixed bounding boxes. Queries visit each item once.
 #[derive(Debug, Clone)]
 pub struct GridIndex {
@@ -657,40 +704,15 @@ impl GridIndex {
         if t0 > t1 {
             return;
         }
-        let p = origin + dir * t0;
-        let (mut cx, mut cy) = self.cell_of(p);
-        let axis = |d: f64, o: f64, l: f64, c: usize| -> (isize, f64, f64) {
-            if d > 1e-15 {
-                (1, (l + (c + 1) as f64 * self.cell - o) / d, self.cell / d)
-            } else if d < -1e-15 {
-                (-1, (l + c as f64 * self.cell - o) / d, -self.cell / d)
-            } else {
-                (0, f64::INFINITY, f64::INFINITY)
-            }
-        };
-        let (sx, mut tx, dx) = axis(dir.x, origin.x, lo.x, cx);
-        let (sy, mut ty, dy) = axis(dir.y, origin.y, lo.y, cy);
-        loop {
-            let exit = tx.min(ty).min(t1);
-            if !f(self.cell_items(cx, cy), exit) || exit >= t1 {
-                return;
-            }
-            if tx < ty {
-                let n = cx as isize + sx;
-                if n < 0 || n >= self.nx as isize {
-                    return;
-                }
-                cx = n as usize;
-                tx += dx;
-            } else {
-                let n = cy as isize + sy;
-                if n < 0 || n >= self.ny as isize {
-                    return;
-                }
-                cy = n as usize;
-                ty += dy;
-            }
-        }
+        let start = self.cell_of(origin + dir * t0);
+        walk_cells(
+            (lo, self.cell, (self.nx, self.ny)),
+            origin,
+            dir,
+            start,
+            t1,
+            |cx, cy, exit| f(self.cell_items(cx, cy), exit),
+        );
     }
 
     /// Calls `f` once for every item whose box overlaps `query`.

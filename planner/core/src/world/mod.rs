@@ -31,6 +31,7 @@ pub mod unicycle;
 
 pub use body::{Body, TURN_SLACK};
 pub use env::{Environment, GUARD_MARGIN, ObstacleRef, SensedObstacle};
+pub(crate) use geometry::walk_cells;
 pub use geometry::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 pub use movingai::{GridFileError, GridMap, SCEN_TOLERANCE, ScenProblem, load_scen};
 pub use optimal::{OptimalPath, full_graph_shortest_length, shortest_path};
