@@ -8,13 +8,9 @@ use crate::world::{Aabb, Bounds, Geom, GridIndex, Separation, Shape};
 /// Clearance the step guard keeps from every known obstacle (m).
 pub const GUARD_MARGIN: f64 = 0.01;
 /// The step guard's margin at `clearance`: [`GUARD_MARGIN`], or half the clearance when the
-/// robot is already closer than that.
+/// robot is closer than twice that (a robot at the margin itself could take no step at all).
 pub(super) fn guard_margin_at(clearance: f64) -> f64 {
-    if clearance < GUARD_MARGIN {
-        0.5 * clearance.max(0.0)
-    } else {
-        GUARD_MARGIN
-    }
+    GUARD_MARGIN.min(0.5 * clearance.max(0.0))
 }
 
 /// One obstacle as the sensor reports it.
@@ -308,5 +304,20 @@ impl Environment {
         }
         members.sort_unstable();
         members
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_guard_keeps_its_margin_or_half_the_clearance_below_twice_it() {
+        assert_eq!(guard_margin_at(0.04), GUARD_MARGIN);
+        assert_eq!(guard_margin_at(0.02), GUARD_MARGIN);
+        // A robot 1.5 cm from an obstacle may still step to 0.75 cm: at the margin itself it
+        // could take no step at all, and a goal with a centimetre to spare is out of reach.
+        assert_eq!(guard_margin_at(0.015), 0.0075);
+        assert_eq!(guard_margin_at(-0.1), 0.0);
     }
 }
