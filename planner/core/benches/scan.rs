@@ -151,12 +151,7 @@ fn tracking_error() -> serde_json::Value {
     let (mut visible, mut matched) = (0usize, 0usize);
     for f in &files {
         let s = Scenario::load(f).expect("a shipped scene");
-        let statics: Vec<Geom> = s
-            .obstacles
-            .iter()
-            .filter(|o| !o.is_moving())
-            .filter_map(|o| Geom::new(&o.shape))
-            .collect();
+        let statics: Vec<Geom> = s.static_obstacles().iter().filter_map(Geom::new).collect();
         let mut laser = Laser::new(spec, s.bounds, statics.clone());
         let mut tracker = Tracker::new(TrackerParams::default());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

@@ -320,14 +320,6 @@ impl Grid {
         }));
     }
 
-    /// The landmark cells [`Grid::precompute_landmarks`] placed, unpadded.
-    pub fn landmark_cells(&self) -> Vec<(usize, usize)> {
-        self.landmarks
-            .as_ref()
-            .map(|l| l.cells.iter().map(|&i| self.coords(i)).collect())
-            .unwrap_or_default()
-    }
-
     /// Dijkstra from padded cell `source` over the 8-connected moves without corner cutting:
     /// the cost to every padded cell in `out` (infinite where unreachable).
     fn dijkstra(&self, source: usize, out: &mut [f64]) {

@@ -133,12 +133,11 @@ impl ScanLayer {
         time: f64,
         known: impl Fn(DVec2) -> bool,
     ) {
-        let origin = position + DVec2::from_angle(heading).rotate(spec.mount);
-        let (a0, da) = (spec.angle_min(), spec.angle_increment());
+        let origin = spec.origin(position, heading);
         let p = self.params;
         for (k, &r) in ranges.iter().take(spec.beams).enumerate() {
             let r = f64::from(r);
-            let dir = DVec2::from_angle(heading + a0 + da * k as f64);
+            let dir = spec.direction(heading, k);
             let hit = r < spec.range_max - 1e-6;
             // Clear up to the hit (not its own cell), or the whole beam where nothing was hit.
             let clear_to = if hit { r } else { r.min(p.raytrace_range) }.min(p.raytrace_range);

@@ -176,8 +176,8 @@ impl Tracker {
     ) {
         self.clusters.clear();
         self.points.clear();
-        let origin = position + DVec2::from_angle(heading).rotate(spec.mount);
-        let (a0, da) = (spec.angle_min(), spec.angle_increment());
+        let origin = spec.origin(position, heading);
+        let da = spec.angle_increment();
         let mut last: Option<(DVec2, f64)> = None;
         for (k, &r) in ranges.iter().take(spec.beams).enumerate() {
             let r = f64::from(r);
@@ -186,7 +186,7 @@ impl Tracker {
                 last = None;
                 continue;
             }
-            let p = origin + DVec2::from_angle(heading + a0 + da * k as f64) * r;
+            let p = origin + spec.direction(heading, k) * r;
             if !keep(p) {
                 self.flush();
                 last = None;

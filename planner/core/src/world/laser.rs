@@ -95,6 +95,16 @@ impl LaserSpec {
         Ok(())
     }
 
+    /// Where the beams start from the robot at `position` facing `heading`: the mount.
+    pub fn origin(&self, position: DVec2, heading: f64) -> DVec2 {
+        position + DVec2::from_angle(heading).rotate(self.mount)
+    }
+
+    /// The unit direction of beam `k` from a robot facing `heading`.
+    pub fn direction(&self, heading: f64, k: usize) -> DVec2 {
+        DVec2::from_angle(heading + self.angle_min() + self.angle_increment() * k as f64)
+    }
+
     /// The first beam's angle from the heading (`angle_min`, rad).
     pub fn angle_min(&self) -> f64 {
         -0.5 * self.fov
@@ -169,10 +179,9 @@ impl Laser {
         ranges: &mut [f32],
     ) {
         let s = self.spec;
-        let origin = position + DVec2::from_angle(heading).rotate(s.mount);
-        let (a0, da) = (s.angle_min(), s.angle_increment());
+        let origin = s.origin(position, heading);
         for (k, out) in ranges.iter_mut().take(s.beams).enumerate() {
-            let dir = DVec2::from_angle(heading + a0 + da * k as f64);
+            let dir = s.direction(heading, k);
             let hit = self.cast(origin, dir, k as u32, movers);
             let noisy = match &self.noise {
                 Some(n) if hit < s.range_max => hit + n.sample(rng),
