@@ -4,27 +4,9 @@
 //! arc of its own heading and twist), and the stack: a lockstep run over the bus equal to
 //! `planner plan`.
 
-use std::path::PathBuf;
-
-use stack_tests::{hybrid_reaches, planner, report, root, scratch, start_stack};
-
-/// A shipped scene with its disc replaced by the Jackal: footprint, differential drive,
-/// 2 m/s, 4 rad/s, 20 m/s^2, 25 rad/s^2, facing the goal.
-fn jackal_version(scene: &str, dir: &std::path::Path) -> PathBuf {
-    let text = std::fs::read_to_string(root().join(scene)).expect("scene");
-    let radius_line = text
-        .lines()
-        .find(|l| l.starts_with("radius = "))
-        .expect("a disc robot");
-    let robot = "drive = \"differential\"\nfootprint = [[-0.21, -0.165], [-0.21, 0.165], [0.21, 0.165], [0.21, -0.165]]\nmax_speed = 2.0\nmax_turn_rate = 4.0\nmax_accel = 20.0\nmax_turn_accel = 25.0";
-    let out = dir.join(
-        std::path::Path::new(scene)
-            .file_name()
-            .expect("a file name"),
-    );
-    std::fs::write(&out, text.replacen(radius_line, robot, 1)).expect("write");
-    out
-}
+use stack_tests::{
+    hybrid_reaches, jackal_version, plan_json, planner, report, scratch, start_stack,
+};
 
 /// The closed-form unicycle: the pose after `t` from (x, y, heading) at twist (v, omega).
 fn arc(x: f64, y: f64, h: f64, v: f64, w: f64, t: f64) -> (f64, f64, f64) {
@@ -150,16 +132,7 @@ fn a_differential_lockstep_stack_equals_planner_plan_bit_for_bit() {
             .expect("the run ends");
         assert_eq!(done.exit_code(), 0, "{scene}: {:?}", done.summary_lines());
         let inproc = dir.join(format!("in-process-{}.csv", algorithm.name()));
-        let plan = planner(&[
-            "plan",
-            "--scenario",
-            &file.display().to_string(),
-            "--algorithm",
-            algorithm.name(),
-            "--json",
-            "--trajectory",
-            &inproc.display().to_string(),
-        ]);
+        let plan = plan_json(&file, algorithm.name(), Some(&inproc));
         assert_eq!(plan.status.code(), Some(0), "{}", report(&plan));
         let a = std::fs::read_to_string(&inproc).expect("in-process trajectory");
         let b = std::fs::read_to_string(run.join("trajectory.csv")).expect("stack trajectory");

@@ -312,3 +312,57 @@ pub fn realtime_stack(name: &str, processes: &str) -> (PathBuf, String, launch::
     );
     (dir, run_id, stack)
 }
+
+/// A shipped scene with its disc replaced by the Jackal: footprint, differential drive,
+/// 2 m/s, 4 rad/s, 20 m/s^2, 25 rad/s^2, facing the goal.
+pub fn jackal_version(scene: &str, dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join(scene)).expect("scene");
+    let radius_line = text
+        .lines()
+        .find(|l| l.starts_with("radius = "))
+        .expect("a disc robot");
+    let robot = "drive = \"differential\"\nfootprint = [[-0.21, -0.165], [-0.21, 0.165], [0.21, 0.165], [0.21, -0.165]]\nmax_speed = 2.0\nmax_turn_rate = 4.0\nmax_accel = 20.0\nmax_turn_accel = 25.0";
+    let out = dir.join(Path::new(scene).file_name().expect("a file name"));
+    std::fs::write(&out, text.replacen(radius_line, robot, 1)).expect("write");
+    out
+}
+
+/// A scene with the challenge's laser in place of the shape sensor (`[sensor] kind =
+/// "laser"`, 720 beams over 270 degrees, 30 m, 1 mm noise, 0.12 m ahead of the centre),
+/// written beside `scene` as `NAME-laser.toml`.
+pub fn laser_version(scene: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(scene).expect("scene");
+    assert!(
+        !text.contains("[sensor]"),
+        "{}: has a sensor",
+        scene.display()
+    );
+    let laser = "\n[sensor]\nkind = \"laser\"\nbeams = 720\nfov_deg = 270\nrange_min = 0.1\nrange = 30.0\nnoise_std = 0.001\nmount = [0.12, 0.0]\n";
+    // Before the first array of tables, so that the keys land in `[sensor]`.
+    let at = text.find("\n[[").map_or(text.len(), |i| i + 1);
+    let out = scene.with_file_name(format!(
+        "{}-laser.toml",
+        scene.file_stem().and_then(|s| s.to_str()).expect("a name")
+    ));
+    std::fs::write(&out, format!("{}{laser}\n{}", &text[..at], &text[at..])).expect("write");
+    out
+}
+
+/// `planner plan --json` of `file` with `algorithm`, writing its trajectory to `trajectory`
+/// when given.
+pub fn plan_json(file: &Path, algorithm: &str, trajectory: Option<&Path>) -> Output {
+    let file = file.display().to_string();
+    let mut args = vec![
+        "plan",
+        "--scenario",
+        &file,
+        "--algorithm",
+        algorithm,
+        "--json",
+    ];
+    let out = trajectory.map(|t| t.display().to_string());
+    if let Some(t) = &out {
+        args.extend(["--trajectory", t.as_str()]);
+    }
+    planner(&args)
+}

@@ -7,6 +7,7 @@ mod classes;
 mod docs;
 mod drive;
 mod global;
+mod laser;
 mod live;
 mod outcomes;
 mod python_bus;

@@ -25,6 +25,7 @@ use planner::{Algorithm, GiveUp};
 use planner_app::{BadInput, Heartbeat, bad, exit_code, outcome_code};
 use planner_bus::{
     self as bus, Bus, CommandSample, GiveUpCode, MapRect, MapSample, ObstacleSample, PoseSample,
+    ScanSample,
 };
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -161,6 +162,13 @@ fn run(cli: &Cli) -> Result<Outcome> {
     let maps = bus.sender(bus::MAP)?;
     let poses = bus.sender(bus::POSE)?;
     let obstacle_samples = bus.sender(bus::OBSTACLES)?;
+    // Only a scenario with a laser publishes scans.
+    let scans = scenario
+        .sensor
+        .laser
+        .is_some()
+        .then(|| bus.sender(bus::SCAN))
+        .transpose()?;
     let commands = bus.receiver(bus::COMMAND)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
@@ -223,6 +231,10 @@ fn run(cli: &Cli) -> Result<Outcome> {
         let (time, sensed) = (cl.time(), &cl.sensed);
         obstacle_samples
             .send_in_place_quietly(|o: &mut ObstacleSample| o.fill(step, time, sensed))?;
+        // The scan too, written where it lies in the loaned sample.
+        if let (Some(scans), Some(scan)) = (&scans, cl.scan()) {
+            scans.send_in_place_quietly(|s: &mut ScanSample| s.fill(step, &scan, dt))?;
+        }
         poses.send(pose)?;
         if unread_event {
             commands.clear_events();
@@ -266,6 +278,9 @@ fn run(cli: &Cli) -> Result<Outcome> {
                     maps.update_connections();
                     poses.update_connections();
                     obstacle_samples.update_connections();
+                    if let Some(scans) = &scans {
+                        scans.update_connections();
+                    }
                     heartbeat.beat();
                     match waitset.wait_and_process_once_with_timeout(
                         |_| {

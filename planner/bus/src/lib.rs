@@ -257,32 +257,40 @@ pub struct ScanSample {
 }
 
 impl ScanSample {
-    /// Writes one scan in place.
-    #[allow(clippy::too_many_arguments)]
-    pub fn fill(
-        &mut self,
-        sequence: u64,
-        sim_time: f64,
-        position: DVec2,
-        heading: f64,
-        spec: &planner::world::laser::LaserSpec,
-        scan_time: f64,
-        ranges: &[f32],
-    ) {
+    /// Writes one scan of control step `sequence` in place (the scan time is the control
+    /// period).
+    pub fn fill(&mut self, sequence: u64, scan: &planner::world::laser::Scan, scan_time: f64) {
         self.sequence = sequence;
-        self.sim_time = sim_time;
-        (self.x, self.y, self.heading) = (position.x, position.y, heading);
-        self.mount = spec.mount.to_array();
-        self.angle_min = spec.angle_min() as f32;
-        self.angle_max = spec.angle_max() as f32;
-        self.angle_increment = spec.angle_increment() as f32;
+        self.sim_time = scan.time;
+        (self.x, self.y, self.heading) = (scan.position.x, scan.position.y, scan.heading);
+        self.mount = scan.mount.to_array();
+        self.angle_min = scan.angle_min;
+        self.angle_increment = scan.angle_increment;
+        self.angle_max =
+            scan.angle_min + scan.angle_increment * (scan.ranges.len().max(1) - 1) as f32;
         self.time_increment = 0.0;
         self.scan_time = scan_time as f32;
-        self.range_min = spec.range_min as f32;
-        self.range_max = spec.range_max as f32;
-        let n = ranges.len().min(MAX_BEAMS);
+        self.range_min = scan.range_min;
+        self.range_max = scan.range_max;
+        let n = scan.ranges.len().min(MAX_BEAMS);
         self.count = n as u32;
-        self.ranges[..n].copy_from_slice(&ranges[..n]);
+        self.ranges[..n].copy_from_slice(&scan.ranges[..n]);
+    }
+
+    /// The scan it carries, or why the sample is invalid (naming the field and the rule).
+    pub fn scan(&self) -> Result<planner::world::laser::Scan<'_>, InvalidSample> {
+        let ranges = self.ranges()?;
+        Ok(planner::world::laser::Scan {
+            time: self.sim_time,
+            position: DVec2::new(self.x, self.y),
+            heading: self.heading,
+            mount: DVec2::from_array(self.mount),
+            angle_min: self.angle_min,
+            angle_increment: self.angle_increment,
+            range_min: self.range_min,
+            range_max: self.range_max,
+            ranges,
+        })
     }
 
     /// The ranges of the scan, or why the sample is invalid (naming the field and the rule).
@@ -743,8 +751,11 @@ mod tests {
         let ranges: Vec<f32> = (0..spec.beams).map(|i| 0.5 + i as f32 * 0.01).collect();
         let mut s = bytemuck::Zeroable::zeroed();
         let sample: &mut ScanSample = &mut s;
-        sample.fill(7, 0.35, DVec2::new(1.0, 2.0), 0.5, &spec, 0.05, &ranges);
+        let scan = planner::world::laser::Scan::of(&spec, 0.35, DVec2::new(1.0, 2.0), 0.5, &ranges);
+        sample.fill(7, &scan, 0.05);
         assert_eq!(sample.ranges().expect("valid"), &ranges[..]);
+        // What the planner reads is what was written, field for field.
+        assert_eq!(sample.scan().expect("valid"), scan);
         assert_eq!(sample.count, 720);
         assert!((f64::from(sample.angle_min) + 135f64.to_radians()).abs() < 1e-6);
         assert!((f64::from(sample.angle_max) - 135f64.to_radians()).abs() < 1e-5);

@@ -41,6 +41,7 @@ pub fn run(
     let maps = bus.receiver(bus::MAP)?;
     let poses = bus.receiver(bus::POSE)?;
     let obstacle_samples = bus.receiver(bus::OBSTACLES)?;
+    let scans = bus.receiver(bus::SCAN)?;
     let commands = bus.sender(bus::COMMAND)?;
     let statuses = bus.sender(bus::STATUS)?;
     std::fs::create_dir_all(run_dir)
@@ -123,6 +124,7 @@ pub fn run(
     // The newest obstacle sample, decoded where it lies in shared memory (nothing copied
     // out of it first), and whether it was valid.
     let mut obstacles_valid: Result<(), InvalidSample> = Ok(());
+    let mut scan_sample = None;
     let mut answered: Option<u64> = None;
     // Poses planned on (realtime: a planner that falls behind answers only the newest).
     let mut planned = 0u64;
@@ -139,6 +141,11 @@ pub fn run(
         }
         if let Some(o) = obstacle_samples.latest()? {
             obstacles_valid = o.decode(&mut sensed);
+        }
+        // With a laser, the newest scan, held where it lies in shared memory and planned on
+        // there (receiving the next one drops it: at most two are borrowed at once).
+        while let Some(s) = scans.receive()? {
+            scan_sample = Some(s);
         }
         if let Some(pose) = pose {
             if pose.ended != 0 {
@@ -162,66 +169,90 @@ pub fn run(
                         }),
                         _ => Ok(()),
                     })
-                    .and_then(|()| obstacles_valid.clone());
-                if let Err(e) = valid {
-                    // Keep the last good state, count the reject, never command garbage.
-                    rejected += 1;
-                    tracing::warn!("rejected: {e}");
-                    if let Some(r) = recorder.as_mut()
-                        && let Err(err) = r.rejected(pose.sequence, pose.sim_time, &e.to_string())
-                    {
-                        give_up_recording(&mut recorder, err);
+                    .and_then(|()| obstacles_valid.clone())
+                    .and_then(|()| match &scan_sample {
+                        None => Ok(None),
+                        Some(s) if s.sequence != pose.sequence => Err(InvalidSample {
+                            sample: "scan",
+                            sequence: s.sequence,
+                            field: "sequence".into(),
+                            rule: format!(
+                                "must be the pose's ({}): the scan is stale",
+                                pose.sequence
+                            ),
+                        }),
+                        Some(s) => s.scan().map(Some),
+                    });
+                match valid {
+                    Err(e) => {
+                        // Keep the last good state, count the reject, never command garbage.
+                        rejected += 1;
+                        tracing::warn!("rejected: {e}");
+                        if let Some(r) = recorder.as_mut()
+                            && let Err(err) =
+                                r.rejected(pose.sequence, pose.sim_time, &e.to_string())
+                        {
+                            give_up_recording(&mut recorder, err);
+                        }
+                        // Answer anyway, with the robot held still: a lockstep world waits for
+                        // every answer, and a command is never planned on bad data.
+                        let hold = CommandSample {
+                            answers: pose.sequence,
+                            mode: bus::mode_code(out.mode),
+                            ..CommandSample::default()
+                        };
+                        commands.send(hold)?;
+                        answered = Some(pose.sequence);
                     }
-                    // Answer anyway, with the robot held still: a lockstep world waits for
-                    // every answer, and a command is never planned on bad data.
-                    let hold = CommandSample {
-                        answers: pose.sequence,
-                        mode: bus::mode_code(out.mode),
-                        ..CommandSample::default()
-                    };
-                    commands.send(hold)?;
-                    answered = Some(pose.sequence);
-                } else {
-                    let obs = Observation {
-                        step: pose.sequence,
-                        time: pose.sim_time,
-                        position: DVec2::new(pose.x, pose.y),
-                        velocity: DVec2::new(pose.vx, pose.vy),
-                        heading: pose.heading,
-                        twist: Twist {
-                            v: pose.v,
-                            omega: pose.omega,
-                        },
-                        obstacles: &sensed,
-                    };
-                    last_time = Some(pose.sim_time);
-                    let started = Instant::now();
-                    planner.step_into(&obs, &mut out);
-                    let compute = started.elapsed().as_secs_f64();
-                    if let Some(r) = recorder.as_mut()
-                        && let Err(err) = r.step(
-                            pose.sequence,
-                            pose.sim_time,
-                            obs.position,
-                            pose.heading,
-                            &sensed,
-                            &out,
-                        )
-                    {
-                        give_up_recording(&mut recorder, err);
+                    Ok(scan) => {
+                        let obs = Observation {
+                            step: pose.sequence,
+                            time: pose.sim_time,
+                            position: DVec2::new(pose.x, pose.y),
+                            velocity: DVec2::new(pose.vx, pose.vy),
+                            heading: pose.heading,
+                            twist: Twist {
+                                v: pose.v,
+                                omega: pose.omega,
+                            },
+                            obstacles: &sensed,
+                            scan,
+                        };
+                        last_time = Some(pose.sim_time);
+                        let started = Instant::now();
+                        planner.step_into(&obs, &mut out);
+                        let compute = started.elapsed().as_secs_f64();
+                        if let Some(r) = recorder.as_mut()
+                            && let Err(err) = planner_record::record_step(
+                                r,
+                                pose.sequence,
+                                pose.sim_time,
+                                obs.position,
+                                pose.heading,
+                                if scan.is_some() {
+                                    planner.perceived()
+                                } else {
+                                    &sensed
+                                },
+                                scan.as_ref().zip(planner.perception()),
+                                &out,
+                            )
+                        {
+                            give_up_recording(&mut recorder, err);
+                        }
+                        // The status first (for observers: losing one never stops the robot),
+                        // the command last: answering is the last thing a step does before the
+                        // planner blocks, so the scheduler wakes the sensor on this same CPU
+                        // instead of waking another, idle one (see the README's round trip).
+                        let status = status_of(pose.sequence, &out, rejected);
+                        if let Err(e) = statuses.send(status) {
+                            tracing::debug!("status not sent: {e}");
+                        }
+                        let command = CommandSample::from_output(pose.sequence, &out, compute);
+                        commands.send(command)?;
+                        answered = Some(pose.sequence);
+                        planned += 1;
                     }
-                    // The status first (for observers: losing one never stops the robot),
-                    // the command last: answering is the last thing a step does before the
-                    // planner blocks, so the scheduler wakes the sensor on this same CPU
-                    // instead of waking another, idle one (see the README's round trip).
-                    let status = status_of(pose.sequence, &out, rejected);
-                    if let Err(e) = statuses.send(status) {
-                        tracing::debug!("status not sent: {e}");
-                    }
-                    let command = CommandSample::from_output(pose.sequence, &out, compute);
-                    commands.send(command)?;
-                    answered = Some(pose.sequence);
-                    planned += 1;
                 }
             }
         }

@@ -13,7 +13,7 @@ use std::time::Instant;
 use glam::DVec2;
 use planner::global::{LayerParams, ScanLayer, Tracker, TrackerParams};
 use planner::params::Params;
-use planner::world::laser::{Laser, LaserSpec};
+use planner::world::laser::{Laser, LaserSpec, Scan};
 use planner::world::{Geom, Scenario, SensedObstacle};
 use planner::{Algorithm, Observation, Planner, StepOutput};
 use rand::SeedableRng;
@@ -83,7 +83,10 @@ fn main() {
         let started = Instant::now();
         for k in 0..STEPS {
             let (x, h) = pose(k / 64 * 64);
-            layer.update(&spec, x, h, &scans[k % 64], k as f64 * 0.05, |_| false);
+            layer.update(
+                &Scan::of(&spec, k as f64 * 0.05, x, h, &scans[k % 64]),
+                |_| false,
+            );
         }
         let layer_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
         // Today's step: the hybrid given the static obstacles as exact shapes.
@@ -110,6 +113,7 @@ fn main() {
                 heading: s.robot.heading,
                 twist: Default::default(),
                 obstacles: &sensed,
+                scan: None,
             };
             p.step_into(&obs, &mut out);
         }
@@ -178,7 +182,7 @@ fn tracking_error() -> serde_json::Value {
                 s.bounds.separation(p).distance < 0.05
                     || statics.iter().any(|g| g.separation(p).distance < 0.05)
             };
-            tracker.update(&spec, x, heading, &ranges, t, |p| !known(p));
+            tracker.update(&Scan::of(&spec, t, x, heading, &ranges), |p| !known(p));
             for (_, c, v) in &movers {
                 let rel = *c - x;
                 let in_view = rel.length() < 2.5

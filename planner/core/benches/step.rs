@@ -63,6 +63,7 @@ fn time_steps(
             heading: 0.0,
             twist: Default::default(),
             obstacles: sensed,
+            scan: None,
         };
         planner.step_into(&obs, &mut out);
     }

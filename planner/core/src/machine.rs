@@ -12,14 +12,14 @@ use crate::dwa::Dwa;
 use crate::escape::{self, Budget, Ctx, Decision, Escape, Release, Target, Traced};
 use crate::field::{self as apf, Criterion, MinimumDetector, Repulsion, Risk};
 use crate::follow::Follower;
-use crate::global::ReplanReason;
+use crate::global::{Perception, ReplanReason};
 use crate::safety::{self, MoverClearance};
 use crate::step::{
     Algorithm, Event, GiveUp, Mode, ModeReason, Observation, Placement, PlannerSetup, Released,
     StepOutput, VirtualTarget,
 };
 use crate::track;
-use crate::world::{Body, Environment, ObstacleRef, Twist};
+use crate::world::{Body, Environment, ObstacleRef, SensedObstacle, Twist};
 
 #[derive(Debug, Clone)]
 enum State {
@@ -82,6 +82,10 @@ pub struct Planner {
     yielded_s: f64,
     /// A footprint's straight move to where it can turn ([`track::Room`]), under way.
     room: Option<track::Room>,
+    /// With a laser: the perception, made at the first scan.
+    perception: Option<Box<Perception>>,
+    /// With a laser: what the perception made of this step's scan.
+    perceived: Vec<SensedObstacle>,
 }
 
 /// Minima in a row at one place, the last a stall, at which a local planner gives up.
@@ -124,7 +128,19 @@ impl Planner {
             reached: Vec::new(),
             yielded_s: 0.0,
             room: None,
+            perception: None,
+            perceived: Vec::new(),
         }
+    }
+
+    /// With a laser, the perception (after the first scan).
+    pub fn perception(&self) -> Option<&Perception> {
+        self.perception.as_deref()
+    }
+
+    /// With a laser, what its perception made of the last scan (empty without).
+    pub fn perceived(&self) -> &[SensedObstacle] {
+        &self.perceived
     }
 
     /// The algorithm.
@@ -160,6 +176,25 @@ impl Planner {
 
     /// One control step, writing into `out` (cleared first) to reuse its buffers.
     pub fn step_into(&mut self, obs: &Observation, out: &mut StepOutput) {
+        let Some(scan) = obs.scan else {
+            return self.step_known(obs, out);
+        };
+        let (env, params) = (&self.env, self.setup.params.perception);
+        let perception = self
+            .perception
+            .get_or_insert_with(|| Box::new(Perception::new(env, params)));
+        let mut perceived = std::mem::take(&mut self.perceived);
+        perception.update(&scan, &self.env, &mut perceived);
+        let known = Observation {
+            obstacles: &perceived,
+            ..*obs
+        };
+        self.step_known(&known, out);
+        self.perceived = perceived;
+    }
+
+    /// One control step on the obstacles `obs` names.
+    fn step_known(&mut self, obs: &Observation, out: &mut StepOutput) {
         out.events.clear();
         out.rep_terms.clear();
         out.contour.clear();
@@ -920,6 +955,7 @@ mod tests {
             heading: 0.0,
             twist: Default::default(),
             obstacles: &[],
+            scan: None,
         })
     }
 
@@ -989,6 +1025,7 @@ mod tests {
                 heading: 0.0,
                 twist: Default::default(),
                 obstacles: &mover,
+                scan: None,
             });
             minima += out
                 .events

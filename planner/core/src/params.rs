@@ -125,6 +125,64 @@ pub struct Params {
     /// navfn and move_base's recovery, under the ROS names (section `[dwa]` of a params file,
     /// `--set dwa.KEY=VALUE`).
     pub dwa: DwaParams,
+    /// What a planner makes of a laser's scans (a scenario's `[sensor] kind = "laser"`): its
+    /// obstacle layer and its tracker, under `costmap_2d`'s names where it has them (section
+    /// `[perception]`, `--set perception.KEY=VALUE`). Unused with the shape sensor.
+    pub perception: PerceptionParams,
+}
+
+/// The laser perception's parameters ([`crate::global::Perception`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PerceptionParams {
+    /// The obstacle layer's cell (m); each marked cell is an obstacle of this side.
+    pub resolution: f64,
+    /// `obstacle_range`: hits beyond this are not marked (m; 2.5 for BARN).
+    pub obstacle_range: f64,
+    /// `raytrace_range`: beams clear the cells they cross out to this (m).
+    pub raytrace_range: f64,
+    /// A mark not seen again for this long is forgotten (s): what leaves the field of view
+    /// is remembered this long.
+    pub memory_s: f64,
+    /// A track this fast or faster (m/s), seen in five scans or more, is a mover: reported
+    /// as a disc with its velocity (section 4.3).
+    pub mover_speed: f64,
+}
+
+impl Default for PerceptionParams {
+    fn default() -> Self {
+        PerceptionParams {
+            resolution: 0.05,
+            obstacle_range: 2.5,
+            raytrace_range: 3.0,
+            memory_s: 30.0,
+            mover_speed: 0.3,
+        }
+    }
+}
+
+impl PerceptionParams {
+    /// Checks every range; the error names the key (`perception.KEY`) and the rule.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        for (k, v) in [
+            ("perception.resolution", self.resolution),
+            ("perception.obstacle_range", self.obstacle_range),
+            ("perception.raytrace_range", self.raytrace_range),
+            ("perception.memory_s", self.memory_s),
+            ("perception.mover_speed", self.mover_speed),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((k, format!("must be a finite number > 0, found {v}")));
+            }
+        }
+        if self.resolution < 0.005 {
+            return Err((
+                "perception.resolution",
+                format!("must be at least 0.005 m, found {}", self.resolution),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The `dwa` planner's parameters, named and defaulted as the ROS navigation stack names and
@@ -347,6 +405,7 @@ impl Default for Params {
             followers_predict_movers: true,
             fusion_escape: true,
             dwa: DwaParams::default(),
+            perception: PerceptionParams::default(),
         }
     }
 }
@@ -549,7 +608,8 @@ impl Params {
         if self.rho_min >= self.rho0 {
             return Err(("rho_min", "must be smaller than rho0".to_string()));
         }
-        self.dwa.validate()
+        self.dwa.validate()?;
+        self.perception.validate()
     }
 }
 

@@ -17,6 +17,7 @@ use crate::params::Params;
 use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, StepOutput};
 use crate::world::Scenario;
 use crate::world::SensedObstacle;
+use crate::world::laser::{Laser, LaserSpec, Scan};
 use crate::world::{Aabb, DriveLimits, Geom, GridIndex, Shape, Twist, unicycle};
 
 /// Standard gravity (m/s^2), for the energy model.
@@ -163,8 +164,13 @@ pub struct StepRecord<'a> {
     pub heading: f64,
     /// Every obstacle where it truly is.
     pub obstacles_true: &'a [SensedObstacle],
-    /// What the planner was told of (after range, occlusion and noise).
+    /// What the planner knew of: the shape sensor's report (after range, occlusion and
+    /// noise), or with a laser what its perception made of the scan (marked cells, movers).
     pub sensed: &'a [SensedObstacle],
+    /// With a laser, the scan of the step.
+    pub scan: Option<Scan<'a>>,
+    /// With a laser, the planner's perception after the scan (its layer, its tracks).
+    pub perception: Option<&'a crate::global::Perception>,
     /// What the planner computed.
     pub output: &'a StepOutput,
 }
@@ -191,7 +197,11 @@ pub struct Truth {
 impl<'a> World<'a> {
     /// The world of a scenario.
     pub fn new(scenario: &'a Scenario) -> World<'a> {
-        let statics: Vec<Geom> = scenario.static_map().iter().filter_map(Geom::new).collect();
+        let statics: Vec<Geom> = scenario
+            .true_static_map()
+            .iter()
+            .filter_map(Geom::new)
+            .collect();
         let index = GridIndex::new(statics.iter().map(Geom::aabb).collect(), 2.0);
         let obstacles_t0 = scenario
             .obstacles
@@ -593,6 +603,52 @@ impl Sensor {
     }
 }
 
+/// A `kind = "laser"` sensor on the true world: the scanner, its noise and the scan of this
+/// step (buffers made once; a scan allocates nothing).
+#[derive(Debug)]
+struct LaserRig {
+    laser: Laser,
+    rng: ChaCha8Rng,
+    ranges: Vec<f32>,
+    /// Which `[[obstacle]]`s move (the others are in the laser's static index).
+    moving: Vec<bool>,
+}
+
+impl LaserRig {
+    fn new(scenario: &Scenario, spec: LaserSpec) -> LaserRig {
+        let mut statics: Vec<Geom> = scenario
+            .true_static_map()
+            .iter()
+            .filter_map(Geom::new)
+            .collect();
+        statics.extend(
+            scenario
+                .obstacles
+                .iter()
+                .filter(|o| !o.is_moving())
+                .filter_map(|o| Geom::new(&o.shape)),
+        );
+        LaserRig {
+            laser: Laser::new(spec, scenario.bounds, statics),
+            rng: ChaCha8Rng::seed_from_u64(scenario.sensor.seed),
+            ranges: vec![spec.range_max as f32; spec.beams],
+            moving: scenario.obstacles.iter().map(|o| o.is_moving()).collect(),
+        }
+    }
+
+    /// This step's scan from the robot at `x` facing `heading`, the movers where `truth`
+    /// has them.
+    fn scan(&mut self, x: DVec2, heading: f64, truth: &Truth) {
+        let movers = truth
+            .geoms
+            .iter()
+            .zip(&self.moving)
+            .filter_map(|(g, m)| g.as_ref().filter(|_| *m));
+        self.laser
+            .scan(x, heading, movers, &mut self.rng, &mut self.ranges);
+    }
+}
+
 /// The scenario's map cell in micrometres as the bus carries it (0: no grid map), so that
 /// `planner plan` and the process stack plan on the same cells, bit for bit.
 pub fn map_cell_um(scenario: &Scenario) -> u32 {
@@ -741,8 +797,10 @@ pub struct ClosedLoop<'a> {
     truth: Truth,
     /// The obstacles at the end of the step being finished (swapped into `truth`).
     next: Truth,
-    /// What the sensor reports this step (after [`ClosedLoop::begin`]).
+    /// What the shape sensor reports this step (after [`ClosedLoop::begin`]; empty with a
+    /// laser).
     pub sensed: Vec<SensedObstacle>,
+    laser: Option<LaserRig>,
     /// The metrics so far.
     pub metrics: Metrics,
 }
@@ -767,6 +825,10 @@ impl<'a> ClosedLoop<'a> {
             truth,
             next: Truth::default(),
             sensed: Vec::new(),
+            laser: scenario
+                .sensor
+                .laser
+                .map(|spec| LaserRig::new(scenario, spec)),
             metrics,
             scenario,
         }
@@ -799,9 +861,25 @@ impl<'a> ClosedLoop<'a> {
             ));
         }
         self.world.obstacles_at(self.time(), &mut self.truth);
-        self.sensor
-            .sense(self.x, robot.radius, &self.truth, &mut self.sensed);
+        match self.laser.as_mut() {
+            Some(rig) => rig.scan(self.x, self.heading, &self.truth),
+            None => self
+                .sensor
+                .sense(self.x, robot.radius, &self.truth, &mut self.sensed),
+        }
         None
+    }
+
+    /// With a laser, this step's scan (after [`ClosedLoop::begin`]).
+    pub fn scan(&self) -> Option<Scan<'_>> {
+        let rig = self.laser.as_ref()?;
+        Some(Scan::of(
+            rig.laser.spec(),
+            self.time(),
+            self.x,
+            self.heading,
+            &rig.ranges,
+        ))
     }
 
     /// Ends a step with the planner's command: the outcome if the planner gave up or the
@@ -980,6 +1058,7 @@ pub fn run_to_end(
             heading: cl.heading,
             twist: cl.twist,
             obstacles: &cl.sensed,
+            scan: cl.scan(),
         };
         let started = Instant::now();
         planner.step_into(&obs, &mut out);
@@ -998,7 +1077,13 @@ pub fn run_to_end(
             position: cl.x,
             heading: cl.heading,
             obstacles_true: cl.obstacles_true(),
-            sensed: &cl.sensed,
+            sensed: if cl.scan().is_some() {
+                planner.perceived()
+            } else {
+                &cl.sensed
+            },
+            scan: cl.scan(),
+            perception: planner.perception(),
             output: &out,
         });
         if let Some(end) = cl.finish(Command::of(&out), out.give_up.as_ref()) {

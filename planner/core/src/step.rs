@@ -431,8 +431,12 @@ pub struct Observation<'a> {
     pub heading: f64,
     /// A differential robot's twist (zero for a holonomic robot).
     pub twist: Twist,
-    /// What the sensor reports this step.
+    /// What the shape sensor reports this step (empty with a laser).
     pub obstacles: &'a [SensedObstacle],
+    /// With a laser (`[sensor] kind = "laser"`), this step's scan: the planner's perception
+    /// ([`crate::global::Perception`]) turns it into the obstacles it knows, in place of
+    /// `obstacles`.
+    pub scan: Option<crate::world::laser::Scan<'a>>,
 }
 
 /// The output of one control step: the command and everything a recording shows.

@@ -474,6 +474,7 @@ mod tests {
             heading,
             twist,
             obstacles: &[],
+            scan: None,
         }
     }
 
@@ -510,6 +511,7 @@ mod tests {
                 heading: h,
                 twist: tw,
                 obstacles: &[],
+                scan: None,
             };
             tw = limits.window(tw, track(&s, &env, &o, &limits, desired, &mut room), s.dt);
             (x, h) = arc(x, h, tw, s.dt);

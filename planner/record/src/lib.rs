@@ -21,6 +21,14 @@
 //!   heading, red; y to its left, green), one row a step: a differential robot's heading, a
 //!   holonomic robot's direction of travel (kept while it stands still); `planner/footprint`,
 //!   a footprint robot's outline at its pose, one row a step
+//! - with a laser (`[sensor] kind = "laser"`): `planner/scan` (the hits of the step's scan
+//!   as points in the map frame, one row a step), `planner/scan/rays` (the beams of one step,
+//!   from the scanner to each range, at the steps asked for: `--record-rays`),
+//!   `planner/costmap` (the obstacle layer around the robot as an image under the map, its
+//!   pixels the layer's cells, marked cells opaque; every [`COSTMAP_EVERY`] steps),
+//!   `planner/tracks` (the tracked movers: discs, and arrows of their velocity one second
+//!   long), `planner/map_diff/unmapped` (marked cells the static map does not hold: what the
+//!   map lacks); with a laser the layer's cells are not drawn as `planner/sensed`
 //! - `plots/force` (three series: attractive, repulsive, resultant) and `plots/motion` (three
 //!   series: clearance, speed, distance to the goal), one row a step
 //!
@@ -43,13 +51,46 @@ use re_sdk::blueprint::{
 };
 use re_sdk::log::TimeColumn;
 use re_sdk_types::archetypes::{
-    Arrows2D, Boxes2D, Ellipses2D, LineStrips2D, Points2D, Scalars, SeriesLines, TextLog,
+    Arrows2D, Boxes2D, Ellipses2D, Image, LineStrips2D, Points2D, Scalars, SeriesLines, TextLog,
     Transform3D,
 };
 use re_sdk_types::datatypes::Quaternion;
 
+use planner::global::Perception;
+use planner::world::laser::Scan;
 use planner::world::{ObstacleRef, SensedObstacle, Shape};
 use planner::{Algorithm, Event, PlannerSetup, StepOutput};
+
+/// Records one step as [`Recorder::step`] does; with a laser (`laser`: the step's scan and
+/// the perception after it) also [`Recorder::perception`], and of what the planner knew only
+/// the movers as `planner/sensed` (the layer's cells are in `planner/costmap`).
+#[allow(clippy::too_many_arguments)]
+pub fn record_step(
+    r: &mut Recorder,
+    step: u64,
+    time: f64,
+    x: DVec2,
+    heading: f64,
+    sensed: &[SensedObstacle],
+    laser: Option<(&Scan, &Perception)>,
+    out: &StepOutput,
+) -> Result<(), RecordError> {
+    let Some((scan, perception)) = laser else {
+        return r.step(step, time, x, heading, sensed, out);
+    };
+    let movers: Vec<SensedObstacle> = sensed
+        .iter()
+        .filter(|o| o.id & planner::global::MOVER_ID != 0)
+        .cloned()
+        .collect();
+    r.step(step, time, x, heading, &movers, out)?;
+    r.perception(step, time, scan, perception)
+}
+
+/// Steps between two images of the obstacle layer (`planner/costmap`).
+pub const COSTMAP_EVERY: u64 = 5;
+/// Half the side of the layer's window drawn around the robot (m).
+pub const COSTMAP_WINDOW: f64 = 4.0;
 
 /// Metres of arrow per unit of force.
 pub const FORCE_SCALE: f64 = 0.5;
@@ -226,6 +267,11 @@ pub struct Recorder {
     /// Whether the static size of the look-ahead point, the virtual target and the detection
     /// circle went out (with their first rows: entities an algorithm never shows get none).
     sized: StaticSizes,
+    /// The steps whose beams are drawn (`planner/scan/rays`).
+    rays_at: Vec<u64>,
+    /// Scratch: the scan's hits, the costmap's pixels.
+    hits: Vec<[f32; 2]>,
+    pixels: Vec<u8>,
 }
 
 /// Which of the entities with a fixed size have had it logged (see [`Recorder`]).
@@ -407,6 +453,9 @@ impl Recorder {
             last_mode: None,
             last_sensed: None,
             sized: StaticSizes::default(),
+            rays_at: Vec::new(),
+            hits: Vec::new(),
+            pixels: Vec::new(),
         })
     }
 
@@ -414,6 +463,130 @@ impl Recorder {
     /// from now on, as `planner/footprint`.
     pub fn set_footprint(&mut self, footprint: Vec<DVec2>) {
         self.footprint = Some(footprint);
+    }
+
+    /// Draws the beams of these steps' scans (`planner/scan/rays`).
+    pub fn set_rays_at(&mut self, steps: Vec<u64>) {
+        self.rays_at = steps;
+    }
+
+    /// Records what the laser gave the planner at one step: the scan's hits, its rays when
+    /// asked for, the obstacle layer around the robot, the tracked movers and the cells the
+    /// static map lacks.
+    pub fn perception(
+        &mut self,
+        step: u64,
+        time: f64,
+        scan: &Scan,
+        perception: &Perception,
+    ) -> Result<(), RecordError> {
+        let rec = &self.rec;
+        rec.set_time_sequence("step", step as i64);
+        rec.set_duration_secs("sim_time", time);
+        let origin = scan.origin();
+        self.hits.clear();
+        for k in 0..scan.ranges.len() {
+            if scan.is_hit(k) {
+                self.hits
+                    .push(p32(origin + scan.direction(k) * f64::from(scan.ranges[k])));
+            }
+        }
+        rec.log(
+            "planner/scan",
+            &Points2D::new(self.hits.iter().copied())
+                .with_radii([0.015f32])
+                .with_colors([[255u8, 60, 60, 255]]),
+        )
+        .map_err(write_err)?;
+        if self.rays_at.contains(&step) {
+            let o = p32(origin);
+            rec.log(
+                "planner/scan/rays",
+                &LineStrips2D::new((0..scan.ranges.len()).map(|k| {
+                    [
+                        o,
+                        p32(origin + scan.direction(k) * f64::from(scan.ranges[k])),
+                    ]
+                }))
+                .with_radii([0.002f32]),
+            )
+            .map_err(write_err)?;
+        }
+        let tracks: Vec<_> = perception.movers().collect();
+        rec.log(
+            "planner/tracks",
+            &Arrows2D::from_vectors(tracks.iter().map(|t| p32(t.velocity)))
+                .with_origins(tracks.iter().map(|t| p32(t.position)))
+                .with_labels(
+                    tracks
+                        .iter()
+                        .map(|t| format!("track {}: {:.2} m/s", t.id, t.velocity.length())),
+                ),
+        )
+        .map_err(write_err)?;
+        rec.log(
+            "planner/tracks/discs",
+            &Ellipses2D::from_centers_and_half_sizes(
+                tracks.iter().map(|t| p32(t.position)),
+                tracks.iter().map(|t| [t.radius as f32; 2]),
+            ),
+        )
+        .map_err(write_err)?;
+        if !step.is_multiple_of(COSTMAP_EVERY) {
+            return Ok(());
+        }
+        // The layer's window around the robot, pixel (u, v) the cell u right and v up of its
+        // lower-left corner (the map is drawn +y up): marked cells opaque, cells a beam
+        // crossed faint, the rest transparent.
+        let layer = perception.layer();
+        let res = layer.resolution();
+        let (w, h, lo) = layer.frame();
+        let cell = |p: DVec2| ((p - lo) / res).floor();
+        let a = cell(scan.position - DVec2::splat(COSTMAP_WINDOW)).max(DVec2::ZERO);
+        let b = cell(scan.position + DVec2::splat(COSTMAP_WINDOW))
+            .min(DVec2::new(w as f64 - 1.0, h as f64 - 1.0));
+        if b.x < a.x || b.y < a.y {
+            return Ok(());
+        }
+        let (x0, y0) = (a.x as usize, a.y as usize);
+        let (pw, ph) = (b.x as usize - x0 + 1, b.y as usize - y0 + 1);
+        self.pixels.clear();
+        self.pixels.resize(pw * ph * 4, 0);
+        for v in 0..ph {
+            for u in 0..pw {
+                let c = layer.center(x0 + u, y0 + v);
+                let px = &mut self.pixels[(v * pw + u) * 4..][..4];
+                if layer.is_marked(c, time) {
+                    px.copy_from_slice(&[255, 140, 0, 230]);
+                } else if layer.free_seen(c) {
+                    px.copy_from_slice(&[120, 200, 255, 40]);
+                }
+            }
+        }
+        let corner = lo + DVec2::new(x0 as f64, y0 as f64) * res;
+        rec.log(
+            "planner/costmap",
+            &Transform3D::from_translation([corner.x as f32, corner.y as f32, 0.0])
+                .with_scale(res as f32),
+        )
+        .map_err(write_err)?;
+        rec.log(
+            "planner/costmap",
+            &Image::from_rgba32(self.pixels.clone(), [pw as u32, ph as u32]).with_draw_order(-10.0),
+        )
+        .map_err(write_err)?;
+        let mut unmapped = Vec::new();
+        let mut cells = Vec::new();
+        layer.marked_cells(time, &mut cells);
+        unmapped.extend(cells.iter().map(|c| p32(*c)));
+        rec.log(
+            "planner/map_diff/unmapped",
+            &Points2D::new(unmapped)
+                .with_radii([(0.5 * res) as f32])
+                .with_colors([[255u8, 0, 255, 200]]),
+        )
+        .map_err(write_err)?;
+        Ok(())
     }
 
     /// Sends the buffered rows of the per-step entities as columns.

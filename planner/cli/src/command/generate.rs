@@ -56,6 +56,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Suite::Movers => planner::generate::movers,
         Suite::Differential => planner::generate::differential,
         Suite::Indoor => return write_indoor(&out, count, seed),
+        Suite::StaleMap => return write_stale_map(&out, count, seed),
     };
     let suite = suite.name();
     std::fs::create_dir_all(&out)
@@ -70,6 +71,32 @@ pub fn run(args: Args) -> Result<ExitCode> {
     }
     println!(
         "wrote {count} {suite} scenarios (seed {seed}) to {}",
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes a `stale-map` suite: each scenario with its known and its true ROS maps beside it.
+fn write_stale_map(out: &std::path::Path, count: u32, seed: u64) -> Result<ExitCode> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the folder", out.display()))?;
+    for i in 0..count {
+        let scene = planner::generate::stale_map(seed, i);
+        let stem = format!("stale-map-{i:03}");
+        for (file, bytes) in [
+            (format!("{stem}.pgm"), scene.known_pgm.as_slice()),
+            (format!("{stem}.yaml"), scene.known_yaml.as_bytes()),
+            (format!("{stem}-truth.pgm"), scene.truth_pgm.as_slice()),
+            (format!("{stem}-truth.yaml"), scene.truth_yaml.as_bytes()),
+            (format!("{stem}.toml"), scene.toml.as_bytes()),
+        ] {
+            let path = out.join(file);
+            std::fs::write(&path, bytes)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
+    }
+    println!(
+        "wrote {count} stale-map scenarios with their known and true ROS maps (seed {seed}) to {}",
         out.display()
     );
     Ok(ExitCode::SUCCESS)
@@ -159,6 +186,10 @@ pub enum Suite {
     /// Rooms along a corridor with doorways 0.6-1.2 m wide and furniture, as ROS map_server
     /// maps (PGM and YAML beside each scenario) at 0.05 or 0.1 m, robots of several sizes.
     Indoor,
+    /// `indoor` buildings whose known map (`[map] ros`) lacks 5-20 things the true one
+    /// (`[world] ros`) holds, some across the known route or closing a doorway on it; with
+    /// the challenge's laser.
+    StaleMap,
 }
 
 impl Suite {
@@ -174,6 +205,7 @@ impl Suite {
             Suite::Movers => "movers",
             Suite::Differential => "differential",
             Suite::Indoor => "indoor",
+            Suite::StaleMap => "stale-map",
         }
     }
 }

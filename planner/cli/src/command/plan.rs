@@ -37,6 +37,9 @@ pub struct Args {
     /// The Rerun recording id (default: the scenario and algorithm names).
     #[arg(long, value_name = "ID")]
     pub recording_id: Option<String>,
+    /// With a laser, also record the beams of these steps' scans (`planner/scan/rays`).
+    #[arg(long, value_name = "STEP,...", value_delimiter = ',')]
+    pub record_rays: Vec<u64>,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -53,6 +56,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         trajectory,
         rrd,
         recording_id,
+        record_rays,
         viewer,
         params,
     } = args;
@@ -69,6 +73,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         if let Some(f) = &scenario.robot.footprint {
             r.set_footprint(f.clone());
         }
+        r.set_rays_at(record_rays);
         Some(r)
     } else {
         None
@@ -77,7 +82,16 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let (report, final_heading) = sim::run_to_end(&scenario, algorithm, &params, |s| {
         if let Some(r) = recorder.as_mut()
             && record_error.is_none()
-            && let Err(e) = r.step(s.step, s.time, s.position, s.heading, s.sensed, s.output)
+            && let Err(e) = planner_record::record_step(
+                r,
+                s.step,
+                s.time,
+                s.position,
+                s.heading,
+                s.sensed,
+                s.scan.as_ref().zip(s.perception),
+                s.output,
+            )
         {
             record_error = Some(e);
         }

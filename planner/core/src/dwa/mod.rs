@@ -123,6 +123,10 @@ pub struct Dwa {
     inflation: Inflation,
     statics: Costmap,
     map: Costmap,
+    /// The walls and the static map alone, stamped once.
+    base: Costmap,
+    /// Whether the obstacles come from a laser's picture (which forgets what it cleared).
+    forgets: bool,
     seen: Vec<u32>,
     changed: bool,
     has_movers: bool,
@@ -207,7 +211,9 @@ impl Dwa {
             footprint,
             inflation,
             map: statics.clone(),
+            base: statics.clone(),
             statics,
+            forgets: false,
             seen: Vec::new(),
             changed: true,
             has_movers: false,
@@ -266,6 +272,7 @@ impl Dwa {
         } else {
             (obs.position, obs.heading, obs.twist)
         };
+        self.forgets = obs.scan.is_some();
         self.update_costmap(env);
         let twist = match self.phase {
             Phase::Rotate { left } => self.rotate(x, theta, now, left),
@@ -294,6 +301,19 @@ impl Dwa {
 
     fn update_costmap(&mut self, env: &Environment) {
         let mut movers = false;
+        // A laser's picture forgets (cells cleared by ray tracing): when an obstacle stamped
+        // before is no longer reported, the static layer is stamped again from what is.
+        if self.forgets {
+            let now: Vec<u32> = env
+                .sensed()
+                .filter(|s| !s.is_moving())
+                .map(|s| s.id)
+                .collect();
+            if self.seen.iter().any(|id| now.binary_search(id).is_err()) {
+                self.statics.copy_from(&self.base);
+                self.seen.clear();
+            }
+        }
         for (s, g) in env.sensed_geoms() {
             if s.is_moving() {
                 movers = true;

@@ -114,6 +114,11 @@ impl Follower {
         let x = obs.position;
         let p = setup.params;
         let g = &mut self.plan;
+        if obs.scan.is_some() {
+            // A laser's picture is the memory: what it cleared or forgot is not planned
+            // around any more.
+            g.planner.forget_unseen(obs.obstacles);
+        }
         let new = g.planner.remember(obs.obstacles);
         if g.path.is_some() {
             g.unplanned.extend(new);

@@ -34,6 +34,7 @@ pub(crate) fn observe(step: u64, x: DVec2, obstacles: &[SensedObstacle]) -> Obse
         heading: 0.0,
         twist: Default::default(),
         obstacles,
+        scan: None,
     }
 }
 

@@ -28,7 +28,7 @@ pub struct IndoorScene {
 
 /// The robots, by `index % 6`: (name, half length, half width, differential); a disc has
 /// its radius as both halves.
-const ROBOTS: [(&str, f64, f64, bool); 6] = [
+pub(super) const ROBOTS: [(&str, f64, f64, bool); 6] = [
     ("disc 0.2", 0.2, 0.2, false),
     ("disc 0.15", 0.15, 0.15, false),
     ("disc 0.3", 0.3, 0.3, false),
@@ -38,16 +38,17 @@ const ROBOTS: [(&str, f64, f64, bool); 6] = [
 ];
 
 /// Occupancy in the world frame: row 0 at the bottom.
-struct Raster {
-    w: usize,
-    h: usize,
-    cell: f64,
-    occ: Vec<bool>,
+#[derive(Clone)]
+pub(super) struct Raster {
+    pub w: usize,
+    pub h: usize,
+    pub cell: f64,
+    pub occ: Vec<bool>,
 }
 
 impl Raster {
     /// Marks the cells whose centres lie in the axis-aligned box `[x0, x1] x [y0, y1]` (m).
-    fn fill(&mut self, x0: f64, y0: f64, x1: f64, y1: f64, value: bool) {
+    pub(super) fn fill(&mut self, x0: f64, y0: f64, x1: f64, y1: f64, value: bool) {
         let c = self.cell;
         let lo = |v: f64| ((v / c - 0.5).ceil().max(0.0)) as usize;
         let hi = |v: f64, n: usize| (((v / c - 0.5).floor()) as isize).min(n as isize - 1);
@@ -60,7 +61,7 @@ impl Raster {
     }
 
     /// Marks the cells whose centres lie in the disc.
-    fn disc(&mut self, cx: f64, cy: f64, r: f64) {
+    pub(super) fn disc(&mut self, cx: f64, cy: f64, r: f64) {
         let c = self.cell;
         for iy in 0..self.h {
             for ix in 0..self.w {
@@ -74,7 +75,7 @@ impl Raster {
 
     /// Whether a disc of radius `r` at `(x, y)` (m) is clear of every occupied cell's square
     /// and inside the map.
-    fn clear(&self, x: f64, y: f64, r: f64) -> bool {
+    pub(super) fn clear(&self, x: f64, y: f64, r: f64) -> bool {
         let c = self.cell;
         let (wm, hm) = (self.w as f64 * c, self.h as f64 * c);
         if x < r || y < r || x > wm - r || y > hm - r {
@@ -103,7 +104,13 @@ impl Raster {
 /// neighbours, each cell's disc clear; cells are at most 0.1 m apart, so consecutive discs
 /// overlap and a clear chain of them is a clear sweep up to the corners' few millimetres,
 /// which the 2 cm the generator adds to `r` covers).
-fn reachable(map: &Raster, a: (f64, f64), b: (f64, f64), r: f64) -> bool {
+pub(super) fn reachable(map: &Raster, a: (f64, f64), b: (f64, f64), r: f64) -> bool {
+    route(map, a, b, r).is_some()
+}
+
+/// The cells of the route a disc of radius `r` takes from `a` to `b` over the raster's cell
+/// centres (8 neighbours, breadth first), as world points; `None` if there is none.
+pub(super) fn route(map: &Raster, a: (f64, f64), b: (f64, f64), r: f64) -> Option<Vec<(f64, f64)>> {
     let c = map.cell;
     let at = |p: (f64, f64)| ((p.0 / c) as usize, (p.1 / c) as usize);
     let (s, t) = (at(a), at(b));
@@ -113,33 +120,50 @@ fn reachable(map: &Raster, a: (f64, f64), b: (f64, f64), r: f64) -> bool {
         map.clear(x, y, r)
     };
     if !ok(s.0, s.1) || !ok(t.0, t.1) {
-        return false;
+        return None;
     }
-    let mut seen = vec![false; map.w * map.h];
-    let mut stack = vec![s];
-    seen[s.1 * map.w + s.0] = true;
-    while let Some((x, y)) = stack.pop() {
+    let mut parent = vec![usize::MAX; map.w * map.h];
+    let mut queue = std::collections::VecDeque::from([s]);
+    parent[s.1 * map.w + s.0] = s.1 * map.w + s.0;
+    while let Some((x, y)) = queue.pop_front() {
         if (x, y) == t {
-            return true;
+            let mut out = Vec::new();
+            let mut i = y * map.w + x;
+            loop {
+                out.push(center(i % map.w, i / map.w));
+                if parent[i] == i {
+                    break;
+                }
+                i = parent[i];
+            }
+            out.reverse();
+            return Some(out);
         }
-        for dy in -1isize..=1 {
-            for dx in -1isize..=1 {
-                let (nx, ny) = (x as isize + dx, y as isize + dy);
-                if nx < 0 || ny < 0 || nx >= map.w as isize || ny >= map.h as isize {
-                    continue;
-                }
-                let (nx, ny) = (nx as usize, ny as usize);
-                if !seen[ny * map.w + nx] && ok(nx, ny) {
-                    seen[ny * map.w + nx] = true;
-                    stack.push((nx, ny));
-                }
+        for (dx, dy) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
+            let (nx, ny) = (x as isize + dx, y as isize + dy);
+            if nx < 0 || ny < 0 || nx >= map.w as isize || ny >= map.h as isize {
+                continue;
+            }
+            let (nx, ny) = (nx as usize, ny as usize);
+            if parent[ny * map.w + nx] == usize::MAX && ok(nx, ny) {
+                parent[ny * map.w + nx] = y * map.w + x;
+                queue.push_back((nx, ny));
             }
         }
     }
-    false
+    None
 }
 
-fn rng_for(seed: u64, index: u32) -> ChaCha8Rng {
+pub(super) fn rng_for(seed: u64, index: u32) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(
         seed.wrapping_mul(9_000_041)
             .wrapping_add(u64::from(index))
@@ -147,7 +171,7 @@ fn rng_for(seed: u64, index: u32) -> ChaCha8Rng {
     )
 }
 
-fn r3(v: f64) -> f64 {
+pub(super) fn r3(v: f64) -> f64 {
     (v * 1000.0).round() / 1000.0
 }
 
@@ -161,11 +185,101 @@ struct Room {
     doors: Vec<(f64, f64)>,
 }
 
+/// One generated building: its map, its robot and its task.
+pub(super) struct Building {
+    pub map: Raster,
+    pub start: (f64, f64),
+    pub goal: (f64, f64),
+    /// (name, half length, half width, differential), as in [`ROBOTS`].
+    pub robot: (&'static str, f64, f64, bool),
+    /// The robot's covering radius (m).
+    pub covering: f64,
+    pub wall: f64,
+    pub rooms: usize,
+    pub narrowest: f64,
+    pub pieces: u32,
+    pub draws: u32,
+}
+
 /// Instance `index` of the `indoor` suite seeded with `seed`; `name` is `indoor-NNN`.
 pub fn indoor(seed: u64, index: u32) -> IndoorScene {
-    let mut rng = rng_for(seed, index);
+    let robot = ROBOTS[index as usize % ROBOTS.len()];
+    let (b, _) = building(
+        rng_for(seed, index),
+        robot,
+        &format!("indoor {seed}/{index}"),
+    );
     let name = format!("indoor-{index:03}");
-    let (robot_name, half_l, half_w, differential) = ROBOTS[index as usize % ROBOTS.len()];
+    let mut toml = String::new();
+    let _ = writeln!(
+        toml,
+        "# Generated by `planner generate indoor --seed {seed}`: instance {index}."
+    );
+    let _ = writeln!(toml, "name = \"{name}\"");
+    let _ = writeln!(
+        toml,
+        "description = \"{} rooms along a corridor ({} m cells, walls {} m, the narrowest doorway {:.2} m), {} piece(s) of furniture, the {} ({} draw(s) until reachable for its covering disc)\"",
+        b.rooms, b.map.cell, b.wall, b.narrowest, b.pieces, b.robot.0, b.draws,
+    );
+    robot_and_sim(&mut toml, &b, 60.0, 6.0);
+    let _ = writeln!(toml, "\n[sensor]\nrange = 5.0");
+    let _ = writeln!(toml, "\n[map]\nros = \"{name}.yaml\"");
+    let (pgm, yaml) = ros_map(&b.map, &name);
+    IndoorScene { toml, yaml, pgm }
+}
+
+/// The ROS map_server image (binary PGM, row 0 at the top) and YAML of `map`, the YAML naming
+/// `<name>.pgm`.
+pub(super) fn ros_map(map: &Raster, name: &str) -> (Vec<u8>, String) {
+    let (w, h, cell) = (map.w, map.h, map.cell);
+    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+    for iy in (0..h).rev() {
+        for ix in 0..w {
+            pgm.push(if map.occ[iy * w + ix] { 0 } else { 254 });
+        }
+    }
+    let yaml = format!(
+        "image: {name}.pgm\nresolution: {cell}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n"
+    );
+    (pgm, yaml)
+}
+
+/// The `[robot]` and `[sim]` tables of a building's task: `max_time` is `base` plus `per_m`
+/// seconds a metre of the start-goal Manhattan distance.
+pub(super) fn robot_and_sim(toml: &mut String, b: &Building, base: f64, per_m: f64) {
+    let (start, goal) = (b.start, b.goal);
+    let (_, half_l, half_w, differential) = b.robot;
+    let _ = writeln!(toml, "\n[robot]");
+    let _ = writeln!(toml, "start = [{:?}, {:?}]", start.0, start.1);
+    let _ = writeln!(toml, "goal = [{:?}, {:?}]", goal.0, goal.1);
+    if differential {
+        let (a, b) = (half_l, half_w);
+        let _ = writeln!(toml, "drive = \"differential\"");
+        let _ = writeln!(
+            toml,
+            "footprint = [[{:?}, {:?}], [{a:?}, {:?}], [{a:?}, {b:?}], [{:?}, {b:?}]]",
+            -a, -b, -b, -a
+        );
+        let _ = writeln!(toml, "max_speed = 1.0");
+    } else {
+        let _ = writeln!(toml, "radius = {half_l:?}\nmax_speed = 1.0");
+    }
+    let length = (goal.0 - start.0).abs() + (goal.1 - start.1).abs();
+    let _ = writeln!(
+        toml,
+        "\n[sim]\nmax_time = {:?}",
+        (base + per_m * length).round()
+    );
+}
+
+/// A building drawn from `rng`: rooms along a corridor, furniture, a task reachable for the
+/// robot's covering disc.
+pub(super) fn building(
+    mut rng: ChaCha8Rng,
+    robot: (&'static str, f64, f64, bool),
+    label: &str,
+) -> (Building, ChaCha8Rng) {
+    let (_, half_l, half_w, differential) = robot;
     let covering = half_l.hypot(if differential { half_w } else { 0.0 });
     let covering = if differential { covering } else { half_l };
     let cell = if rng.random_bool(0.5) { 0.05 } else { 0.1 };
@@ -402,53 +516,21 @@ pub fn indoor(seed: u64, index: u32) -> IndoorScene {
         if reachable(&map, start, goal, covering + 0.02) {
             break (start, goal, pieces);
         }
-        assert!(draws < 1000, "indoor {seed}/{index}: no reachable layout");
+        assert!(draws < 1000, "{label}: no reachable layout");
     };
-    // The image: row 0 at the top.
-    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
-    for iy in (0..h).rev() {
-        for ix in 0..w {
-            pgm.push(if map.occ[iy * w + ix] { 0 } else { 254 });
-        }
-    }
-    let yaml = format!(
-        "image: {name}.pgm\nresolution: {cell}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n"
-    );
-    let mut toml = String::new();
-    let _ = writeln!(
-        toml,
-        "# Generated by `planner generate indoor --seed {seed}`: instance {index}."
-    );
-    let _ = writeln!(toml, "name = \"{name}\"");
-    let _ = writeln!(
-        toml,
-        "description = \"{} rooms along a corridor ({cell} m cells, walls {wall} m, the narrowest doorway {narrowest:.2} m), {pieces} piece(s) of furniture, the {robot_name} ({draws} draw(s) until reachable for its covering disc)\"",
-        2 * rooms_per_side,
-    );
-    let _ = writeln!(toml, "\n[robot]");
-    let _ = writeln!(toml, "start = [{:?}, {:?}]", start.0, start.1);
-    let _ = writeln!(toml, "goal = [{:?}, {:?}]", goal.0, goal.1);
-    if differential {
-        let (a, b) = (half_l, half_w);
-        let _ = writeln!(toml, "drive = \"differential\"");
-        let _ = writeln!(
-            toml,
-            "footprint = [[{:?}, {:?}], [{a:?}, {:?}], [{a:?}, {b:?}], [{:?}, {b:?}]]",
-            -a, -b, -b, -a
-        );
-        let _ = writeln!(toml, "max_speed = 1.0");
-    } else {
-        let _ = writeln!(toml, "radius = {half_l:?}\nmax_speed = 1.0");
-    }
-    let length = (goal.0 - start.0).abs() + (goal.1 - start.1).abs();
-    let _ = writeln!(
-        toml,
-        "\n[sim]\nmax_time = {:?}",
-        (60.0 + 6.0 * length).round()
-    );
-    let _ = writeln!(toml, "\n[sensor]\nrange = 5.0");
-    let _ = writeln!(toml, "\n[map]\nros = \"{name}.yaml\"");
-    IndoorScene { toml, yaml, pgm }
+    let b = Building {
+        map,
+        start,
+        goal,
+        robot,
+        covering,
+        wall,
+        rooms: 2 * rooms_per_side,
+        narrowest,
+        pieces,
+        draws,
+    };
+    (b, rng)
 }
 
 #[cfg(test)]

@@ -13,12 +13,14 @@ use crate::world::{Bounds, Shape};
 mod classes;
 mod differential;
 mod indoor;
+mod stale_map;
 
 pub use classes::{
     NEAR_GOAL_KINDS, TIGHT_GOAL_CLEARANCE, deviation, fast_thin, movers, near_goal, tight_goal,
 };
 pub use differential::{DIFFERENTIAL_KINDS, differential};
 pub use indoor::{IndoorScene, indoor};
+pub use stale_map::{StaleMapScene, stale_map};
 
 /// The survey's Table 2 set-up: a 15 x 15 world of unit cells, 50 unit-square obstacles on
 /// random cells, start at the centre of cell (1, 1), goal at the centre of cell (11, 11).

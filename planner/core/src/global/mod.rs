@@ -7,6 +7,7 @@
 //! | costmaps as `costmap_2d` and Nav2 build them: lethal, inscribed, the inflation's decay; the padded footprint and its cost (the A* planners and `dwa`) | `costmap` | [`Costmap`], [`Inflation`], [`Footprint`] |
 //! | occupancy grids, 8-connected A* without corner cutting, MovingAI checks | `grid` | [`Grid`], [`AStar`], [`WorldGrid`], [`check_scen`] |
 //! | the obstacle layer a laser builds: marks within `obstacle_range`, ray-traced clearing, marks forgotten after `memory_s` | `scan_layer` | [`ScanLayer`], [`LayerParams`] |
+//! | what a planner knows from its laser: marked cells as obstacles, tracked movers with their velocities | `perception` | [`Perception`] |
 //! | movers from scans: clusters, circle fits, nearest-neighbour tracks with constant-velocity Kalman filters | `tracker` | [`Tracker`], [`Track`] |
 //! | the plan of what is known: inflation, pruning, waypoints, replan reasons | `plan` | [`GlobalPlanner`], [`GlobalPath`], [`ReplanReason`] |
 //!
@@ -15,12 +16,14 @@
 
 mod costmap;
 mod grid;
+mod perception;
 mod plan;
 mod scan_layer;
 mod tracker;
 
 pub use costmap::{Costmap, Footprint, INSCRIBED, Inflation, LETHAL};
 pub use grid::{AStar, Grid, SQRT2, ScenCheck, WorldGrid, check_scen, octile};
+pub use perception::{MOVER_HITS, MOVER_ID, Perception};
 pub use plan::{
     GlobalPath, GlobalPlanner, PlanError, PlanMethod, ReplanReason, VISIBILITY_GRAPH_LIMIT,
     resample,

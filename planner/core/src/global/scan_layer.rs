@@ -16,8 +16,13 @@ use glam::DVec2;
 
 use super::costmap::{cell_center, cell_of};
 use crate::world::Bounds;
-use crate::world::laser::LaserSpec;
+use crate::world::laser::Scan;
 use crate::world::walk_cells;
+
+/// A mark this close before a beam's own hit is not cleared by it (m): a beam that grazes
+/// a post or a wall at a shallow angle runs along the surface it hits, within the slack of
+/// the points other beams hit there, before it ends.
+pub const SURFACE: f64 = 0.1;
 
 /// Most cells of a layer; a world that would need more gets coarser cells.
 pub const MAX_CELLS: usize = 4_000_000;
@@ -55,6 +60,10 @@ pub struct ScanLayer {
     marked: Vec<f32>,
     /// Whether a beam has passed through the cell (the laser saw it empty at least once).
     seen_free: Vec<bool>,
+    /// The marked cells' indices (each once; some may have been cleared or forgotten since).
+    live_cells: Vec<u32>,
+    /// Per cell, the hit that last marked it.
+    points: Vec<[f32; 2]>,
     params: LayerParams,
 }
 
@@ -73,6 +82,8 @@ impl ScanLayer {
             height,
             marked: vec![f32::NEG_INFINITY; width * height],
             seen_free: vec![false; width * height],
+            live_cells: Vec::new(),
+            points: vec![[0.0; 2]; width * height],
             params,
         }
     }
@@ -112,64 +123,113 @@ impl ScanLayer {
     /// first).
     pub fn marked_cells(&self, time: f64, out: &mut Vec<DVec2>) {
         out.clear();
-        for (i, &t) in self.marked.iter().enumerate() {
-            if self.live(t, time) {
-                out.push(self.center(i % self.width, i / self.width));
-            }
-        }
+        out.extend(self.marked_indices(time).map(|i| self.center_of(i)));
     }
 
-    /// Takes one scan (`ranges`, as [`crate::world::laser::Laser::scan`] writes them) from
-    /// the robot at `position` facing `heading`, at `time`: each beam clears the cells it
-    /// crosses before its hit (out to `raytrace_range`), then a hit short of `range_max` and
-    /// within `obstacle_range` marks its cell, unless `known(p)` says the static map holds
-    /// it. Allocates nothing.
-    pub fn update(
-        &mut self,
-        spec: &LaserSpec,
-        position: DVec2,
-        heading: f64,
-        ranges: &[f32],
-        time: f64,
-        known: impl Fn(DVec2) -> bool,
-    ) {
-        let origin = spec.origin(position, heading);
+    /// The indices (row-major, `y * width + x`) of the cells marked and not forgotten at
+    /// `time`, in increasing order: stable names for the cells across scans.
+    pub fn marked_indices(&self, time: f64) -> impl Iterator<Item = usize> + '_ {
+        self.live_cells
+            .iter()
+            .map(|&i| i as usize)
+            .filter(move |&i| self.live(self.marked[i], time))
+    }
+
+    /// The hit that last marked the cell of row-major index `i`.
+    pub fn point_of(&self, i: usize) -> DVec2 {
+        DVec2::new(f64::from(self.points[i][0]), f64::from(self.points[i][1]))
+    }
+
+    /// The centre of the cell of row-major index `i`.
+    pub fn center_of(&self, i: usize) -> DVec2 {
+        self.center(i % self.width, i / self.width)
+    }
+
+    /// The layer's size in cells (width, height) and its lower-left corner.
+    pub fn frame(&self) -> (usize, usize, DVec2) {
+        (self.width, self.height, self.origin)
+    }
+
+    /// Takes one scan: each beam clears the cells it crosses before its hit (out to
+    /// `raytrace_range`); then each hit short of `range_max` and within `obstacle_range`
+    /// marks its cell, unless `known(p)` says the static map holds it. Clearing comes first,
+    /// as in `costmap_2d`, so that a beam grazing a cell another beam hit does not unmark it.
+    /// Allocates nothing once the list of live marks has grown to its size.
+    pub fn update(&mut self, scan: &Scan, known: impl Fn(DVec2) -> bool) {
+        let origin = scan.origin();
         let p = self.params;
-        for (k, &r) in ranges.iter().take(spec.beams).enumerate() {
-            let r = f64::from(r);
-            let dir = spec.direction(heading, k);
-            let hit = r < spec.range_max - 1e-6;
-            // Clear up to the hit (not its own cell), or the whole beam where nothing was hit.
-            let clear_to = if hit { r } else { r.min(p.raytrace_range) }.min(p.raytrace_range);
-            let end = origin + dir * r;
-            let end_cell = self.cell_of(end);
-            self.trace(origin, dir, clear_to, end_cell.filter(|_| hit));
-            if hit
-                && r <= p.obstacle_range
-                && !known(end)
-                && let Some((x, y)) = end_cell
-            {
-                self.marked[y * self.width + x] = time as f32;
+        let range_max = f64::from(scan.range_max);
+        // A beam passes within half the beams' spacing of a point it saw through, plus 3 mm
+        // (three standard deviations of the challenge laser's noise).
+        let half_gap = 0.5 * f64::from(scan.angle_increment);
+        let slack = |t: f64| 0.003 + half_gap * t.max(0.0);
+        for k in 0..scan.ranges.len() {
+            let r = f64::from(scan.ranges[k]);
+            let dir = scan.direction(k);
+            // Clear up to the hit, or the whole beam where nothing was hit.
+            let clear_to = r.min(p.raytrace_range).min(range_max);
+            self.trace(origin, dir, clear_to, slack);
+        }
+        let time = scan.time as f32;
+        for k in 0..scan.ranges.len() {
+            let r = f64::from(scan.ranges[k]);
+            if !scan.is_hit(k) || r > p.obstacle_range {
+                continue;
+            }
+            let end = origin + scan.direction(k) * r;
+            if known(end) {
+                continue;
+            }
+            if let Some((x, y)) = self.cell_of(end) {
+                let i = y * self.width + x;
+                if !self.live(self.marked[i], scan.time) {
+                    self.live_cells.push(i as u32);
+                }
+                self.marked[i] = time;
+                self.points[i] = [end.x as f32, end.y as f32];
             }
         }
+        // Drop the marks cleared or forgotten from the list (it holds each live mark once).
+        let (marked, memory) = (&self.marked, self.params.memory_s);
+        self.live_cells
+            .retain(|&i| f64::from(marked[i as usize]) > scan.time - memory);
+        self.live_cells.sort_unstable();
+        self.live_cells.dedup();
     }
 
-    /// Clears the cells the ray from `o` along the unit `dir` crosses up to `len` (each once,
-    /// walked as Amanatides and Woo do), but `keep` (the hit's own cell): a beam that passed
-    /// through a cell saw it empty.
-    fn trace(&mut self, o: DVec2, dir: DVec2, len: f64, keep: Option<(usize, usize)>) {
+    /// Walks the cells the ray from `o` along the unit `dir` crosses up to `len` (each once,
+    /// as Amanatides and Woo do). A marked cell is cleared only when the ray passes through
+    /// the hit that marked it (within `slack(t)` of it, `t` along the ray and at least
+    /// [`SURFACE`] before the ray's end): a beam
+    /// that grazes a cell of a cylinder another beam hit saw past it, not through it, and
+    /// leaves it marked. A cell whose centre the ray passes within a quarter cell of was seen
+    /// empty.
+    fn trace(&mut self, o: DVec2, dir: DVec2, len: f64, slack: impl Fn(f64) -> f64) {
         let Some(start) = self.cell_of(o) else {
             return;
         };
         let frame = (self.origin, self.resolution, (self.width, self.height));
-        let keep = keep.map(|(x, y)| y * self.width + x);
-        let width = self.width;
-        let (marked, seen_free) = (&mut self.marked, &mut self.seen_free);
+        let (width, res, lo) = (self.width, self.resolution, self.origin);
+        let (marked, seen_free, points) = (&mut self.marked, &mut self.seen_free, &self.points);
         walk_cells(frame, o, dir, start, len, |cx, cy, _| {
             let i = cy * width + cx;
-            if Some(i) != keep {
-                marked[i] = f32::NEG_INFINITY;
+            let off = |q: DVec2| {
+                let rel = q - o;
+                let t = rel.dot(dir);
+                (t, (rel - dir * t).length())
+            };
+            let centre = cell_center(lo, res, cx, cy);
+            let (t, d) = off(centre);
+            if d <= 0.25 * res && t < len {
                 seen_free[i] = true;
+            }
+            if marked[i] > f32::NEG_INFINITY {
+                let q = DVec2::new(f64::from(points[i][0]), f64::from(points[i][1]));
+                let (t, d) = off(q);
+                let e = slack(t);
+                if d <= e && t < len - SURFACE {
+                    marked[i] = f32::NEG_INFINITY;
+                }
             }
             true
         });
@@ -179,7 +239,7 @@ impl ScanLayer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::laser::Laser;
+    use crate::world::laser::{Laser, LaserSpec};
     use crate::world::{Geom, Shape};
     use rand::SeedableRng;
 
@@ -227,13 +287,13 @@ mod tests {
         let mut layer = ScanLayer::new(&bounds(), 0.05, LayerParams::default());
         // A post 1.5 m ahead: its near side (1.3 m) is marked; the cells before it cleared.
         let r = scan(post(DVec2::new(4.5, 5.0)), x, 0.0);
-        layer.update(&spec(), x, 0.0, &r, 0.0, |_| false);
+        layer.update(&Scan::of(&spec(), 0.0, x, 0.0, &r), |_| false);
         assert!(layer.is_marked(DVec2::new(4.31, 5.0), 0.0));
         assert!(!layer.is_marked(DVec2::new(4.0, 5.0), 0.0));
         assert!(layer.free_seen(DVec2::new(4.0, 5.0)));
         // The post is taken away: the next scan's beams pass through its cells and clear them.
         let r = scan(Vec::new(), x, 0.0);
-        layer.update(&spec(), x, 0.0, &r, 0.05, |_| false);
+        layer.update(&Scan::of(&spec(), 0.05, x, 0.0, &r), |_| false);
         assert!(!layer.is_marked(DVec2::new(4.31, 5.0), 0.05));
         // The walls 7 m away are beyond obstacle_range: not marked.
         let mut marked = Vec::new();
@@ -250,16 +310,15 @@ mod tests {
         };
         let mut layer = ScanLayer::new(&bounds(), 0.05, params);
         let world = post(DVec2::new(4.5, 5.0));
-        layer.update(&spec(), x, 0.0, &scan(world.clone(), x, 0.0), 0.0, |_| {
-            false
-        });
+        let r = scan(world.clone(), x, 0.0);
+        layer.update(&Scan::of(&spec(), 0.0, x, 0.0, &r), |_| false);
         // The robot turns its back on the post (270 degrees of view: it is behind it now).
         let back = std::f64::consts::PI;
-        layer.update(&spec(), x, back, &scan(world.clone(), x, back), 1.0, |_| {
-            false
-        });
+        let r = scan(world.clone(), x, back);
+        layer.update(&Scan::of(&spec(), 1.0, x, back, &r), |_| false);
         assert!(layer.is_marked(DVec2::new(4.31, 5.0), 1.0), "remembered");
-        layer.update(&spec(), x, back, &scan(world, x, back), 2.5, |_| false);
+        let r = scan(world, x, back);
+        layer.update(&Scan::of(&spec(), 2.5, x, back, &r), |_| false);
         assert!(
             !layer.is_marked(DVec2::new(4.31, 5.0), 2.5),
             "forgotten after 2 s"
@@ -271,7 +330,7 @@ mod tests {
         let x = DVec2::new(3.0, 5.0);
         let mut layer = ScanLayer::new(&bounds(), 0.05, LayerParams::default());
         let r = scan(post(DVec2::new(4.5, 5.0)), x, 0.0);
-        layer.update(&spec(), x, 0.0, &r, 0.0, |p| {
+        layer.update(&Scan::of(&spec(), 0.0, x, 0.0, &r), |p| {
             (p - DVec2::new(4.5, 5.0)).length() < 0.3
         });
         let mut marked = Vec::new();

@@ -9,7 +9,7 @@
 
 use glam::DVec2;
 
-use crate::world::laser::LaserSpec;
+use crate::world::laser::Scan;
 
 /// How clusters are cut and tracks kept.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +55,8 @@ pub struct Track {
     pub seen: f64,
     /// Scans it was seen in.
     pub hits: u32,
+    /// Where it was first seen (m): a post's estimate jitters about it, a mover leaves it.
+    pub first: DVec2,
     /// The covariance of (x, vx) and of (y, vy): the two axes are independent in this model.
     cov: [[f64; 2]; 2],
 }
@@ -85,20 +87,13 @@ impl Tracker {
         &self.tracks
     }
 
-    /// Takes one scan (`ranges` from the robot at `position` facing `heading`, at `time`);
-    /// `keep(p)` says whether a hit at `p` is to be tracked (e.g. not on the static map).
-    pub fn update(
-        &mut self,
-        spec: &LaserSpec,
-        position: DVec2,
-        heading: f64,
-        ranges: &[f32],
-        time: f64,
-        keep: impl Fn(DVec2) -> bool,
-    ) {
+    /// Takes one scan; `keep(p)` says whether a hit at `p` is to be tracked (e.g. not on the
+    /// static map).
+    pub fn update(&mut self, scan: &Scan, keep: impl Fn(DVec2) -> bool) {
+        let time = scan.time;
         let dt = (time - self.time).max(0.0);
         self.time = time;
-        self.cluster(spec, position, heading, ranges, keep);
+        self.cluster(scan, keep);
         // Predict.
         let q = self.params.accel_std * self.params.accel_std;
         for t in &mut self.tracks {
@@ -156,6 +151,7 @@ impl Tracker {
                     radius,
                     seen: time,
                     hits: 1,
+                    first: centre,
                     cov: [[r, 0.0], [0.0, 1.0]],
                 });
                 self.next_id = self.next_id.wrapping_add(1);
@@ -166,27 +162,20 @@ impl Tracker {
     }
 
     /// Cuts this scan's kept hits into clusters, into `self.clusters`.
-    fn cluster(
-        &mut self,
-        spec: &LaserSpec,
-        position: DVec2,
-        heading: f64,
-        ranges: &[f32],
-        keep: impl Fn(DVec2) -> bool,
-    ) {
+    fn cluster(&mut self, scan: &Scan, keep: impl Fn(DVec2) -> bool) {
         self.clusters.clear();
         self.points.clear();
-        let origin = spec.origin(position, heading);
-        let da = spec.angle_increment();
+        let origin = scan.origin();
+        let da = f64::from(scan.angle_increment);
         let mut last: Option<(DVec2, f64)> = None;
-        for (k, &r) in ranges.iter().take(spec.beams).enumerate() {
+        for (k, &r) in scan.ranges.iter().enumerate() {
             let r = f64::from(r);
-            if r >= spec.range_max - 1e-6 || r <= spec.range_min + 1e-6 {
+            if !scan.is_hit(k) {
                 self.flush();
                 last = None;
                 continue;
             }
-            let p = origin + spec.direction(heading, k) * r;
+            let p = origin + scan.direction(k) * r;
             if !keep(p) {
                 self.flush();
                 last = None;
@@ -253,7 +242,7 @@ fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::laser::Laser;
+    use crate::world::laser::{Laser, LaserSpec};
     use crate::world::{Bounds, Geom, Shape};
     use rand::SeedableRng;
 
@@ -298,7 +287,8 @@ mod tests {
                 &mut rng,
                 &mut ranges,
             );
-            tracker.update(&spec, x, std::f64::consts::FRAC_PI_2, &ranges, t, keep);
+            let scan = Scan::of(&spec, t, x, std::f64::consts::FRAC_PI_2, &ranges);
+            tracker.update(&scan, keep);
         }
         let tracks = tracker.tracks();
         assert_eq!(tracks.len(), 2, "{tracks:?}");

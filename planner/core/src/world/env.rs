@@ -166,6 +166,20 @@ impl Environment {
         }
     }
 
+    /// Whether a wall or a static-map obstacle lies within `d` of `p` (what the planner knew
+    /// before it sensed anything).
+    pub fn known_within(&self, p: DVec2, d: f64) -> bool {
+        if self.bounds.walls(p).iter().any(|w| w.distance <= d) {
+            return true;
+        }
+        let q = Aabb { min: p, max: p }.inflated(d);
+        let mut near = false;
+        self.index.for_each_overlapping(&q, |i| {
+            near = near || self.statics[i].separation(p).distance <= d;
+        });
+        near
+    }
+
     /// The nearest obstacle within `radius` of `p` (walls included), if any.
     pub fn nearest(&self, p: DVec2, radius: f64) -> Option<(ObstacleRef, Separation)> {
         let mut best: Option<(ObstacleRef, Separation)> = None;

@@ -128,6 +128,74 @@ impl LaserSpec {
     }
 }
 
+/// One scan as a planner receives it: `sensor_msgs/LaserScan`'s geometry in its `f32` fields
+/// (as the bus carries them, so that `planner plan` and the process stack read the same
+/// numbers), the pose it was taken from, its time and its ranges. The planner side knows a
+/// scan only through this.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scan<'a> {
+    /// When it was taken (s).
+    pub time: f64,
+    /// The robot's centre when it was taken.
+    pub position: DVec2,
+    /// The robot's heading when it was taken (rad).
+    pub heading: f64,
+    /// The scanner's position in the robot frame (x forward, m).
+    pub mount: DVec2,
+    /// The first beam's angle from the heading (rad).
+    pub angle_min: f32,
+    /// The angle between two beams (rad).
+    pub angle_increment: f32,
+    /// Ranges at or below this are not hits (m).
+    pub range_min: f32,
+    /// Ranges at or above this are not hits (m).
+    pub range_max: f32,
+    /// Each beam's range (m), `range_max` where it hit nothing.
+    pub ranges: &'a [f32],
+}
+
+impl<'a> Scan<'a> {
+    /// The scan a laser of `spec` took from `position` facing `heading` at `time`, with the
+    /// first `spec.beams` of `ranges`.
+    pub fn of(
+        spec: &LaserSpec,
+        time: f64,
+        position: DVec2,
+        heading: f64,
+        ranges: &'a [f32],
+    ) -> Scan<'a> {
+        Scan {
+            time,
+            position,
+            heading,
+            mount: spec.mount,
+            angle_min: spec.angle_min() as f32,
+            angle_increment: spec.angle_increment() as f32,
+            range_min: spec.range_min as f32,
+            range_max: spec.range_max as f32,
+            ranges: &ranges[..spec.beams.min(ranges.len())],
+        }
+    }
+
+    /// Where the beams start: the mount, in the world.
+    pub fn origin(&self) -> DVec2 {
+        self.position + DVec2::from_angle(self.heading).rotate(self.mount)
+    }
+
+    /// The unit direction of beam `k` in the world.
+    pub fn direction(&self, k: usize) -> DVec2 {
+        DVec2::from_angle(
+            self.heading + f64::from(self.angle_min) + f64::from(self.angle_increment) * k as f64,
+        )
+    }
+
+    /// Whether beam `k`'s range is a hit: short of `range_max` and beyond `range_min`.
+    pub fn is_hit(&self, k: usize) -> bool {
+        let r = self.ranges[k];
+        r < self.range_max - 1e-6 && r > self.range_min + 1e-6
+    }
+}
+
 /// A laser over a static world: its walls and shapes indexed once.
 #[derive(Debug, Clone)]
 pub struct Laser {
@@ -170,19 +238,23 @@ impl Laser {
     /// now, into `ranges` (its first `spec.beams` entries; a longer slice keeps the rest): each
     /// beam's range to the first hit, `range_max` where nothing is within it, noise added and
     /// the result clamped to `[range_min, range_max]`. Allocates nothing.
-    pub fn scan(
+    // `movers` is cloned once a beam (a slice or a cheap iterator over the step's movers).
+    #[allow(clippy::needless_pass_by_value)]
+    pub fn scan<'g, M>(
         &mut self,
         position: DVec2,
         heading: f64,
-        movers: &[Geom],
+        movers: M,
         rng: &mut impl Rng,
         ranges: &mut [f32],
-    ) {
+    ) where
+        M: IntoIterator<Item = &'g Geom> + Clone,
+    {
         let s = self.spec;
         let origin = s.origin(position, heading);
         for (k, out) in ranges.iter_mut().take(s.beams).enumerate() {
             let dir = s.direction(heading, k);
-            let hit = self.cast(origin, dir, k as u32, movers);
+            let hit = self.cast(origin, dir, k as u32, movers.clone());
             let noisy = match &self.noise {
                 Some(n) if hit < s.range_max => hit + n.sample(rng),
                 _ => hit,
@@ -193,7 +265,13 @@ impl Laser {
 
     /// The range along the unit `dir` from `origin` to the first wall, static shape or mover,
     /// `range_max` when none is within it (exact, no noise); `beam` tags the shapes tested.
-    pub fn cast(&mut self, origin: DVec2, dir: DVec2, beam: u32, movers: &[Geom]) -> f64 {
+    pub fn cast<'g>(
+        &mut self,
+        origin: DVec2,
+        dir: DVec2,
+        beam: u32,
+        movers: impl IntoIterator<Item = &'g Geom>,
+    ) -> f64 {
         let max = self.spec.range_max;
         let mut best = wall_hit(&self.bounds, origin, dir).min(max);
         for g in movers {

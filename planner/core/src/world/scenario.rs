@@ -143,6 +143,10 @@ pub struct SensorSpec {
     /// An extension: report only the obstacles in line of sight from the robot's centre (a
     /// laser cannot see behind a cylinder). Default false.
     pub occlusion: bool,
+    /// `kind = "laser"`: the scanner (then `range` and `noise_std` are its beams' length and
+    /// range noise, and `range`, `noise_std`, `occlusion` above do not apply to shapes).
+    /// `None`: `kind = "shapes"`, the shape sensor.
+    pub laser: Option<crate::world::laser::LaserSpec>,
 }
 
 /// An extension: the BARN benchmark's reference path of this world (`[barn]`).
@@ -349,8 +353,11 @@ pub struct Scenario {
     pub sensor: SensorSpec,
     /// The obstacles the sensor reports.
     pub obstacles: Vec<ObstacleSpec>,
-    /// The static map, if any.
+    /// The static map, if any: what the planner knows from the start.
     pub grid: Option<GridSpec>,
+    /// What exists in truth and what a laser sees (`[world] ros`), when it differs from the
+    /// known map; `None`: the truth is the known map.
+    pub truth: Option<GridSpec>,
     /// The BARN reference path, for the benchmark's metric.
     pub barn: Option<BarnSpec>,
 }
@@ -393,9 +400,18 @@ impl Scenario {
             .unwrap_or_default()
     }
 
-    /// Every obstacle that never moves: the static map and the static `[[obstacle]]`s.
+    /// The true static map: the `[world] ros` map's blocked cells, or the known map's.
+    pub fn true_static_map(&self) -> Vec<Shape> {
+        match &self.truth {
+            Some(t) => t.blocked_shapes(),
+            None => self.static_map(),
+        }
+    }
+
+    /// Every obstacle that never moves, in truth: the true static map and the static
+    /// `[[obstacle]]`s.
     pub fn static_obstacles(&self) -> Vec<Shape> {
-        let mut out = self.static_map();
+        let mut out = self.true_static_map();
         out.extend(
             self.obstacles
                 .iter()
@@ -487,8 +503,12 @@ struct RawBarn {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawWorld {
-    min: [f64; 2],
-    max: [f64; 2],
+    min: Option<[f64; 2]>,
+    max: Option<[f64; 2]>,
+    /// What exists and what a laser sees, when the known map (`[map] ros`) is out of date.
+    ros: Option<String>,
+    #[serde(default)]
+    unknown: Unknown,
 }
 
 #[derive(Debug, Deserialize)]
@@ -519,10 +539,15 @@ struct RawSim {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSensor {
+    kind: Option<String>,
     range: Option<f64>,
     noise_std: Option<f64>,
     seed: Option<u64>,
     occlusion: Option<bool>,
+    beams: Option<usize>,
+    fov_deg: Option<f64>,
+    range_min: Option<f64>,
+    mount: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -546,6 +571,57 @@ struct RawObstacle {
 struct RawGrid {
     map: String,
     cell_size: Option<f64>,
+}
+
+/// The laser of a `[sensor]` table with `kind = "laser"` (`None` for `kind = "shapes"`).
+fn laser_spec(
+    ck: &Checker,
+    raw: Option<&RawSensor>,
+) -> Result<Option<crate::world::laser::LaserSpec>, ScenarioError> {
+    use crate::world::laser::LaserSpec;
+    let Some(raw) = raw else { return Ok(None) };
+    match raw.kind.as_deref() {
+        None | Some("shapes") => {
+            for (key, set) in [
+                ("beams", raw.beams.is_some()),
+                ("fov_deg", raw.fov_deg.is_some()),
+                ("range_min", raw.range_min.is_some()),
+                ("mount", raw.mount.is_some()),
+            ] {
+                if set {
+                    return Err(ck.err(
+                        format!("sensor.{key}"),
+                        "is a laser's key: it needs `kind = \"laser\"`",
+                    ));
+                }
+            }
+            Ok(None)
+        }
+        Some("laser") => {
+            if raw.occlusion.is_some() {
+                return Err(ck.err(
+                    "sensor.occlusion",
+                    "is the shape sensor's line-of-sight test: a laser never sees behind a hit",
+                ));
+            }
+            let d = LaserSpec::jackal();
+            let spec = LaserSpec {
+                beams: raw.beams.unwrap_or(d.beams),
+                fov: raw.fov_deg.map_or(d.fov, f64::to_radians),
+                range_min: raw.range_min.unwrap_or(d.range_min),
+                range_max: raw.range.unwrap_or(d.range_max),
+                noise_std: raw.noise_std.unwrap_or(d.noise_std),
+                mount: raw.mount.map_or(d.mount, DVec2::from_array),
+            };
+            spec.validate()
+                .map_err(|(key, rule)| ck.err(format!("sensor.{key}"), rule))?;
+            Ok(Some(spec))
+        }
+        Some(other) => Err(ck.err(
+            "sensor.kind",
+            format!("must be \"shapes\" or \"laser\", found \"{other}\""),
+        )),
+    }
 }
 
 struct Checker<'a> {
@@ -744,14 +820,17 @@ fn check_footprint_free(ck: &Checker, s: &Scenario, at: &Shape) -> Result<(), Sc
             ));
         }
     }
-    if let Some(g) = &s.grid {
+    for g in s.grid.iter().chain(s.truth.iter()) {
         let bb = at.aabb();
         for shape in g.blocked_shapes() {
             if shape.aabb().overlaps(&bb) && Geom::new(&shape).is_some_and(|c| robot.gap(&c) <= 0.0)
             {
                 return Err(ck.err(
                     "robot.start",
-                    format!("must be collision-free: {where_} overlaps a blocked cell of the grid"),
+                    format!(
+                        "must be collision-free: {where_} overlaps a blocked cell of {}",
+                        g.key
+                    ),
                 ));
             }
         }
@@ -830,22 +909,68 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         }
     };
 
-    let bounds = match (&raw.world, &grid) {
-        (Some(w), _) => {
-            let min = ck.vec("world.min", w.min)?;
-            let max = ck.vec("world.max", w.max)?;
+    let truth = match raw
+        .world
+        .as_ref()
+        .and_then(|w| w.ros.as_ref().map(|r| (r, w.unknown)))
+    {
+        None => None,
+        Some((ros, unknown)) => {
+            let yaml = file.parent().unwrap_or(Path::new(".")).join(ros);
+            let og = OccupancyGrid::load(&yaml).map_err(|e| ck.err("world.ros", format!("{e}")))?;
+            let map = og.to_grid_map(unknown);
+            if !map.blocked.iter().any(|b| !b) {
+                return Err(ck.err("world.ros", "the map has no free cell"));
+            }
+            Some(GridSpec {
+                map_path: yaml,
+                cell_size: og.resolution,
+                map,
+                origin: og.origin,
+                key: "world.ros",
+            })
+        }
+    };
+    if truth.is_some() && raw.sensor.as_ref().and_then(|s| s.kind.as_deref()) != Some("laser") {
+        return Err(ck.err(
+            "world.ros",
+            "a true world that differs from the known map needs [sensor] kind = \"laser\" (the shape sensor reports only [[obstacle]]s)",
+        ));
+    }
+    let extent = grid.as_ref().or(truth.as_ref()).map(GridSpec::extent);
+    let given = raw
+        .world
+        .as_ref()
+        .and_then(|w| w.min.zip(w.max).map(|m| (w, m)));
+    if let Some(w) = &raw.world
+        && w.min.is_some() != w.max.is_some()
+    {
+        return Err(ck.err(
+            if w.min.is_none() {
+                "world.min"
+            } else {
+                "world.max"
+            },
+            "is required with the other: the world's corners come as a pair",
+        ));
+    }
+    let bounds = match (given, extent) {
+        (Some((w, (min, max))), _) => {
+            let min = ck.vec("world.min", min)?;
+            let max = ck.vec("world.max", max)?;
             if !(max.x > min.x && max.y > min.y) {
                 return Err(ck.err(
                     "world.max",
                     format!(
                         "must exceed world.min in x and y; min = {:?}, max = {:?}",
-                        w.min, w.max
+                        w.min.unwrap_or_default(),
+                        w.max.unwrap_or_default()
                     ),
                 ));
             }
             Bounds { min, max }
         }
-        (None, Some(g)) => g.extent(),
+        (None, Some(e)) => e,
         (None, None) => {
             return Err(ck.err(
                 "world",
@@ -896,7 +1021,9 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         ));
     }
 
+    let laser = laser_spec(&ck, raw.sensor.as_ref())?;
     let sensor = SensorSpec {
+        laser,
         range: raw
             .sensor
             .as_ref()
@@ -916,6 +1043,17 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
             .as_ref()
             .and_then(|s| s.occlusion)
             .unwrap_or(false),
+    };
+
+    let sensor = if sensor.laser.is_some() {
+        // The laser's range and noise are its own; the shape sensor's do not apply.
+        SensorSpec {
+            range: None,
+            noise_std: 0.0,
+            ..sensor
+        }
+    } else {
+        sensor
     };
 
     let barn = match &raw.barn {
@@ -949,6 +1087,7 @@ fn validate(raw: RawScenario, file: &Path) -> Result<Scenario, ScenarioError> {
         sensor,
         obstacles,
         grid,
+        truth,
         barn,
     };
     check_free(&ck, &scenario)?;
@@ -1187,7 +1326,10 @@ fn check_free(ck: &Checker, s: &Scenario) -> Result<(), ScenarioError> {
                 ));
             }
         }
-        if let Some(g) = &s.grid {
+        // The start is clear in the known map and in truth; the goal in the known map (a
+        // goal the truth blocks is a task the planner must find unreachable).
+        let truth = s.truth.as_ref().filter(|_| name == "robot.start");
+        for g in s.grid.iter().chain(truth) {
             for shape in g.blocked_shapes() {
                 let aabb = shape.aabb();
                 if aabb.distance_to(p) < r {
@@ -1199,8 +1341,9 @@ fn check_free(ck: &Checker, s: &Scenario) -> Result<(), ScenarioError> {
                         return Err(ck.err(
                             name,
                             format!(
-                                "must be collision-free: the robot's disc (radius {r}) at {:?} overlaps a blocked cell of the grid near column {cx}, row {cy}",
-                                [p.x, p.y]
+                                "must be collision-free: the robot's disc (radius {r}) at {:?} overlaps a blocked cell of {} near column {cx}, row {cy}",
+                                [p.x, p.y],
+                                g.key
                             ),
                         ));
                     }

@@ -1,0 +1,189 @@
+//! What a planner knows from a laser (a scenario's `[sensor] kind = "laser"`): its scans go
+//! into an obstacle layer ([`ScanLayer`]: marked within `obstacle_range`, cleared by ray
+//! tracing, forgotten `memory_s` after they were last seen) and a tracker ([`Tracker`]), and
+//! come out as the obstacles every planner reads, so that each of them, `dwa` included, runs
+//! on either sensor kind unchanged:
+//!
+//! - each marked cell is a square obstacle of the layer's cell, named by its cell index (a
+//!   stable id from scan to scan), static: the repulsion of eqs. 2 and 4, the guard, the
+//!   risk judgement and the A* planners' costmaps are computed from what is marked, with the
+//!   footprint's clearance as for any shape;
+//! - each track at least `mover_speed` fast, seen in [`MOVER_HITS`] scans, gone
+//!   [`MOVER_TRAVEL`] from where it was first seen and now where the laser once saw empty
+//!   space is a mover: a
+//!   disc of the fitted radius with the filter's velocity (section 4.3 gets its positions and
+//!   velocities from the scans). Its cells stay among the layer's obstacles (a track taken
+//!   for a mover that is not one costs a prediction, never the obstacle); those it leaves
+//!   behind are cleared by the beams that later pass where it was.
+//!
+//! What the static map holds (hits within half a cell of a wall or a map shape) is neither
+//! marked nor tracked: the planner knows it already.
+
+use glam::DVec2;
+
+use super::scan_layer::{LayerParams, ScanLayer};
+use super::tracker::{Track, Tracker, TrackerParams};
+use crate::params::PerceptionParams;
+use crate::world::laser::Scan;
+use crate::world::{Environment, SensedObstacle, Shape};
+
+/// Scans a track must have been seen in before it counts as a mover.
+pub const MOVER_HITS: u32 = 5;
+/// How far a track must have gone from where it was first seen to count as a mover (m).
+pub const MOVER_TRAVEL: f64 = 0.3;
+/// The largest radius of a mover (m): a wider cluster is a piece of a wall or furniture, whose
+/// centre slides along it as the robot sees more of it.
+pub const MOVER_RADIUS: f64 = 0.6;
+/// Ids of movers: the track's id with this bit set (cell ids stay below it).
+pub const MOVER_ID: u32 = 1 << 31;
+
+/// The laser perception of one run.
+#[derive(Debug, Clone)]
+pub struct Perception {
+    layer: ScanLayer,
+    tracker: Tracker,
+    params: PerceptionParams,
+}
+
+impl Perception {
+    /// A perception over the world of `env` with nothing seen yet.
+    pub fn new(env: &Environment, params: PerceptionParams) -> Perception {
+        let layer = ScanLayer::new(
+            &env.bounds,
+            params.resolution,
+            LayerParams {
+                obstacle_range: params.obstacle_range,
+                raytrace_range: params.raytrace_range,
+                memory_s: params.memory_s,
+            },
+        );
+        Perception {
+            layer,
+            tracker: Tracker::new(TrackerParams::default()),
+            params,
+        }
+    }
+
+    /// The obstacle layer.
+    pub fn layer(&self) -> &ScanLayer {
+        &self.layer
+    }
+
+    /// The tracks that count as movers now.
+    pub fn movers(&self) -> impl Iterator<Item = &Track> {
+        let speed = self.params.mover_speed;
+        self.tracker
+            .tracks()
+            .iter()
+            .filter(move |t| is_mover(t, speed, &self.layer))
+    }
+
+    /// Takes one scan and writes what the planner knows beyond its static map into `out`
+    /// (cleared first): the marked cells, then the movers.
+    pub fn update(&mut self, scan: &Scan, env: &Environment, out: &mut Vec<SensedObstacle>) {
+        let tol = 0.5 * self.layer.resolution();
+        let known = |p: DVec2| env.known_within(p, tol);
+        self.layer.update(scan, known);
+        self.tracker.update(scan, |p| !env.known_within(p, tol));
+        out.clear();
+        let res = self.layer.resolution();
+        let speed = self.params.mover_speed;
+        let half = DVec2::splat(0.5 * res);
+        for i in self.layer.marked_indices(scan.time) {
+            let c = self.layer.center_of(i);
+            let shape = Shape::Rect {
+                center: c,
+                half_extents: half,
+                angle: 0.0,
+            };
+            out.push(SensedObstacle {
+                id: i as u32,
+                shape,
+                velocity: DVec2::ZERO,
+            });
+        }
+        for t in self.tracker.tracks() {
+            if !is_mover(t, speed, &self.layer) {
+                continue;
+            }
+            out.push(SensedObstacle {
+                id: MOVER_ID | t.id,
+                shape: Shape::Circle {
+                    center: t.position,
+                    radius: t.radius.max(0.5 * res),
+                },
+                velocity: t.velocity,
+            });
+        }
+        // In increasing id order (cells, then movers), as the planners' memory looks them up.
+        out.sort_by_key(|o| o.id);
+    }
+}
+
+/// Whether a track is a mover: fast enough, seen often enough, small enough, gone
+/// [`MOVER_TRAVEL`] from where it was first seen, and where the laser once saw empty space (a
+/// beam passed through its centre's cell). A post's fitted centre jitters as the robot looks
+/// at it from new places, by centimetres and about one place, and no beam reaches it.
+fn is_mover(t: &Track, speed: f64, layer: &ScanLayer) -> bool {
+    t.hits >= MOVER_HITS
+        && t.velocity.length() >= speed
+        && t.radius < MOVER_RADIUS
+        && (t.position - t.first).length() >= MOVER_TRAVEL
+        && layer.free_seen(t.position)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::laser::{Laser, LaserSpec};
+    use crate::world::{Bounds, Geom};
+    use rand::SeedableRng;
+
+    /// The robot drives past a post and a disc crosses ahead of it, within `raytrace_range`
+    /// (where the layer sees empty space): the post stays cells (a static obstacle, never a
+    /// mover), the disc becomes a mover with its velocity.
+    #[test]
+    fn a_post_is_cells_and_a_crossing_disc_a_mover() {
+        let bounds = Bounds {
+            min: DVec2::ZERO,
+            max: DVec2::new(20.0, 20.0),
+        };
+        let env = Environment::new(bounds, Vec::new());
+        let spec = LaserSpec::jackal();
+        let post = Shape::Circle {
+            center: DVec2::new(11.0, 6.5),
+            radius: 0.075,
+        };
+        let mut laser = Laser::new(spec, bounds, Geom::new(&post).into_iter().collect());
+        let mut perception = Perception::new(&env, PerceptionParams::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut ranges = vec![0f32; spec.beams];
+        let mut out = Vec::new();
+        let v = DVec2::new(-1.0, 0.0);
+        for k in 0..=40 {
+            let t = k as f64 * 0.05;
+            let x = DVec2::new(10.0, 5.0) + DVec2::new(0.0, 0.5) * t;
+            let disc = Geom::new(&Shape::Circle {
+                center: DVec2::new(12.0, 7.8) + v * t,
+                radius: 0.3,
+            })
+            .expect("a disc");
+            let heading = std::f64::consts::FRAC_PI_2;
+            laser.scan(x, heading, [&disc], &mut rng, &mut ranges);
+            perception.update(&Scan::of(&spec, t, x, heading, &ranges), &env, &mut out);
+        }
+        let movers: Vec<_> = out.iter().filter(|o| o.is_moving()).collect();
+        assert_eq!(movers.len(), 1, "{movers:?}");
+        assert!(movers[0].id & MOVER_ID != 0);
+        assert!((movers[0].velocity - v).length() < 0.15, "{movers:?}");
+        assert!((movers[0].shape.center() - DVec2::new(10.0, 7.8)).length() < 0.1);
+        // The post: cells within a cell of its surface, none of them moving.
+        let near_post = out
+            .iter()
+            .filter(|o| (o.shape.center() - DVec2::new(11.0, 6.5)).length() < 0.15)
+            .count();
+        assert!(near_post >= 2, "{out:?}");
+        // Sorted by id, as the planners' memory looks them up.
+        assert!(out.windows(2).all(|w| w[0].id < w[1].id));
+    }
+}

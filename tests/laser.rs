@@ -1,0 +1,150 @@
+//! The laser (`[sensor] kind = "laser"`) through the real binaries: every planner runs on its
+//! scans, the stack carries them on `apf/scan` and plans on them as `planner plan` does, bit
+//! for bit, and bad laser tables are refused naming the field and the rule.
+
+use stack_tests::{
+    jackal_version, laser_version, plan_json, planner, report, scratch, start_stack,
+};
+
+/// Every planner, `dwa` included, runs on the laser's scans alone, with the Jackal, among
+/// movers, and all but the two that plan a whole costmap every step (`astar` and `dwa`, minutes
+/// in a debug build) in a trap: each ends with an honest outcome, and none collides.
+#[test]
+fn every_planner_runs_on_the_laser_with_no_collision() {
+    let dir = scratch("laser-planners");
+    for scene in [
+        "launch/scenarios/local-minima/u-trap.toml",
+        "launch/scenarios/dynamic/crossing.toml",
+    ] {
+        let file = laser_version(&jackal_version(scene, &dir));
+        for algorithm in planner::Algorithm::ALL {
+            use planner::Algorithm::{AStar, Dwa};
+            if scene.ends_with("u-trap.toml") && matches!(algorithm, AStar | Dwa) {
+                continue;
+            }
+            let out = plan_json(&file, algorithm.name(), None);
+            let r = report(&out);
+            let outcome = r["outcome"].as_str().unwrap_or("?").to_string();
+            assert_ne!(outcome, "collision", "{scene} {}: {r}", algorithm.name());
+            assert_ne!(outcome, "failed", "{scene} {}: {r}", algorithm.name());
+            // An honest exit: 0 only when reached.
+            assert_eq!(
+                out.status.code() == Some(0),
+                outcome == "reached",
+                "{scene} {}: {r}",
+                algorithm.name()
+            );
+            if algorithm == planner::Algorithm::Hybrid {
+                assert_eq!(outcome, "reached", "{scene}: {r}");
+            }
+        }
+    }
+}
+
+/// A lockstep stack with a laser (`sensor-sim` casting the scans and publishing them on
+/// `apf/scan`, the planner building its layer and tracks from them) equals `planner plan`
+/// bit for bit.
+#[test]
+fn a_laser_lockstep_stack_equals_planner_plan_bit_for_bit() {
+    use launch::StackOptions;
+    use planner::Algorithm;
+    let dir = scratch("laser-stack");
+    for (scene, algorithm) in [
+        ("launch/scenarios/dynamic/crossing.toml", Algorithm::Hybrid),
+        (
+            "launch/scenarios/local-minima/u-trap.toml",
+            Algorithm::ImApf,
+        ),
+    ] {
+        let file = laser_version(&jackal_version(scene, &dir));
+        let run = dir.join(format!("run-{}", algorithm.name()));
+        let mut stack = start_stack(StackOptions::scenario(&file, algorithm).run_dir(&run));
+        let done = stack
+            .wait(std::time::Duration::from_secs(120))
+            .expect("the run ends");
+        let inproc = dir.join(format!("in-process-{}.csv", algorithm.name()));
+        let plan = plan_json(&file, algorithm.name(), Some(&inproc));
+        let r = report(&plan);
+        assert_eq!(
+            done.report.outcome.label(),
+            r["outcome"].as_str().unwrap_or("?"),
+            "{scene}: {:?} {r}",
+            done.summary_lines()
+        );
+        let a = std::fs::read_to_string(&inproc).expect("in-process trajectory");
+        let b = std::fs::read_to_string(run.join("trajectory.csv")).expect("stack trajectory");
+        assert!(a.lines().count() > 50, "{scene}: a real run");
+        assert!(
+            a == b,
+            "{scene} {}: the trajectories differ",
+            algorithm.name()
+        );
+    }
+}
+
+/// Bad laser tables: each refused before anything runs, naming the file, the field and the
+/// rule, with a non-zero exit.
+#[test]
+fn bad_laser_tables_name_the_field_and_the_rule() {
+    let dir = scratch("laser-bad");
+    let good = laser_version(&jackal_version(
+        "launch/scenarios/local-minima/u-trap.toml",
+        &dir,
+    ));
+    let text = std::fs::read_to_string(&good).expect("scene");
+    for (from, to, field, rule) in [
+        (
+            "kind = \"laser\"",
+            "kind = \"sonar\"",
+            "sensor.kind",
+            "must be \"shapes\" or \"laser\"",
+        ),
+        ("beams = 720", "beams = 5000", "sensor.beams", "1 to 2048"),
+        (
+            "fov_deg = 270",
+            "fov_deg = 400",
+            "sensor.fov_deg",
+            "(0, 360]",
+        ),
+        (
+            "range = 30.0",
+            "range = 0.05",
+            "sensor.range",
+            "exceed range_min",
+        ),
+        (
+            "noise_std = 0.001",
+            "noise_std = -1.0",
+            "sensor.noise_std",
+            ">= 0",
+        ),
+        (
+            "kind = \"laser\"",
+            "kind = \"laser\"\nocclusion = true",
+            "sensor.occlusion",
+            "never sees behind",
+        ),
+        (
+            "kind = \"laser\"",
+            "kind = \"shapes\"",
+            "sensor.beams",
+            "a laser's key",
+        ),
+    ] {
+        let bad = dir.join("bad.toml");
+        std::fs::write(&bad, text.replacen(from, to, 1)).expect("write");
+        let out = planner(&[
+            "plan",
+            "--scenario",
+            &bad.display().to_string(),
+            "--algorithm",
+            "hybrid",
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
+        assert!(
+            err.contains("bad.toml") && err.contains(field) && err.contains(rule),
+            "{to}: {err}"
+        );
+    }
+}
