@@ -42,9 +42,9 @@ fn scenarios() -> Vec<(&'static str, Scenario)> {
 
 fn main() {
     println!(
-        "| world | static shapes | ray casting, 720 beams (us/scan) | obstacle layer update (us/scan) | shape step: hybrid on exact shapes (us/step) | ratio of casting and update to the shape step |"
+        "| world | static shapes | ray casting, 720 beams (us/scan) | obstacle layer update (us/scan) | shape step: hybrid on exact shapes (us/step) | laser step: perception and hybrid on the scan (us/step) | ratio of casting and the laser step to the shape step |"
     );
-    println!("|---|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
     let mut json = Vec::new();
     for (name, s) in scenarios() {
         let statics: Vec<Geom> = s.static_obstacles().iter().filter_map(Geom::new).collect();
@@ -118,9 +118,31 @@ fn main() {
             p.step_into(&obs, &mut out);
         }
         let step_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
+        // The laser's step: the same hybrid told one of the scans above, its perception (the
+        // layer's update, the tracker, the cells as obstacles) and its step on what it made.
+        let setup = planner::sim::planner_setup(&s, &Params::default());
+        let mut p = Planner::new(Algorithm::Hybrid, setup);
+        let spec = LaserSpec::jackal();
+        let started = Instant::now();
+        for k in 0..STEPS {
+            let x = s.robot.start + DVec2::new((k % 7) as f64 * 0.01, 0.0);
+            let t = k as f64 * s.sim.dt;
+            let obs = Observation {
+                step: k as u64,
+                time: t,
+                position: x,
+                velocity: DVec2::ZERO,
+                heading: s.robot.heading,
+                twist: Default::default(),
+                obstacles: &[],
+                scan: Some(Scan::of(&spec, t, x, s.robot.heading, &scans[0])),
+            };
+            p.step_into(&obs, &mut out);
+        }
+        let laser_step_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
         println!(
-            "| {name} | {n} | {scan_us:.1} | {layer_us:.1} | {step_us:.1} | {:.2} |",
-            (scan_us + layer_us) / step_us
+            "| {name} | {n} | {scan_us:.1} | {layer_us:.1} | {step_us:.1} | {laser_step_us:.1} | {:.2} |",
+            (scan_us + laser_step_us) / step_us
         );
         json.push(serde_json::json!({
             "world": name,
@@ -128,7 +150,8 @@ fn main() {
             "ray_cast_720_us": scan_us,
             "layer_update_us": layer_us,
             "shape_step_us": step_us,
-            "ratio": (scan_us + layer_us) / step_us,
+            "laser_step_us": laser_step_us,
+            "ratio": (scan_us + laser_step_us) / step_us,
         }));
     }
     let tracking = tracking_error();
