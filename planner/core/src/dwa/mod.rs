@@ -125,8 +125,6 @@ pub struct Dwa {
     map: Costmap,
     /// The walls and the static map alone, stamped once.
     base: Costmap,
-    /// Whether the obstacles come from a laser's picture (which forgets what it cleared).
-    forgets: bool,
     seen: Vec<u32>,
     changed: bool,
     has_movers: bool,
@@ -213,7 +211,6 @@ impl Dwa {
             map: statics.clone(),
             base: statics.clone(),
             statics,
-            forgets: false,
             seen: Vec::new(),
             changed: true,
             has_movers: false,
@@ -272,8 +269,7 @@ impl Dwa {
         } else {
             (obs.position, obs.heading, obs.twist)
         };
-        self.forgets = obs.scan.is_some();
-        self.update_costmap(env);
+        self.update_costmap(env, obs.scan.is_some());
         let twist = match self.phase {
             Phase::Rotate { left } => self.rotate(x, theta, now, left),
             Phase::Control => self.control(obs, x, theta, now, path, events)?,
@@ -299,17 +295,17 @@ impl Dwa {
         self.own.0
     }
 
-    fn update_costmap(&mut self, env: &Environment) {
+    /// Stamps what is newly known; with a laser (`forgets`: its picture drops what ray
+    /// tracing cleared), an obstacle stamped before and no longer reported has the static
+    /// layer stamped again from what is.
+    fn update_costmap(&mut self, env: &Environment, forgets: bool) {
         let mut movers = false;
-        // A laser's picture forgets (cells cleared by ray tracing): when an obstacle stamped
-        // before is no longer reported, the static layer is stamped again from what is.
-        if self.forgets {
-            let now: Vec<u32> = env
+        if forgets {
+            let still = env
                 .sensed()
-                .filter(|s| !s.is_moving())
-                .map(|s| s.id)
-                .collect();
-            if self.seen.iter().any(|id| now.binary_search(id).is_err()) {
+                .filter(|s| !s.is_moving() && self.seen.binary_search(&s.id).is_ok())
+                .count();
+            if still < self.seen.len() {
                 self.statics.copy_from(&self.base);
                 self.seen.clear();
             }

@@ -139,16 +139,7 @@ pub(super) fn route(map: &Raster, a: (f64, f64), b: (f64, f64), r: f64) -> Optio
             out.reverse();
             return Some(out);
         }
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
+        for (dx, dy) in crate::global::DIRECTIONS {
             let (nx, ny) = (x as isize + dx, y as isize + dy);
             if nx < 0 || ny < 0 || nx >= map.w as isize || ny >= map.h as isize {
                 continue;

@@ -1003,7 +1003,7 @@ fn add(a: [u32; 2], b: [u32; 2]) -> [u32; 2] {
 }
 
 /// The eight moves `(dx, dy)`, by direction code; straight ones first.
-const DIRECTIONS: [(isize, isize); 8] = [
+pub(crate) const DIRECTIONS: [(isize, isize); 8] = [
     (1, 0),
     (-1, 0),
     (0, 1),

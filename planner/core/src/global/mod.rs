@@ -22,6 +22,7 @@ mod scan_layer;
 mod tracker;
 
 pub use costmap::{Costmap, Footprint, INSCRIBED, Inflation, LETHAL};
+pub(crate) use grid::DIRECTIONS;
 pub use grid::{AStar, Grid, SQRT2, ScenCheck, WorldGrid, check_scen, octile};
 pub use perception::{MOVER_HITS, MOVER_ID, Perception};
 pub use plan::{

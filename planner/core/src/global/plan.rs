@@ -274,13 +274,10 @@ impl GlobalPlanner {
 
     /// Forgets the remembered static obstacles that `sensed` no longer names (a laser's
     /// marks cleared by ray tracing or forgotten: its picture is the planner's memory).
-    /// Returns whether any was forgotten.
-    pub fn forget_unseen(&mut self, sensed: &[SensedObstacle]) -> bool {
-        let before = self.known_static.len();
+    pub fn forget_unseen(&mut self, sensed: &[SensedObstacle]) {
         // `sensed` lists the cells in increasing id order, the movers after them.
         self.known_static
             .retain(|id, _| sensed.binary_search_by(|o| o.id.cmp(id)).is_ok());
-        self.known_static.len() != before
     }
 
     /// Plans from `start` to `goal` around the static map, every remembered static obstacle

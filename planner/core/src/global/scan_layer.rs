@@ -39,11 +39,13 @@ pub struct LayerParams {
 }
 
 impl Default for LayerParams {
+    /// The `[perception]` section's defaults.
     fn default() -> Self {
+        let p = crate::params::PerceptionParams::default();
         LayerParams {
-            obstacle_range: 2.5,
-            raytrace_range: 3.0,
-            memory_s: 5.0,
+            obstacle_range: p.obstacle_range,
+            raytrace_range: p.raytrace_range,
+            memory_s: p.memory_s,
         }
     }
 }
@@ -133,11 +135,6 @@ impl ScanLayer {
             .iter()
             .map(|&i| i as usize)
             .filter(move |&i| self.live(self.marked[i], time))
-    }
-
-    /// The hit that last marked the cell of row-major index `i`.
-    pub fn point_of(&self, i: usize) -> DVec2 {
-        DVec2::new(f64::from(self.points[i][0]), f64::from(self.points[i][1]))
     }
 
     /// The centre of the cell of row-major index `i`.
