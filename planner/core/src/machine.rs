@@ -180,9 +180,11 @@ impl Planner {
             return self.step_known(obs, out);
         };
         let (env, params) = (&self.env, self.setup.params.perception);
-        let perception = self
-            .perception
-            .get_or_insert_with(|| Box::new(Perception::new(env, params)));
+        let dwa = self.algorithm == Algorithm::Dwa;
+        let perception = self.perception.get_or_insert_with(|| {
+            let p = Perception::new(env, params);
+            Box::new(if dwa { p.keeping_mover_cells() } else { p })
+        });
         let mut perceived = std::mem::take(&mut self.perceived);
         perception.update(&scan, &self.env, &mut perceived);
         let known = Observation {
@@ -313,6 +315,20 @@ impl Planner {
                 guarded
             }
         };
+        // With a laser, a holonomic body that overlaps what it knows (or stands within the
+        // shield's margin of it) backs out of it first. (With shapes the picture changes only
+        // by a mover's motion, which the shield and the guard answer.)
+        let backing = self
+            .perception
+            .is_some()
+            .then(|| safety::back_off(&self.setup, &self.env, x, obs.heading));
+        if let Some((u, overlap)) = backing.flatten() {
+            out.velocity = u;
+            out.events.push(Event::BackedOff {
+                position: x,
+                overlap,
+            });
+        }
         // A differential robot: the velocity becomes a forward speed and a turn rate.
         out.twist = self.setup.drive.map(|limits| {
             let twist = track::track(

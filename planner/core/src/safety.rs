@@ -229,6 +229,50 @@ pub(crate) fn shield(
     best.map_or(DVec2::ZERO, |b| b.0)
 }
 
+/// Backing off: a holonomic robot whose body overlaps what it knows, or stands within
+/// [`SHIELD_MARGIN`] of it (where no step the shield allows is clear, standing still
+/// included; with a laser, a surface it passes within a cell of, marked since the last step
+/// as the laser saw more of it), moves out rather than stand there for ever, as a real
+/// stack's recovery does (Nav2's `BackUp`). Of sixteen headings, at the speed that reaches
+/// twice the margin in one step (and half that), within `max_speed`, the move whose end and
+/// midpoint leave the most clearance, if that gains on where it stands. `None` when the body
+/// is clear by the margin, or no move gains. Returns the velocity and how far the body is
+/// inside the margin (m).
+pub(crate) fn back_off(
+    setup: &PlannerSetup,
+    env: &Environment,
+    x: DVec2,
+    heading: f64,
+) -> Option<(DVec2, f64)> {
+    if setup.drive.is_some() {
+        return None;
+    }
+    let body = setup.body(heading);
+    let reach = setup.max_speed * setup.dt + SHIELD_MARGIN;
+    let clear = |p: DVec2| {
+        env.nearest_body(p, body, reach)
+            .map_or(f64::INFINITY, |(_, s)| s.distance)
+    };
+    let c0 = clear(x);
+    if c0 >= SHIELD_MARGIN {
+        return None;
+    }
+    let speed = ((2.0 * SHIELD_MARGIN - c0) / setup.dt).min(setup.max_speed);
+    let mut best: Option<(DVec2, f64)> = None;
+    for k in 0..16 {
+        let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
+        for share in [1.0, 0.5] {
+            let u = dir * speed * share;
+            let end = x + u * setup.dt;
+            let c = clear(end).min(clear(0.5 * (x + end)));
+            if c > c0 + 1e-4 && best.is_none_or(|b| c > b.1) {
+                best = Some((u, c));
+            }
+        }
+    }
+    best.map(|(u, _)| (u, SHIELD_MARGIN - c0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -354,5 +398,30 @@ mod tests {
             let on_top = [disc(1, DVec2::new(5.8, 10.0), 0.5, DVec2::new(v, 0.0))];
             assert!(cap(p, &on_top, 1.0) >= p.slow_min - 1e-9);
         }
+    }
+
+    #[test]
+    fn a_body_inside_what_it_knows_backs_out_and_a_clear_one_does_not() {
+        let s = setup(Params::default());
+        let x = DVec2::new(5.0, 10.0);
+        // A cell marked 1 cm inside the disc's edge, ahead and to the left.
+        let cell = SensedObstacle {
+            id: 3,
+            shape: Shape::Rect {
+                center: DVec2::new(5.0, 10.0) + DVec2::from_angle(0.5) * 0.265,
+                half_extents: DVec2::splat(0.025),
+                angle: 0.0,
+            },
+            velocity: DVec2::ZERO,
+        };
+        let mut env = Environment::new(s.bounds, Vec::new());
+        env.set_sensed(std::slice::from_ref(&cell));
+        let (u, overlap) = back_off(&s, &env, x, 0.0).expect("backs off");
+        assert!(overlap > SHIELD_MARGIN, "{overlap}");
+        // Away from the cell, and clear of it by the margin at the end of the step.
+        assert!(u.dot(DVec2::from_angle(0.5)) < 0.0, "{u}");
+        assert!(env.disc_free(x + u * s.dt, s.radius, SHIELD_MARGIN));
+        // Clear by more than the margin: nothing to do.
+        assert!(back_off(&s, &env, x - DVec2::from_angle(0.5) * 0.1, 0.0).is_none());
     }
 }

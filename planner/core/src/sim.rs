@@ -730,7 +730,9 @@ impl Metrics {
                 Event::LocalMinimum { .. } => self.local_minima += 1,
                 Event::ModeChanged { .. } => self.mode_switches += 1,
                 Event::VirtualTargetPlaced { .. } => self.virtual_targets += 1,
-                Event::VirtualTargetReleased { .. } | Event::ReplanFailed { .. } => {}
+                Event::VirtualTargetReleased { .. }
+                | Event::ReplanFailed { .. }
+                | Event::BackedOff { .. } => {}
                 Event::Replanned { reason, .. } => {
                     if *reason != ReplanReason::Start {
                         self.replans += 1;

@@ -413,6 +413,15 @@ pub enum Event {
         /// Why no path was found.
         error: String,
     },
+    /// With a laser, the robot's body overlapped what it knows or stood within the shield's
+    /// margin of it (a surface it passes close to, marked since the last step) and it backed
+    /// off ([`crate::safety::back_off`]).
+    BackedOff {
+        /// Where the robot was.
+        position: DVec2,
+        /// How far the body was inside the shield's margin (m).
+        overlap: f64,
+    },
 }
 
 /// The input of one control step.

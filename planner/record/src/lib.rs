@@ -909,6 +909,13 @@ impl Recorder {
                     "INFO",
                     format!("mode {} -> {}: {reason}", from.label(), to.label()),
                 ),
+                Event::BackedOff { position, overlap } => (
+                    "WARN",
+                    format!(
+                        "backed off at ({:.2}, {:.2}): the body was {overlap:.3} m inside the shield's margin",
+                        position.x, position.y
+                    ),
+                ),
                 Event::ReplanFailed { reason, error, .. } => (
                     "WARN",
                     format!(

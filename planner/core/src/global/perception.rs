@@ -9,12 +9,13 @@
 //!   risk judgement and the A* planners' costmaps are computed from what is marked, with the
 //!   footprint's clearance as for any shape;
 //! - each track at least `mover_speed` fast, seen in [`MOVER_HITS`] scans, gone
-//!   [`MOVER_TRAVEL`] from where it was first seen and now where the laser once saw empty
-//!   space is a mover: a
-//!   disc of the fitted radius with the filter's velocity (section 4.3 gets its positions and
-//!   velocities from the scans). Its cells stay among the layer's obstacles (a track taken
-//!   for a mover that is not one costs a prediction, never the obstacle); those it leaves
-//!   behind are cleared by the beams that later pass where it was.
+//!   [`MOVER_TRAVEL`] from where it was first seen, and found in [`MOVER_SEEN_THROUGH`] scans
+//!   where the scan half a second before saw through (a free-space violation, the evidence
+//!   of motion nothing static gives) is a mover: a disc of the fitted radius with the filter's velocity (section 4.3 gets its positions and
+//!   velocities from the scans). The marked cells under it (within [`MOVER_CELLS`] of its
+//!   disc) are the mover's and not passed on as static (but for `dwa`, whose `costmap_2d`
+//!   knows no movers); those it leaves behind are cleared by the beams that later pass where
+//!   it was.
 //!
 //! What the static map holds (hits within half a cell of a wall or a map shape) is neither
 //! marked nor tracked: the planner knows it already.
@@ -31,9 +32,14 @@ use crate::world::{Environment, SensedObstacle, Shape};
 pub const MOVER_HITS: u32 = 5;
 /// How far a track must have gone from where it was first seen to count as a mover (m).
 pub const MOVER_TRAVEL: f64 = 0.3;
-/// The largest radius of a mover (m): a wider cluster is a piece of a wall or furniture, whose
-/// centre slides along it as the robot sees more of it.
-pub const MOVER_RADIUS: f64 = 0.6;
+/// The largest radius of a mover (m): people, carts and robots; a wider cluster is a piece
+/// of a wall or furniture.
+pub const MOVER_RADIUS: f64 = 1.0;
+/// Scans in which a track must have stood where an earlier scan saw through.
+pub const MOVER_SEEN_THROUGH: u32 = 2;
+/// A marked cell whose centre is within a mover's radius plus this many cells is the
+/// mover's, not a static obstacle.
+pub const MOVER_CELLS: f64 = 2.0;
 /// Ids of movers: the track's id with this bit set (cell ids stay below it).
 pub const MOVER_ID: u32 = 1 << 31;
 
@@ -43,6 +49,9 @@ pub struct Perception {
     layer: ScanLayer,
     tracker: Tracker,
     params: PerceptionParams,
+    /// Whether the cells under a mover stay static obstacles too (`dwa`: move_base's costmap
+    /// knows no movers, only what the laser marked where it saw it).
+    mover_cells: bool,
 }
 
 impl Perception {
@@ -61,6 +70,16 @@ impl Perception {
             layer,
             tracker: Tracker::new(TrackerParams::default()),
             params,
+            mover_cells: false,
+        }
+    }
+
+    /// The same, keeping the cells under a mover among the static obstacles as well (as
+    /// `costmap_2d` does, which knows no movers: `dwa`).
+    pub fn keeping_mover_cells(self) -> Perception {
+        Perception {
+            mover_cells: true,
+            ..self
         }
     }
 
@@ -69,13 +88,18 @@ impl Perception {
         &self.layer
     }
 
+    /// The tracker, with every track (movers and the still ones).
+    pub fn tracker(&self) -> &Tracker {
+        &self.tracker
+    }
+
     /// The tracks that count as movers now.
     pub fn movers(&self) -> impl Iterator<Item = &Track> {
         let speed = self.params.mover_speed;
         self.tracker
             .tracks()
             .iter()
-            .filter(move |t| is_mover(t, speed, &self.layer))
+            .filter(move |t| is_mover(t, speed))
     }
 
     /// Takes one scan and writes what the planner knows beyond its static map into `out`
@@ -89,21 +113,8 @@ impl Perception {
         let res = self.layer.resolution();
         let speed = self.params.mover_speed;
         let half = DVec2::splat(0.5 * res);
-        for i in self.layer.marked_indices(scan.time) {
-            let c = self.layer.center_of(i);
-            let shape = Shape::Rect {
-                center: c,
-                half_extents: half,
-                angle: 0.0,
-            };
-            out.push(SensedObstacle {
-                id: i as u32,
-                shape,
-                velocity: DVec2::ZERO,
-            });
-        }
         for t in self.tracker.tracks() {
-            if !is_mover(t, speed, &self.layer) {
+            if !is_mover(t, speed) {
                 continue;
             }
             out.push(SensedObstacle {
@@ -115,21 +126,46 @@ impl Perception {
                 velocity: t.velocity,
             });
         }
+        let movers = if self.mover_cells { 0 } else { out.len() };
+        for i in self.layer.marked_indices(scan.time) {
+            let c = self.layer.center_of(i);
+            // A mover's own cells are the mover, not a wall it leaves standing behind it.
+            let on_mover = out[..movers].iter().any(|m| {
+                let Shape::Circle { center, radius } = m.shape else {
+                    return false;
+                };
+                (c - center).length() < radius + MOVER_CELLS * res
+            });
+            if on_mover {
+                continue;
+            }
+            out.push(SensedObstacle {
+                id: i as u32,
+                shape: Shape::Rect {
+                    center: c,
+                    half_extents: half,
+                    angle: 0.0,
+                },
+                velocity: DVec2::ZERO,
+            });
+        }
         // In increasing id order (cells, then movers), as the planners' memory looks them up.
         out.sort_by_key(|o| o.id);
     }
 }
 
 /// Whether a track is a mover: fast enough, seen often enough, small enough, gone
-/// [`MOVER_TRAVEL`] from where it was first seen, and where the laser once saw empty space (a
-/// beam passed through its centre's cell). A post's fitted centre jitters as the robot looks
-/// at it from new places, by centimetres and about one place, and no beam reaches it.
-fn is_mover(t: &Track, speed: f64, layer: &ScanLayer) -> bool {
+/// [`MOVER_TRAVEL`] from where it was first seen, and seen in [`MOVER_SEEN_THROUGH`] scans
+/// standing where the scan half a second before saw through (free space then, taken now).
+/// Nothing static gives that evidence, at any range: a post's or a wall's fitted centre
+/// jitters and slides as the robot looks at it from new places, but the beams of an earlier
+/// scan toward its points stopped at its surface or before.
+fn is_mover(t: &Track, speed: f64) -> bool {
     t.hits >= MOVER_HITS
+        && t.moved >= MOVER_SEEN_THROUGH
         && t.velocity.length() >= speed
         && t.radius < MOVER_RADIUS
         && (t.position - t.first).length() >= MOVER_TRAVEL
-        && layer.free_seen(t.position)
 }
 
 #[cfg(test)]
@@ -178,6 +214,13 @@ mod tests {
         assert!((movers[0].velocity - v).length() < 0.15, "{movers:?}");
         assert!((movers[0].shape.center() - DVec2::new(10.0, 7.8)).length() < 0.1);
         // The post: cells within a cell of its surface, none of them moving.
+        // The cells the laser marked on the disc are the mover's: none is passed on as static.
+        let disc_now = DVec2::new(12.0, 7.8) + v * 2.0;
+        assert!(
+            out.iter()
+                .all(|o| o.is_moving() || (o.shape.center() - disc_now).length() > 0.35),
+            "{out:?}"
+        );
         let near_post = out
             .iter()
             .filter(|o| (o.shape.center() - DVec2::new(11.0, 6.5)).length() < 0.15)

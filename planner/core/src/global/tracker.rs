@@ -26,6 +26,11 @@ pub struct TrackerParams {
     pub accel_std: f64,
     /// The measurement noise of a cluster's centre (m).
     pub measure_std: f64,
+    /// A hit is evidence of motion when the scan this long ago saw through where it is now
+    /// (s).
+    pub lag_s: f64,
+    /// ... by at least this (m): the old beams toward it reached this far beyond it.
+    pub see_through: f64,
 }
 
 impl Default for TrackerParams {
@@ -36,9 +41,14 @@ impl Default for TrackerParams {
             max_unseen_s: 0.5,
             accel_std: 2.0,
             measure_std: 0.03,
+            lag_s: 0.5,
+            see_through: 0.05,
         }
     }
 }
+
+/// Most scans kept to look back into (2.4 s at 20 Hz).
+pub const HISTORY: usize = 48;
 
 /// One tracked object.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +67,9 @@ pub struct Track {
     pub hits: u32,
     /// Where it was first seen (m): a post's estimate jitters about it, a mover leaves it.
     pub first: DVec2,
+    /// Scans in which its cluster stood where the scan `lag_s` earlier saw through (free
+    /// space then, taken now): evidence that it moved, which nothing static gives.
+    pub moved: u32,
     /// The covariance of (x, vx) and of (y, vy): the two axes are independent in this model.
     cov: [[f64; 2]; 2],
 }
@@ -68,9 +81,63 @@ pub struct Tracker {
     tracks: Vec<Track>,
     next_id: u32,
     time: f64,
-    /// Scratch: this scan's clusters (centre, radius).
-    clusters: Vec<(DVec2, f64)>,
+    /// Scratch: this scan's clusters (centre, radius, whether it stands where an earlier
+    /// scan saw through).
+    clusters: Vec<(DVec2, f64, bool)>,
     points: Vec<DVec2>,
+    /// How many of `points` stand where the reference scan saw through.
+    seen_through: usize,
+    /// The last scans, oldest first, to look back `lag_s` into.
+    history: std::collections::VecDeque<PastScan>,
+}
+
+/// A scan kept to look back into: where it was taken from and its ranges.
+#[derive(Debug, Clone, Default)]
+struct PastScan {
+    time: f64,
+    origin: DVec2,
+    heading: f64,
+    angle_min: f64,
+    angle_increment: f64,
+    range_min: f64,
+    range_max: f64,
+    ranges: Vec<f32>,
+}
+
+impl PastScan {
+    fn fill(&mut self, scan: &Scan) {
+        self.time = scan.time;
+        self.origin = scan.origin();
+        self.heading = scan.heading;
+        self.angle_min = f64::from(scan.angle_min);
+        self.angle_increment = f64::from(scan.angle_increment);
+        self.range_min = f64::from(scan.range_min);
+        self.range_max = f64::from(scan.range_max);
+        self.ranges.clear();
+        self.ranges.extend_from_slice(scan.ranges);
+    }
+
+    /// Whether this scan saw through `p` by `beyond`: the beam toward it and its two
+    /// neighbours all reached farther (or hit nothing), so that a beam grazing an edge is not
+    /// taken for one through it.
+    fn saw_through(&self, p: DVec2, beyond: f64) -> bool {
+        let rel = p - self.origin;
+        let d = rel.length();
+        if d >= self.range_max || self.angle_increment <= 0.0 {
+            return false;
+        }
+        let bearing =
+            (rel.to_angle() - self.heading - self.angle_min).rem_euclid(std::f64::consts::TAU);
+        let k = (bearing / self.angle_increment).round();
+        if k < 1.0 || k + 1.0 >= self.ranges.len() as f64 {
+            return false;
+        }
+        let k = k as usize;
+        self.ranges[k - 1..=k + 1].iter().all(|&r| {
+            let r = f64::from(r);
+            r > self.range_min && (r >= self.range_max || r > d + beyond)
+        })
+    }
 }
 
 impl Tracker {
@@ -93,7 +160,26 @@ impl Tracker {
         let time = scan.time;
         let dt = (time - self.time).max(0.0);
         self.time = time;
-        self.cluster(scan, keep);
+        // Drop the scans older than the newest one at least lag_s old, which is the
+        // reference (none yet at the start of a run); their buffers are reused.
+        let lag = self.params.lag_s - 1e-9;
+        let mut spare = None;
+        while self.history.len() >= 2 && self.history[1].time <= time - lag {
+            spare = self.history.pop_front();
+        }
+        let reference = self
+            .history
+            .front()
+            .filter(|h| h.time <= time - lag)
+            .map(|_| 0);
+        self.cluster(scan, keep, reference);
+        let mut slot = match spare {
+            Some(s) => s,
+            None if self.history.len() >= HISTORY => self.history.pop_front().unwrap_or_default(),
+            None => PastScan::default(),
+        };
+        slot.fill(scan);
+        self.history.push_back(slot);
         // Predict.
         let q = self.params.accel_std * self.params.accel_std;
         for t in &mut self.tracks {
@@ -110,7 +196,7 @@ impl Tracker {
         let r = self.params.measure_std * self.params.measure_std;
         let mut taken = vec![false; self.tracks.len()];
         let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-        for (c, &(centre, _)) in self.clusters.iter().enumerate() {
+        for (c, &(centre, _, _)) in self.clusters.iter().enumerate() {
             for (k, t) in self.tracks.iter().enumerate() {
                 let d = (t.position - centre).length();
                 if d < self.params.gate {
@@ -126,8 +212,9 @@ impl Tracker {
             }
             used[c] = true;
             taken[k] = true;
-            let (centre, radius) = self.clusters[c];
+            let (centre, radius, through) = self.clusters[c];
             let t = &mut self.tracks[k];
+            t.moved += u32::from(through);
             let [[pxx, pxv], [_, pvv]] = t.cov;
             let s = pxx + r;
             let (kx, kv) = (pxx / s, pxv / s);
@@ -142,7 +229,7 @@ impl Tracker {
             t.seen = time;
             t.hits += 1;
         }
-        for (c, &(centre, radius)) in self.clusters.iter().enumerate() {
+        for (c, &(centre, radius, through)) in self.clusters.iter().enumerate() {
             if !used[c] {
                 self.tracks.push(Track {
                     id: self.next_id,
@@ -152,6 +239,7 @@ impl Tracker {
                     seen: time,
                     hits: 1,
                     first: centre,
+                    moved: u32::from(through),
                     cov: [[r, 0.0], [0.0, 1.0]],
                 });
                 self.next_id = self.next_id.wrapping_add(1);
@@ -162,9 +250,11 @@ impl Tracker {
     }
 
     /// Cuts this scan's kept hits into clusters, into `self.clusters`.
-    fn cluster(&mut self, scan: &Scan, keep: impl Fn(DVec2) -> bool) {
+    fn cluster(&mut self, scan: &Scan, keep: impl Fn(DVec2) -> bool, reference: Option<usize>) {
         self.clusters.clear();
         self.points.clear();
+        self.seen_through = 0;
+        let beyond = self.params.see_through;
         let origin = scan.origin();
         let da = f64::from(scan.angle_increment);
         let mut last: Option<(DVec2, f64)> = None;
@@ -186,6 +276,11 @@ impl Tracker {
             {
                 self.flush();
             }
+            if let Some(h) = reference
+                && self.history[h].saw_through(p, beyond)
+            {
+                self.seen_through += 1;
+            }
             self.points.push(p);
             last = Some((p, r));
         }
@@ -206,9 +301,12 @@ impl Tracker {
         } else {
             None
         };
-        let est = fitted.unwrap_or((centroid, 0.5 * width));
-        self.clusters.push(est);
+        let (centre, radius) = fitted.unwrap_or((centroid, 0.5 * width));
+        // Two points and a fifth of the cluster where the earlier scan saw through.
+        let through = self.seen_through >= 2 && 5 * self.seen_through >= pts.len();
+        self.clusters.push((centre, radius, through));
         self.points.clear();
+        self.seen_through = 0;
     }
 }
 
@@ -308,6 +406,9 @@ mod tests {
         assert!((moving.radius - 0.3).abs() < 0.08, "{moving:?}");
         let still = tracks.iter().find(|t| t.id != moving.id).expect("two");
         assert!(still.velocity.length() < 0.05, "{still:?}");
+        // Only the crossing disc stood where the scan half a second before saw through.
+        assert!(moving.moved >= 20, "{moving:?}");
+        assert_eq!(still.moved, 0, "{still:?}");
         assert!(
             (still.position - DVec2::new(8.0, 8.0)).length() < 0.05,
             "{still:?}"
