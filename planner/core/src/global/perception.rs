@@ -4,16 +4,20 @@
 //! come out as the obstacles every planner reads, so that each of them, `dwa` included, runs
 //! on either sensor kind unchanged:
 //!
-//! - each marked cell is a square obstacle of the layer's cell, named by its cell index (a
-//!   stable id from scan to scan), static: the repulsion of eqs. 2 and 4, the guard, the
+//! - each marked cell is a static obstacle named by its cell index (a stable id from scan to
+//!   scan): the box of the hits that marked it, padded by [`SURFACE_PAD`] (the surface the
+//!   laser saw within the cell, not the whole cell, which would reach up to a cell beyond the
+//!   surface and close gaps the robot fits through). The repulsion of eqs. 2 and 4, the guard, the
 //!   risk judgement and the A* planners' costmaps are computed from what is marked, with the
 //!   footprint's clearance as for any shape;
 //! - each track at least `mover_speed` fast, seen in [`MOVER_HITS`] scans, gone
 //!   [`MOVER_TRAVEL`] from where it was first seen, and found in [`MOVER_SEEN_THROUGH`] scans
 //!   where the scan half a second before saw through (a free-space violation, the evidence
-//!   of motion nothing static gives) is a mover: a disc of the fitted radius with the filter's velocity (section 4.3 gets its positions and
-//!   velocities from the scans). The marked cells under it (within [`MOVER_CELLS`] of its
-//!   disc) are the mover's and not passed on as static (but for `dwa`, whose `costmap_2d`
+//!   of motion nothing static gives) is a mover: a disc of the fitted radius with the
+//!   filter's velocity (section 4.3 gets its positions and velocities from the scans). The
+//!   marked cells under it (within [`MOVER_CELLS`] of its disc) are the mover's, and its disc
+//!   grows to cover them (a radius fitted to part of an arc falls short); they are not passed
+//!   on as static (but for `dwa`, whose `costmap_2d`
 //!   knows no movers); those it leaves behind are cleared by the beams that later pass where
 //!   it was.
 //!
@@ -40,6 +44,13 @@ pub const MOVER_SEEN_THROUGH: u32 = 2;
 /// A marked cell whose centre is within a mover's radius plus this many cells is the
 /// mover's, not a static obstacle.
 pub const MOVER_CELLS: f64 = 2.0;
+/// How far a marked cell's obstacle reaches beyond the box of its hits (m): the surface
+/// between two beams' hits, and the range noise.
+pub const SURFACE_PAD: f64 = 0.005;
+/// How much wider than its fitted radius a mover is reported (m): the tracker's position
+/// error, 95th percentile on `movers` (0.063 m, `cargo bench -p planner --bench scan`), so
+/// that the prediction, the shield and the speed cap keep clear of where it may be.
+pub const MOVER_PAD: f64 = 0.06;
 /// Ids of movers: the track's id with this bit set (cell ids stay below it).
 pub const MOVER_ID: u32 = 1 << 31;
 
@@ -52,6 +63,8 @@ pub struct Perception {
     /// Whether the cells under a mover stay static obstacles too (`dwa`: move_base's costmap
     /// knows no movers, only what the laser marked where it saw it).
     mover_cells: bool,
+    /// Scratch: this scan's movers (centre, how near a cell's centre is the mover's).
+    reach: Vec<(DVec2, f64)>,
 }
 
 impl Perception {
@@ -71,6 +84,7 @@ impl Perception {
             tracker: Tracker::new(TrackerParams::default()),
             params,
             mover_cells: false,
+            reach: Vec::new(),
         }
     }
 
@@ -110,42 +124,60 @@ impl Perception {
         self.layer.update(scan, known);
         self.tracker.update(scan, |p| !env.known_within(p, tol));
         out.clear();
+        self.reach.clear();
         let res = self.layer.resolution();
         let speed = self.params.mover_speed;
-        let half = DVec2::splat(0.5 * res);
         for t in self.tracker.tracks() {
             if !is_mover(t, speed) {
                 continue;
+            }
+            let radius = t.radius.max(0.5 * res) + MOVER_PAD;
+            if !self.mover_cells {
+                self.reach.push((t.position, radius + MOVER_CELLS * res));
             }
             out.push(SensedObstacle {
                 id: MOVER_ID | t.id,
                 shape: Shape::Circle {
                     center: t.position,
-                    radius: t.radius.max(0.5 * res),
+                    radius,
                 },
                 velocity: t.velocity,
             });
         }
-        let movers = if self.mover_cells { 0 } else { out.len() };
         for i in self.layer.marked_indices(scan.time) {
             let c = self.layer.center_of(i);
-            // A mover's own cells are the mover, not a wall it leaves standing behind it.
-            let on_mover = out[..movers].iter().any(|m| {
-                let Shape::Circle { center, radius } = m.shape else {
-                    return false;
-                };
-                (c - center).length() < radius + MOVER_CELLS * res
-            });
-            if on_mover {
+            // The box of the hits in the cell, padded by SURFACE_PAD: the surface the laser
+            // saw, not the whole cell (a cell's square reaches up to a cell beyond the
+            // surface and closes gaps the robot fits through).
+            let (lo, hi) = self.layer.extent_of(i);
+            let shape = Shape::Rect {
+                center: 0.5 * (lo + hi),
+                half_extents: 0.5 * (hi - lo) + DVec2::splat(SURFACE_PAD),
+                angle: 0.0,
+            };
+            // A mover's own cells are the mover, not a wall it leaves standing behind it; its
+            // disc grows to cover them (a radius fitted to part of an arc falls short).
+            let mover = self
+                .reach
+                .iter()
+                .position(|&(centre, reach)| (c - centre).length() < reach);
+            if let Some(m) = mover {
+                if let (
+                    Shape::Circle { center, radius },
+                    Shape::Rect {
+                        center: b,
+                        half_extents,
+                        ..
+                    },
+                ) = (&mut out[m].shape, &shape)
+                {
+                    *radius = radius.max((*b - *center).length() + half_extents.length());
+                }
                 continue;
             }
             out.push(SensedObstacle {
                 id: i as u32,
-                shape: Shape::Rect {
-                    center: c,
-                    half_extents: half,
-                    angle: 0.0,
-                },
+                shape,
                 velocity: DVec2::ZERO,
             });
         }

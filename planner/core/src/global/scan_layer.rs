@@ -66,6 +66,9 @@ pub struct ScanLayer {
     live_cells: Vec<u32>,
     /// Per cell, the hit that last marked it.
     points: Vec<[f32; 2]>,
+    /// Per marked cell, the box of the hits that marked it since it was last unmarked, in
+    /// 255ths of the cell from its lower-left corner (min x, min y, max x, max y).
+    extents: Vec<[u8; 4]>,
     params: LayerParams,
 }
 
@@ -86,6 +89,7 @@ impl ScanLayer {
             seen_free: vec![false; width * height],
             live_cells: Vec::new(),
             points: vec![[0.0; 2]; width * height],
+            extents: vec![[0; 4]; width * height],
             params,
         }
     }
@@ -142,6 +146,20 @@ impl ScanLayer {
         self.center(i % self.width, i / self.width)
     }
 
+    /// The box (lower-left, upper-right corners) of the hits that marked the cell of
+    /// row-major index `i` since it was last unmarked: where in the cell the surface the laser
+    /// saw lies (rounded outward to 1/255 of the cell).
+    pub fn extent_of(&self, i: usize) -> (DVec2, DVec2) {
+        let (x, y) = (i % self.width, i / self.width);
+        let corner = self.origin + DVec2::new(x as f64, y as f64) * self.resolution;
+        let q = self.resolution / 255.0;
+        let [x0, y0, x1, y1] = self.extents[i].map(f64::from);
+        (
+            corner + DVec2::new(x0, y0) * q,
+            corner + DVec2::new(x1, y1) * q,
+        )
+    }
+
     /// The layer's size in cells (width, height) and its lower-left corner.
     pub fn frame(&self) -> (usize, usize, DVec2) {
         (self.width, self.height, self.origin)
@@ -160,12 +178,23 @@ impl ScanLayer {
         // (three standard deviations of the challenge laser's noise).
         let half_gap = 0.5 * f64::from(scan.angle_increment);
         let slack = |t: f64| 0.003 + half_gap * t.max(0.0);
-        for k in 0..scan.ranges.len() {
+        let n = scan.ranges.len();
+        let hit = |k: usize| {
+            scan.is_hit(k)
+                .then(|| origin + scan.direction(k) * f64::from(scan.ranges[k]))
+        };
+        for k in 0..n {
             let r = f64::from(scan.ranges[k]);
             let dir = scan.direction(k);
             // Clear up to the hit, or the whole beam where nothing was hit.
             let clear_to = r.min(p.raytrace_range).min(range_max);
-            self.trace(origin, dir, clear_to, slack);
+            // The neighbours' hits: a beam beside one that hits where a mark is grazes that
+            // surface (a corner, a face seen edge-on); it does not see through it.
+            let beside = [
+                k.checked_sub(1).and_then(hit),
+                (k + 1 < n).then(|| hit(k + 1)).flatten(),
+            ];
+            self.trace(origin, dir, clear_to, slack, beside);
         }
         let time = scan.time as f32;
         for k in 0..scan.ranges.len() {
@@ -179,8 +208,25 @@ impl ScanLayer {
             }
             if let Some((x, y)) = self.cell_of(end) {
                 let i = y * self.width + x;
-                if !self.live(self.marked[i], scan.time) {
+                // Where in the cell, in 255ths (rounded outward: the box holds the hit).
+                let rel = (end - self.origin) / self.resolution - DVec2::new(x as f64, y as f64);
+                let lo = (rel * 255.0)
+                    .floor()
+                    .clamp(DVec2::ZERO, DVec2::splat(255.0));
+                let hi = (rel * 255.0).ceil().clamp(DVec2::ZERO, DVec2::splat(255.0));
+                let (lo, hi) = ([lo.x as u8, lo.y as u8], [hi.x as u8, hi.y as u8]);
+                let fresh = !self.live(self.marked[i], scan.time);
+                let e = &mut self.extents[i];
+                if fresh {
                     self.live_cells.push(i as u32);
+                    *e = [lo[0], lo[1], hi[0], hi[1]];
+                } else {
+                    *e = [
+                        e[0].min(lo[0]),
+                        e[1].min(lo[1]),
+                        e[2].max(hi[0]),
+                        e[3].max(hi[1]),
+                    ];
                 }
                 self.marked[i] = time;
                 self.points[i] = [end.x as f32, end.y as f32];
@@ -197,11 +243,18 @@ impl ScanLayer {
     /// Walks the cells the ray from `o` along the unit `dir` crosses up to `len` (each once,
     /// as Amanatides and Woo do). A marked cell is cleared only when the ray passes through
     /// the hit that marked it (within `slack(t)` of it, `t` along the ray and at least
-    /// [`SURFACE`] before the ray's end): a beam
-    /// that grazes a cell of a cylinder another beam hit saw past it, not through it, and
-    /// leaves it marked. A cell whose centre the ray passes within a quarter cell of was seen
+    /// [`SURFACE`] before the ray's end, and neither neighbouring beam of the scan hit within a
+    /// cell of it): a beam that grazes a cell of a cylinder another beam hit, or passes a
+    /// corner its neighbour hits, saw past it, not through it, and leaves it marked. A cell whose centre the ray passes within a quarter cell of was seen
     /// empty.
-    fn trace(&mut self, o: DVec2, dir: DVec2, len: f64, slack: impl Fn(f64) -> f64) {
+    fn trace(
+        &mut self,
+        o: DVec2,
+        dir: DVec2,
+        len: f64,
+        slack: impl Fn(f64) -> f64,
+        beside: [Option<DVec2>; 2],
+    ) {
         let Some(start) = self.cell_of(o) else {
             return;
         };
@@ -224,7 +277,8 @@ impl ScanLayer {
                 let q = DVec2::new(f64::from(points[i][0]), f64::from(points[i][1]));
                 let (t, d) = off(q);
                 let e = slack(t);
-                if d <= e && t < len - SURFACE {
+                let grazed = beside.iter().flatten().any(|h| (*h - q).length() < res);
+                if d <= e && t < len - SURFACE && !grazed {
                     marked[i] = f32::NEG_INFINITY;
                 }
             }
@@ -333,5 +387,76 @@ mod tests {
         let mut marked = Vec::new();
         layer.marked_cells(0.0, &mut marked);
         assert!(marked.is_empty(), "{marked:?}");
+    }
+
+    #[test]
+    fn a_cells_box_holds_its_hits_and_a_face_seen_edge_on_stays_thin() {
+        // A wall's face along y = 6 seen from below: each marked cell's box lies in its cell,
+        // holds the face, and is a few millimetres thick (the noise), not a cell.
+        let x = DVec2::new(3.0, 5.0);
+        let face: Vec<Geom> = [Shape::Rect {
+            center: DVec2::new(3.0, 6.5),
+            half_extents: DVec2::new(2.0, 0.5),
+            angle: 0.0,
+        }]
+        .iter()
+        .filter_map(Geom::new)
+        .collect();
+        let spec = LaserSpec {
+            mount: DVec2::ZERO,
+            ..LaserSpec::jackal()
+        };
+        let mut laser = Laser::new(spec, bounds(), face);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut r = vec![0f32; spec.beams];
+        let mut layer = ScanLayer::new(&bounds(), 0.05, LayerParams::default());
+        for k in 0..3 {
+            let t = f64::from(k) * 0.05;
+            laser.scan(x, std::f64::consts::FRAC_PI_2, &[], &mut rng, &mut r);
+            layer.update(
+                &Scan::of(&spec, t, x, std::f64::consts::FRAC_PI_2, &r),
+                |_| false,
+            );
+        }
+        let cells: Vec<usize> = layer.marked_indices(0.1).collect();
+        assert!(cells.len() > 20, "{}", cells.len());
+        for i in cells {
+            let (lo, hi) = layer.extent_of(i);
+            let c = layer.center_of(i);
+            assert!(
+                lo.cmpge(c - DVec2::splat(0.0251)).all()
+                    && hi.cmple(c + DVec2::splat(0.0251)).all()
+            );
+            assert!(lo.y <= 6.003 && hi.y >= 5.997, "{lo} {hi}");
+            assert!(hi.y - lo.y < 0.01, "{lo} {hi}");
+        }
+    }
+
+    #[test]
+    fn a_beam_beside_one_that_hits_a_mark_grazes_it_and_does_not_clear_it() {
+        // Just below a row of cells: the neighbour's hit falls in the row above.
+        let x = DVec2::new(3.0, 4.996);
+        let mut layer = ScanLayer::new(&bounds(), 0.05, LayerParams::default());
+        let k = spec().beams / 2; // straight ahead
+        let far = vec![5.0f32; spec().beams];
+        let mut ranges = far.clone();
+        ranges[k] = 1.02;
+        layer.update(&Scan::of(&spec(), 0.0, x, 0.0, &ranges), |_| false);
+        let q = x + spec().direction(0.0, k) * 1.02;
+        assert!(
+            q.y < 5.0 && q.y + 1.02 * spec().angle_increment() > 5.0,
+            "{q}"
+        );
+        assert!(layer.is_marked(q, 0.0));
+        // Beam k passes through the mark; its neighbour hits within a cell of it, in the
+        // next cell (a corner seen edge-on): the mark stays.
+        let mut ranges = far.clone();
+        ranges[k + 1] = 1.02;
+        layer.update(&Scan::of(&spec(), 0.05, x, 0.0, &ranges), |_| false);
+        assert!(layer.is_marked(q + DVec2::new(0.0, 0.01), 0.05));
+        assert!(layer.is_marked(q, 0.05));
+        // With no hit beside it, the beam through the mark clears it.
+        layer.update(&Scan::of(&spec(), 0.1, x, 0.0, &far), |_| false);
+        assert!(!layer.is_marked(q, 0.1));
     }
 }
