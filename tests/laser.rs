@@ -43,7 +43,7 @@ fn every_planner_runs_on_the_laser_with_no_collision() {
 
 /// A lockstep stack with a laser (`sensor-sim` casting the scans and publishing them on
 /// `apf/scan`, the planner building its layer and tracks from them) equals `planner plan`
-/// bit for bit.
+/// bit for bit, and the viewer bridge draws the scans.
 #[test]
 fn a_laser_lockstep_stack_equals_planner_plan_bit_for_bit() {
     use launch::StackOptions;
@@ -79,7 +79,57 @@ fn a_laser_lockstep_stack_equals_planner_plan_bit_for_bit() {
             "{scene} {}: the trajectories differ",
             algorithm.name()
         );
+        // The viewer bridge draws each scan the bus carried, in the map frame.
+        let bridged = stack_tests::read_rrd(&run.join("world.rrd"));
+        let scans = stack_tests::rrd_step_rows(&bridged, "/world/scan");
+        assert!(
+            scans as usize >= a.lines().count() / 2,
+            "{scene}: {scans} scans drawn: {bridged}"
+        );
     }
+}
+
+/// `planner plan --rrd --record-rays`: the scan as points every step, the beams of the steps
+/// asked for only, the costmap image under the map and the difference from the known map.
+#[test]
+fn a_laser_recording_has_the_scan_the_rays_asked_for_and_the_costmap() {
+    let dir = scratch("laser-record");
+    let file = laser_version(&jackal_version(
+        "launch/scenarios/dynamic/crossing.toml",
+        &dir,
+    ));
+    let rrd = dir.join("laser.rrd");
+    let (f, r) = (file.display().to_string(), rrd.display().to_string());
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        &f,
+        "--algorithm",
+        "hybrid",
+        "--rrd",
+        &r,
+        "--record-rays",
+        "5,40",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = stack_tests::read_rrd(&rrd);
+    assert!(
+        stack_tests::rrd_step_rows(&rec, "/planner/scan") > 50,
+        "{rec}"
+    );
+    assert_eq!(
+        stack_tests::rrd_step_rows(&rec, "/planner/scan/rays"),
+        2,
+        "{rec}"
+    );
+    assert!(
+        stack_tests::rrd_step_rows(&rec, "/planner/costmap") > 5,
+        "{rec}"
+    );
 }
 
 /// Bad laser tables: each refused before anything runs, naming the file, the field and the

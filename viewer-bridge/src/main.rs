@@ -7,7 +7,9 @@
 //! With `--connect [URL]` or `--spawn` it streams to a live Rerun viewer as well.
 //!
 //! Entity paths (stable): `world/map`, `world/goal`, `world/obstacles`, `world/robot`,
-//! `world/robot/trail`, `world/robot/command`, `world/robot/force`, `status/mode`.
+//! `world/robot/trail`, `world/robot/command`, `world/robot/force`, `status/mode`, and with a
+//! laser `world/scan` (each scan's hits in the map frame, as `planner/scan` in the planner's
+//! recording).
 //! Timelines: `step` (sequence) and `sim_time` (seconds).
 
 use std::path::PathBuf;
@@ -63,6 +65,7 @@ fn run(cli: &Cli) -> Result<()> {
     let obstacle_samples = bus.receiver(bus::OBSTACLES)?;
     let commands = bus.receiver(bus::COMMAND)?;
     let statuses = bus.receiver(bus::STATUS)?;
+    let scans = bus.receiver(bus::SCAN)?;
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
@@ -100,6 +103,7 @@ fn run(cli: &Cli) -> Result<()> {
     let mut radius = 0.25f32;
     let mut footprint = None;
     let mut sensed = Vec::new();
+    let mut hits: Vec<[f32; 2]> = Vec::new();
     let mut last_pose: Option<PoseSample> = None;
     let result = loop {
         if !map_logged && let Some(m) = maps.receive()? {
@@ -139,6 +143,20 @@ fn run(cli: &Cli) -> Result<()> {
                 rec.log(
                     "world/obstacles",
                     &LineStrips2D::new(sensed.iter().map(|s| outline(&s.shape))),
+                )?;
+            }
+        }
+        while let Some(s) = scans.receive()? {
+            // Read where it lies in shared memory; a malformed sample is not drawn.
+            if let Ok(scan) = s.scan() {
+                planner_record::scan_hits(&scan, &mut hits);
+                rec.set_time_sequence("step", s.sequence as i64);
+                rec.set_duration_secs("sim_time", scan.time);
+                rec.log(
+                    "world/scan",
+                    &Points2D::new(hits.iter().copied())
+                        .with_radii([0.015f32])
+                        .with_colors([[255u8, 60, 60, 255]]),
                 )?;
             }
         }

@@ -36,6 +36,7 @@ pub fn run(
     params: Params,
     sinks: &Sinks,
     spin: Duration,
+    record_rays: &[u64],
 ) -> Result<ProcessEnd> {
     let bus = Bus::open(run_id, ProcessName::Planner)?;
     let maps = bus.receiver(bus::MAP)?;
@@ -102,6 +103,7 @@ pub fn run(
             if let Some(f) = footprint {
                 r.set_footprint(f);
             }
+            r.set_rays_at(record_rays.to_vec());
             r
         })
     });

@@ -316,6 +316,18 @@ pub fn frame_axes(radius: f64, heading: f64) -> [[f32; 2]; 2] {
     [[x.x as f32, x.y as f32], [-x.y as f32, x.x as f32]]
 }
 
+/// A scan's hits in the map frame (the beams that returned), into `out` (cleared first): what
+/// `planner/scan` and the viewer bridge's `world/scan` draw.
+pub fn scan_hits(scan: &Scan, out: &mut Vec<[f32; 2]>) {
+    out.clear();
+    let origin = scan.origin();
+    out.extend(
+        (0..scan.ranges.len())
+            .filter(|&k| scan.is_hit(k))
+            .map(|k| p32(origin + scan.direction(k) * f64::from(scan.ranges[k]))),
+    );
+}
+
 /// A shape's closed outline as a line strip (circles sampled at 24 points).
 pub fn outline(shape: &Shape) -> Vec<[f32; 2]> {
     let mut pts: Vec<[f32; 2]> = shape
@@ -484,13 +496,7 @@ impl Recorder {
         rec.set_time_sequence("step", step as i64);
         rec.set_duration_secs("sim_time", time);
         let origin = scan.origin();
-        self.hits.clear();
-        for k in 0..scan.ranges.len() {
-            if scan.is_hit(k) {
-                self.hits
-                    .push(p32(origin + scan.direction(k) * f64::from(scan.ranges[k])));
-            }
-        }
+        scan_hits(scan, &mut self.hits);
         rec.log(
             "planner/scan",
             &Points2D::new(self.hits.iter().copied())

@@ -25,6 +25,10 @@ pub struct Args {
     /// Record to this Rerun file (the recording id is the run id).
     #[arg(long, value_name = "FILE.rrd")]
     pub rrd: Option<PathBuf>,
+    /// With a laser, also record the beams of these steps' scans (`planner/scan/rays`), as
+    /// `planner plan --record-rays` does.
+    #[arg(long, value_name = "STEP,...", value_delimiter = ',')]
+    pub record_rays: Vec<u64>,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     /// Low-latency mode: after each answer, spin on the pose subscriber for up to this
@@ -42,6 +46,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         run_dir,
         algorithm,
         rrd,
+        record_rays,
         viewer,
         spin_us,
         params,
@@ -49,7 +54,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let params = load_params(&params)?;
     let sinks = viewer.sinks(rrd.as_deref());
     let spin = std::time::Duration::from_micros(u64::from(spin_us));
-    match process::run(&run_id, &run_dir, algorithm, params, &sinks, spin)? {
+    match process::run(
+        &run_id,
+        &run_dir,
+        algorithm,
+        params,
+        &sinks,
+        spin,
+        &record_rays,
+    )? {
         process::ProcessEnd::RunEnded => tracing::info!("the run ended"),
         process::ProcessEnd::Signalled => tracing::info!("stopped by a signal"),
     }
