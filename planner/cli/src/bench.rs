@@ -92,7 +92,7 @@ pub fn run(
         .with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     let jobs: Vec<(usize, u64, Algorithm)> = (0..scenarios.len())
         .flat_map(|i| {
-            let n = if scenarios[i].sensor.noise_std > 0.0 {
+            let n = if scenarios[i].sensor.is_noisy() {
                 seeds
             } else {
                 1
@@ -226,10 +226,7 @@ pub fn run(
 
     // results.md: one table per suite.
     let mut md = String::from("# Benchmark results\n\n");
-    let noisy = scenarios
-        .iter()
-        .filter(|s| s.sensor.noise_std > 0.0)
-        .count();
+    let noisy = scenarios.iter().filter(|s| s.sensor.is_noisy()).count();
     let seeds_note = if seeds > 1 {
         format!(", {seeds} sensor seeds of each of the {noisy} with sensor noise")
     } else {

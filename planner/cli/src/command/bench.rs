@@ -47,13 +47,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
     } = runs.load()?;
     // A seed varies the sensor noise and nothing else: more seeds than one only for
     // the scenarios that have noise, and none asked for where nothing would vary.
-    let noisy = scenarios
-        .iter()
-        .filter(|s| s.sensor.noise_std > 0.0)
-        .count();
+    let noisy = scenarios.iter().filter(|s| s.sensor.is_noisy()).count();
     if seeds > 1 && noisy == 0 {
         return Err(bad(format!(
-            "--seeds {seeds}: no scenario of {} has sensor noise (`sensor.noise_std`), the only thing a seed varies: every seed would repeat the same runs",
+            "--seeds {seeds}: no scenario of {} has sensor noise (`sensor.noise_std`, a laser's included), the only thing a seed varies: every seed would repeat the same runs",
             suite.display()
         )));
     }

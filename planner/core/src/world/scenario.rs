@@ -149,6 +149,14 @@ pub struct SensorSpec {
     pub laser: Option<crate::world::laser::LaserSpec>,
 }
 
+impl SensorSpec {
+    /// Whether a run's seed varies anything: the shape sensor's position noise or the laser's
+    /// range noise.
+    pub fn is_noisy(&self) -> bool {
+        self.noise_std > 0.0 || self.laser.is_some_and(|l| l.noise_std > 0.0)
+    }
+}
+
 /// An extension: the BARN benchmark's reference path of this world (`[barn]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BarnSpec {
