@@ -158,25 +158,25 @@ fn bad_flags_are_bad_input() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("`dwa.escape_vel`: must be"), "{err}");
-    // The Jackal replaces the disc of a barn-like suite only; nothing is written otherwise.
+    // The Jackal replaces the disc of a barn-like suite only, and things gone in truth are for
+    // a stale-map suite only; nothing is written otherwise.
     let dir = scratch("generate-jackal");
-    let out = planner(&[
-        "generate",
-        "grid15",
-        "--robot",
-        "jackal",
-        "--count",
-        "1",
-        "--out",
-        dir.to_str().expect("utf-8"),
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--robot jackal") && err.contains("barn-like"),
-        "{err}"
-    );
-    assert!(!dir.join("grid15-000.toml").exists());
+    let out_dir = dir.to_str().expect("utf-8");
+    for (suite, flag, value, says) in [
+        ("grid15", "--robot", "jackal", "barn-like"),
+        ("movers", "--removed", "2", "stale-map"),
+    ] {
+        let out = planner(&[
+            "generate", suite, flag, value, "--count", "1", "--out", out_dir,
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("{flag} {value}")) && err.contains(says),
+            "{err}"
+        );
+        assert!(!dir.join(format!("{suite}-000.toml")).exists());
+    }
     // A negative command timeout is refused before anything runs.
     let _ = bin("planner");
     let out = Command::new(bin("sensor-sim"))

@@ -132,6 +132,66 @@ fn a_laser_recording_has_the_scan_the_rays_asked_for_and_the_costmap() {
     );
 }
 
+/// A known map whose middle door is shown closed, open in truth: `planner plan` with the
+/// hybrid clears the door's cells by ray tracing, says so in a replan and in the recording
+/// (`planner/map_diff/cleared`), and reaches the goal through it.
+#[test]
+fn a_door_the_map_shows_closed_is_cleared_in_the_plan_and_the_recording() {
+    let dir = scratch("laser-open-door");
+    // 10 x 6 m at 0.1 m cells; the wall at x = 5.0..5.2 over the spans of y given.
+    let map = |name: &str, wall: &[(f64, f64)]| {
+        let mut pgm = b"P5\n100 60\n255\n".to_vec();
+        for iy in (0..60).rev() {
+            for ix in 0..100 {
+                let (x, y) = ((ix as f64 + 0.5) * 0.1, (iy as f64 + 0.5) * 0.1);
+                let wall = (5.0..5.2).contains(&x) && wall.iter().any(|&(a, b)| y > a && y < b);
+                pgm.push(if wall { 0 } else { 254 });
+            }
+        }
+        std::fs::write(dir.join(format!("{name}.pgm")), pgm).expect("pgm");
+        std::fs::write(
+            dir.join(format!("{name}.yaml")),
+            format!("image: {name}.pgm\nresolution: 0.1\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"),
+        )
+        .expect("yaml");
+    };
+    map("known", &[(0.0, 5.0)]);
+    map("truth", &[(0.0, 2.5), (3.5, 5.0)]);
+    let file = dir.join("open-door.toml");
+    std::fs::write(
+        &file,
+        "name = \"open-door\"\n[robot]\nstart = [1.0, 3.0]\ngoal = [9.0, 3.0]\nradius = 0.2\nmax_speed = 1.0\n[sim]\nmax_time = 60.0\n[map]\nros = \"known.yaml\"\n[world]\nros = \"truth.yaml\"\n[sensor]\nkind = \"laser\"\n",
+    )
+    .expect("toml");
+    let rrd = dir.join("open-door.rrd");
+    let (f, r) = (file.display().to_string(), rrd.display().to_string());
+    let out = planner(&[
+        "plan",
+        "--scenario",
+        &f,
+        "--algorithm",
+        "hybrid",
+        "--json",
+        "--rrd",
+        &r,
+    ]);
+    let report = report(&out);
+    assert_eq!(report["outcome"], "reached", "{report}");
+    assert!(report["replans"].as_u64().unwrap_or(0) >= 1, "{report}");
+    let rec = stack_tests::read_rrd(&rrd);
+    assert!(
+        stack_tests::rrd_step_rows(&rec, "/planner/map_diff/cleared") > 0,
+        "{rec}"
+    );
+    let events = rec["text"].as_array().cloned().unwrap_or_default();
+    assert!(
+        events
+            .iter()
+            .any(|t| t.as_str().is_some_and(|t| t.contains("map cleared"))),
+        "{events:?}"
+    );
+}
+
 /// Bad laser tables: each refused before anything runs, naming the file, the field and the
 /// rule, with a non-zero exit.
 #[test]

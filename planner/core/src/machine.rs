@@ -181,18 +181,42 @@ impl Planner {
         };
         let (env, params) = (&self.env, self.setup.params.perception);
         let dwa = self.algorithm == Algorithm::Dwa;
+        let cell = self.setup.map_cell.filter(|_| params.clear_map);
         let perception = self.perception.get_or_insert_with(|| {
-            let p = Perception::new(env, params);
+            let p = Perception::new(env, params).watching_map(env, cell);
             Box::new(if dwa { p.keeping_mover_cells() } else { p })
         });
         let mut perceived = std::mem::take(&mut self.perceived);
         perception.update(&scan, &self.env, &mut perceived);
+        let cleared = perception
+            .stale_map()
+            .filter(|_| perception.cleared_now() > 0)
+            .map(|stale| (stale.remaining(), stale.cleared()));
+        if let Some((static_map, cells)) = cleared {
+            self.map_cleared(static_map, cells);
+        }
         let known = Observation {
             obstacles: &perceived,
             ..*obs
         };
         self.step_known(&known, out);
         self.perceived = perceived;
+    }
+
+    /// The laser found known cells empty (`cells` in all): the static map is `static_map`
+    /// from now on, for the field, the guard and the plans alike.
+    fn map_cleared(&mut self, static_map: Vec<crate::world::Shape>, cells: u32) {
+        match &mut self.driver {
+            Driver::Global(f) => f.set_static_map(&static_map, cells),
+            Driver::Dwa(d) => d.set_static_map(&self.setup.bounds, &static_map),
+            Driver::Local(_) => {}
+        }
+        // Obstacles named by index (bypassed, a trap's group): the indices are the new map's.
+        self.ignored.clear();
+        if let State::Target { then_group, .. } = &mut self.state {
+            *then_group = None;
+        }
+        self.env = Environment::new(self.setup.bounds, static_map);
     }
 
     /// One control step on the obstacles `obs` names.

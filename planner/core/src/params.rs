@@ -147,6 +147,9 @@ pub struct PerceptionParams {
     /// A track this fast or faster (m/s), seen in five scans or more, is a mover: reported
     /// as a disc with its velocity (section 4.3).
     pub mover_speed: f64,
+    /// Whether cells of the known map that the laser sees through are dropped from it (a map
+    /// out of date: [`crate::global::StaleMap`]); `false` keeps the known map as it is.
+    pub clear_map: bool,
 }
 
 impl Default for PerceptionParams {
@@ -157,6 +160,7 @@ impl Default for PerceptionParams {
             raytrace_range: 3.0,
             memory_s: 30.0,
             mover_speed: 0.3,
+            clear_map: true,
         }
     }
 }

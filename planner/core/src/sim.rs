@@ -1323,4 +1323,68 @@ angle_deg = 20.0
         assert!((r.path_length - (cl.x.x - 1.0)).abs() < 1e-9);
         assert!(r.min_clearance <= 0.0);
     }
+
+    /// Writes a ROS map of 0.1 m cells, 10 x 6 m, with the wall at x = 5.0..5.2 over the
+    /// spans of y in `wall`.
+    fn write_ros_map(dir: &Path, name: &str, wall: &[(f64, f64)]) {
+        let (w, h) = (100usize, 60usize);
+        let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+        for iy in (0..h).rev() {
+            let y = (iy as f64 + 0.5) * 0.1;
+            for ix in 0..w {
+                let x = (ix as f64 + 0.5) * 0.1;
+                let occupied = (5.0..5.2).contains(&x) && wall.iter().any(|&(a, b)| y > a && y < b);
+                pgm.push(if occupied { 0 } else { 254 });
+            }
+        }
+        std::fs::write(dir.join(format!("{name}.pgm")), pgm).expect("pgm");
+        let yaml = format!(
+            "image: {name}.pgm\nresolution: 0.1\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n"
+        );
+        std::fs::write(dir.join(format!("{name}.yaml")), yaml).expect("yaml");
+    }
+
+    /// The known map shows the middle door of a wall closed; in truth it is open. The laser
+    /// sees through the door's cells on the way to the other door, and the hybrid drops them
+    /// from the map, replans (naming the reason) and goes through, not round by the top door
+    /// the known map leaves open; fusion-dd reaches the goal too.
+    #[test]
+    fn a_door_the_map_shows_closed_is_cleared_by_the_laser_and_taken() {
+        let dir = std::env::temp_dir().join(format!("open-door-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        write_ros_map(&dir, "known", &[(0.0, 5.0)]);
+        write_ros_map(&dir, "truth", &[(0.0, 2.5), (3.5, 5.0)]);
+        let text = "name = \"open-door\"\n[robot]\nstart = [1.0, 3.0]\ngoal = [9.0, 3.0]\nradius = 0.2\nmax_speed = 1.0\n[sim]\nmax_time = 60.0\n[map]\nros = \"known.yaml\"\n[world]\nros = \"truth.yaml\"\n[sensor]\nkind = \"laser\"\n";
+        let file = dir.join("open-door.toml");
+        std::fs::write(&file, text).expect("toml");
+        let s = Scenario::load(&file).expect("a valid scenario");
+        let params = Params::default();
+        for algorithm in [Algorithm::Hybrid, Algorithm::FusionDd] {
+            let (mut cleared, mut highest) = (Vec::new(), 0f64);
+            let r = run(&s, algorithm, &params, |rec| {
+                highest = highest.max(rec.position.y);
+                for e in &rec.output.events {
+                    if let Event::Replanned {
+                        reason: ReplanReason::MapCleared { cells },
+                        ..
+                    } = e
+                    {
+                        cleared.push(*cells);
+                    }
+                }
+            });
+            assert_eq!(r.outcome, Outcome::Reached, "{algorithm:?}: {}", r.reason);
+            if algorithm == Algorithm::FusionDd {
+                // fusion-dd takes the corrected map at its next replan, without one for it.
+                assert!(cleared.is_empty(), "{cleared:?}");
+                continue;
+            }
+            assert!(!cleared.is_empty(), "{algorithm:?}: no map-cleared replan");
+            // The door is 1 m of the wall, 10 x 2 cells: all of them, nothing of the wall.
+            let last = *cleared.last().expect("one");
+            assert!(last <= 20, "{algorithm:?}: {cleared:?}");
+            // Through the middle door (y 2.5 to 3.5), never up to the top one (y above 5).
+            assert!(highest < 4.2, "{algorithm:?}: up to y = {highest}");
+        }
+    }
 }

@@ -28,7 +28,8 @@
 //!   pixels the layer's cells, marked cells opaque; every [`COSTMAP_EVERY`] steps),
 //!   `planner/tracks` (the tracked movers: discs, and arrows of their velocity one second
 //!   long), `planner/map_diff/unmapped` (marked cells the static map does not hold: what the
-//!   map lacks); with a laser the layer's cells are not drawn as `planner/sensed`
+//!   map lacks), `planner/map_diff/cleared` (cells of the known map the laser found empty and
+//!   the planner dropped from it: what the map has that is gone); with a laser the layer's cells are not drawn as `planner/sensed`
 //! - `plots/force` (three series: attractive, repulsive, resultant) and `plots/motion` (three
 //!   series: clearance, speed, distance to the goal), one row a step
 //!
@@ -592,6 +593,16 @@ impl Recorder {
                 .with_colors([[255u8, 0, 255, 200]]),
         )
         .map_err(write_err)?;
+        if let Some(stale) = perception.stale_map().filter(|s| s.cleared() > 0) {
+            let cleared: Vec<_> = stale.cleared_centres().map(p32).collect();
+            rec.log(
+                "planner/map_diff/cleared",
+                &Points2D::new(cleared)
+                    .with_radii([(0.5 * stale.cell()) as f32])
+                    .with_colors([[0u8, 200, 120, 200]]),
+            )
+            .map_err(write_err)?;
+        }
         Ok(())
     }
 

@@ -27,6 +27,11 @@ pub struct Args {
     /// `planner import barn --robot jackal` writes it.
     #[arg(long, value_enum, default_value_t = RobotModel::Disc)]
     pub robot: RobotModel,
+    /// `stale-map` only: the known map also holds up to N things that are gone in truth
+    /// (furniture moved away, a door the map shows closed), across the true route; 0, the
+    /// default, writes the suite without them, bit for bit.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub removed: u32,
 }
 
 /// Runs `planner generate`.
@@ -37,7 +42,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         count,
         seed,
         robot,
+        removed,
     } = args;
+    if removed > 0 && suite != Suite::StaleMap {
+        eprintln!(
+            "error: --removed {removed}: things gone in truth are for a stale-map suite only (`{}` has no known map apart from its truth)",
+            suite.name()
+        );
+        return Ok(ExitCode::from(2));
+    }
     if robot == RobotModel::Jackal && suite != Suite::BarnLike {
         eprintln!(
             "error: --robot jackal: the robot of a barn-like suite only (`{}` has its own robots)",
@@ -56,7 +69,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Suite::Movers => planner::generate::movers,
         Suite::Differential => planner::generate::differential,
         Suite::Indoor => return write_indoor(&out, count, seed),
-        Suite::StaleMap => return write_stale_map(&out, count, seed),
+        Suite::StaleMap => return write_stale_map(&out, count, seed, removed),
     };
     let suite = suite.name();
     std::fs::create_dir_all(&out)
@@ -77,11 +90,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
 }
 
 /// Writes a `stale-map` suite: each scenario with its known and its true ROS maps beside it.
-fn write_stale_map(out: &std::path::Path, count: u32, seed: u64) -> Result<ExitCode> {
+fn write_stale_map(out: &std::path::Path, count: u32, seed: u64, removed: u32) -> Result<ExitCode> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the folder", out.display()))?;
     for i in 0..count {
-        let scene = planner::generate::stale_map(seed, i);
+        let scene = planner::generate::stale_map_with(seed, i, removed);
         let stem = format!("stale-map-{i:03}");
         for (file, bytes) in [
             (format!("{stem}.pgm"), scene.known_pgm.as_slice()),

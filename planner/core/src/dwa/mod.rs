@@ -46,7 +46,7 @@ use crate::global::{GlobalPath, PlanMethod, ReplanReason};
 use crate::params::DwaParams;
 use crate::step::{Event, GiveUp, Mode, Observation, PlannerSetup};
 use crate::world::unicycle::wrap;
-use crate::world::{Environment, Geom, Twist};
+use crate::world::{Bounds, Environment, Geom, Shape, Twist};
 use rollout::{Flags, Scene};
 
 /// What move_base is doing.
@@ -179,7 +179,7 @@ impl Dwa {
         let mut statics = if too_large.is_some() {
             // Nothing is planned on it: the first step says why.
             Costmap::new(
-                &crate::world::Bounds {
+                &Bounds {
                     min: setup.bounds.min,
                     max: setup.bounds.min + DVec2::splat(p.resolution),
                 },
@@ -189,12 +189,7 @@ impl Dwa {
             Costmap::new(&setup.bounds, p.resolution)
         };
         if too_large.is_none() {
-            statics.stamp_walls(&setup.bounds, &inflation);
-            for s in &setup.static_map {
-                if let Some(g) = Geom::new(s) {
-                    statics.stamp(&g, &inflation);
-                }
-            }
+            stamp_static(&mut statics, &setup.bounds, &setup.static_map, &inflation);
         }
         let robot = match setup.drive {
             Some(l) => (l.max_speed, l.max_turn_rate, l.max_reverse_speed),
@@ -287,6 +282,20 @@ impl Dwa {
         } else {
             &self.why
         }
+    }
+
+    /// Replaces the static map (the known map less the cells the laser found empty): the
+    /// static layer is stamped again from it, and what was marked since is stamped again at
+    /// the next step.
+    pub fn set_static_map(&mut self, bounds: &Bounds, static_map: &[Shape]) {
+        if self.too_large.is_some() {
+            return;
+        }
+        self.base.clear();
+        stamp_static(&mut self.base, bounds, static_map, &self.inflation);
+        self.statics.copy_from(&self.base);
+        self.seen.clear();
+        self.changed = true;
     }
 
     /// The heading the planner drives a holonomic robot along this step (its own, kept by
@@ -506,5 +515,15 @@ impl Dwa {
         }
         self.phase = Phase::Rotate { left: left - turn };
         Twist { v: 0.0, omega: w }
+    }
+}
+
+/// The walls and the static map on `map`, inflated.
+fn stamp_static(map: &mut Costmap, bounds: &Bounds, shapes: &[Shape], inflation: &Inflation) {
+    map.stamp_walls(bounds, inflation);
+    for s in shapes {
+        if let Some(g) = Geom::new(s) {
+            map.stamp(&g, inflation);
+        }
     }
 }

@@ -67,6 +67,8 @@ struct PlanState {
     /// `fusion_escape`: the waypoint the robot heads for, repulsion ignored, after a local
     /// minimum (fusion and fusion-dd).
     escape: Option<WaypointEscape>,
+    /// Known cells cleared in all, when the static map changed since the last plan.
+    map_cleared: Option<u32>,
 }
 
 impl Follower {
@@ -90,6 +92,7 @@ impl Follower {
                 last_plan_time: f64::NEG_INFINITY,
                 unplanned: Vec::new(),
                 escape: None,
+                map_cleared: None,
             },
             yielding: false,
         }
@@ -100,6 +103,19 @@ impl Follower {
     /// with a mover near. A robot that waits for a mover to pass is not in a local minimum.
     pub fn yielding(&self) -> bool {
         self.yielding
+    }
+
+    /// The static map changed: the laser found `cells` known cells empty in all, and the map
+    /// is `static_map` from now on. The hybrid replans for it at its next step
+    /// ([`ReplanReason::MapCleared`]); the others plan on the new map when they next plan for
+    /// a reason of their own (`fusion-dd`: a blocked path, eq. 11, a local minimum). Measured
+    /// on 30 `stale-map --removed 3` buildings: a replan for each clearing made fusion-dd
+    /// reach 17 (its waypoint escape and progress along the plan reset every scan), one a
+    /// `replan_interval_s` 20, none 26; the hybrid 30 either way, 27 when held to the
+    /// interval.
+    pub fn set_static_map(&mut self, static_map: &[crate::world::Shape], cells: u32) {
+        self.plan.planner.set_static_map(static_map);
+        self.plan.map_cleared = Some(cells);
     }
 
     /// One control step of an A*-based planner: (re)plan if needed, then the local control.
@@ -125,6 +141,10 @@ impl Follower {
         }
         let reason = if g.path.is_none() {
             Some(ReplanReason::Start)
+        } else if self.algorithm == Algorithm::Hybrid
+            && let Some(cells) = g.map_cleared
+        {
+            Some(ReplanReason::MapCleared { cells })
         } else if self.algorithm.replans() && obs.time - g.last_plan_time >= p.replan_interval_s {
             self.replan_reason(setup, env, obs)
         } else {
@@ -141,6 +161,7 @@ impl Follower {
                         error,
                     });
                     self.plan.last_plan_time = obs.time;
+                    self.plan.map_cleared = None;
                 }
                 done => done?,
             }
@@ -253,6 +274,7 @@ impl Follower {
         g.next_key = 1;
         g.last_plan_time = obs.time;
         g.unplanned.clear();
+        g.map_cleared = None;
         if let Some(escape) = g.escape.take() {
             out.events.push(Event::VirtualTargetReleased {
                 point: escape.point,

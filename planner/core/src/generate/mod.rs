@@ -20,7 +20,7 @@ pub use classes::{
 };
 pub use differential::{DIFFERENTIAL_KINDS, differential};
 pub use indoor::{IndoorScene, indoor};
-pub use stale_map::{StaleMapScene, stale_map};
+pub use stale_map::{StaleMapScene, stale_map, stale_map_with};
 
 /// The survey's Table 2 set-up: a 15 x 15 world of unit cells, 50 unit-square obstacles on
 /// random cells, start at the centre of cell (1, 1), goal at the centre of cell (11, 11).

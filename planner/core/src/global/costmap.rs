@@ -236,6 +236,11 @@ impl Costmap {
         }
     }
 
+    /// Sets every cell back to free.
+    pub fn clear(&mut self) {
+        self.cost.fill(0);
+    }
+
     /// Copies `other`'s costs into this map (same size).
     pub fn copy_from(&mut self, other: &Costmap) {
         self.cost.copy_from_slice(&other.cost);

@@ -8,6 +8,7 @@
 //! | occupancy grids, 8-connected A* without corner cutting, MovingAI checks | `grid` | [`Grid`], [`AStar`], [`WorldGrid`], [`check_scen`] |
 //! | the obstacle layer a laser builds: marks within `obstacle_range`, ray-traced clearing, marks forgotten after `memory_s` | `scan_layer` | [`ScanLayer`], [`LayerParams`] |
 //! | what a planner knows from its laser: marked cells as obstacles, tracked movers with their velocities | `perception` | [`Perception`] |
+//! | the known map's cells a laser finds empty, cleared by ray tracing (maps that are out of date) | `stale_map` | [`StaleMap`] |
 //! | movers from scans: clusters, circle fits, nearest-neighbour tracks with constant-velocity Kalman filters | `tracker` | [`Tracker`], [`Track`] |
 //! | the plan of what is known: inflation, pruning, waypoints, replan reasons | `plan` | [`GlobalPlanner`], [`GlobalPath`], [`ReplanReason`] |
 //!
@@ -19,6 +20,7 @@ mod grid;
 mod perception;
 mod plan;
 mod scan_layer;
+mod stale_map;
 mod tracker;
 
 pub use costmap::{Costmap, Footprint, INSCRIBED, Inflation, LETHAL};
@@ -30,4 +32,5 @@ pub use plan::{
     resample,
 };
 pub use scan_layer::{LayerParams, ScanLayer};
+pub use stale_map::{STALE_SCANS, StaleMap};
 pub use tracker::{Track, Tracker, TrackerParams};

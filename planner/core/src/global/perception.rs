@@ -22,11 +22,15 @@
 //!   it was.
 //!
 //! What the static map holds (hits within half a cell of a wall or a map shape) is neither
-//! marked nor tracked: the planner knows it already.
+//! marked nor tracked: the planner knows it already. What it holds and the world does not
+//! (a static map from a grid, [`Perception::watching_map`]) is found by ray tracing too: the
+//! known cells the scans see through are cleared ([`StaleMap`]), and the planner's static map
+//! becomes the known map without them.
 
 use glam::DVec2;
 
 use super::scan_layer::{LayerParams, ScanLayer};
+use super::stale_map::StaleMap;
 use super::tracker::{Track, Tracker, TrackerParams};
 use crate::params::PerceptionParams;
 use crate::world::laser::Scan;
@@ -65,6 +69,10 @@ pub struct Perception {
     mover_cells: bool,
     /// Scratch: this scan's movers (centre, how near a cell's centre is the mover's).
     reach: Vec<(DVec2, f64)>,
+    /// The known map's cells watched for being seen through (a static map from a grid).
+    stale: Option<StaleMap>,
+    /// Known cells the last scan cleared.
+    cleared_now: u32,
 }
 
 impl Perception {
@@ -85,7 +93,30 @@ impl Perception {
             params,
             mover_cells: false,
             reach: Vec::new(),
+            stale: None,
+            cleared_now: 0,
         }
+    }
+
+    /// The same, watching the static map of `env` (the blocked rectangles of a grid map of
+    /// `cell` metres) for cells the laser finds empty ([`StaleMap`]); without a cell size or
+    /// a static map from a grid, nothing is watched.
+    pub fn watching_map(self, env: &Environment, cell: Option<f64>) -> Perception {
+        Perception {
+            stale: cell.and_then(|c| StaleMap::new(env.static_shapes(), c)),
+            ..self
+        }
+    }
+
+    /// The known map's cells watched for being empty, if the static map comes from a grid.
+    pub fn stale_map(&self) -> Option<&StaleMap> {
+        self.stale.as_ref()
+    }
+
+    /// How many known cells the last scan cleared: when some, the static map the planner
+    /// knows is [`StaleMap::remaining`] from now on.
+    pub fn cleared_now(&self) -> u32 {
+        self.cleared_now
     }
 
     /// The same, keeping the cells under a mover among the static obstacles as well (as
@@ -120,6 +151,10 @@ impl Perception {
     /// (cleared first): the marked cells, then the movers.
     pub fn update(&mut self, scan: &Scan, env: &Environment, out: &mut Vec<SensedObstacle>) {
         let tol = 0.5 * self.layer.resolution();
+        self.cleared_now = match &mut self.stale {
+            Some(stale) => stale.update(scan, self.params.raytrace_range),
+            None => 0,
+        };
         let known = |p: DVec2| env.known_within(p, tol);
         self.layer.update(scan, known);
         self.tracker.update(scan, |p| !env.known_within(p, tol));

@@ -33,6 +33,12 @@ pub enum ReplanReason {
     Stuck,
     /// `dwa`: the costmap changed (something newly seen, or a mover moved).
     Costmap,
+    /// The laser found cells of the known map empty (a map out of date): they are gone from
+    /// the static map, and the plan is made again without them.
+    MapCleared {
+        /// Known cells cleared in all so far.
+        cells: u32,
+    },
 }
 
 impl ReplanReason {
@@ -48,6 +54,9 @@ impl ReplanReason {
             }
             ReplanReason::Stuck => "stuck: local minimum detected".into(),
             ReplanReason::Costmap => "the costmap changed".into(),
+            ReplanReason::MapCleared { cells } => {
+                format!("map cleared: {cells} cells of the known map seen empty by the laser")
+            }
         }
     }
 }
@@ -199,6 +208,14 @@ impl GlobalPlanner {
             env: Environment::new(bounds, static_map.to_vec()),
             astar: AStar::new(),
         }
+    }
+
+    /// Replaces the static map (the known map less the cells a laser found empty): the
+    /// costmaps are made again at the next plan.
+    pub fn set_static_map(&mut self, static_map: &[Shape]) {
+        self.static_geoms = static_map.iter().filter_map(Geom::new).collect();
+        self.env = Environment::new(self.env.bounds, static_map.to_vec());
+        self.bases.clear();
     }
 
     /// Plans for `footprint` too (counter-clockwise, robot frame; `radius` covers it): where
