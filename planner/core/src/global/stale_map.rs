@@ -196,6 +196,17 @@ impl StaleMap {
                     continue;
                 }
                 let k0 = f.floor() as isize;
+                let (a, b) = ((k0 - 1).max(0) as usize, ((k0 + 2) as usize).min(beams - 1));
+                // Every beam about the bearing stopped two half cells short of the centre:
+                // none reaches the cell (no end inside it, none past its centre). Most cells
+                // of the map (behind a wall's face, inside it) end here, without a sine.
+                if a > b
+                    || scan.ranges[a..=b]
+                        .iter()
+                        .all(|&r| f64::from(r) < d - 2.0 * half)
+                {
+                    continue;
+                }
                 let (mut through, mut hit) = (false, false);
                 for k in k0 - 1..=k0 + 2 {
                     if k < 0 || k as usize >= beams {
