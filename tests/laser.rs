@@ -74,10 +74,12 @@ fn a_laser_lockstep_stack_equals_planner_plan_bit_for_bit() {
         let a = std::fs::read_to_string(&inproc).expect("in-process trajectory");
         let b = std::fs::read_to_string(run.join("trajectory.csv")).expect("stack trajectory");
         assert!(a.lines().count() > 50, "{scene}: a real run");
+        // A restarted planner (a step longer than the hang watch's 5 s) starts afresh: say so.
         assert!(
             a == b,
-            "{scene} {}: the trajectories differ",
-            algorithm.name()
+            "{scene} {}: the trajectories differ: {:?}",
+            algorithm.name(),
+            done.summary_lines()
         );
         // The viewer bridge draws each scan the bus carried, in the map frame.
         let bridged = stack_tests::read_rrd(&run.join("world.rrd"));

@@ -743,7 +743,8 @@ fn prune(points: &[DVec2], mut shortcut: impl FnMut(usize, usize) -> bool) -> Ve
 /// when free) that `p` reaches in a straight line: `reach(c, body)` of the cell's centre `c`,
 /// with the robot's body (`true`) or as a point (`false`), searched in growing rings out to
 /// 3 m; the nearest the body reaches, else the nearest in a point's sight, else the nearest
-/// free cell. A goal the padded cells close in (a niche, a corner with centimetres to spare)
+/// free cell. `reach` sweeps a disc from `p`: `reach(p, _)`, the move of no length, says
+/// whether the disc (or point) is clear where it stands. A goal the padded cells close in (a niche, a corner with centimetres to spare)
 /// is entered from a cell in sight of it, never from one behind the thin wall at its back.
 fn nearest_free(
     grid: &Grid,
@@ -765,6 +766,10 @@ fn nearest_free(
     }
     let max_ring = grid.width().max(grid.height()) as isize;
     let reach_rings = (3.0 / resolution).ceil() as isize;
+    // A disc (or point) that is not clear where it stands is not clear along any straight
+    // move from there: such a `p` (a robot a mover's predicted shape covers) skips those
+    // sweeps; it used to try every cell within 3 m twice, about 27,000 sweeps a replan.
+    let (body_clear, point_clear) = (reach(p, true), reach(p, false));
     let (mut nearest, mut in_sight) = (None, None);
     let mut ring_cells = Vec::new();
     for ring in 1..=max_ring {
@@ -788,14 +793,14 @@ fn nearest_free(
         if nearest.is_none() {
             nearest = ring_cells.first().map(|c| c.1);
         }
-        if ring > reach_rings {
+        if ring > reach_rings || (!body_clear && !point_clear && nearest.is_some()) {
             return in_sight.or(nearest);
         }
         for &(_, (x, y)) in &ring_cells {
-            if reach(center(x, y), true) {
+            if body_clear && reach(center(x, y), true) {
                 return Some((x, y));
             }
-            if in_sight.is_none() && reach(center(x, y), false) {
+            if point_clear && in_sight.is_none() && reach(center(x, y), false) {
                 in_sight = Some((x, y));
             }
         }
@@ -837,6 +842,38 @@ mod tests {
             angle: 0.0,
         };
         [wall(0.0, lo), wall(hi, 10.0)]
+    }
+
+    #[test]
+    fn a_start_that_is_not_clear_where_it_stands_tries_no_sweeps_from_it() {
+        // A 100 x 100 grid of 0.05 m cells, a blocked 1 m block at its centre, the robot in
+        // it. A robot a mover's predicted shape covers is clear nowhere it could sweep to:
+        // the nearest free cell is taken without a sweep toward each of the ~14,000 free
+        // cells within 3 m (twice each: 0.4 s a replan in a release build).
+        let mut grid = Grid::new(100, 100);
+        for x in 40..60 {
+            for y in 40..60 {
+                grid.set_blocked(x, y, true);
+            }
+        }
+        let p = DVec2::new(2.46, 2.51);
+        let calls = std::cell::Cell::new(0);
+        let wedged = |_: DVec2, _: bool| {
+            calls.set(calls.get() + 1);
+            false
+        };
+        let cell = nearest_free(&grid, DVec2::ZERO, 0.05, p, wedged);
+        assert_eq!(cell, Some((39, 50)), "the nearest free cell");
+        assert_eq!(calls.get(), 2, "only the move of no length, body and point");
+        // A clear start still sweeps, and takes the nearest cell its body reaches.
+        calls.set(0);
+        let clear = |c: DVec2, _: bool| {
+            calls.set(calls.get() + 1);
+            c.y > 2.0
+        };
+        let cell = nearest_free(&grid, DVec2::ZERO, 0.05, p, clear).expect("a cell");
+        assert!(grid.is_free(cell.0, cell.1) && cell.1 >= 40, "{cell:?}");
+        assert!(calls.get() > 2);
     }
 
     #[test]
