@@ -1,8 +1,9 @@
 //! Movers from scans (section 4.3 without the sensor's velocities): the hits of one scan are
 //! cut into clusters where consecutive beams' points are farther apart than the beams'
 //! spacing allows (an adaptive breakpoint rule), each cluster's centre is estimated as a
-//! circle's (an algebraic least-squares fit when the cluster is wide enough, else its
-//! centroid pushed back by its half-width), and tracks follow the centres from scan to scan
+//! circle's (an algebraic least-squares fit when the cluster is wide enough and the centre
+//! lies beyond the hits as seen from the sensor, else its centroid), and tracks follow the
+//! centres from scan to scan
 //! by nearest-neighbour association within a gate, each a constant-velocity Kalman filter on
 //! position and velocity. A track not seen for `max_unseen_s` is dropped. Static obstacles
 //! are tracks too, with a velocity that settles to zero; a planner tells movers by speed.
@@ -85,6 +86,8 @@ pub struct Tracker {
     /// scan saw through).
     clusters: Vec<(DVec2, f64, bool)>,
     points: Vec<DVec2>,
+    /// Where this scan was taken from.
+    origin: DVec2,
     /// How many of `points` stand where the reference scan saw through.
     seen_through: usize,
     /// The last scans, oldest first, to look back `lag_s` into.
@@ -256,6 +259,7 @@ impl Tracker {
         self.seen_through = 0;
         let beyond = self.params.see_through;
         let origin = scan.origin();
+        self.origin = origin;
         let da = f64::from(scan.angle_increment);
         let mut last: Option<(DVec2, f64)> = None;
         for (k, &r) in scan.ranges.iter().enumerate() {
@@ -296,8 +300,15 @@ impl Tracker {
         let n = pts.len() as f64;
         let centroid = pts.iter().copied().sum::<DVec2>() / n;
         let width = (pts[pts.len() - 1] - pts[0]).length();
+        // The laser sees the near side of a body: the centre of what it hit lies beyond the
+        // hits, seen from the sensor. A circle fitted on the sensor's side (a few noisy hits
+        // of a mover at arm's length, a concave corner) is not the body's, and a track that
+        // took it would jump toward the robot at several m/s.
+        let outward = centroid - self.origin;
         let fitted = if pts.len() >= 5 && width > 0.05 {
-            fit_circle(pts).filter(|(c, r)| (*c - centroid).length() < 2.0 * r && *r < 2.0)
+            fit_circle(pts).filter(|(c, r)| {
+                (*c - centroid).length() < 2.0 * r && *r < 2.0 && (*c - centroid).dot(outward) > 0.0
+            })
         } else {
             None
         };
@@ -348,6 +359,35 @@ mod tests {
         Bounds {
             min: DVec2::ZERO,
             max: DVec2::new(20.0, 20.0),
+        }
+    }
+
+    #[test]
+    fn a_circle_fitted_on_the_sensors_side_of_the_hits_is_not_taken() {
+        // Seen from the origin: the near side of a 0.5 m post 2 m away (convex toward the
+        // sensor), and an arc of a ring around the sensor itself (concave toward it, as a few
+        // noisy hits of a mover at arm's length can be). The post's fit is its centre; the
+        // ring's would be the sensor itself, and the centroid stands for it instead.
+        let arc = |c: DVec2, r: f64, from: f64, to: f64| -> Vec<DVec2> {
+            (0..=8)
+                .map(|k| c + DVec2::from_angle(from + (to - from) * k as f64 / 8.0) * r)
+                .collect()
+        };
+        let mut tracker = Tracker::new(TrackerParams::default());
+        let post = DVec2::new(2.0, 0.0);
+        for (points, beyond) in [
+            (arc(post, 0.5, 2.4, 3.9), true),
+            (arc(DVec2::ZERO, 1.0, -0.35, 0.35), false),
+        ] {
+            tracker.points = points.clone();
+            tracker.flush();
+            let (centre, _, _) = tracker.clusters.pop().expect("a cluster");
+            let centroid = points.iter().copied().sum::<DVec2>() / points.len() as f64;
+            if beyond {
+                assert!((centre - post).length() < 1e-6, "{centre}");
+            } else {
+                assert!((centre - centroid).length() < 1e-12, "{centre} {centroid}");
+            }
         }
     }
 
