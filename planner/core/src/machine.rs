@@ -327,14 +327,20 @@ impl Planner {
             let guarded = step_guard(&self.env, x, velocity, body, self.setup.dt);
             // Near a mover, the hybrid's shield as well: the step swept relative to each
             // mover's own motion must stay clear of it (the guard sees it where it is now).
+            // With a laser, a step is held against the tracked movers for a quarter second.
+            let hold = if self.perception.is_some() {
+                safety::MOVER_LOOKAHEAD_S.max(self.setup.dt)
+            } else {
+                self.setup.dt
+            };
             let near_mover = self.env.sensed_geoms().any(|(o, g)| {
                 o.is_moving()
                     && g.separation(x).distance - r
-                        < (self.setup.max_speed + o.velocity.length()) * self.setup.dt
+                        < (self.setup.max_speed + o.velocity.length()) * hold
                             + safety::SHIELD_MARGIN
             });
             if near_mover {
-                safety::shield(&self.setup, &self.env, x, obs.heading, guarded)
+                safety::shield_over(&self.setup, &self.env, x, obs.heading, guarded, hold)
             } else {
                 guarded
             }

@@ -163,15 +163,33 @@ pub(crate) fn shield(
     heading: f64,
     v: DVec2,
 ) -> DVec2 {
+    shield_over(setup, env, x, heading, v, setup.dt)
+}
+
+/// How long the local planners' shield holds a step against the movers a laser tracks (s):
+/// a step clear for one control period can still lead in between two movers closing in.
+pub const MOVER_LOOKAHEAD_S: f64 = 0.25;
+
+/// [`shield`], each step held against the movers for `horizon` (at least a step): the
+/// robot's sweep relative to each mover over that time must stay clear of it.
+pub(crate) fn shield_over(
+    setup: &PlannerSetup,
+    env: &Environment,
+    x: DVec2,
+    heading: f64,
+    v: DVec2,
+    horizon: f64,
+) -> DVec2 {
     let (r, dt) = (setup.radius, setup.dt);
+    let hold = horizon.max(dt);
     // A footprint faces along each step it is checked for (standing still, its heading).
     let body = setup.body(heading);
     // The movers a step could meet: within the robot's and their own reach over it.
-    let reach = r + SHIELD_MARGIN + (v.length() + setup.max_speed) * dt;
+    let reach = r + SHIELD_MARGIN + (v.length() + setup.max_speed) * hold;
     let movers: Vec<(DVec2, &Geom)> = env
         .sensed_geoms()
         .filter(|(o, g)| {
-            o.is_moving() && g.separation(x).distance < reach + o.velocity.length() * dt
+            o.is_moving() && g.separation(x).distance < reach + o.velocity.length() * hold
         })
         .map(|(o, g)| (o.velocity, g))
         .collect();
@@ -180,7 +198,7 @@ pub(crate) fn shield(
         env.body_sweep_free(x, x + u * dt, b, SHIELD_MARGIN)
             && movers
                 .iter()
-                .all(|(w, g)| b.sweep_clear(g, x, x + (u - *w) * dt, SHIELD_MARGIN))
+                .all(|(w, g)| b.sweep_clear(g, x, x + (u - *w) * hold, SHIELD_MARGIN))
     };
     if free(v) {
         return v;
@@ -326,6 +344,29 @@ mod tests {
             s.radius,
             SHIELD_MARGIN
         ));
+    }
+
+    #[test]
+    fn held_for_a_quarter_second_the_shield_leaves_a_squeeze_it_would_stand_in() {
+        // Two discs 0.1 m off the robot's, above and below, closing at 0.6 m/s each: standing
+        // still is clear for a step, so the one-step shield stands; held against them for
+        // 0.25 s it is not, and the shield steps out sideways, clear of both for that long.
+        let mut s = setup(Params::default());
+        s.max_speed = 2.0;
+        let mut env = Environment::new(s.bounds, Vec::new());
+        let x = DVec2::new(5.0, 10.0);
+        let movers = [
+            disc(7, DVec2::new(5.0, 9.35), 0.3, DVec2::new(0.0, 0.6)),
+            disc(8, DVec2::new(5.0, 10.65), 0.3, DVec2::new(0.0, -0.6)),
+        ];
+        env.set_sensed(&movers);
+        assert_eq!(shield(&s, &env, x, 0.0, DVec2::ZERO), DVec2::ZERO);
+        let hold = MOVER_LOOKAHEAD_S;
+        let u = shield_over(&s, &env, x, 0.0, DVec2::ZERO, hold);
+        assert!(u.x.abs() > 0.5, "{u}");
+        for ((_, geom), m) in env.sensed_geoms().zip(&movers) {
+            assert!(geom.sweep_clear(x, x + (u - m.velocity) * hold, s.radius, SHIELD_MARGIN));
+        }
     }
 
     #[test]
