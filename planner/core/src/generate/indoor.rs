@@ -60,6 +60,12 @@ impl Raster {
         }
     }
 
+    /// Blocks the cells whose centres lie in the `w` by `d` box centred on `(cx, cy)` (m): a
+    /// piece of furniture.
+    pub(super) fn block_box(&mut self, cx: f64, cy: f64, w: f64, d: f64) {
+        self.fill(cx - 0.5 * w, cy - 0.5 * d, cx + 0.5 * w, cy + 0.5 * d, true);
+    }
+
     /// Marks the cells whose centres lie in the disc.
     pub(super) fn disc(&mut self, cx: f64, cy: f64, r: f64) {
         let c = self.cell;
@@ -472,7 +478,7 @@ pub(super) fn building(
                 if fw == fd && rng.random_bool(0.6) {
                     map.disc(x, y, 0.5 * fw);
                 } else {
-                    map.fill(x - 0.5 * fw, y - 0.5 * fd, x + 0.5 * fw, y + 0.5 * fd, true);
+                    map.block_box(x, y, fw, fd);
                 }
                 pieces += 1;
             }

@@ -119,13 +119,7 @@ pub fn stale_map_with(seed: u64, index: u32, removed: u32) -> StaleMapScene {
                     if round {
                         m.disc(p.0, p.1, 0.5 * fw);
                     } else {
-                        m.fill(
-                            p.0 - 0.5 * fw,
-                            p.1 - 0.5 * fd,
-                            p.0 + 0.5 * fw,
-                            p.1 + 0.5 * fd,
-                            true,
-                        );
+                        m.block_box(p.0, p.1, fw, fd);
                     }
                 });
                 added.across += u32::from(ok);
@@ -258,15 +252,7 @@ fn remove_from_truth(
             Box::new(move |m: &mut Raster| m.disc(p.0, p.1, radius))
         } else {
             let (fw, fd) = (rng.random_range(0.4..1.0), rng.random_range(0.4..1.0));
-            Box::new(move |m: &mut Raster| {
-                m.fill(
-                    p.0 - 0.5 * fw,
-                    p.1 - 0.5 * fd,
-                    p.0 + 0.5 * fw,
-                    p.1 + 0.5 * fd,
-                    true,
-                )
-            })
+            Box::new(move |m: &mut Raster| m.block_box(p.0, p.1, fw, fd))
         };
         let mut next = known.clone();
         piece(&mut next);
