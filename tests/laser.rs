@@ -91,6 +91,26 @@ fn a_laser_lockstep_stack_equals_planner_plan_bit_for_bit() {
     }
 }
 
+/// `planner plan --scenario FILE --algorithm hybrid --rrd RRD` with `extra` arguments.
+fn hybrid_recorded(
+    file: &std::path::Path,
+    rrd: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let (f, r) = (file.display().to_string(), rrd.display().to_string());
+    let mut args = vec![
+        "plan",
+        "--scenario",
+        &f,
+        "--algorithm",
+        "hybrid",
+        "--rrd",
+        &r,
+    ];
+    args.extend_from_slice(extra);
+    planner(&args)
+}
+
 /// `planner plan --rrd --record-rays`: the scan as points every step, the beams of the steps
 /// asked for only, the costmap image under the map and the difference from the known map.
 #[test]
@@ -101,18 +121,7 @@ fn a_laser_recording_has_the_scan_the_rays_asked_for_and_the_costmap() {
         &dir,
     ));
     let rrd = dir.join("laser.rrd");
-    let (f, r) = (file.display().to_string(), rrd.display().to_string());
-    let out = planner(&[
-        "plan",
-        "--scenario",
-        &f,
-        "--algorithm",
-        "hybrid",
-        "--rrd",
-        &r,
-        "--record-rays",
-        "5,40",
-    ]);
+    let out = hybrid_recorded(&file, &rrd, &["--record-rays", "5,40"]);
     assert!(
         out.status.success(),
         "{}",
@@ -166,17 +175,7 @@ fn a_door_the_map_shows_closed_is_cleared_in_the_plan_and_the_recording() {
     )
     .expect("toml");
     let rrd = dir.join("open-door.rrd");
-    let (f, r) = (file.display().to_string(), rrd.display().to_string());
-    let out = planner(&[
-        "plan",
-        "--scenario",
-        &f,
-        "--algorithm",
-        "hybrid",
-        "--json",
-        "--rrd",
-        &r,
-    ]);
+    let out = hybrid_recorded(&file, &rrd, &["--json"]);
     let report = report(&out);
     assert_eq!(report["outcome"], "reached", "{report}");
     assert!(report["replans"].as_u64().unwrap_or(0) >= 1, "{report}");

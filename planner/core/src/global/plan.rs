@@ -744,8 +744,9 @@ fn prune(points: &[DVec2], mut shortcut: impl FnMut(usize, usize) -> bool) -> Ve
 /// with the robot's body (`true`) or as a point (`false`), searched in growing rings out to
 /// 3 m; the nearest the body reaches, else the nearest in a point's sight, else the nearest
 /// free cell. `reach` sweeps a disc from `p`: `reach(p, _)`, the move of no length, says
-/// whether the disc (or point) is clear where it stands. A goal the padded cells close in (a niche, a corner with centimetres to spare)
-/// is entered from a cell in sight of it, never from one behind the thin wall at its back.
+/// whether the disc (or point) is clear where it stands. A goal the padded cells close in (a
+/// niche, a corner with centimetres to spare) is entered from a cell in sight of it, never
+/// from one behind the thin wall at its back.
 fn nearest_free(
     grid: &Grid,
     origin: DVec2,

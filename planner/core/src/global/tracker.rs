@@ -3,10 +3,10 @@
 //! spacing allows (an adaptive breakpoint rule), each cluster's centre is estimated as a
 //! circle's (an algebraic least-squares fit when the cluster is wide enough and the centre
 //! lies beyond the hits as seen from the sensor, else its centroid), and tracks follow the
-//! centres from scan to scan
-//! by nearest-neighbour association within a gate, each a constant-velocity Kalman filter on
-//! position and velocity. A track not seen for `max_unseen_s` is dropped. Static obstacles
-//! are tracks too, with a velocity that settles to zero; a planner tells movers by speed.
+//! centres from scan to scan by nearest-neighbour association within a gate, each a
+//! constant-velocity Kalman filter on position and velocity. A track not seen for
+//! `max_unseen_s` is dropped. Static obstacles are tracks too, with a velocity that settles
+//! to zero; a planner tells movers by speed.
 
 use glam::DVec2;
 
