@@ -161,15 +161,26 @@ const APPROACH_LENGTHS: [f64; 6] = [0.6, 1.0, 1.5, 2.0, 2.5, 3.0];
 /// goal). `None` when the goal has room, is far (beyond `rho0 + 2 vt_distance`), or has no
 /// such approach.
 pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
-    let (x, goal, p, env) = (ctx.x, ctx.goal, ctx.p, ctx.env);
+    approach_at(ctx.env, ctx.x, ctx.goal, ctx.body, ctx.p)
+}
+
+/// [`approach`] from what it needs: the robot at `x` with `body`, the goal, the parameters
+/// and the world (the fusions' escape asks it too).
+pub(crate) fn approach_at(
+    env: &Environment,
+    x: DVec2,
+    goal: DVec2,
+    body: Body<'_>,
+    p: &Params,
+) -> Option<Decision> {
     if (goal - x).length() > p.rho0 + 2.0 * p.vt_distance {
         return None;
     }
     let (room, n) = env
-        .nearest_body(goal, ctx.body.facing_along(x, goal), p.risk_margin)
+        .nearest_body(goal, body.facing_along(x, goal), p.risk_margin)
         .map(|(_, s)| (s.distance, s.normal))?;
     if matches!(
-        crate::field::judge(env, x, goal, ctx.body, p.risk_margin),
+        crate::field::judge(env, x, goal, body, p.risk_margin),
         Risk::Clear
     ) {
         return Some(Decision::Direct {
@@ -189,8 +200,8 @@ pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
     for dir in axes.into_iter().chain(round) {
         for l in APPROACH_LENGTHS {
             let start = goal + dir * l;
-            let inward = ctx.body.facing_along(start, goal);
-            let margin = crate::field::corridor_margin(env, start, goal, ctx.body, p.risk_margin);
+            let inward = body.facing_along(start, goal);
+            let margin = crate::field::corridor_margin(env, start, goal, body, p.risk_margin);
             if env.body_free(start, inward, margin)
                 && env.body_sweep_free(start, goal, inward, margin)
             {
@@ -199,12 +210,7 @@ pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
         }
     }
     let sight = |a: DVec2, b: DVec2| {
-        env.body_sweep_free(
-            a,
-            b,
-            ctx.body.facing_along(a, b),
-            crate::world::GUARD_MARGIN,
-        )
+        env.body_sweep_free(a, b, body.facing_along(a, b), crate::world::GUARD_MARGIN)
     };
     let reason = |what: String| {
         format!(

@@ -6,6 +6,7 @@
 use glam::DVec2;
 
 use super::Follower;
+use crate::escape::{self, Decision};
 use crate::field::{self as apf, Repulsion, corridor_margin};
 use crate::global::GlobalPath;
 use crate::safety::{self, MoverClearance};
@@ -24,7 +25,16 @@ pub(super) struct WaypointEscape {
     pub(super) margin: f64,
     /// The minimum's distance from the goal less `rho0`.
     pub(super) floor: f64,
+    /// The point is the start of a straight approach to a goal with little room (or a
+    /// point on the way round to one): landed on, not passed within `vt_reach`; from it,
+    /// straight in.
+    pub(super) approach: bool,
+    /// The approach legs driven so far (a leg round an obstacle, then the start).
+    pub(super) legs: u8,
 }
+
+/// The approach legs an escape drives at most before it leaves a tight goal to the field.
+const MAX_APPROACH_LEGS: u8 = 3;
 
 impl Follower {
     /// `fusion_escape`, on a local minimum of `fusion` or `fusion-dd`: the farthest waypoint
@@ -35,6 +45,12 @@ impl Follower {
     /// is not `rho0` nearer the goal than the minimum was (the leave condition of Lumelsky and
     /// Stepanov's Bug algorithms, by the repulsion's range): short of that, the goal's pull
     /// can lead back into the same basin, as it does behind a pocket the plan leads around.
+    ///
+    /// Near a goal with less room than `risk_margin` that is not in straight sight keeping
+    /// its own room, the escape goes first to the start of a straight approach to it, as the
+    /// virtual-target planners' does ([`escape::approach_at`]): the plan's points lead in
+    /// past the corners of a gap the disc fits by centimetres, from where no straight line
+    /// goes in.
     /// `None` when no point of the plan ahead is in straight sight.
     pub fn escape_to_waypoint(
         &mut self,
@@ -48,6 +64,27 @@ impl Follower {
         let path = g.path.as_ref()?;
         let from = path.project(x, g.segment).1;
         let body = setup.body(obs.heading);
+        let floor = (setup.goal - x).length() - setup.params.rho0;
+        if let Some(Decision::Target(t)) =
+            escape::approach_at(env, x, setup.goal, body, &setup.params)
+        {
+            let reason = format!("{}: {}", self.algorithm, t.reason);
+            out.events.push(Event::VirtualTargetPlaced {
+                point: t.point,
+                kind: Placement::Approach,
+                reason: reason.clone(),
+            });
+            g.escape = Some(WaypointEscape {
+                point: t.point,
+                at: from,
+                reason,
+                margin: GUARD_MARGIN,
+                floor,
+                approach: true,
+                legs: 1,
+            });
+            return Some(t.point);
+        }
         let (at, point, margin) = plan_point_in_sight(setup, env, x, body, path, from)?;
         let reason = format!(
             "{}: local minimum; plan point {:.2} m ahead in straight sight, repulsion ignored",
@@ -64,9 +101,40 @@ impl Follower {
             at,
             reason,
             margin,
-            floor: (setup.goal - x).length() - setup.params.rho0,
+            floor,
+            approach: false,
+            legs: 0,
         });
         Some(point)
+    }
+
+    /// The step of an escape in progress: the pull of its point alone (eq. 1), at the speed
+    /// the cap allows; to an approach's start, the virtual-target planners' pull, landing on
+    /// it.
+    fn escape_velocity(
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        escape: &WaypointEscape,
+        out: &mut StepOutput,
+    ) -> DVec2 {
+        out.virtual_target = Some(crate::step::VirtualTarget {
+            point: escape.point,
+            reason: escape.reason.clone(),
+            goal_pulls: false,
+        });
+        let p = &setup.params;
+        out.f_att = apf::attractive_force(p.k_att, x, escape.point);
+        out.f_total = out.f_att;
+        if escape.approach {
+            // The virtual-target planners' pull to an approach's start (`vt_gain`), at most
+            // the speed that lands on it this step.
+            let d = (escape.point - x).length();
+            let pull = out.f_att.length().max(p.k_att) * p.vt_gain;
+            let land = d / (setup.dt * p.force_to_speed);
+            out.f_total = (escape.point - x).normalize_or_zero() * pull.min(land);
+        }
+        Self::field_velocity(setup, env, x, out.f_total)
     }
 
     /// Which clearance the speed cap near movers of `astar` and the fusions goes by
@@ -123,10 +191,54 @@ impl Follower {
             };
             let mut release = None;
             let d = (point - x).length();
-            // An escape to the goal itself goes on until the run ends there: released
-            // within `vt_reach`, the repulsion of a tight goal's walls would push the robot
-            // back out.
-            if d < p.vt_reach && point != setup.goal {
+            // An approach's start is where the straight way in begins: reached only on it
+            // (within 1 cm; 5 cm for a differential robot), as the virtual-target planners
+            // land on theirs.
+            let on: f64 = if setup.drive.is_some() { 0.05 } else { 0.01 };
+            if escape.approach && d <= on.min(p.vt_reach) {
+                // On it: straight in while the line keeps the goal's room; else the next leg
+                // of the way in; else the field.
+                let goal = setup.goal;
+                let inward = body.facing_along(x, goal);
+                let tight = corridor_margin(env, x, goal, body, p.risk_margin);
+                let next = if env.body_sweep_free(x, goal, inward, tight) {
+                    Some((
+                        goal,
+                        tight,
+                        false,
+                        "straight in to the goal, keeping its room".into(),
+                    ))
+                } else if escape.legs < MAX_APPROACH_LEGS {
+                    match escape::approach_at(env, x, goal, body, &p) {
+                        Some(Decision::Target(t)) => Some((t.point, GUARD_MARGIN, true, t.reason)),
+                        _ => None,
+                    }
+                } else {
+                    None
+                };
+                match next {
+                    Some((next, margin, approach, why)) => {
+                        escape.point = next;
+                        escape.margin = margin;
+                        escape.approach = approach;
+                        escape.legs += u8::from(approach);
+                        escape.reason = format!("{}: {why}", self.algorithm);
+                        out.events.push(Event::VirtualTargetReleased {
+                            point,
+                            reason: Released::Reached,
+                        });
+                        out.events.push(Event::VirtualTargetPlaced {
+                            point: next,
+                            kind: Placement::Approach,
+                            reason: escape.reason.clone(),
+                        });
+                    }
+                    None => release = Some(Released::Reached),
+                }
+            } else if !escape.approach && d < p.vt_reach && point != setup.goal {
+                // An escape to the goal itself goes on until the run ends there: released
+                // within `vt_reach`, the repulsion of a tight goal's walls would push the
+                // robot back out.
                 // Reached: on to the next plan point in sight while the robot is not yet
                 // `rho0` nearer the goal than the minimum was; with none in sight yet, on to
                 // the point itself (round a corner of the plan).
@@ -187,16 +299,8 @@ impl Follower {
                 out.events
                     .push(Event::VirtualTargetReleased { point, reason: why });
             } else {
-                let point = escape.point;
-                out.virtual_target = Some(crate::step::VirtualTarget {
-                    point,
-                    reason: escape.reason.clone(),
-                    goal_pulls: false,
-                });
                 g.segment = path.project(x, g.segment).0;
-                out.f_att = apf::attractive_force(p.k_att, x, point);
-                out.f_total = out.f_att;
-                return Self::field_velocity(setup, env, x, out.f_total);
+                return Self::escape_velocity(setup, env, x, escape, out);
             }
         }
         let w = &path.waypoints;
@@ -235,8 +339,8 @@ const SIGHT_STEP: f64 = 0.05;
 /// line keeping `risk_margin` from everything sensed, or if none does, the step guard's margin
 /// (a line the guard would stop on is no way out), and farther than `vt_reach` (the goal at
 /// any distance); near a goal that leaves less room than the margin, the goal's own room
-/// (less a millimetre) is the margin: its arc
-/// length, the point and the margin.
+/// (less a millimetre) is the margin: its arc length, the point and the margin the line was
+/// found with (the one the escape holds it to afterwards).
 fn plan_point_in_sight(
     setup: &PlannerSetup,
     env: &Environment,
@@ -267,17 +371,14 @@ fn plan_point_in_sight(
     [p.risk_margin, guard_margin(env, x, body)]
         .iter()
         .find_map(|&margin| {
-            points
-                .iter()
-                .find(|(_, q)| {
-                    let m = if near_goal(*q) {
-                        margin.min(tight)
-                    } else {
-                        margin
-                    };
-                    env.body_sweep_free(x, *q, body, m)
-                })
-                .map(|&(at, q)| (at, q, margin))
+            points.iter().find_map(|&(at, q)| {
+                let m = if near_goal(q) {
+                    margin.min(tight)
+                } else {
+                    margin
+                };
+                env.body_sweep_free(x, q, body, m).then_some((at, q, m))
+            })
         })
 }
 

@@ -368,3 +368,62 @@ fn astar_follows_the_key_points_exactly() {
         );
     }
 }
+
+#[test]
+fn a_fusion_escape_enters_a_gap_it_fits_by_centimetres_from_its_axis() {
+    // `planner generate tight-goal --seed 33`, instance 26: the goal between two boxes with
+    // 0.02 m to spare each side. The plan's key points cut the near box's corner into the
+    // gap; from the plan point the escape reached, no straight line goes in, so the fusions
+    // stopped at a minimum 0.8 m short. The escape now goes first to the start of a straight
+    // approach (on the gap's axis), lands on it, and goes straight in.
+    let text = r#"
+name = "tight-between"
+[world]
+min = [0.0, 0.0]
+max = [17.658, 17.123]
+[robot]
+start = [15.887, 15.788]
+goal = [7.389, 9.363]
+radius = 0.25
+max_speed = 1.0
+[sim]
+max_time = 150.0
+[[obstacle]]
+shape = "rect"
+center = [6.497, 9.546]
+half_extents = [0.612, 0.762]
+angle_deg = 168.383
+[[obstacle]]
+shape = "rect"
+center = [8.067, 9.223]
+half_extents = [0.418, 0.829]
+angle_deg = 168.383
+"#;
+    let scenario = crate::world::Scenario::parse(text, std::path::Path::new("tight-between.toml"))
+        .expect("scenario");
+    for algorithm in [Algorithm::Fusion, Algorithm::FusionDd] {
+        let mut approaches = 0;
+        let report = crate::sim::run(&scenario, algorithm, &Params::default(), |rec| {
+            approaches += rec
+                .output
+                .events
+                .iter()
+                .filter(|e| {
+                    matches!(
+                        e,
+                        Event::VirtualTargetPlaced {
+                            kind: Placement::Approach,
+                            ..
+                        }
+                    )
+                })
+                .count();
+        });
+        assert_eq!(
+            report.outcome,
+            crate::sim::Outcome::Reached,
+            "{algorithm}: {report:?}"
+        );
+        assert!(approaches >= 1, "{algorithm}: entered by an approach");
+    }
+}
