@@ -457,3 +457,27 @@ fn indoor_buildings_are_reached_through_their_doorways_and_never_called_unreacha
     assert_eq!(count(&rows, &suite, "hybrid", "reached"), 6);
     assert_eq!(count(&rows, &suite, "fusion-dd", "reached"), 6);
 }
+
+#[test]
+fn out_of_date_maps_are_reached_by_the_hybrid_and_fusion_dd() {
+    // Three `stale-map` buildings of seed 5 (furniture and closed doors the known map lacks,
+    // seen only by the laser): the hybrid and fusion-dd reach all three with no collision
+    // against the true building. In the third, fusion-dd's straight lines to plan points led
+    // back into the same minimum in front of furniture until `max_escapes`; a second minimum
+    // at one place now escapes along the plan itself.
+    let dir = scratch("stale-map-5");
+    generate("stale-map", &dir, 3, 5);
+    let rows = bench(
+        &dir.display().to_string(),
+        &["--algorithms", "fusion-dd,hybrid"],
+        "stale-map-5-bench",
+    );
+    assert_eq!(rows.len(), 6);
+    for r in &rows {
+        assert_eq!(
+            r["outcome"], "reached",
+            "{} {}: {}",
+            r["scenario"], r["algorithm"], r["reason"]
+        );
+    }
+}

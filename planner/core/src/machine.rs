@@ -413,6 +413,20 @@ impl Planner {
             && self.setup.params.fusion_escape;
         if waypoint_escape {
             self.budget.spend()?;
+            // A second minimum where one was escaped from (within `min_window_travel`): the
+            // straight line led back; from a plan made here, the escape follows the plan.
+            let (before, _) = self.minima.split_at(self.minima.len() - 1);
+            let again = before
+                .iter()
+                .any(|m| (*m - obs.position).length() < self.setup.params.min_window_travel);
+            if again
+                && follower
+                    .replan(&self.setup, obs, ReplanReason::Stuck, out)
+                    .is_ok()
+                && follower.escape_along_plan(&self.setup, obs, out).is_some()
+            {
+                return Ok(v);
+            }
             let mut found = follower
                 .escape_to_waypoint(&self.setup, &self.env, obs, out)
                 .is_some();
@@ -428,6 +442,11 @@ impl Planner {
                 found = follower
                     .escape_to_waypoint(&self.setup, &self.env, obs, out)
                     .is_some();
+            }
+            // Still none in straight sight (the plan leaves round a corner the robot stands
+            // at): the escape follows the plan itself.
+            if !found {
+                found = follower.escape_along_plan(&self.setup, obs, out).is_some();
             }
             if !found {
                 return Err(GiveUp::LocalMinimum(format!(

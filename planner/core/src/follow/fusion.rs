@@ -31,6 +31,9 @@ pub(super) struct WaypointEscape {
     pub(super) approach: bool,
     /// The approach legs driven so far (a leg round an obstacle, then the start).
     pub(super) legs: u8,
+    /// The escape follows the plan itself (a look-ahead point on it in sight), not a straight
+    /// line to one of its points: a second minimum where one was already escaped from.
+    pub(super) along: bool,
 }
 
 /// The approach legs an escape drives at most before it leaves a tight goal to the field.
@@ -82,6 +85,7 @@ impl Follower {
                 floor,
                 approach: true,
                 legs: 1,
+                along: false,
             });
             return Some(t.point);
         }
@@ -104,8 +108,125 @@ impl Follower {
             floor,
             approach: false,
             legs: 0,
+            along: false,
         });
         Some(point)
+    }
+
+    /// `fusion_escape` at a second minimum where the robot already was at one (within
+    /// `min_window_travel`): the straight line to a plan point led back, so the escape
+    /// follows the plan itself, toward a look-ahead point on it in straight sight (as the
+    /// hybrid does), the repulsion ignored, until the robot is `rho0` nearer the goal than the
+    /// minimum was. `None` without a plan.
+    pub fn escape_along_plan(
+        &mut self,
+        setup: &PlannerSetup,
+        obs: &Observation,
+        out: &mut StepOutput,
+    ) -> Option<DVec2> {
+        let x = obs.position;
+        let point = self.along_point(setup, x)?;
+        let reason = format!(
+            "{}: local minimum again where one was escaped from; along the plan, repulsion \
+             ignored, until rho0 nearer the goal",
+            self.algorithm
+        );
+        out.events.push(Event::VirtualTargetPlaced {
+            point,
+            kind: Placement::PlanPoint,
+            reason: reason.clone(),
+        });
+        let g = &mut self.plan;
+        g.escape = Some(WaypointEscape {
+            point,
+            at: 0.0,
+            reason,
+            margin: GUARD_MARGIN,
+            floor: (setup.goal - x).length() - setup.params.rho0,
+            approach: false,
+            legs: 0,
+            along: true,
+        });
+        Some(point)
+    }
+
+    /// The look-ahead point on the plan for an escape along it: the farthest up to
+    /// `lookahead` ahead of the robot's projection that the grid sees in a straight line
+    /// (halving five times), else the next key point.
+    fn along_point(&mut self, setup: &PlannerSetup, x: DVec2) -> Option<DVec2> {
+        let p = &setup.params;
+        let g = &mut self.plan;
+        let path = g.path.as_ref()?;
+        let (seg, s, _) = path.project(x, g.segment);
+        g.segment = seg;
+        let mut ahead = p.lookahead;
+        for _ in 0..6 {
+            let c = path.point_at(s + ahead);
+            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
+                return Some(c);
+            }
+            ahead *= 0.5;
+        }
+        Some(path.key_points[(seg + 1).min(path.key_points.len() - 1)])
+    }
+
+    /// A step of an escape along the plan: toward its look-ahead point at full speed (the
+    /// cap near movers applies), the repulsion ignored; `None` once released, when the robot
+    /// is `rho0` nearer the goal than the minimum was or a mover is within `slow_radius`
+    /// (the fused field goes on from the waypoint nearest the robot).
+    fn along_step(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+        out: &mut StepOutput,
+    ) -> Option<DVec2> {
+        let p = setup.params;
+        let escape = self.plan.escape.as_ref()?;
+        let (old, floor) = (escape.point, escape.floor);
+        let release = if (setup.goal - x).length() < floor {
+            Some(Released::Reached)
+        } else if env
+            .sensed_geoms()
+            .any(|(o, g)| o.is_moving() && g.separation(x).distance - setup.radius < p.slow_radius)
+        {
+            Some(Released::MoverNear)
+        } else {
+            None
+        };
+        let point = match release {
+            Some(_) => None,
+            None => self.along_point(setup, x),
+        };
+        let g = &mut self.plan;
+        let Some(point) = point else {
+            g.escape = None;
+            if let Some(path) = &g.path {
+                let w = &path.waypoints;
+                if let Some(i) = (g.next_waypoint.min(w.len())..w.len())
+                    .min_by(|a, b| (w[*a] - x).length().total_cmp(&(w[*b] - x).length()))
+                {
+                    g.next_waypoint = i;
+                }
+            }
+            out.events.push(Event::VirtualTargetReleased {
+                point: old,
+                reason: release.unwrap_or(Released::Reached),
+            });
+            return None;
+        };
+        let escape = g.escape.as_mut()?;
+        escape.point = point;
+        out.lookahead = Some(point);
+        out.virtual_target = Some(crate::step::VirtualTarget {
+            point,
+            reason: escape.reason.clone(),
+            goal_pulls: false,
+        });
+        let speed = setup.max_speed.min((setup.goal - x).length() / setup.dt);
+        out.f_att = (point - x).normalize_or_zero() * speed / p.force_to_speed;
+        out.f_total = out.f_att;
+        Some(Self::field_velocity(setup, env, x, out.f_total))
     }
 
     /// The step of an escape in progress: the pull of its point alone (eq. 1), at the speed
@@ -176,6 +297,11 @@ impl Follower {
     ) -> DVec2 {
         let (x, body) = (obs.position, setup.body(obs.heading));
         let p = setup.params;
+        if self.plan.escape.as_ref().is_some_and(|e| e.along)
+            && let Some(v) = self.along_step(setup, env, x, out)
+        {
+            return v;
+        }
         let g = &mut self.plan;
         let Some(path) = &g.path else {
             return DVec2::ZERO;

@@ -427,3 +427,54 @@ angle_deg = 168.383
         assert!(approaches >= 1, "{algorithm}: entered by an approach");
     }
 }
+
+#[test]
+fn an_escape_along_the_plan_follows_it_round_a_wall_until_rho0_nearer_the_goal() {
+    // A wall across the way: a straight line to a plan point beyond its end grazes the end,
+    // the plan goes round. The escape along the plan drives its look-ahead point, never into
+    // the wall, and is released once the robot is rho0 nearer the goal than where it began.
+    let p = Params::default();
+    let mut s = setup(p);
+    s.static_map = vec![Shape::Rect {
+        center: DVec2::new(8.25, 10.0),
+        half_extents: DVec2::new(0.25, 4.0),
+        angle: 0.0,
+    }];
+    let env = Environment::new(s.bounds, s.static_map.clone());
+    let mut follower = Follower::new(Algorithm::FusionDd, &s);
+    let start = DVec2::new(7.5, 10.0);
+    let floor = (s.goal - start).length() - p.rho0;
+    let rep = first_plan(&mut follower, &s, &env, start);
+    let mut out = StepOutput::default();
+    follower
+        .escape_along_plan(&s, &observe(0, start, &[]), &mut out)
+        .expect("a plan to follow");
+    let mut x = start;
+    let mut released = false;
+    for step in 1..2000 {
+        let mut out = StepOutput::default();
+        let v = follower
+            .step(&s, &env, &observe(step, x, &[]), &rep, &mut out)
+            .expect("a step");
+        if out.events.iter().any(|e| {
+            matches!(
+                e,
+                Event::VirtualTargetReleased {
+                    reason: Released::Reached,
+                    ..
+                }
+            )
+        }) {
+            released = true;
+            break;
+        }
+        assert!(out.virtual_target.is_some(), "escaping at step {step}");
+        assert!(v.length() > 0.5 * s.max_speed, "at speed: {v}");
+        let next = x + v * s.dt;
+        assert!(env.sweep_free(x, next, s.radius, 0.0), "{x} -> {next}");
+        x = next;
+    }
+    assert!(released, "released at {x}");
+    assert!((s.goal - x).length() < floor, "rho0 nearer the goal: {x}");
+    assert!(x.x > 8.5, "round the wall: {x}");
+}
