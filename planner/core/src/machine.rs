@@ -423,7 +423,14 @@ impl Planner {
                 && follower
                     .replan(&self.setup, obs, ReplanReason::Stuck, out)
                     .is_ok()
-                && follower.escape_along_plan(&self.setup, obs, out).is_some()
+                && follower
+                    .escape_along_plan(
+                        &self.setup,
+                        obs,
+                        "local minimum again where one was escaped from",
+                        out,
+                    )
+                    .is_some()
             {
                 return Ok(v);
             }
@@ -446,7 +453,14 @@ impl Planner {
             // Still none in straight sight (the plan leaves round a corner the robot stands
             // at): the escape follows the plan itself.
             if !found {
-                found = follower.escape_along_plan(&self.setup, obs, out).is_some();
+                found = follower
+                    .escape_along_plan(
+                        &self.setup,
+                        obs,
+                        "local minimum and no plan point in straight sight",
+                        out,
+                    )
+                    .is_some();
             }
             if !found {
                 return Err(GiveUp::LocalMinimum(format!(

@@ -20,7 +20,7 @@ mod li_vtp;
 
 use glam::DVec2;
 
-use crate::field::{Repulsion, Risk};
+use crate::field::{Approach, Repulsion};
 use crate::params::Params;
 use crate::step::{Algorithm, FieldReason, GiveUp, Placement};
 use crate::world::{Body, Environment, ObstacleRef};
@@ -146,124 +146,23 @@ pub(crate) fn chained_target(
     })
 }
 
-/// Directions around a goal an approach is sought along.
-const APPROACH_DIRECTIONS: usize = 72;
-/// Lengths of the straight approach to a goal (m).
-const APPROACH_LENGTHS: [f64; 6] = [0.6, 1.0, 1.5, 2.0, 2.5, 3.0];
-
 /// At a local minimum near a goal that leaves less room than `risk_margin` (in a corner, a
-/// gap, a niche): straight to it if the line keeps the goal's own clearance
-/// ([`crate::field::corridor_margin`]); otherwise the start of a straight approach, a
-/// point `L` from the goal ([`APPROACH_LENGTHS`], in [`APPROACH_DIRECTIONS`] directions)
-/// from which the body reaches the goal keeping the goal's own clearance
-/// ([`crate::field::corridor_margin`]), that keeps it itself and that the robot reaches in a
-/// straight line; of those, the one with the shortest way (to it, then on to the
-/// goal). `None` when the goal has room, is far (beyond `rho0 + 2 vt_distance`), or has no
-/// such approach.
+/// gap, a niche): straight to it, or to the start of a straight approach, or round to one
+/// ([`crate::field::approach`]); `None` when the goal has room, is far, or has no approach.
 pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
-    approach_at(ctx.env, ctx.x, ctx.goal, ctx.body, ctx.p)
-}
-
-/// [`approach`] from what it needs: the robot at `x` with `body`, the goal, the parameters
-/// and the world (the fusions' escape asks it too).
-pub(crate) fn approach_at(
-    env: &Environment,
-    x: DVec2,
-    goal: DVec2,
-    body: Body<'_>,
-    p: &Params,
-) -> Option<Decision> {
-    if (goal - x).length() > p.rho0 + 2.0 * p.vt_distance {
-        return None;
-    }
-    let (room, n) = env
-        .nearest_body(goal, body.facing_along(x, goal), p.risk_margin)
-        .map(|(_, s)| (s.distance, s.normal))?;
-    if matches!(
-        crate::field::judge(env, x, goal, body, p.risk_margin),
-        Risk::Clear
-    ) {
-        return Some(Decision::Direct {
-            reason: format!(
-                "local minimum {:.2} m from a goal with {room:.3} m of room, in straight sight keeping it: repulsion ignored",
-                (goal - x).length()
-            ),
-        });
-    }
-    // Along and across the nearest obstacle's face at the goal (the axis of a gap or a niche
-    // is one of them), then all round: every start from which the body goes straight in
-    // keeping the goal's own clearance, and keeps it there.
-    let axes = [n, -n, n.perp(), -n.perp()];
-    let round = (0..APPROACH_DIRECTIONS)
-        .map(|k| DVec2::from_angle(std::f64::consts::TAU * k as f64 / APPROACH_DIRECTIONS as f64));
-    let mut starts: Vec<(DVec2, f64)> = Vec::new();
-    for dir in axes.into_iter().chain(round) {
-        for l in APPROACH_LENGTHS {
-            let start = goal + dir * l;
-            let inward = body.facing_along(start, goal);
-            let margin = crate::field::corridor_margin(env, start, goal, body, p.risk_margin);
-            if env.body_free(start, inward, margin)
-                && env.body_sweep_free(start, goal, inward, margin)
-            {
-                starts.push((start, l));
-            }
-        }
-    }
-    let sight = |a: DVec2, b: DVec2| {
-        env.body_sweep_free(a, b, body.facing_along(a, b), crate::world::GUARD_MARGIN)
-    };
-    let reason = |what: String| {
-        format!(
-            "local minimum {:.2} m from a goal with {room:.3} m of room: {what}",
-            (goal - x).length()
-        )
-    };
-    let target = |point: DVec2, reason: String| {
-        Some(Decision::Target(Target {
+    let a = crate::field::approach(ctx.env, ctx.x, ctx.goal, ctx.body, ctx.p)?;
+    let reason = a.reason((ctx.goal - ctx.x).length());
+    Some(match a {
+        Approach::Straight { .. } => Decision::Direct { reason },
+        Approach::Start { point, .. } | Approach::Via { point, .. } => Decision::Target(Target {
             point,
             reason,
             kind: Placement::Approach,
             conical: None,
             chain: false,
             then_group: None,
-        }))
-    };
-    // The start in straight sight with the shortest way (to it, then on to the goal) ...
-    let direct = starts
-        .iter()
-        .filter(|(s, _)| sight(x, *s))
-        .map(|&(s, l)| ((s - x).length() + l, s, l))
-        .min_by(|a, b| a.0.total_cmp(&b.0));
-    if let Some((_, point, l)) = direct {
-        return target(
-            point,
-            reason(format!(
-                "the start of a {l:.1} m straight approach that keeps it"
-            )),
-        );
-    }
-    // ... or, none in sight (the goal is in a niche whose back faces the robot), a point in
-    // straight sight of both the robot and a start: round the obstacle to the way in.
-    let mut best: Option<(f64, DVec2)> = None;
-    for r in APPROACH_LENGTHS {
-        for k in 0..APPROACH_DIRECTIONS / 2 {
-            let via = x + DVec2::from_angle(std::f64::consts::TAU * k as f64 / 36.0) * r;
-            if best.is_some_and(|b| r >= b.0) || !sight(x, via) {
-                continue;
-            }
-            for &(s, l) in &starts {
-                let cost = r + (s - via).length() + l;
-                if best.is_none_or(|b| cost < b.0) && sight(via, s) {
-                    best = Some((cost, via));
-                }
-            }
-        }
-    }
-    let (_, via) = best?;
-    target(
-        via,
-        reason("on the way round to the start of a straight approach that keeps it".into()),
-    )
+        }),
+    })
 }
 
 /// An escape's decision on a local minimum.

@@ -6,8 +6,7 @@
 use glam::DVec2;
 
 use super::Follower;
-use crate::escape::{self, Decision};
-use crate::field::{self as apf, Repulsion, corridor_margin};
+use crate::field::{self as apf, Approach, Repulsion, corridor_margin};
 use crate::global::GlobalPath;
 use crate::safety::{self, MoverClearance};
 use crate::step::{Event, Observation, Placement, PlannerSetup, Released, StepOutput};
@@ -51,7 +50,7 @@ impl Follower {
     ///
     /// Near a goal with less room than `risk_margin` that is not in straight sight keeping
     /// its own room, the escape goes first to the start of a straight approach to it, as the
-    /// virtual-target planners' does ([`escape::approach_at`]): the plan's points lead in
+    /// virtual-target planners' does ([`apf::approach`]): the plan's points lead in
     /// past the corners of a gap the disc fits by centimetres, from where no straight line
     /// goes in.
     /// `None` when no point of the plan ahead is in straight sight.
@@ -68,17 +67,21 @@ impl Follower {
         let from = path.project(x, g.segment).1;
         let body = setup.body(obs.heading);
         let floor = (setup.goal - x).length() - setup.params.rho0;
-        if let Some(Decision::Target(t)) =
-            escape::approach_at(env, x, setup.goal, body, &setup.params)
+        if let Some(a @ (Approach::Start { point, .. } | Approach::Via { point, .. })) =
+            apf::approach(env, x, setup.goal, body, &setup.params)
         {
-            let reason = format!("{}: {}", self.algorithm, t.reason);
+            let reason = format!(
+                "{}: {}",
+                self.algorithm,
+                a.reason((setup.goal - x).length())
+            );
             out.events.push(Event::VirtualTargetPlaced {
-                point: t.point,
+                point,
                 kind: Placement::Approach,
                 reason: reason.clone(),
             });
             g.escape = Some(WaypointEscape {
-                point: t.point,
+                point,
                 at: from,
                 reason,
                 margin: GUARD_MARGIN,
@@ -87,7 +90,7 @@ impl Follower {
                 legs: 1,
                 along: false,
             });
-            return Some(t.point);
+            return Some(point);
         }
         let (at, point, margin) = plan_point_in_sight(setup, env, x, body, path, from)?;
         let reason = format!(
@@ -114,21 +117,22 @@ impl Follower {
     }
 
     /// `fusion_escape` at a second minimum where the robot already was at one (within
-    /// `min_window_travel`): the straight line to a plan point led back, so the escape
-    /// follows the plan itself, toward a look-ahead point on it in straight sight (as the
+    /// `min_window_travel`: the straight line to a plan point led back), or with no plan point
+    /// in straight sight: the escape follows the plan itself, toward a look-ahead point on it in straight sight (as the
     /// hybrid does), the repulsion ignored, until the robot is `rho0` nearer the goal than the
     /// minimum was. `None` without a plan.
+    /// `why` says what led here (the machine's rule), for the event.
     pub fn escape_along_plan(
         &mut self,
         setup: &PlannerSetup,
         obs: &Observation,
+        why: &str,
         out: &mut StepOutput,
     ) -> Option<DVec2> {
         let x = obs.position;
         let point = self.along_point(setup, x)?;
         let reason = format!(
-            "{}: local minimum again where one was escaped from; along the plan, repulsion \
-             ignored, until rho0 nearer the goal",
+            "{}: {why}; along the plan, repulsion ignored, until rho0 nearer the goal",
             self.algorithm
         );
         out.events.push(Event::VirtualTargetPlaced {
@@ -335,8 +339,10 @@ impl Follower {
                         "straight in to the goal, keeping its room".into(),
                     ))
                 } else if escape.legs < MAX_APPROACH_LEGS {
-                    match escape::approach_at(env, x, goal, body, &p) {
-                        Some(Decision::Target(t)) => Some((t.point, GUARD_MARGIN, true, t.reason)),
+                    match apf::approach(env, x, goal, body, &p) {
+                        Some(a @ (Approach::Start { point, .. } | Approach::Via { point, .. })) => {
+                            Some((point, GUARD_MARGIN, true, a.reason((goal - x).length())))
+                        }
                         _ => None,
                     }
                 } else {

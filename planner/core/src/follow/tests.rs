@@ -447,7 +447,7 @@ fn an_escape_along_the_plan_follows_it_round_a_wall_until_rho0_nearer_the_goal()
     let rep = first_plan(&mut follower, &s, &env, start);
     let mut out = StepOutput::default();
     follower
-        .escape_along_plan(&s, &observe(0, start, &[]), &mut out)
+        .escape_along_plan(&s, &observe(0, start, &[]), "a test", &mut out)
         .expect("a plan to follow");
     let mut x = start;
     let mut released = false;
