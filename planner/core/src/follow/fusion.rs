@@ -118,9 +118,9 @@ impl Follower {
 
     /// `fusion_escape` at a second minimum where the robot already was at one (within
     /// `min_window_travel`: the straight line to a plan point led back), or with no plan point
-    /// in straight sight: the escape follows the plan itself, toward a look-ahead point on it in straight sight (as the
-    /// hybrid does), the repulsion ignored, until the robot is `rho0` nearer the goal than the
-    /// minimum was. `None` without a plan.
+    /// in straight sight: the escape follows the plan itself, toward a look-ahead point on it
+    /// in straight sight (as the hybrid does), the repulsion ignored, until the robot is `rho0`
+    /// nearer the goal than the minimum was. `None` without a plan.
     /// `why` says what led here (the machine's rule), for the event.
     pub fn escape_along_plan(
         &mut self,
@@ -130,7 +130,7 @@ impl Follower {
         out: &mut StepOutput,
     ) -> Option<DVec2> {
         let x = obs.position;
-        let point = self.along_point(setup, x)?;
+        let point = self.lookahead_point(setup, x)?;
         let reason = format!(
             "{}: {why}; along the plan, repulsion ignored, until rho0 nearer the goal",
             self.algorithm
@@ -152,26 +152,6 @@ impl Follower {
             along: true,
         });
         Some(point)
-    }
-
-    /// The look-ahead point on the plan for an escape along it: the farthest up to
-    /// `lookahead` ahead of the robot's projection that the grid sees in a straight line
-    /// (halving five times), else the next key point.
-    fn along_point(&mut self, setup: &PlannerSetup, x: DVec2) -> Option<DVec2> {
-        let p = &setup.params;
-        let g = &mut self.plan;
-        let path = g.path.as_ref()?;
-        let (seg, s, _) = path.project(x, g.segment);
-        g.segment = seg;
-        let mut ahead = p.lookahead;
-        for _ in 0..6 {
-            let c = path.point_at(s + ahead);
-            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
-                return Some(c);
-            }
-            ahead *= 0.5;
-        }
-        Some(path.key_points[(seg + 1).min(path.key_points.len() - 1)])
     }
 
     /// A step of an escape along the plan: toward its look-ahead point at full speed (the
@@ -200,18 +180,13 @@ impl Follower {
         };
         let point = match release {
             Some(_) => None,
-            None => self.along_point(setup, x),
+            None => self.lookahead_point(setup, x),
         };
         let g = &mut self.plan;
         let Some(point) = point else {
             g.escape = None;
             if let Some(path) = &g.path {
-                let w = &path.waypoints;
-                if let Some(i) = (g.next_waypoint.min(w.len())..w.len())
-                    .min_by(|a, b| (w[*a] - x).length().total_cmp(&(w[*b] - x).length()))
-                {
-                    g.next_waypoint = i;
-                }
+                g.next_waypoint = nearest_waypoint(path, g.next_waypoint, x);
             }
             out.events.push(Event::VirtualTargetReleased {
                 point: old,
@@ -420,14 +395,7 @@ impl Follower {
             if let Some(why) = release {
                 g.escape = None;
                 // The fused field goes on from the waypoint nearest the escape's point.
-                let w = &path.waypoints;
-                if let Some(i) = (g.next_waypoint.min(w.len())..w.len()).min_by(|a, b| {
-                    (w[*a] - point)
-                        .length()
-                        .total_cmp(&(w[*b] - point).length())
-                }) {
-                    g.next_waypoint = i;
-                }
+                g.next_waypoint = nearest_waypoint(path, g.next_waypoint, point);
                 out.events
                     .push(Event::VirtualTargetReleased { point, reason: why });
             } else {
@@ -461,6 +429,15 @@ impl Follower {
         out.f_total = out.f_att + rep.total;
         Self::field_velocity(setup, env, x, out.f_total)
     }
+}
+
+/// The waypoint from `from` on nearest `near` (`from` itself when none is left): where the
+/// fused field goes on after an escape.
+fn nearest_waypoint(path: &GlobalPath, from: usize, near: DVec2) -> usize {
+    let w = &path.waypoints;
+    (from.min(w.len())..w.len())
+        .min_by(|a, b| (w[*a] - near).length().total_cmp(&(w[*b] - near).length()))
+        .unwrap_or(from)
 }
 
 /// Spacing of the plan points a waypoint escape considers (m).

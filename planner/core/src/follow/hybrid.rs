@@ -30,24 +30,11 @@ impl Follower {
         let p = setup.params;
         let (dt, r) = (setup.dt, setup.radius);
         let goal = setup.goal;
-        let g = &mut self.plan;
-        let Some(path) = &g.path else {
+        // The farthest point up to `lookahead` ahead that the robot can reach in a straight
+        // line.
+        let Some(carrot) = self.lookahead_point(setup, x) else {
             return DVec2::ZERO;
         };
-        let (seg, s, _) = path.project(x, g.segment);
-        g.segment = seg;
-        // The farthest point up to `lookahead` ahead that the robot can reach in a straight
-        // line (the path bends around corners; cutting one would graze it).
-        let mut carrot = path.key_points[(seg + 1).min(path.key_points.len() - 1)];
-        let mut ahead = p.lookahead;
-        for _ in 0..6 {
-            let c = path.point_at(s + ahead);
-            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
-                carrot = c;
-                break;
-            }
-            ahead *= 0.5;
-        }
         out.lookahead = Some(carrot);
         let to = carrot - x;
         let cap = safety::speed_cap(

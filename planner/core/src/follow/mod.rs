@@ -284,6 +284,28 @@ impl Follower {
         Ok(())
     }
 
+    /// The look-ahead point on the plan (the hybrid's, and the fusions' escape along the
+    /// plan): the farthest up to `lookahead` ahead of the robot's projection that the grid
+    /// sees in a straight line (halving five times), else the next key point; the robot's
+    /// segment is updated. `None` without a plan.
+    fn lookahead_point(&mut self, setup: &PlannerSetup, x: DVec2) -> Option<DVec2> {
+        let p = &setup.params;
+        let g = &mut self.plan;
+        let path = g.path.as_ref()?;
+        let (seg, s, _) = path.project(x, g.segment);
+        g.segment = seg;
+        // The path bends around corners; cutting one would graze it.
+        let mut ahead = p.lookahead;
+        for _ in 0..6 {
+            let c = path.point_at(s + ahead);
+            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
+                return Some(c);
+            }
+            ahead *= 0.5;
+        }
+        Some(path.key_points[(seg + 1).min(path.key_points.len() - 1)])
+    }
+
     /// `astar`: straight to the next key point at full speed.
     fn follow_key_points(&mut self, setup: &PlannerSetup, x: DVec2) -> DVec2 {
         let (dt, vmax) = (setup.dt, setup.max_speed);
