@@ -464,7 +464,7 @@ impl Planner {
             }
             if !found {
                 return Err(GiveUp::LocalMinimum(format!(
-                    "{}: local minimum and no point of the plan in straight sight",
+                    "{}: local minimum and no plan to escape along",
                     self.algorithm
                 )));
             }
