@@ -7,6 +7,10 @@
 //! successors in a `Vec` both times. Prints, per map, the mean microseconds per search of each,
 //! the ratios, and checks that all find the same costs as the `.scen` file.
 //!
+//! Then the same on generated random maps (512 x 512, each cell blocked with probability 0.1 to
+//! 0.4, seeded; the MovingAI random maps are 0.1 to 0.4), on random pairs of connected free
+//! cells, checked against `pathfinding` with `u64` costs.
+//!
 //! Run: `cargo bench -p planner --bench astar` (optionally `-- --quick`: every 10th problem).
 
 use std::path::{Path, PathBuf};
@@ -15,6 +19,7 @@ use std::time::Instant;
 use ordered_float::OrderedFloat;
 use planner::global::{AStar, Grid, SQRT2, octile};
 use planner::world::{GridMap, load_scen};
+use rand::{Rng, SeedableRng};
 
 fn maps() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/movingai");
@@ -66,6 +71,119 @@ fn octile_u64(a: (usize, usize), b: (usize, usize)) -> u64 {
     let dx = a.0.abs_diff(b.0) as u64;
     let dy = a.1.abs_diff(b.1) as u64;
     STRAIGHT * dx.max(dy) + (DIAGONAL - STRAIGHT) * dx.min(dy)
+}
+
+/// `pathfinding::astar` with integer costs: the cost in cells, or `None`.
+fn pathfinding_u64(map: &GridMap, start: (usize, usize), goal: (usize, usize)) -> Option<f64> {
+    pathfinding::directed::astar::astar(
+        &start,
+        |&c| successors_u64(map, c),
+        |&c| octile_u64(c, goal),
+        |&c| c == goal,
+    )
+    .map(|(_, c)| c as f64 / STRAIGHT as f64)
+}
+
+/// A `width` x `height` map whose cells are blocked with probability `density`, and `count`
+/// pairs of distinct free cells with a path between them (by plain A*), from `seed`.
+#[allow(clippy::type_complexity)]
+fn random_map(
+    side: usize,
+    density: f64,
+    seed: u64,
+    count: usize,
+) -> (GridMap, Vec<((usize, usize), (usize, usize))>) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let map = GridMap {
+        width: side,
+        height: side,
+        blocked: (0..side * side)
+            .map(|_| rng.random::<f64>() < density)
+            .collect(),
+    };
+    let grid = Grid::from_map(&map);
+    let mut astar = AStar::new();
+    let mut pairs = Vec::with_capacity(count);
+    while pairs.len() < count {
+        let s = (rng.random_range(0..side), rng.random_range(0..side));
+        let t = (rng.random_range(0..side), rng.random_range(0..side));
+        if s != t && astar.search_plain(&grid, s, t).is_some() {
+            pairs.push((s, t));
+        }
+    }
+    (map, pairs)
+}
+
+/// Ours (jumps and landmarks, preprocessing timed apart) against `pathfinding` with `u64`
+/// costs on generated random maps: prints a table and returns the JSON rows.
+fn random_maps(quick: bool) -> Vec<serde_json::Value> {
+    // Seed 11: the landmark count was chosen on maps of seeds 1 to 4.
+    let seed = 11;
+    let count = if quick { 30 } else { 300 };
+    println!();
+    println!(
+        "| generated random map (512 x 512, seed {seed}) | pairs | ours: jumps and landmarks (us/search; preprocessing) | pathfinding::astar, u64 costs (us/search) | speed-up vs u64 | expanded | mismatches |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    let mut rows = Vec::new();
+    for density in [0.1, 0.2, 0.3, 0.4] {
+        let (map, pairs) = random_map(512, density, seed, count);
+        let started = Instant::now();
+        let mut grid = Grid::from_map(&map);
+        grid.precompute_jumps();
+        grid.precompute_landmarks();
+        let pre_ms = started.elapsed().as_secs_f64() * 1e3;
+        let mut astar = AStar::new();
+        let _ = astar.search(&grid, pairs[0].0, pairs[0].1);
+        let started = Instant::now();
+        let ours: Vec<Option<f64>> = pairs
+            .iter()
+            .map(|&(s, t)| astar.search(&grid, s, t))
+            .collect();
+        let ours_s = started.elapsed().as_secs_f64();
+        let expanded: usize = pairs
+            .iter()
+            .map(|&(s, t)| {
+                let _ = astar.search(&grid, s, t);
+                astar.expanded
+            })
+            .sum();
+        let started = Instant::now();
+        let theirs: Vec<Option<f64>> = pairs
+            .iter()
+            .map(|&(s, t)| pathfinding_u64(&map, s, t))
+            .collect();
+        let theirs_s = started.elapsed().as_secs_f64();
+        let mismatches = ours
+            .iter()
+            .zip(&theirs)
+            .filter(|(a, b)| match (a, b) {
+                (Some(a), Some(b)) => (a - b).abs() >= 1e-4,
+                _ => true,
+            })
+            .count();
+        let n = pairs.len() as f64;
+        println!(
+            "| random, density {density} | {} | {:.1} ({pre_ms:.0} ms once) | {:.1} | {:.1}x | {:.0} | {mismatches} |",
+            pairs.len(),
+            ours_s * 1e6 / n,
+            theirs_s * 1e6 / n,
+            theirs_s / ours_s,
+            expanded as f64 / n,
+        );
+        rows.push(serde_json::json!({
+            "density": density,
+            "seed": seed,
+            "pairs": pairs.len(),
+            "ours_us": ours_s * 1e6 / n,
+            "preprocess_ms": pre_ms,
+            "pathfinding_u64_us": theirs_s * 1e6 / n,
+            "speedup_u64": theirs_s / ours_s,
+            "expanded": expanded as f64 / n,
+            "mismatches": mismatches,
+        }));
+    }
+    rows
 }
 
 #[path = "../../bench_json.rs"]
@@ -155,15 +273,7 @@ fn main() {
         let started = Instant::now();
         let integer: Vec<Option<f64>> = problems
             .iter()
-            .map(|p| {
-                pathfinding::directed::astar::astar(
-                    &p.start,
-                    |&c| successors_u64(&map, c),
-                    |&c| octile_u64(c, p.goal),
-                    |&c| c == p.goal,
-                )
-                .map(|(_, c)| c as f64 / STRAIGHT as f64)
-            })
+            .map(|p| pathfinding_u64(&map, p.start, p.goal))
             .collect();
         let int_s = started.elapsed().as_secs_f64();
         for (c, p) in integer.iter().zip(&problems) {
@@ -243,10 +353,12 @@ fn main() {
         theirs_all / ours_all,
         int_all / ours_all
     );
+    let generated = random_maps(quick);
     write_json(
         "astar",
         &serde_json::json!({
             "maps": json_maps,
+            "random_maps": generated,
             "speedup_all": theirs_all / ours_all,
             "speedup_u64_all": int_all / ours_all,
         }),
