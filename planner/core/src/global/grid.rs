@@ -10,8 +10,8 @@
 //! monotone radix heap (the `radix-heap` crate) on `f` as fixed point, and, on a grid with
 //! [`Grid::precompute_jumps`], table look-ups instead of scans for straight jumps and for the
 //! diagonal cells worth a look; on a grid with [`Grid::precompute_landmarks`], the larger of
-//! the octile distance and a differential heuristic from eight landmarks (half the
-//! expansions on `random512-10-0`, a fifth on `8room_000`), looked up only for the cells taken
+//! the octile distance and a differential heuristic from 32 landmarks (a third of the
+//! expansions on `random512-10-0`, a ninth on `8room_000`), looked up only for the cells taken
 //! from the open list, not for every cell opened.
 
 use std::cmp::Reverse;
@@ -48,22 +48,28 @@ pub struct Grid {
     landmarks: Option<Box<Landmarks>>,
 }
 
-/// How many landmarks [`Grid::precompute_landmarks`] places: eight distances a cell, one
-/// cache line.
-pub const LANDMARKS: usize = 8;
+/// How many landmarks [`Grid::precompute_landmarks`] places: 32 distances of 16 bits a cell,
+/// one cache line (64 bytes a cell: 17 MB for a 512 x 512 map). Chosen on generated random
+/// maps (densities 0.1 to 0.3, seeds 1 to 7) against 8, 16 and 64 (with 32-bit distances):
+/// against 8, 32 expand a third to a half fewer cells and search 1.2 to 1.8 times as fast; 64
+/// expand fewer still but are slower (each row four cache lines). Distances of 16 bits
+/// instead of 32 (the same search, half the table) were 1.03 to 1.25 times as fast again.
+pub const LANDMARKS: usize = 32;
 
-/// Exact distances from [`LANDMARKS`] landmark cells to every padded cell, in fixed point
-/// ([`LANDMARK_UNIT`] a unit), `u64::MAX` where a cell cannot be reached from the landmark.
-/// For any two cells `n` and `t`, `|d(L, n) - d(L, t)| <= d(n, t)` (the triangle
-/// inequality): a heuristic that is admissible and consistent, and on a map with obstacles
+/// Distances from [`LANDMARKS`] landmark cells to every padded cell, in fixed point
+/// (`2^unit_log2` cells a unit, rounded to the nearest), `u16::MAX` where a cell cannot be
+/// reached from the landmark. For any two cells `n` and `t`, `|d(L, n) - d(L, t)| <= d(n, t)`
+/// (the triangle inequality): a heuristic that is admissible and consistent (the rounded one
+/// less one unit admissible, not quite consistent: see `differential_units`), and on a map
+/// with obstacles
 /// far more often exact than the octile distance (Goldenberg et al., "The compressed
 /// differential heuristic"; Sturtevant et al., "Memory-based heuristics for explicit state
 /// spaces").
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct Landmarks {
-    /// By tile ([`TILE_W`] x [`TILE_H`] padded cells, 4 KB: the cells a search opens from one
+    /// By tile ([`TILE_W`] x [`TILE_H`] padded cells, 8 KB: the cells a search opens from one
     /// cell share a few memory pages), then by cell within the tile.
-    dist: Vec<[u32; LANDMARKS]>,
+    dist: Vec<Row>,
     /// Tiles per row of tiles.
     tiles_x: usize,
     /// One unit of a distance, in cells, `2^unit_log2`: the least power of two that fits the
@@ -72,6 +78,11 @@ struct Landmarks {
     /// The landmark cells (padded indices), in the order they were placed.
     cells: Vec<usize>,
 }
+
+/// One cell's landmark distances, on a cache line of its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(align(64))]
+struct Row([u16; LANDMARKS]);
 
 /// Tile width and height of the [`Landmarks`] layout.
 const TILE_W: usize = 8;
@@ -86,14 +97,14 @@ impl Landmarks {
     }
 
     #[inline(always)]
-    fn row(&self, stride: usize, c: usize) -> &[u32; LANDMARKS] {
+    fn row(&self, stride: usize, c: usize) -> &[u16; LANDMARKS] {
         self.row_at(c % stride, c / stride)
     }
 
     /// The row of padded cell `(x, y)`: by its coordinates, with no division.
     #[inline(always)]
-    fn row_at(&self, x: usize, y: usize) -> &[u32; LANDMARKS] {
-        &self.dist[Landmarks::slot(self.tiles_x, x, y)]
+    fn row_at(&self, x: usize, y: usize) -> &[u16; LANDMARKS] {
+        &self.dist[Landmarks::slot(self.tiles_x, x, y)].0
     }
 }
 
@@ -268,10 +279,15 @@ impl Grid {
     /// not. Costs `LANDMARKS + 1` Dijkstra searches and 64 bytes a cell; worth it for a grid
     /// searched many times (a MovingAI map and its problems).
     pub fn precompute_landmarks(&mut self) {
+        self.landmarks_in_units(i32::MIN);
+    }
+
+    /// [`Grid::precompute_landmarks`] with a unit of at least `2^least_log2` cells (the tests
+    /// coarsen it, so that the heuristic's lack of consistency shows).
+    fn landmarks_in_units(&mut self, least_log2: i32) {
         let n = self.blocked.len();
         let tiles_x = self.stride.div_ceil(TILE_W);
         let tiles_y = (self.height + 2).div_ceil(TILE_H);
-        let mut exact = vec![[f64::INFINITY; LANDMARKS]; n];
         let (cx, cy) = (self.stride / 2, (self.height + 2) / 2);
         let Some(first) = (0..n)
             .filter(|&i| !self.blocked[i])
@@ -282,6 +298,17 @@ impl Grid {
         let mut from_set = vec![f64::INFINITY; n];
         let mut d = vec![f64::INFINITY; n];
         self.dijkstra(first, &mut d);
+        // No distance from a landmark exceeds twice the farthest from `first` (through it):
+        // the unit is the least power of two that fits that in a `u16` (`u16::MAX` stands for
+        // "not reached"): 1/32 of a cell on a 512 x 512 map.
+        let far = d
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold(1.0f64, |a, &b| a.max(b));
+        let unit_log2 =
+            ((2.0 * far / f64::from(u16::MAX - 1)).log2().ceil() as i32).max(least_log2);
+        let unit = 2f64.powi(unit_log2);
+        let mut dist = vec![Row([u16::MAX; LANDMARKS]); tiles_x * tiles_y * TILE_W * TILE_H];
         let mut cells = Vec::with_capacity(LANDMARKS);
         for k in 0..LANDMARKS {
             let source = if k == 0 { &d } else { &from_set };
@@ -295,27 +322,11 @@ impl Grid {
             let l = best.0;
             cells.push(l);
             self.dijkstra(l, &mut d);
-            for ((e, f), &v) in exact.iter_mut().zip(from_set.iter_mut()).zip(&d) {
+            for (i, (f, &v)) in from_set.iter_mut().zip(&d).enumerate() {
                 if v.is_finite() {
-                    e[k] = v;
+                    let slot = Landmarks::slot(tiles_x, i % self.stride, i / self.stride);
+                    dist[slot].0[k] = (v / unit).round() as u16;
                     *f = if k == 0 { v } else { f.min(v) };
-                }
-            }
-        }
-        let far = exact
-            .iter()
-            .flatten()
-            .filter(|v| v.is_finite())
-            .fold(1.0f64, |a, &b| a.max(b));
-        // u32::MAX stands for "not reached".
-        let unit_log2 = (far / f64::from(u32::MAX - 1)).log2().ceil() as i32;
-        let unit = 2f64.powi(unit_log2);
-        let mut dist = vec![[u32::MAX; LANDMARKS]; tiles_x * tiles_y * TILE_W * TILE_H];
-        for (i, e) in exact.iter().enumerate() {
-            let slot = Landmarks::slot(tiles_x, i % self.stride, i / self.stride);
-            for k in 0..LANDMARKS {
-                if e[k].is_finite() {
-                    dist[slot][k] = (e[k] / unit).round() as u32;
                 }
             }
         }
@@ -476,6 +487,13 @@ struct Node {
     dh: u32,
 }
 
+/// The flag of an open-list entry whose `f` was below the `f` being expanded or the heap's
+/// floor when it was opened (possible only with the landmarks' heuristic).
+const BELOW: u32 = 1 << 31;
+
+/// How far apart two sums of moves that are equal may come out (cells).
+const TIE: f64 = 1e-9;
+
 /// [`Node::dh`] not yet looked up: most cells a search opens on a grid with landmarks are
 /// never expanded, and their landmark rows (a cache miss each) are not read.
 const LAZY: u32 = u32::MAX;
@@ -516,18 +534,25 @@ pub struct AStar {
     /// ties).
     heap: OpenList,
     /// The open list of jump point search: a monotone (radix) heap on `f` as fixed point,
-    /// least first, last in first out among ties. Monotone holds because the heuristic is
-    /// consistent and a cell opened at the `f` being expanded goes on `level` instead.
+    /// least first, last in first out among ties. No key pushed is below the last one taken:
+    /// a cell opened at the `f` being expanded goes on `level` instead, and one below the
+    /// heap's floor (the landmarks' heuristic is not quite consistent) is pushed at the floor
+    /// and marked [`BELOW`].
     radix: RadixHeapMap<Reverse<u64>, u32>,
     /// Cells opened at the `f` of the cell being expanded: expanded next, before the heap,
     /// last in first out (deepest first), without a heap operation.
     level: Vec<u32>,
     /// The goal's landmark distances, in a search on a grid with landmarks.
-    goal_landmarks: Option<[u32; LANDMARKS]>,
+    goal_landmarks: Option<[u16; LANDMARKS]>,
     /// The last key taken from `radix`: none pushed may be lower.
     floor: u64,
     /// The goal of the search under way, padded.
     goal: (isize, isize),
+    /// Entries marked [`BELOW`] on the level stack and the heap.
+    below: usize,
+    /// Entries marked [`BELOW`] taken, and closed cells opened again, in the last search.
+    below_taken: usize,
+    reopened: usize,
     /// The landmark distances' unit (cells), in a search on a grid with landmarks.
     unit: f64,
     /// Cells expanded by the last search.
@@ -547,8 +572,8 @@ impl AStar {
             return false;
         }
         assert!(
-            grid.blocked.len() < u32::MAX as usize,
-            "grids of more than 4 billion cells are not supported"
+            grid.blocked.len() < BELOW as usize,
+            "grids of more than 2 billion cells are not supported"
         );
         let n = grid.blocked.len();
         if self.nodes.len() != n {
@@ -695,6 +720,9 @@ impl AStar {
         let t = grid.index(goal.0, goal.1);
         let (gx, gy) = (goal.0 as isize + 1, goal.1 as isize + 1);
         self.goal = (gx, gy);
+        self.below = 0;
+        self.below_taken = 0;
+        self.reopened = 0;
         // The octile heuristic as move counts: (straight, diagonal).
         let h = |x: isize, y: isize| octile_moves(x, y, (gx, gy));
         self.state[s] = self.generation;
@@ -708,7 +736,7 @@ impl AStar {
             if ls
                 .iter()
                 .zip(lt)
-                .any(|(a, b)| (*a == u32::MAX) != (*b == u32::MAX))
+                .any(|(a, b)| (*a == u16::MAX) != (*b == u16::MAX))
             {
                 return None;
             }
@@ -722,15 +750,20 @@ impl AStar {
         loop {
             // Cells opened at the current f first (they are the least there is), then the heap.
             let (c, key) = match self.level.pop() {
-                Some(c) => (c as usize, None),
+                Some(c) => (c, None),
                 None => match self.radix.pop() {
                     Some((Reverse(key), c)) => {
                         self.floor = key;
-                        (c as usize, Some(key))
+                        (c, Some(key))
                     }
                     None => return None,
                 },
             };
+            if c & BELOW != 0 {
+                self.below -= 1;
+                self.below_taken += 1;
+            }
+            let c = (c & !BELOW) as usize;
             if self.state[c] == closed {
                 continue;
             }
@@ -761,6 +794,15 @@ impl AStar {
                     }
                     continue;
                 }
+            }
+            if c == t && self.below > 0 {
+                // Entries whose `f` is below where they wait (see `open`) may lead to the goal
+                // at a lower cost: the goal waits until they are taken. Those on the heap are at
+                // its floor (their key was raised to it), so they go before the goal does.
+                let g = cost(self.nodes[c].moves);
+                self.radix
+                    .push(Reverse(fixed(g).max(self.floor + 1)), c as u32);
+                continue;
             }
             self.state[c] = closed;
             self.expanded += 1;
@@ -929,9 +971,10 @@ impl AStar {
 
     /// Opens `j` (padded `(jx, jy)`) at the exact cost `gj` (move counts) from `parent` (through
     /// the diagonal cell `via`, or `u32::MAX`), arriving in direction `dir`, unless it is
-    /// closed or already open at a cost no higher. A cell whose `f` equals `fc`, the `f` of
-    /// the cell being expanded, goes on the level stack instead of the heap: with a
-    /// consistent heuristic nothing open has a lower `f`, so it may be expanded next.
+    /// open or closed at a cost no higher (a closed cell reached cheaper is opened again). A
+    /// cell whose `f` is at most `fc`, the `f` of the cell being expanded, goes on the level
+    /// stack instead of the heap: with a consistent heuristic nothing open has a lower `f`, so
+    /// it may be expanded next.
     ///
     /// Costs are exact: `a + b sqrt 2` for counts below 2^20 is computed the same way every
     /// time, and two different counts differ by far more than a rounding error (`|p - q sqrt
@@ -952,13 +995,17 @@ impl AStar {
         let st = self.state[j];
         let g = cost(gj);
         let open = st == self.generation;
-        if st == self.generation + 1 || (open && g >= cost(self.nodes[j].moves)) {
+        // A closed cell reached at a lower cost is opened again: the landmarks' heuristic is
+        // admissible but not quite consistent (see `differential_units`).
+        let seen = open || st == self.generation + 1;
+        if seen && g >= cost(self.nodes[j].moves) {
             return;
         }
+        self.reopened += usize::from(st == self.generation + 1);
         self.state[j] = self.generation;
-        // The landmarks' heuristic of a cell already open is kept; a new cell's waits until
-        // it is taken from the open list (see `search`).
-        let dh = if open { self.nodes[j].dh } else { LAZY };
+        // The landmarks' heuristic of a cell already seen is kept; a new cell's waits until it
+        // is taken from the open list (see `search`).
+        let dh = if seen { self.nodes[j].dh } else { LAZY };
         self.nodes[j] = Node {
             moves: gj,
             link: Link {
@@ -972,13 +1019,21 @@ impl AStar {
         if dh != LAZY {
             f = f.max(g + f64::from(dh) * self.unit);
         }
-        // With landmarks `f` is exact only to about 1e-9 (below the least difference of two
-        // costs), so a cell a hair below `fc` is taken as at it, and no key goes below the
-        // last one taken from the heap.
-        if f <= fc {
-            self.level.push(j as u32);
+        // Sums of moves are exact only to about 1e-12, so a cell a hair below `fc` is taken as
+        // at it, and no key goes below the last one taken from the heap. A cell truly below
+        // either (the landmarks' heuristic is not quite consistent) is marked [`BELOW`] and
+        // counted: the goal is not taken while any such entry waits (see `search`).
+        let below = f < fc - TIE || fixed(f + TIE) < self.floor;
+        let entry = if below {
+            self.below += 1;
+            j as u32 | BELOW
         } else {
-            self.radix.push(Reverse(fixed(f).max(self.floor)), j as u32);
+            j as u32
+        };
+        if f <= fc {
+            self.level.push(entry);
+        } else {
+            self.radix.push(Reverse(fixed(f).max(self.floor)), entry);
         }
     }
 
@@ -1030,18 +1085,23 @@ fn fixed(c: f64) -> u64 {
 
 /// The differential heuristic of padded cell `(x, y)` towards the goal whose landmark
 /// distances are `goal`, in the landmarks' units: the largest `|d(L, c) - d(L, goal)|` over
-/// the landmarks (0 without them).
+/// the landmarks, less one unit (0 without them). Each stored distance is rounded to the
+/// nearest unit, so a difference of two is at most one unit above the exact one: less one, it
+/// never overestimates (admissible), but from cell to cell it may fall by up to two units more
+/// than the move between them costs (not quite consistent). The search opens a closed cell
+/// again when it finds it cheaper, and takes the goal only when nothing is left below it, so
+/// its costs stay exact.
 #[inline(always)]
-fn differential_units(grid: &Grid, goal: Option<&[u32; LANDMARKS]>, x: usize, y: usize) -> u32 {
+fn differential_units(grid: &Grid, goal: Option<&[u16; LANDMARKS]>, x: usize, y: usize) -> u32 {
     let (Some(goal), Some(lm)) = (goal, &grid.landmarks) else {
         return 0;
     };
     let row = lm.row_at(x, y);
-    let mut best = 0u32;
+    let mut best = 0u16;
     for k in 0..LANDMARKS {
         best = best.max(row[k].abs_diff(goal[k]));
     }
-    best
+    u32::from(best.saturating_sub(1))
 }
 
 /// The octile distance from padded `(x, y)` to `goal` as move counts: (straight, diagonal).
@@ -1494,6 +1554,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let (mut jps, mut plain) = (AStar::new(), AStar::new());
         let (mut solved, mut far_cases) = (0, 0);
+        let (mut below_taken, mut reopened) = (0, 0);
         for case in 0..400 {
             // Up to 140 x 140: bit scans cross several 64-cell words in both directions; one
             // case in four up to 400 x 400 and sparse, so that the table's lines and diagonals
@@ -1551,6 +1612,23 @@ mod tests {
                 (None, None) => {}
                 other => panic!("case {case}: with and without landmarks: {other:?}"),
             }
+            // With landmark distances in whole cells (the heuristic then falls by up to two
+            // cells more than a move costs): still the same cost and a valid path.
+            let mut gc = gp.clone();
+            gc.landmarks_in_units(0);
+            let ac = jps.search(&gc, s, t);
+            below_taken += jps.below_taken;
+            reopened += jps.reopened;
+            match (ap, ac) {
+                (Some(ap), Some(ac)) => {
+                    assert!((ap - ac).abs() < 1e-9, "case {case}: coarse {ac} vs {ap}");
+                    let p = jps.path(&gc, t);
+                    assert_eq!((p.first(), p.last()), (Some(&s), Some(&t)), "case {case}");
+                    assert!((path_cost(&g, &p) - ac).abs() < 1e-9, "case {case}");
+                }
+                (None, None) => {}
+                other => panic!("case {case}: with and without coarse landmarks: {other:?}"),
+            }
             gl.set_blocked(0, 0, gl.is_free(0, 0));
             assert!(gl.landmarks.is_none(), "a changed cell drops the landmarks");
             gp.set_blocked(0, 0, gp.is_free(0, 0));
@@ -1580,6 +1658,10 @@ mod tests {
             "too few solvable cases ({solved}) to mean anything"
         );
         assert!(far_cases > 20, "only {far_cases} tables with a FAR entry");
+        assert!(
+            below_taken > 100 && reopened > 10,
+            "the coarse landmarks left {below_taken} entries below and {reopened} reopened"
+        );
     }
 
     #[test]
