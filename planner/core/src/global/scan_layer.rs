@@ -69,6 +69,9 @@ pub struct ScanLayer {
     /// Per marked cell, the box of the hits that marked it since it was last unmarked, in
     /// 255ths of the cell from its lower-left corner (min x, min y, max x, max y).
     extents: Vec<[u8; 4]>,
+    /// The last scan's beam directions and hit points (`None`: no hit), computed once a beam
+    /// (buffers kept from scan to scan).
+    beams: Vec<(DVec2, Option<DVec2>)>,
     params: LayerParams,
 }
 
@@ -90,6 +93,7 @@ impl ScanLayer {
             live_cells: Vec::new(),
             points: vec![[0.0; 2]; width * height],
             extents: vec![[0; 4]; width * height],
+            beams: Vec::new(),
             params,
         }
     }
@@ -179,30 +183,36 @@ impl ScanLayer {
         let half_gap = 0.5 * f64::from(scan.angle_increment);
         let slack = |t: f64| 0.003 + half_gap * t.max(0.0);
         let n = scan.ranges.len();
-        let hit = |k: usize| {
-            scan.is_hit(k)
-                .then(|| origin + scan.direction(k) * f64::from(scan.ranges[k]))
-        };
+        let mut beams = std::mem::take(&mut self.beams);
+        beams.clear();
+        beams.extend((0..n).map(|k| {
+            let dir = scan.direction(k);
+            let hit = scan
+                .is_hit(k)
+                .then(|| origin + dir * f64::from(scan.ranges[k]));
+            (dir, hit)
+        }));
         for k in 0..n {
             let r = f64::from(scan.ranges[k]);
-            let dir = scan.direction(k);
+            let dir = beams[k].0;
             // Clear up to the hit, or the whole beam where nothing was hit.
             let clear_to = r.min(p.raytrace_range).min(range_max);
             // The neighbours' hits: a beam beside one that hits where a mark is grazes that
             // surface (a corner, a face seen edge-on); it does not see through it.
             let beside = [
-                k.checked_sub(1).and_then(hit),
-                (k + 1 < n).then(|| hit(k + 1)).flatten(),
+                k.checked_sub(1).and_then(|b| beams[b].1),
+                beams.get(k + 1).and_then(|b| b.1),
             ];
             self.trace(origin, dir, clear_to, slack, beside);
         }
         let time = scan.time as f32;
-        for k in 0..scan.ranges.len() {
-            let r = f64::from(scan.ranges[k]);
-            if !scan.is_hit(k) || r > p.obstacle_range {
+        for (&r, &(_, hit)) in scan.ranges.iter().zip(&beams) {
+            let Some(end) = hit else {
+                continue;
+            };
+            if f64::from(r) > p.obstacle_range {
                 continue;
             }
-            let end = origin + scan.direction(k) * r;
             if known(end) {
                 continue;
             }
@@ -238,6 +248,7 @@ impl ScanLayer {
             .retain(|&i| f64::from(marked[i as usize]) > scan.time - memory);
         self.live_cells.sort_unstable();
         self.live_cells.dedup();
+        self.beams = beams;
     }
 
     /// Walks the cells the ray from `o` along the unit `dir` crosses up to `len` (each once,
@@ -263,15 +274,16 @@ impl ScanLayer {
         let (marked, seen_free, points) = (&mut self.marked, &mut self.seen_free, &self.points);
         walk_cells(frame, o, dir, start, len, |cx, cy, _| {
             let i = cy * width + cx;
+            // Along the ray and off it (`dir` is a unit vector: no square root).
             let off = |q: DVec2| {
                 let rel = q - o;
-                let t = rel.dot(dir);
-                (t, (rel - dir * t).length())
+                (rel.dot(dir), rel.perp_dot(dir).abs())
             };
-            let centre = cell_center(lo, res, cx, cy);
-            let (t, d) = off(centre);
-            if d <= 0.25 * res && t < len {
-                seen_free[i] = true;
+            if !seen_free[i] {
+                let (t, d) = off(cell_center(lo, res, cx, cy));
+                if d <= 0.25 * res && t < len {
+                    seen_free[i] = true;
+                }
             }
             if marked[i] > f32::NEG_INFINITY {
                 let q = DVec2::new(f64::from(points[i][0]), f64::from(points[i][1]));
