@@ -9,7 +9,8 @@
 //!
 //! Then the same on generated random maps (512 x 512, each cell blocked with probability 0.1 to
 //! 0.4, seeded; the MovingAI random maps are 0.1 to 0.4), on random pairs of connected free
-//! cells, checked against `pathfinding` with `u64` costs.
+//! cells and on problems whose lengths are spread evenly (as a `.scen` file's are), checked
+//! against `pathfinding` with `u64` costs.
 //!
 //! Run: `cargo bench -p planner --bench astar` (optionally `-- --quick`: every 10th problem).
 
@@ -84,7 +85,17 @@ fn pathfinding_u64(map: &GridMap, start: (usize, usize), goal: (usize, usize)) -
     .map(|(_, c)| c as f64 / STRAIGHT as f64)
 }
 
-/// A `width` x `height` map whose cells are blocked with probability `density`, and `count`
+/// How the problems on a generated map are drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pairs {
+    /// Two free cells drawn uniformly.
+    Random,
+    /// A start drawn uniformly and a goal at an octile distance drawn uniformly up to 0.9 of
+    /// the map's diagonal, as a `.scen` file spreads its problems' lengths evenly.
+    Spread,
+}
+
+/// A `side` x `side` map whose cells are blocked with probability `density`, and `count`
 /// pairs of distinct free cells with a path between them (by plain A*), from `seed`.
 #[allow(clippy::type_complexity)]
 fn random_map(
@@ -92,6 +103,7 @@ fn random_map(
     density: f64,
     seed: u64,
     count: usize,
+    kind: Pairs,
 ) -> (GridMap, Vec<((usize, usize), (usize, usize))>) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let map = GridMap {
@@ -104,11 +116,30 @@ fn random_map(
     let grid = Grid::from_map(&map);
     let mut astar = AStar::new();
     let mut pairs = Vec::with_capacity(count);
+    let longest = 0.9 * ((side - 1) as f64) * SQRT2;
+    let mut length = rng.random_range(1.0..longest);
     while pairs.len() < count {
         let s = (rng.random_range(0..side), rng.random_range(0..side));
-        let t = (rng.random_range(0..side), rng.random_range(0..side));
+        let t = match kind {
+            Pairs::Random => (rng.random_range(0..side), rng.random_range(0..side)),
+            Pairs::Spread => {
+                // Along a random bearing, at `length` in the octile metric.
+                let a = rng.random_range(0.0..std::f64::consts::TAU);
+                let (c, n) = (a.cos(), a.sin());
+                let unit = c.abs().max(n.abs()) + (SQRT2 - 1.0) * c.abs().min(n.abs());
+                let (x, y) = (
+                    s.0 as f64 + length * c / unit,
+                    s.1 as f64 + length * n / unit,
+                );
+                if x < 0.0 || y < 0.0 || x > (side - 1) as f64 || y > (side - 1) as f64 {
+                    continue;
+                }
+                (x.round() as usize, y.round() as usize)
+            }
+        };
         if s != t && astar.search_plain(&grid, s, t).is_some() {
             pairs.push((s, t));
+            length = rng.random_range(1.0..longest);
         }
     }
     (map, pairs)
@@ -117,17 +148,20 @@ fn random_map(
 /// Ours (jumps and landmarks, preprocessing timed apart) against `pathfinding` with `u64`
 /// costs on generated random maps: prints a table and returns the JSON rows.
 fn random_maps(quick: bool) -> Vec<serde_json::Value> {
-    // Seed 11: the landmark count was chosen on maps of seeds 1 to 4.
+    // Seed 11: the landmark count was chosen on maps of seeds 1 to 7.
     let seed = 11;
     let count = if quick { 30 } else { 300 };
     println!();
     println!(
-        "| generated random map (512 x 512, seed {seed}) | pairs | ours: jumps and landmarks (us/search; preprocessing) | pathfinding::astar, u64 costs (us/search) | speed-up vs u64 | expanded | mismatches |"
+        "| generated random map (512 x 512, seed {seed}) | problems | ours: jumps and landmarks (us/search; preprocessing) | pathfinding::astar, u64 costs (us/search) | speed-up vs u64 | expanded | mismatches |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|");
     let mut rows = Vec::new();
-    for density in [0.1, 0.2, 0.3, 0.4] {
-        let (map, pairs) = random_map(512, density, seed, count);
+    for (density, kind) in [0.1, 0.2, 0.3, 0.4]
+        .into_iter()
+        .flat_map(|d| [(d, Pairs::Random), (d, Pairs::Spread)])
+    {
+        let (map, pairs) = random_map(512, density, seed, count, kind);
         let started = Instant::now();
         let mut grid = Grid::from_map(&map);
         grid.precompute_jumps();
@@ -164,7 +198,11 @@ fn random_maps(quick: bool) -> Vec<serde_json::Value> {
             .count();
         let n = pairs.len() as f64;
         println!(
-            "| random, density {density} | {} | {:.1} ({pre_ms:.0} ms once) | {:.1} | {:.1}x | {:.0} | {mismatches} |",
+            "| density {density}, {} | {} | {:.1} ({pre_ms:.0} ms once) | {:.1} | {:.1}x | {:.0} | {mismatches} |",
+            match kind {
+                Pairs::Random => "random pairs",
+                Pairs::Spread => "lengths spread evenly",
+            },
             pairs.len(),
             ours_s * 1e6 / n,
             theirs_s * 1e6 / n,
@@ -173,6 +211,10 @@ fn random_maps(quick: bool) -> Vec<serde_json::Value> {
         );
         rows.push(serde_json::json!({
             "density": density,
+            "problems_drawn": match kind {
+                Pairs::Random => "random",
+                Pairs::Spread => "spread",
+            },
             "seed": seed,
             "pairs": pairs.len(),
             "ours_us": ours_s * 1e6 / n,
