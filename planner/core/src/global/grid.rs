@@ -10,8 +10,8 @@
 //! monotone radix heap (the `radix-heap` crate) on `f` as fixed point, and, on a grid with
 //! [`Grid::precompute_jumps`], table look-ups instead of scans for straight jumps and for the
 //! diagonal cells worth a look; on a grid with [`Grid::precompute_landmarks`], the larger of
-//! the octile distance and a differential heuristic from 32 landmarks (a third of the
-//! expansions on `random512-10-0`, a ninth on `8room_000`), looked up only for the cells taken
+//! the octile distance and a differential heuristic from 64 landmarks (a fifth of the
+//! expansions on `random512-10-0`, a tenth on `8room_000`), looked up only for the cells taken
 //! from the open list, not for every cell opened.
 
 use std::cmp::Reverse;
@@ -48,13 +48,14 @@ pub struct Grid {
     landmarks: Option<Box<Landmarks>>,
 }
 
-/// How many landmarks [`Grid::precompute_landmarks`] places: 32 distances of 16 bits a cell,
-/// one cache line (64 bytes a cell: 17 MB for a 512 x 512 map). Chosen on generated random
-/// maps (densities 0.1 to 0.3, seeds 1 to 7) against 8, 16 and 64 (with 32-bit distances):
-/// against 8, 32 expand a third to a half fewer cells and search 1.2 to 1.8 times as fast; 64
-/// expand fewer still but are slower (each row four cache lines). Distances of 16 bits
-/// instead of 32 (the same search, half the table) were 1.03 to 1.25 times as fast again.
-pub const LANDMARKS: usize = 32;
+/// How many landmarks [`Grid::precompute_landmarks`] places: 64 distances of 16 bits a cell,
+/// two cache lines (128 bytes a cell: 34 MB for a 512 x 512 map, about 2 s of preprocessing
+/// there). Chosen on generated random maps (densities 0.1 to 0.3, seeds 1 to 9), not the
+/// bench's: with 32-bit distances, against 8, 32 expanded a third to a half fewer cells and
+/// searched 1.2 to 1.8 times as fast (64 then expanded fewer still, but more slowly: four
+/// cache lines a row); with 16-bit distances 64 landmarks search 1.1 to 1.25 times as fast as
+/// 32 and 128 a little faster again, at twice the memory and preprocessing.
+pub const LANDMARKS: usize = 64;
 
 /// Distances from [`LANDMARKS`] landmark cells to every padded cell, in fixed point
 /// (`2^unit_log2` cells a unit, rounded to the nearest), `u16::MAX` where a cell cannot be
@@ -67,7 +68,7 @@ pub const LANDMARKS: usize = 32;
 /// spaces").
 #[derive(Debug, Clone, PartialEq, Eq)]
 struct Landmarks {
-    /// By tile ([`TILE_W`] x [`TILE_H`] padded cells, 8 KB: the cells a search opens from one
+    /// By tile ([`TILE_W`] x [`TILE_H`] padded cells, 16 KB: the cells a search opens from one
     /// cell share a few memory pages), then by cell within the tile.
     dist: Vec<Row>,
     /// Tiles per row of tiles.
@@ -79,7 +80,7 @@ struct Landmarks {
     cells: Vec<usize>,
 }
 
-/// One cell's landmark distances, on a cache line of its own.
+/// One cell's landmark distances, on cache lines of their own.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(align(64))]
 struct Row([u16; LANDMARKS]);
@@ -276,15 +277,18 @@ impl Grid {
     /// exact distance from each to every cell: [`AStar::search`] then takes the larger of the
     /// octile distance and the differential heuristic `max_L |d(L, n) - d(L, goal)|`, and says
     /// at once that a goal has no path when one end is reached from a landmark and the other is
-    /// not. Costs `LANDMARKS + 1` Dijkstra searches and 64 bytes a cell; worth it for a grid
+    /// not. Costs `LANDMARKS + 1` Dijkstra searches and 128 bytes a cell; worth it for a grid
     /// searched many times (a MovingAI map and its problems).
     pub fn precompute_landmarks(&mut self) {
-        self.landmarks_in_units(i32::MIN);
+        self.landmarks_in_units(i32::MIN, LANDMARKS);
     }
 
     /// [`Grid::precompute_landmarks`] with a unit of at least `2^least_log2` cells (the tests
-    /// coarsen it, so that the heuristic's lack of consistency shows).
-    fn landmarks_in_units(&mut self, least_log2: i32) {
+    /// coarsen it, so that the heuristic's lack of consistency shows) and `count` landmarks
+    /// placed (at most [`LANDMARKS`]; the rest of each row repeats the first's distance,
+    /// which changes no maximum: the tests place fewer, to run faster).
+    fn landmarks_in_units(&mut self, least_log2: i32, count: usize) {
+        let count = count.clamp(1, LANDMARKS);
         let n = self.blocked.len();
         let tiles_x = self.stride.div_ceil(TILE_W);
         let tiles_y = (self.height + 2).div_ceil(TILE_H);
@@ -310,7 +314,7 @@ impl Grid {
         let unit = 2f64.powi(unit_log2);
         let mut dist = vec![Row([u16::MAX; LANDMARKS]); tiles_x * tiles_y * TILE_W * TILE_H];
         let mut cells = Vec::with_capacity(LANDMARKS);
-        for k in 0..LANDMARKS {
+        for k in 0..count {
             let source = if k == 0 { &d } else { &from_set };
             // The farthest reachable cell (the first of equals, for determinism).
             let mut best = (first, -1.0);
@@ -325,7 +329,12 @@ impl Grid {
             for (i, (f, &v)) in from_set.iter_mut().zip(&d).enumerate() {
                 if v.is_finite() {
                     let slot = Landmarks::slot(tiles_x, i % self.stride, i / self.stride);
-                    dist[slot].0[k] = (v / unit).round() as u16;
+                    let v16 = (v / unit).round() as u16;
+                    if k == 0 {
+                        dist[slot].0 = [v16; LANDMARKS];
+                    } else {
+                        dist[slot].0[k] = v16;
+                    }
                     *f = if k == 0 { v } else { f.min(v) };
                 }
             }
@@ -1597,7 +1606,7 @@ mod tests {
             // With landmarks as well: the same cost (the path may be another of equal cost),
             // a valid path, and no path exactly where there is none.
             let mut gl = gp.clone();
-            gl.precompute_landmarks();
+            gl.landmarks_in_units(i32::MIN, 16);
             let al = jps.search(&gl, s, t);
             match (ap, al) {
                 (Some(ap), Some(al)) => {
@@ -1615,7 +1624,7 @@ mod tests {
             // With landmark distances in whole cells (the heuristic then falls by up to two
             // cells more than a move costs): still the same cost and a valid path.
             let mut gc = gp.clone();
-            gc.landmarks_in_units(0);
+            gc.landmarks_in_units(0, 8);
             let ac = jps.search(&gc, s, t);
             below_taken += jps.below_taken;
             reopened += jps.reopened;
