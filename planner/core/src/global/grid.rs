@@ -60,10 +60,9 @@ pub const LANDMARKS: usize = 64;
 /// Distances from [`LANDMARKS`] landmark cells to every padded cell, in fixed point
 /// (`2^unit_log2` cells a unit, rounded to the nearest), `u16::MAX` where a cell cannot be
 /// reached from the landmark. For any two cells `n` and `t`, `|d(L, n) - d(L, t)| <= d(n, t)`
-/// (the triangle inequality): a heuristic that is admissible and consistent (the rounded one
-/// less one unit admissible, not quite consistent: see `differential_units`), and on a map
-/// with obstacles
-/// far more often exact than the octile distance (Goldenberg et al., "The compressed
+/// (the triangle inequality): a heuristic that is admissible and consistent (rounded, and less
+/// one unit, admissible but not quite consistent: see `differential_units`), and on a map
+/// with obstacles far more often exact than the octile distance (Goldenberg et al., "The compressed
 /// differential heuristic"; Sturtevant et al., "Memory-based heuristics for explicit state
 /// spaces").
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -73,8 +72,8 @@ struct Landmarks {
     dist: Vec<Row>,
     /// Tiles per row of tiles.
     tiles_x: usize,
-    /// One unit of a distance, in cells, `2^unit_log2`: the least power of two that fits the
-    /// farthest one.
+    /// One unit of a distance, in cells, `2^unit_log2`: the least power of two that fits twice
+    /// the farthest distance from the first Dijkstra's source in a `u16`.
     unit_log2: i32,
     /// The landmark cells (padded indices), in the order they were placed.
     cells: Vec<usize>,
@@ -274,10 +273,10 @@ impl Grid {
 
     /// Places [`LANDMARKS`] landmarks, each the free cell farthest from those placed before
     /// (the first the farthest from the free cell nearest the grid's centre), and stores the
-    /// exact distance from each to every cell: [`AStar::search`] then takes the larger of the
-    /// octile distance and the differential heuristic `max_L |d(L, n) - d(L, goal)|`, and says
-    /// at once that a goal has no path when one end is reached from a landmark and the other is
-    /// not. Costs `LANDMARKS + 1` Dijkstra searches and 128 bytes a cell; worth it for a grid
+    /// distance from each to every cell (rounded to 16-bit fixed point): [`AStar::search`] then
+    /// takes the larger of the octile distance and the differential heuristic `max_L |d(L, n) -
+    /// d(L, goal)|`, and says at once that a goal has no path when one end is reached from a
+    /// landmark and the other is not. Costs `LANDMARKS + 1` Dijkstra searches and 128 bytes a cell; worth it for a grid
     /// searched many times (a MovingAI map and its problems).
     pub fn precompute_landmarks(&mut self) {
         self.landmarks_in_units(i32::MIN, LANDMARKS);
@@ -559,8 +558,9 @@ pub struct AStar {
     goal: (isize, isize),
     /// Entries marked [`BELOW`] on the level stack and the heap.
     below: usize,
-    /// Entries marked [`BELOW`] taken, and closed cells opened again, in the last search.
+    /// Entries marked [`BELOW`] taken in the last search (read by the tests).
     below_taken: usize,
+    /// Closed cells opened again in the last search (read by the tests).
     reopened: usize,
     /// The landmark distances' unit (cells), in a search on a grid with landmarks.
     unit: f64,
