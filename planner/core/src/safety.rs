@@ -14,7 +14,7 @@
 use glam::DVec2;
 
 use crate::step::PlannerSetup;
-use crate::world::{Environment, Geom, Shape};
+use crate::world::{Environment, Geom, ObstacleRef, Shape};
 
 /// Which clearance to a mover section 4.3's speed cap ([`speed_cap`]) goes
 /// by.
@@ -267,7 +267,8 @@ pub(crate) fn back_off(
         return None;
     }
     let body = setup.body(heading);
-    let reach = setup.max_speed * setup.dt + SHIELD_MARGIN;
+    let dt = setup.dt;
+    let reach = setup.max_speed * dt + SHIELD_MARGIN;
     let clear = |p: DVec2| {
         env.nearest_body(p, body, reach)
             .map_or(f64::INFINITY, |(_, s)| s.distance)
@@ -281,15 +282,78 @@ pub(crate) fn back_off(
     // would bring the body's covering circle nearer a wall than the margin, or than it is).
     let wall = |p: DVec2| env.bounds.separation(p).distance - body.radius;
     let keep = wall(x).min(SHIELD_MARGIN);
-    let speed = ((2.0 * SHIELD_MARGIN - c0) / setup.dt).min(setup.max_speed);
+    let speed = ((2.0 * SHIELD_MARGIN - c0) / dt).min(setup.max_speed);
+    // The movers a move could meet within the shield's look-ahead: backing out of one's way
+    // is judged where it will be, not where it is (a mover that follows the robot is
+    // outrun, up to `max_speed`, not backed away from at a margin's pace).
+    let hold = MOVER_LOOKAHEAD_S.max(dt);
+    let movers: Vec<(u32, DVec2, &Geom)> = env
+        .sensed_geoms()
+        .filter(|(o, g)| {
+            o.is_moving()
+                && g.separation(x).distance - body.radius
+                    < reach + (setup.max_speed + o.velocity.length()) * hold
+        })
+        .map(|(o, g)| (o.id, o.velocity, g))
+        .collect();
+    let score: Box<dyn Fn(DVec2) -> f64> = if movers.is_empty() {
+        Box::new(|u: DVec2| {
+            let end = x + u * dt;
+            clear(end).min(clear(0.5 * (x + end)))
+        })
+    } else {
+        let still = |p: DVec2| {
+            let mut c = f64::INFINITY;
+            env.for_each_near_body(p, body, reach, |r, s| {
+                let moving =
+                    matches!(r, ObstacleRef::Sensed(id) if movers.iter().any(|m| m.0 == id));
+                if !moving {
+                    c = c.min(s.distance);
+                }
+            });
+            c
+        };
+        // The body at `p` after `t`, against each mover moved on by `t`.
+        let moving = |p: DVec2, t: f64| {
+            movers
+                .iter()
+                .map(|(_, w, g)| body.clearance_to(g, p - *w * t))
+                .fold(f64::INFINITY, f64::min)
+        };
+        Box::new(move |u: DVec2| {
+            let end = x + u * dt;
+            still(end)
+                .min(still(0.5 * (x + end)))
+                .min(moving(x + u * (0.5 * dt), 0.5 * dt))
+                .min(moving(end, dt))
+                .min(moving(x + u * hold, hold))
+        })
+    };
+    let shares: &[f64] = if movers.is_empty() {
+        &[1.0, 0.5]
+    } else {
+        &[1.0, 0.5, -1.0, -0.6]
+    };
+    // Standing still is what a move must gain on (with a mover closing in, less than now).
+    let stay = if movers.is_empty() {
+        c0
+    } else {
+        score(DVec2::ZERO)
+    };
     let mut best: Option<(DVec2, f64)> = None;
     for k in 0..16 {
         let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
-        for share in [1.0, 0.5] {
-            let u = dir * speed * share;
-            let end = x + u * setup.dt;
-            let c = clear(end).min(clear(0.5 * (x + end)));
-            if c > c0 + 1e-4 && wall(end) >= keep && best.is_none_or(|b| c > b.1) {
+        for &share in shares {
+            // A negative share is of `max_speed`: outrunning a mover.
+            let s = if share > 0.0 {
+                speed * share
+            } else {
+                -share * setup.max_speed
+            };
+            let u = dir * s;
+            let end = x + u * dt;
+            let c = score(u);
+            if c > stay + 1e-4 && wall(end) >= keep && best.is_none_or(|b| c > b.1) {
                 best = Some((u, c));
             }
         }
@@ -501,5 +565,34 @@ mod tests {
         assert!(env.disc_free(x + u * s.dt, s.radius, SHIELD_MARGIN));
         // Clear by more than the margin: nothing to do.
         assert!(back_off(&s, &env, x - DVec2::from_angle(0.5) * 0.1, 0.0).is_none());
+    }
+
+    #[test]
+    fn backing_out_of_a_movers_disc_outruns_the_mover() {
+        // The robot's disc 2 cm inside a mover's, which comes on at 1 m/s from behind. Backing
+        // away at a margin's pace (about 0.5 m/s) would leave it inside the mover for good;
+        // the back-off is judged where the mover will be, so the robot moves off faster
+        // than the mover comes and is clear of it after the shield's look-ahead.
+        let mut s = setup(Params::default());
+        s.max_speed = 2.0;
+        let x = DVec2::new(5.0, 10.0);
+        let w = DVec2::new(1.0, 0.0);
+        let centre = x - DVec2::new(s.radius + 0.3 - 0.02, 0.0);
+        let mover = [disc(7, centre, 0.3, w)];
+        let mut env = Environment::new(s.bounds, Vec::new());
+        env.set_sensed(&mover);
+        let (u, overlap) = back_off(&s, &env, x, 0.0).expect("backs off");
+        assert!(overlap > 0.02, "{overlap}");
+        assert!(u.dot(w) > w.length_squared(), "{u}");
+        let (_, geom) = env.sensed_geoms().next().expect("the mover");
+        let hold = MOVER_LOOKAHEAD_S;
+        let later = geom.separation(x + (u - w) * hold).distance - s.radius;
+        let now = geom.separation(x).distance - s.radius;
+        assert!(later > now + 0.1, "{now} -> {later}");
+        // The same disc standing still: backed away from at the margin's pace, as before.
+        let standing = [disc(7, centre, 0.3, DVec2::ZERO)];
+        env.set_sensed(&standing);
+        let (v, _) = back_off(&s, &env, x, 0.0).expect("backs off");
+        assert!(v.length() < u.length(), "{v} {u}");
     }
 }

@@ -13,7 +13,8 @@
 //! - each track at least `mover_speed` fast, seen in [`MOVER_HITS`] scans, gone
 //!   [`MOVER_TRAVEL`] from where it was first seen, and found in [`MOVER_SEEN_THROUGH`] scans
 //!   where the scan half a second before saw through (a free-space violation, the evidence
-//!   of motion nothing static gives) is a mover: a disc of the fitted radius with the
+//!   of motion nothing static gives) is a mover: a disc of the fitted radius (widened by
+//!   [`MOVER_PAD`], and while its track is not seen by [`MOVER_DRIFT`] a second) with the
 //!   filter's velocity (section 4.3 gets its positions and velocities from the scans). The
 //!   marked cells under it (within [`MOVER_CELLS`] of its disc) are the mover's, and its disc
 //!   grows to cover them (a radius fitted to part of an arc falls short); they are not passed
@@ -52,9 +53,14 @@ pub const MOVER_CELLS: f64 = 2.0;
 /// between two beams' hits, and the range noise.
 pub const SURFACE_PAD: f64 = 0.005;
 /// How much wider than its fitted radius a mover is reported (m): the tracker's position
-/// error, 95th percentile on `movers` (0.063 m, `cargo bench -p planner --bench scan`), so
+/// error, 95th percentile on `movers` (0.065 m, `cargo bench -p planner --bench scan`), so
 /// that the prediction, the shield and the speed cap keep clear of where it may be.
 pub const MOVER_PAD: f64 = 0.06;
+/// How fast a mover's reported disc grows while its track is not seen (m/s of the time
+/// since it was last seen): a track coasts on its filter's velocity, whose error is about
+/// 0.05 m/s on average (`cargo bench -p planner --bench scan`); twice that, so that the
+/// shield and the speed cap keep clear of where a mover behind the robot may have got to.
+pub const MOVER_DRIFT: f64 = 0.1;
 /// Ids of movers: the track's id with this bit set (cell ids stay below it).
 pub const MOVER_ID: u32 = 1 << 31;
 
@@ -166,7 +172,8 @@ impl Perception {
             if !is_mover(t, speed) {
                 continue;
             }
-            let radius = t.radius.max(0.5 * res) + MOVER_PAD;
+            let unseen = (scan.time - t.seen).max(0.0);
+            let radius = t.radius.max(0.5 * res) + MOVER_PAD + MOVER_DRIFT * unseen;
             if !self.mover_cells {
                 self.reach.push((t.position, radius + MOVER_CELLS * res));
             }

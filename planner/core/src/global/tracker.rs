@@ -4,10 +4,14 @@
 //! circle's (an algebraic least-squares fit when the cluster is wide enough and the centre
 //! lies beyond the hits as seen from the sensor, else its centroid), and tracks follow the
 //! centres from scan to scan by nearest-neighbour association within a gate, each a
-//! constant-velocity Kalman filter on position and velocity. A track not seen for
-//! `max_unseen_s` is dropped, or, when its predicted disc lies wholly outside the field of
-//! view, for `max_blind_s`. Static obstacles are tracks too, with a velocity that settles
-//! to zero; a planner tells movers by speed.
+//! constant-velocity Kalman filter on position and velocity. A cluster too small for a
+//! circle (a sliver at the edge of the field of view) moves a wider track by where its
+//! surface is, not to the sliver's centroid. A track not seen for `max_unseen_s` is dropped,
+//! or, when its predicted disc lies wholly outside the field of view, for `max_blind_s`; a
+//! dropped track that had shown motion coasts on for `revive_s`, and a cluster that appears
+//! where it would be takes it up again (a mover back from behind the robot or from behind
+//! another obstacle keeps its id and velocity). Static obstacles are tracks too, with a
+//! velocity that settles to zero; a planner tells movers by speed.
 
 use std::f64::consts::{PI, TAU};
 
@@ -29,6 +33,11 @@ pub struct TrackerParams {
     /// field of view (behind the robot): then after this long (s). A mover that falls
     /// behind a robot slowed among movers may be closing in on it from there.
     pub max_blind_s: f64,
+    /// A dropped track that had shown motion is remembered this long (s), coasting: a new
+    /// cluster within the gate of where it would be takes it up again, with its velocity and
+    /// its history, instead of starting a track that has to prove it moves (a mover that
+    /// left the view, or was hidden, and comes back close to the robot).
+    pub revive_s: f64,
     /// The process noise of the constant-velocity model: the acceleration's standard
     /// deviation (m/s^2).
     pub accel_std: f64,
@@ -47,7 +56,8 @@ impl Default for TrackerParams {
             cluster_gap: 0.1,
             gate: 0.6,
             max_unseen_s: 0.5,
-            max_blind_s: 1.0,
+            max_blind_s: 3.0,
+            revive_s: 2.0,
             accel_std: 2.0,
             measure_std: 0.03,
             lag_s: 0.5,
@@ -88,11 +98,13 @@ pub struct Track {
 pub struct Tracker {
     params: TrackerParams,
     tracks: Vec<Track>,
+    /// Dropped tracks that had shown motion, with when they were dropped (s).
+    lost: Vec<(Track, f64)>,
     next_id: u32,
     time: f64,
     /// Scratch: this scan's clusters (centre, radius, whether it stands where an earlier
-    /// scan saw through).
-    clusters: Vec<(DVec2, f64, bool)>,
+    /// scan saw through, whether a circle was fitted to it).
+    clusters: Vec<(DVec2, f64, bool, bool)>,
     points: Vec<DVec2>,
     /// Where this scan was taken from.
     origin: DVec2,
@@ -192,7 +204,13 @@ impl Tracker {
         self.history.push_back(slot);
         // Predict.
         let q = self.params.accel_std * self.params.accel_std;
-        for t in &mut self.tracks {
+        let revive = self.params.revive_s;
+        self.lost.retain(|(_, dropped)| time - dropped <= revive);
+        for t in self
+            .tracks
+            .iter_mut()
+            .chain(self.lost.iter_mut().map(|(t, _)| t))
+        {
             t.position += t.velocity * dt;
             let [[pxx, pxv], [_, pvv]] = t.cov;
             let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
@@ -206,7 +224,7 @@ impl Tracker {
         let r = self.params.measure_std * self.params.measure_std;
         let mut taken = vec![false; self.tracks.len()];
         let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-        for (c, &(centre, _, _)) in self.clusters.iter().enumerate() {
+        for (c, &(centre, ..)) in self.clusters.iter().enumerate() {
             for (k, t) in self.tracks.iter().enumerate() {
                 let d = (t.position - centre).length();
                 if d < self.params.gate {
@@ -216,30 +234,48 @@ impl Tracker {
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut used = vec![false; self.clusters.len()];
-        for (_, c, k) in pairs {
+        for &(_, c, k) in &pairs {
             if used[c] || taken[k] {
                 continue;
             }
             used[c] = true;
             taken[k] = true;
-            let (centre, radius, through) = self.clusters[c];
-            let t = &mut self.tracks[k];
-            t.moved += u32::from(through);
-            let [[pxx, pxv], [_, pvv]] = t.cov;
-            let s = pxx + r;
-            let (kx, kv) = (pxx / s, pxv / s);
-            let innovation = centre - t.position;
-            t.position += innovation * kx;
-            t.velocity += innovation * kv;
-            t.cov = [
-                [(1.0 - kx) * pxx, (1.0 - kx) * pxv],
-                [(1.0 - kx) * pxv, pvv - kv * pxv],
-            ];
-            t.radius = 0.7 * t.radius + 0.3 * radius;
-            t.seen = time;
-            t.hits += 1;
+            correct(&mut self.tracks[k], self.clusters[c], r, time);
         }
-        for (c, &(centre, radius, through)) in self.clusters.iter().enumerate() {
+        // A cluster no live track takes may be a lost one's, where it would be now: the
+        // nearest pairs first.
+        pairs.clear();
+        for (c, &(centre, ..)) in self.clusters.iter().enumerate() {
+            if used[c] {
+                continue;
+            }
+            for (k, (t, _)) in self.lost.iter().enumerate() {
+                let d = (t.position - centre).length();
+                if d < self.params.gate {
+                    pairs.push((d, c, k));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut revived = vec![false; self.lost.len()];
+        for &(_, c, k) in &pairs {
+            if used[c] || revived[k] {
+                continue;
+            }
+            used[c] = true;
+            revived[k] = true;
+            let mut t = self.lost[k].0;
+            correct(&mut t, self.clusters[c], r, time);
+            self.tracks.push(t);
+        }
+        if revived.iter().any(|&b| b) {
+            let mut k = 0;
+            self.lost.retain(|_| {
+                k += 1;
+                !revived[k - 1]
+            });
+        }
+        for (c, &(centre, radius, through, _)) in self.clusters.iter().enumerate() {
             if !used[c] {
                 self.tracks.push(Track {
                     id: self.next_id,
@@ -261,23 +297,33 @@ impl Tracker {
         let (lo, hi) = (f64::from(scan.angle_min), scan.angle_max());
         let all_round = hi - lo + f64::from(scan.angle_increment) >= TAU - 1e-6;
         let heading = scan.heading;
+        let lost = &mut self.lost;
         self.tracks.retain(|t| {
             let unseen = time - t.seen;
             if unseen <= max_unseen {
                 return true;
             }
-            if unseen > max_blind || all_round {
-                return false;
+            let keep = || {
+                if unseen > max_blind || all_round {
+                    return false;
+                }
+                let rel = t.position - origin;
+                let d = rel.length();
+                if d <= t.radius {
+                    return false;
+                }
+                // The bearing of its centre, and the half angle its disc subtends.
+                let a = (rel.to_angle() - heading + PI).rem_euclid(TAU) - PI;
+                let half = (t.radius / d).asin();
+                a + half < lo || a - half > hi
+            };
+            if keep() {
+                return true;
             }
-            let rel = t.position - origin;
-            let d = rel.length();
-            if d <= t.radius {
-                return false;
+            if t.moved > 0 {
+                lost.push((*t, time));
             }
-            // The bearing of its centre, and the half angle its disc subtends.
-            let a = (rel.to_angle() - heading + PI).rem_euclid(TAU) - PI;
-            let half = (t.radius / d).asin();
-            a + half < lo || a - half > hi
+            false
         });
     }
 
@@ -344,10 +390,42 @@ impl Tracker {
         let (centre, radius) = fitted.unwrap_or((centroid, 0.5 * width));
         // Two points and a fifth of the cluster where the earlier scan saw through.
         let through = self.seen_through >= 2 && 5 * self.seen_through >= pts.len();
-        self.clusters.push((centre, radius, through));
+        self.clusters
+            .push((centre, radius, through, fitted.is_some()));
         self.points.clear();
         self.seen_through = 0;
     }
+}
+
+/// The Kalman update of track `t` with a cluster (centre, radius, seen through, fitted)
+/// seen at `time`; `r` is the measurement's variance. A cluster no circle could be fitted
+/// to (a few hits, a sliver at the edge of the field of view) gives the surface, not the
+/// centre: with a track wider than it, the measured centre is taken a track's radius from
+/// the hits toward the predicted centre, and the radius is kept.
+fn correct(t: &mut Track, cluster: (DVec2, f64, bool, bool), r: f64, time: f64) {
+    let (mut centre, mut radius, through, fitted) = cluster;
+    if !fitted && t.radius > radius {
+        let towards = t.position - centre;
+        let d = towards.length();
+        if d > 1e-9 {
+            centre += towards * ((t.radius - radius) / d);
+        }
+        radius = t.radius;
+    }
+    t.moved += u32::from(through);
+    let [[pxx, pxv], [_, pvv]] = t.cov;
+    let s = pxx + r;
+    let (kx, kv) = (pxx / s, pxv / s);
+    let innovation = centre - t.position;
+    t.position += innovation * kx;
+    t.velocity += innovation * kv;
+    t.cov = [
+        [(1.0 - kx) * pxx, (1.0 - kx) * pxv],
+        [(1.0 - kx) * pxv, pvv - kv * pxv],
+    ];
+    t.radius = 0.7 * t.radius + 0.3 * radius;
+    t.seen = time;
+    t.hits += 1;
 }
 
 /// The circle through `pts` by Kasa's algebraic least squares: (centre, radius).
@@ -410,7 +488,7 @@ mod tests {
         ] {
             tracker.points = points.clone();
             tracker.flush();
-            let (centre, _, _) = tracker.clusters.pop().expect("a cluster");
+            let (centre, ..) = tracker.clusters.pop().expect("a cluster");
             let centroid = points.iter().copied().sum::<DVec2>() / points.len() as f64;
             if beyond {
                 assert!((centre - post).length() < 1e-6, "{centre}");
@@ -506,7 +584,7 @@ mod tests {
             let mut tracker = Tracker::new(params);
             let mut ranges = vec![0f32; spec.beams];
             let mut tracks_at = Vec::new();
-            for k in 0..=44 {
+            for k in 0..=90 {
                 let t = k as f64 * 0.05;
                 let later = t > 1.0;
                 let heading = if later && turned { PI } else { 0.0 };
@@ -539,6 +617,94 @@ mod tests {
                 "{turned} {tracks_at:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_mover_hidden_for_a_while_is_taken_up_again_by_its_track() {
+        // A disc crossing 4 m ahead at 1 m/s, seen for 1.5 s, hidden for 0.8 s (longer than
+        // `max_unseen_s`: its track is dropped), then seen again where it has got to. Its old
+        // track takes it up again, with its id and its velocity, at the first scan back; a
+        // post that was never seen to move is forgotten for good.
+        let spec = LaserSpec::jackal();
+        let params = TrackerParams::default();
+        assert!(params.max_unseen_s < 0.7 && params.revive_s > 0.9);
+        let mut laser = Laser::new(spec, bounds(), Vec::new());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut tracker = Tracker::new(params);
+        let x = DVec2::new(10.0, 5.0);
+        let v = DVec2::new(1.0, 0.0);
+        let heading = std::f64::consts::FRAC_PI_2;
+        let keep = |p: DVec2| (p - x).length() < 9.0 && p.y > 6.0;
+        let mut ranges = vec![0f32; spec.beams];
+        let mut before = None;
+        for k in 0..=50 {
+            let t = k as f64 * 0.05;
+            let hidden = (1.5..2.3).contains(&t);
+            let disc = Shape::Circle {
+                center: DVec2::new(7.5, 9.0) + v * t,
+                radius: 0.35,
+            };
+            let world: Vec<Geom> = if hidden {
+                Vec::new()
+            } else {
+                Geom::new(&disc).into_iter().collect()
+            };
+            laser.scan(x, heading, &world, &mut rng, &mut ranges);
+            let scan = Scan::of(&spec, t, x, heading, &ranges);
+            tracker.update(&scan, keep);
+            if (t - 1.45).abs() < 1e-9 {
+                assert_eq!(tracker.tracks().len(), 1, "{:?}", tracker.tracks());
+                before = Some(tracker.tracks()[0]);
+            }
+            if (t - 2.25).abs() < 1e-9 {
+                assert!(tracker.tracks().is_empty(), "{:?}", tracker.tracks());
+            }
+            if (t - 2.3).abs() < 1e-9 {
+                let old = before.expect("tracked before it was hidden");
+                assert!(old.moved > 0, "{old:?}");
+                let back = tracker.tracks();
+                assert_eq!(back.len(), 1, "{back:?}");
+                assert_eq!(back[0].id, old.id, "{back:?}");
+                assert!(back[0].hits > old.hits, "{back:?}");
+                assert!((back[0].velocity - v).length() < 0.15, "{back:?}");
+                let truth = DVec2::new(7.5, 9.0) + v * t;
+                assert!((back[0].position - truth).length() < 0.1, "{back:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_sliver_of_a_tracked_disc_moves_the_track_to_the_disc_not_to_the_sliver() {
+        // A track of a 0.5 m disc, and a cluster of three hits on its near side (no circle
+        // fitted): the measured centre is taken a radius beyond the hits, toward the
+        // predicted centre, and the track keeps its radius.
+        let mut t = Track {
+            id: 1,
+            position: DVec2::new(5.0, 0.0),
+            velocity: DVec2::ZERO,
+            radius: 0.5,
+            seen: 0.0,
+            hits: 10,
+            first: DVec2::new(5.0, 0.0),
+            moved: 3,
+            cov: [[0.01, 0.0], [0.0, 0.1]],
+        };
+        // The hits' centroid 0.04 m nearer than the disc's surface (4.5): the disc has
+        // come 0.04 m toward the sensor.
+        let sliver = (DVec2::new(4.46, 0.0), 0.02, false, false);
+        correct(&mut t, sliver, 0.03 * 0.03, 0.05);
+        assert!((t.radius - 0.5).abs() < 1e-12, "{t:?}");
+        assert!(t.position.x < 5.0 && t.position.x > 4.9, "{t:?}");
+        assert!(t.position.y.abs() < 1e-12, "{t:?}");
+        // A fitted circle is taken as measured.
+        let mut u = t;
+        correct(
+            &mut u,
+            (DVec2::new(4.0, 0.0), 0.3, false, true),
+            0.03 * 0.03,
+            0.1,
+        );
+        assert!(u.radius < t.radius && u.position.x < 4.6, "{u:?}");
     }
 
     #[test]
