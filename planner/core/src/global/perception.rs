@@ -229,7 +229,8 @@ impl Perception {
 }
 
 /// Whether a track is a mover: fast enough, seen often enough, small enough, gone
-/// [`MOVER_TRAVEL`] from where it was first seen, and seen in [`MOVER_SEEN_THROUGH`] scans
+/// [`MOVER_TRAVEL`] from where it was first seen (at some time: one that turns back toward
+/// it, off a wall, still counts), and seen in [`MOVER_SEEN_THROUGH`] scans
 /// standing where the scan half a second before saw through (free space then, taken now).
 /// Nothing static gives that evidence, at any range: a post's or a wall's fitted centre
 /// jitters and slides as the robot looks at it from new places, but the beams of an earlier
@@ -239,7 +240,7 @@ fn is_mover(t: &Track, speed: f64) -> bool {
         && t.moved >= MOVER_SEEN_THROUGH
         && t.velocity.length() >= speed
         && t.radius < MOVER_RADIUS
-        && (t.position - t.first).length() >= MOVER_TRAVEL
+        && t.farthest >= MOVER_TRAVEL
 }
 
 #[cfg(test)]
@@ -302,5 +303,49 @@ mod tests {
         assert!(near_post >= 2, "{out:?}");
         // Sorted by id, as the planners' memory looks them up.
         assert!(out.windows(2).all(|w| w[0].id < w[1].id));
+    }
+
+    /// A disc crossing ahead turns back (as off a wall) and passes where it was first seen:
+    /// it stays a mover all the way, though its track is then within `MOVER_TRAVEL` of where
+    /// it began.
+    #[test]
+    fn a_mover_that_turns_back_past_where_it_was_first_seen_stays_a_mover() {
+        let bounds = Bounds {
+            min: DVec2::ZERO,
+            max: DVec2::new(20.0, 20.0),
+        };
+        let env = Environment::new(bounds, Vec::new());
+        let spec = LaserSpec::jackal();
+        let mut laser = Laser::new(spec, bounds, Vec::new());
+        let mut perception = Perception::new(&env, PerceptionParams::default());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let mut ranges = vec![0f32; spec.beams];
+        let mut out = Vec::new();
+        let x = DVec2::new(11.0, 5.0);
+        let heading = std::f64::consts::FRAC_PI_2;
+        let start = DVec2::new(12.0, 7.8);
+        let mut near_start = 0;
+        for k in 0..=60 {
+            let t = k as f64 * 0.05;
+            // Left at 1 m/s for 1.2 s, then right at 1 m/s: back at the start at 2.4 s.
+            let centre = start + DVec2::new(-(t.min(1.2)) + (t - 1.2).max(0.0), 0.0);
+            let disc = Geom::new(&Shape::Circle {
+                center: centre,
+                radius: 0.3,
+            })
+            .expect("a disc");
+            laser.scan(x, heading, [&disc], &mut rng, &mut ranges);
+            perception.update(&Scan::of(&spec, t, x, heading, &ranges), &env, &mut out);
+            if t >= 2.0 - 1e-9 {
+                let movers: Vec<_> = out.iter().filter(|o| o.is_moving()).collect();
+                assert_eq!(movers.len(), 1, "t = {t}: {out:?}");
+                assert!(
+                    (movers[0].shape.center() - centre).length() < 0.15,
+                    "{movers:?}"
+                );
+                near_start += usize::from((centre - start).length() < MOVER_TRAVEL);
+            }
+        }
+        assert!(near_start >= 8, "{near_start}");
     }
 }

@@ -86,6 +86,9 @@ pub struct Track {
     pub hits: u32,
     /// Where it was first seen (m): a post's estimate jitters about it, a mover leaves it.
     pub first: DVec2,
+    /// How far from `first` its estimate has been at most (m): a mover that turns back
+    /// toward where it was first seen has still left it.
+    pub farthest: f64,
     /// Scans in which its cluster stood where the scan `lag_s` earlier saw through (free
     /// space then, taken now): evidence that it moved, which nothing static gives.
     pub moved: u32,
@@ -285,6 +288,7 @@ impl Tracker {
                     seen: time,
                     hits: 1,
                     first: centre,
+                    farthest: 0.0,
                     moved: u32::from(through),
                     cov: [[r, 0.0], [0.0, 1.0]],
                 });
@@ -423,6 +427,7 @@ fn correct(t: &mut Track, cluster: (DVec2, f64, bool, bool), r: f64, time: f64) 
         [(1.0 - kx) * pxx, (1.0 - kx) * pxv],
         [(1.0 - kx) * pxv, pvv - kv * pxv],
     ];
+    t.farthest = t.farthest.max((t.position - t.first).length());
     t.radius = 0.7 * t.radius + 0.3 * radius;
     t.seen = time;
     t.hits += 1;
@@ -686,6 +691,7 @@ mod tests {
             seen: 0.0,
             hits: 10,
             first: DVec2::new(5.0, 0.0),
+            farthest: 0.0,
             moved: 3,
             cov: [[0.01, 0.0], [0.0, 0.1]],
         };
