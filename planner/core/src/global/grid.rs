@@ -848,6 +848,7 @@ impl AStar {
                             let m = (stop & !JUMP) as isize;
                             let j = c as isize + m * (dx + dy * stride as isize);
                             self.open(
+                                grid,
                                 j as usize,
                                 (cx + m * dx, cy + m * dy),
                                 add(gc, [m as u32, 0]),
@@ -864,7 +865,7 @@ impl AStar {
                     {
                         let at = (cx + steps as isize * dx, cy + steps as isize * dy);
                         let gj = add(gc, [steps as u32, 0]);
-                        self.open(j, at, gj, fc, c, u32::MAX, d);
+                        self.open(grid, j, at, gj, fc, c, u32::MAX, d);
                     }
                     continue;
                 }
@@ -901,7 +902,7 @@ impl AStar {
                         let (x, y) = (cx + k * dx, cy + k * dy);
                         let gd = add(gc, [0, k as u32]);
                         if cc as usize == t {
-                            self.open(t, tpi, gd, fc, c, u32::MAX, d);
+                            self.open(grid, t, tpi, gd, fc, c, u32::MAX, d);
                             break;
                         }
                         let e = table.stops[cc as usize];
@@ -913,13 +914,13 @@ impl AStar {
                                 let m = (sh & !JUMP) as isize;
                                 let (j, at) = (cc + m * dx, (x + m * dx, y));
                                 let gj = add(gd, [m as u32, 0]);
-                                self.open(j as usize, at, gj, fc, c, cc as u32, h_code);
+                                self.open(grid, j as usize, at, gj, fc, c, cc as u32, h_code);
                             }
                             if sv & JUMP != 0 {
                                 let m = (sv & !JUMP) as isize;
                                 let (j, at) = (cc + m * dy * st, (x, y + m * dy));
                                 let gj = add(gd, [m as u32, 0]);
-                                self.open(j as usize, at, gj, fc, c, cc as u32, v_code);
+                                self.open(grid, j as usize, at, gj, fc, c, cc as u32, v_code);
                             }
                             continue;
                         }
@@ -943,7 +944,7 @@ impl AStar {
                     k += 1;
                     let gd = add(gc, [0, k]);
                     if cc as usize == t {
-                        self.open(t, tpi, gd, fc, c, u32::MAX, d);
+                        self.open(grid, t, tpi, gd, fc, c, u32::MAX, d);
                         break;
                     }
                     let lines = [(dx, 0, h_code), (0, dy, v_code)];
@@ -973,7 +974,7 @@ impl AStar {
             if let Some((j, m)) = jump_straight(grid, x as usize, y as usize, sx, sy, tp) {
                 let m = m as isize;
                 let at = (x + m * sx, y + m * sy);
-                self.open(j, at, add(gd, [m as u32, 0]), fc, c, cc as u32, code);
+                self.open(grid, j, at, add(gd, [m as u32, 0]), fc, c, cc as u32, code);
             }
         }
     }
@@ -993,6 +994,7 @@ impl AStar {
     #[inline(always)]
     fn open(
         &mut self,
+        grid: &Grid,
         j: usize,
         (jx, jy): (isize, isize),
         gj: [u32; 2],
@@ -1015,6 +1017,16 @@ impl AStar {
         // The landmarks' heuristic of a cell already seen is kept; a new cell's waits until it
         // is taken from the open list (see `search`).
         let dh = if seen { self.nodes[j].dh } else { LAZY };
+        if !seen {
+            // Its landmark row is read when it is taken from the open list: fetched now, the
+            // miss overlaps the rest of the search instead of stalling it then.
+            if let Some(lm) = &grid.landmarks {
+                prefetch(lm.row_at(jx as usize, jy as usize));
+            }
+            if let Some(table) = &grid.jumps {
+                prefetch_line(table.stops[j..].as_ptr().cast());
+            }
+        }
         self.nodes[j] = Node {
             moves: gj,
             link: Link {
@@ -1111,6 +1123,30 @@ fn differential_units(grid: &Grid, goal: Option<&[u16; LANDMARKS]>, x: usize, y:
         best = best.max(row[k].abs_diff(goal[k]));
     }
     u32::from(best.saturating_sub(1))
+}
+
+/// Asks the processor to bring `row` (two cache lines) into its caches, without waiting.
+#[inline(always)]
+fn prefetch(row: &[u16; LANDMARKS]) {
+    let p = row.as_ptr().cast::<u8>();
+    prefetch_line(p);
+    prefetch_line(p.wrapping_add(64));
+}
+
+/// Asks the processor to bring the cache line holding `p` into its caches, without waiting
+/// (nothing elsewhere than on x86_64).
+#[inline(always)]
+#[allow(unsafe_code)]
+fn prefetch_line(p: *const u8) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        // SAFETY: a prefetch is a hint that reads nothing the program sees and never faults,
+        // whatever the address; SSE, which it needs, is part of every x86_64 processor.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p.cast::<i8>()) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
 }
 
 /// The octile distance from padded `(x, y)` to `goal` as move counts: (straight, diagonal).
