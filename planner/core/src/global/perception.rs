@@ -228,7 +228,9 @@ impl Perception {
     }
 }
 
-/// Whether a track is a mover: fast enough, seen often enough, small enough, gone
+/// Whether a track is a mover: fast enough, seen often enough, small enough (or wider, when it
+/// stood where an earlier scan saw through in at least half the scans it was seen in: two
+/// movers close together seen as one cluster, not a piece of a wall), gone
 /// [`MOVER_TRAVEL`] from where it was first seen (at some time: one that turns back toward
 /// it, off a wall, still counts), and seen in [`MOVER_SEEN_THROUGH`] scans
 /// standing where the scan half a second before saw through (free space then, taken now).
@@ -239,7 +241,7 @@ fn is_mover(t: &Track, speed: f64) -> bool {
     t.hits >= MOVER_HITS
         && t.moved >= MOVER_SEEN_THROUGH
         && t.velocity.length() >= speed
-        && t.radius < MOVER_RADIUS
+        && (t.radius < MOVER_RADIUS || 2 * t.moved >= t.hits)
         && t.farthest >= MOVER_TRAVEL
 }
 
@@ -347,5 +349,28 @@ mod tests {
             }
         }
         assert!(near_start >= 8, "{near_start}");
+    }
+
+    /// A cluster wider than a mover is a wall's piece unless it keeps standing where the
+    /// scan before saw through: then it is movers seen as one (two passing close together).
+    #[test]
+    fn a_wide_track_is_a_mover_only_with_motion_in_half_its_scans() {
+        let track = |radius: f64, moved: u32| Track {
+            id: 1,
+            position: DVec2::new(5.0, 5.0),
+            velocity: DVec2::new(1.0, 0.0),
+            radius,
+            seen: 1.0,
+            hits: 20,
+            first: DVec2::new(3.0, 5.0),
+            farthest: 2.0,
+            moved,
+            cov: [[0.0; 2]; 2],
+        };
+        let speed = PerceptionParams::default().mover_speed;
+        assert!(is_mover(&track(0.5, 3), speed));
+        assert!(!is_mover(&track(1.2, 3), speed));
+        assert!(is_mover(&track(1.2, 10), speed));
+        assert!(!is_mover(&track(1.2, 1), speed));
     }
 }

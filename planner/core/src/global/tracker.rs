@@ -93,7 +93,7 @@ pub struct Track {
     /// space then, taken now): evidence that it moved, which nothing static gives.
     pub moved: u32,
     /// The covariance of (x, vx) and of (y, vy): the two axes are independent in this model.
-    cov: [[f64; 2]; 2],
+    pub(super) cov: [[f64; 2]; 2],
 }
 
 /// The tracker of one run.
