@@ -253,8 +253,10 @@ pub(crate) fn shield_over(
 /// as the laser saw more of it), moves out rather than stand there for ever, as a real
 /// stack's recovery does (Nav2's `BackUp`). Of sixteen headings, at the speed that reaches
 /// twice the margin in one step (and half that), within `max_speed`, the move whose end and
-/// midpoint leave the most clearance, if that gains on where it stands and keeps off the
-/// world's walls (known exactly, unlike what the laser marked). `None` when the body
+/// midpoint leave the most clearance, if that gains on standing still and keeps off the
+/// world's walls (known exactly, unlike what the laser marked). With movers near, each is
+/// judged where it will be (after half a step, a step and [`MOVER_LOOKAHEAD_S`]), and
+/// moves at `max_speed` and 0.6 of it are candidates too, to outrun one. `None` when the body
 /// is clear by the margin, or no move gains. Returns the velocity and how far the body is
 /// inside the margin (m).
 pub(crate) fn back_off(
@@ -296,55 +298,49 @@ pub(crate) fn back_off(
         })
         .map(|(o, g)| (o.id, o.velocity, g))
         .collect();
-    let score: Box<dyn Fn(DVec2) -> f64> = if movers.is_empty() {
-        Box::new(|u: DVec2| {
-            let end = x + u * dt;
-            clear(end).min(clear(0.5 * (x + end)))
-        })
-    } else {
-        let still = |p: DVec2| {
-            let mut c = f64::INFINITY;
-            env.for_each_near_body(p, body, reach, |r, s| {
-                let moving =
-                    matches!(r, ObstacleRef::Sensed(id) if movers.iter().any(|m| m.0 == id));
-                if !moving {
-                    c = c.min(s.distance);
-                }
-            });
-            c
-        };
-        // The body at `p` after `t`, against each mover moved on by `t`.
-        let moving = |p: DVec2, t: f64| {
-            movers
-                .iter()
-                .map(|(_, w, g)| body.clearance_to(g, p - *w * t))
-                .fold(f64::INFINITY, f64::min)
-        };
-        Box::new(move |u: DVec2| {
-            let end = x + u * dt;
-            still(end)
-                .min(still(0.5 * (x + end)))
-                .min(moving(x + u * (0.5 * dt), 0.5 * dt))
-                .min(moving(end, dt))
-                .min(moving(x + u * hold, hold))
-        })
+    // Everything but those movers, where it is (with none near, exactly `clear`).
+    let still = |p: DVec2| {
+        if movers.is_empty() {
+            return clear(p);
+        }
+        let mut c = f64::INFINITY;
+        env.for_each_near_body(p, body, reach, |r, s| {
+            if !matches!(r, ObstacleRef::Sensed(id) if movers.iter().any(|m| m.0 == id)) {
+                c = c.min(s.distance);
+            }
+        });
+        c
     };
+    // The body at `p` after `t`, against each of those movers moved on by `t`.
+    let moving = |p: DVec2, t: f64| {
+        movers
+            .iter()
+            .map(|(_, w, g)| body.clearance_to(g, p - *w * t))
+            .fold(f64::INFINITY, f64::min)
+    };
+    // A move's clearance: its end and midpoint against what stands, and against the movers
+    // after half a step, a step and the look-ahead.
+    let score = |u: DVec2| {
+        let end = x + u * dt;
+        still(end)
+            .min(still(0.5 * (x + end)))
+            .min(moving(x + u * (0.5 * dt), 0.5 * dt))
+            .min(moving(end, dt))
+            .min(moving(x + u * hold, hold))
+    };
+    // A negative share is of `max_speed`: outrunning a mover.
     let shares: &[f64] = if movers.is_empty() {
         &[1.0, 0.5]
     } else {
         &[1.0, 0.5, -1.0, -0.6]
     };
-    // Standing still is what a move must gain on (with a mover closing in, less than now).
-    let stay = if movers.is_empty() {
-        c0
-    } else {
-        score(DVec2::ZERO)
-    };
+    // Standing still is what a move must gain on (with a mover closing in, less than now;
+    // with none near, `c0`).
+    let stay = score(DVec2::ZERO);
     let mut best: Option<(DVec2, f64)> = None;
     for k in 0..16 {
         let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
         for &share in shares {
-            // A negative share is of `max_speed`: outrunning a mover.
             let s = if share > 0.0 {
                 speed * share
             } else {

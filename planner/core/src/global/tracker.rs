@@ -225,18 +225,12 @@ impl Tracker {
         // Associate each cluster with the nearest free track within the gate, nearest pairs
         // first (greedy), and update it; the rest start tracks.
         let r = self.params.measure_std * self.params.measure_std;
+        let gate = self.params.gate;
         let mut taken = vec![false; self.tracks.len()];
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-        for (c, &(centre, ..)) in self.clusters.iter().enumerate() {
-            for (k, t) in self.tracks.iter().enumerate() {
-                let d = (t.position - centre).length();
-                if d < self.params.gate {
-                    pairs.push((d, c, k));
-                }
-            }
-        }
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut used = vec![false; self.clusters.len()];
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        let tracks = self.tracks.iter().map(|t| t.position);
+        nearest_pairs(&self.clusters, &used, &tracks, gate, &mut pairs);
         for &(_, c, k) in &pairs {
             if used[c] || taken[k] {
                 continue;
@@ -247,19 +241,8 @@ impl Tracker {
         }
         // A cluster no live track takes may be a lost one's, where it would be now: the
         // nearest pairs first.
-        pairs.clear();
-        for (c, &(centre, ..)) in self.clusters.iter().enumerate() {
-            if used[c] {
-                continue;
-            }
-            for (k, (t, _)) in self.lost.iter().enumerate() {
-                let d = (t.position - centre).length();
-                if d < self.params.gate {
-                    pairs.push((d, c, k));
-                }
-            }
-        }
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let lost = self.lost.iter().map(|(t, _)| t.position);
+        nearest_pairs(&self.clusters, &used, &lost, gate, &mut pairs);
         let mut revived = vec![false; self.lost.len()];
         for &(_, c, k) in &pairs {
             if used[c] || revived[k] {
@@ -399,6 +382,31 @@ impl Tracker {
         self.points.clear();
         self.seen_through = 0;
     }
+}
+
+/// Into `out` (cleared first): `(distance, cluster, position's index)` for each cluster not
+/// `used` and each of `positions` within `gate` of its centre, nearest first (in the order
+/// found among equals).
+fn nearest_pairs(
+    clusters: &[(DVec2, f64, bool, bool)],
+    used: &[bool],
+    positions: &(impl Iterator<Item = DVec2> + Clone),
+    gate: f64,
+    out: &mut Vec<(f64, usize, usize)>,
+) {
+    out.clear();
+    for (c, &(centre, ..)) in clusters.iter().enumerate() {
+        if used[c] {
+            continue;
+        }
+        for (k, p) in positions.clone().enumerate() {
+            let d = (p - centre).length();
+            if d < gate {
+                out.push((d, c, k));
+            }
+        }
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
 }
 
 /// The Kalman update of track `t` with a cluster (centre, radius, seen through, fitted)
