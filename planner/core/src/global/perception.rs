@@ -95,7 +95,7 @@ impl Perception {
         );
         Perception {
             layer,
-            tracker: Tracker::new(TrackerParams::default()),
+            tracker: Tracker::new(TrackerParams::default()).bouncing_off(env.bounds),
             params,
             mover_cells: false,
             reach: Vec::new(),

@@ -12,11 +12,18 @@
 //! where it would be takes it up again (a mover back from behind the robot or from behind
 //! another obstacle keeps its id and velocity). Static obstacles are tracks too, with a
 //! velocity that settles to zero; a planner tells movers by speed.
+//!
+//! Evidence of motion, which nothing static gives: a cluster standing where the scan
+//! `lag_s` earlier saw through (free then, taken now: a mover coming toward the sensor or
+//! across), or the hits of that scan on a track's circle then seen through now (the space a
+//! mover going away has left). Predictions bounce off the world's bounds, as the scenario
+//! contract's movers do ([`Tracker::bouncing_off`]).
 
 use std::f64::consts::{PI, TAU};
 
 use glam::DVec2;
 
+use crate::world::Bounds;
 use crate::world::laser::Scan;
 
 /// How clusters are cut and tracks kept.
@@ -31,7 +38,9 @@ pub struct TrackerParams {
     pub max_unseen_s: f64,
     /// ... unless the scan could not have seen it, its predicted disc wholly outside the
     /// field of view (behind the robot): then after this long (s). A mover that falls
-    /// behind a robot slowed among movers may be closing in on it from there.
+    /// behind a robot slowed among movers may be closing in on it from there, or come back
+    /// off a wall; a robot that turns toward it sees it, or sees through where it would be
+    /// and drops it after `max_unseen_s`.
     pub max_blind_s: f64,
     /// A dropped track that had shown motion is remembered this long (s), coasting: a new
     /// cluster within the gate of where it would be takes it up again, with its velocity and
@@ -56,7 +65,7 @@ impl Default for TrackerParams {
             cluster_gap: 0.1,
             gate: 0.6,
             max_unseen_s: 0.5,
-            max_blind_s: 3.0,
+            max_blind_s: 10.0,
             revive_s: 2.0,
             accel_std: 2.0,
             measure_std: 0.03,
@@ -65,6 +74,10 @@ impl Default for TrackerParams {
         }
     }
 }
+
+/// How far off a track's circle the hits of an earlier scan count as its surface then, when
+/// looking for the space it left ([`Tracker::vacated`], m).
+const VACATED_BAND: f64 = 0.1;
 
 /// Most scans kept to look back into (2.4 s at 20 Hz).
 pub const HISTORY: usize = 48;
@@ -115,6 +128,9 @@ pub struct Tracker {
     seen_through: usize,
     /// The last scans, oldest first, to look back `lag_s` into.
     history: std::collections::VecDeque<PastScan>,
+    /// The world's bounds, off which movers bounce (the scenario contract's motion): a
+    /// prediction that carries a track's disc across one is reflected.
+    bounds: Option<Bounds>,
 }
 
 /// A scan kept to look back into: where it was taken from and its ranges.
@@ -174,6 +190,17 @@ impl Tracker {
         }
     }
 
+    /// The same, predicting that movers bounce off `bounds` as the scenario contract's
+    /// movers do: a track whose disc the prediction carries across a bound comes back
+    /// mirrored, its velocity along that axis reversed (a mover that turned at a wall while
+    /// behind the robot is expected back, not gone on through the wall).
+    pub fn bouncing_off(self, bounds: Bounds) -> Tracker {
+        Tracker {
+            bounds: Some(bounds),
+            ..self
+        }
+    }
+
     /// The live tracks.
     pub fn tracks(&self) -> &[Track] {
         &self.tracks
@@ -203,6 +230,9 @@ impl Tracker {
             None if self.history.len() >= HISTORY => self.history.pop_front().unwrap_or_default(),
             None => PastScan::default(),
         };
+        // (A full history gave up its oldest scan, the reference: none to look back into.)
+        let reference =
+            reference.filter(|_| self.history.front().is_some_and(|h| h.time <= time - lag));
         slot.fill(scan);
         self.history.push_back(slot);
         // Predict.
@@ -214,12 +244,20 @@ impl Tracker {
             .iter_mut()
             .chain(self.lost.iter_mut().map(|(t, _)| t))
         {
+            let before = t.position;
             t.position += t.velocity * dt;
+            let mut bounced = false;
+            if let Some(b) = &self.bounds {
+                bounced = reflect(t, before, b);
+            }
             let [[pxx, pxv], [_, pvv]] = t.cov;
             let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
             let n_xx = pxx + 2.0 * dt * pxv + dt2 * pvv + 0.25 * dt4 * q;
             let n_xv = pxv + dt * pvv + 0.5 * dt3 * q;
             let n_vv = pvv + dt2 * q;
+            // A reflected axis's position and velocity are no longer correlated as the
+            // other's: the shared cross term starts again from none.
+            let n_xv = if bounced { 0.0 } else { n_xv };
             t.cov = [[n_xx, n_xv], [n_xv, n_vv]];
         }
         // Associate each cluster with the nearest free track within the gate, nearest pairs
@@ -237,7 +275,9 @@ impl Tracker {
             }
             used[c] = true;
             taken[k] = true;
-            correct(&mut self.tracks[k], self.clusters[c], r, time);
+            let mut cluster = self.clusters[c];
+            cluster.2 = cluster.2 || self.vacated(&self.tracks[k], reference);
+            correct(&mut self.tracks[k], cluster, r, time);
         }
         // A cluster no live track takes may be a lost one's, where it would be now: the
         // nearest pairs first.
@@ -251,7 +291,9 @@ impl Tracker {
             used[c] = true;
             revived[k] = true;
             let mut t = self.lost[k].0;
-            correct(&mut t, self.clusters[c], r, time);
+            let mut cluster = self.clusters[c];
+            cluster.2 = cluster.2 || self.vacated(&t, reference);
+            correct(&mut t, cluster, r, time);
             self.tracks.push(t);
         }
         if revived.iter().any(|&b| b) {
@@ -312,6 +354,55 @@ impl Tracker {
             }
             false
         });
+    }
+
+    /// Whether the reference scan's hits on the circle where track `t` was then (its
+    /// prediction taken back by its velocity) are seen through by this scan: the space a
+    /// mover left. A mover going straight away from the sensor never stands where an earlier
+    /// scan saw through (the beams toward it stopped short of it), but it leaves where one
+    /// saw it; nothing static does, its surface stops the new beams where it stopped the old.
+    /// Three points and a third of those hits.
+    fn vacated(&self, t: &Track, reference: Option<usize>) -> bool {
+        let (Some(h), Some(now)) = (reference, self.history.back()) else {
+            return false;
+        };
+        let old = &self.history[h];
+        let lag = now.time - old.time;
+        let beyond = self.params.see_through;
+        let inc = old.angle_increment;
+        // A track that cannot have left its old surface by the margin gives no evidence.
+        if t.velocity.length() * lag < 2.0 * beyond || inc <= 0.0 || old.ranges.is_empty() {
+            return false;
+        }
+        let was = t.position - t.velocity * lag;
+        let reach = t.radius + VACATED_BAND;
+        let rel = was - old.origin;
+        let d = rel.length();
+        if d <= reach {
+            return false;
+        }
+        let half = (reach / d).asin();
+        let bearing = (rel.to_angle() - old.heading - old.angle_min).rem_euclid(TAU);
+        let last = old.ranges.len() - 1;
+        let k0 = ((bearing - half) / inc).floor().max(0.0) as usize;
+        let k1 = (((bearing + half) / inc).ceil().max(0.0) as usize).min(last);
+        let (mut hits, mut through) = (0usize, 0usize);
+        for k in k0..=k1 {
+            let r = f64::from(old.ranges[k]);
+            if !(r > old.range_min && r < old.range_max) {
+                continue;
+            }
+            let q =
+                old.origin + DVec2::from_angle(old.heading + old.angle_min + inc * k as f64) * r;
+            // On its circle then: hits inside it or off it are something else's (a mover
+            // passing beside a static obstacle whose cluster merged with it).
+            if ((q - was).length() - t.radius).abs() > VACATED_BAND {
+                continue;
+            }
+            hits += 1;
+            through += usize::from(now.saw_through(q, beyond));
+        }
+        through >= 3 && 3 * through >= hits
     }
 
     /// Cuts this scan's kept hits into clusters, into `self.clusters`.
@@ -409,6 +500,32 @@ fn nearest_pairs(
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
 }
 
+/// Reflects a predicted track off the bounds its disc crossed in this prediction (from
+/// `before`): the centre mirrored about the line `radius` inside the bound, the velocity's
+/// component reversed. A centre that was beyond that line already (a wide static cluster at
+/// the edge of the world) is left alone. Whether any axis was reflected.
+fn reflect(t: &mut Track, before: DVec2, b: &Bounds) -> bool {
+    let mut bounced = false;
+    for axis in 0..2 {
+        let (lo, hi) = (b.min[axis] + t.radius, b.max[axis] - t.radius);
+        if hi <= lo {
+            continue;
+        }
+        let (p, was) = (t.position[axis], before[axis]);
+        let mirror = if p < lo && was >= lo {
+            2.0 * lo - p
+        } else if p > hi && was <= hi {
+            2.0 * hi - p
+        } else {
+            continue;
+        };
+        t.position[axis] = mirror.clamp(lo, hi);
+        t.velocity[axis] = -t.velocity[axis];
+        bounced = true;
+    }
+    bounced
+}
+
 /// The Kalman update of track `t` with a cluster (centre, radius, seen through, fitted)
 /// seen at `time`; `r` is the measurement's variance. A cluster no circle could be fitted
 /// to (a few hits, a sliver at the edge of the field of view) gives the surface, not the
@@ -472,7 +589,7 @@ fn fit_circle(pts: &[DVec2]) -> Option<(DVec2, f64)> {
 mod tests {
     use super::*;
     use crate::world::laser::{Laser, LaserSpec};
-    use crate::world::{Bounds, Geom, Shape};
+    use crate::world::{Bounds, Geom, Motion, ObstacleSpec, Shape};
     use rand::SeedableRng;
 
     fn bounds() -> Bounds {
@@ -597,7 +714,8 @@ mod tests {
             let mut tracker = Tracker::new(params);
             let mut ranges = vec![0f32; spec.beams];
             let mut tracks_at = Vec::new();
-            for k in 0..=90 {
+            let steps = ((1.5 + params.max_blind_s) / 0.05) as usize;
+            for k in 0..=steps {
                 let t = k as f64 * 0.05;
                 let later = t > 1.0;
                 let heading = if later && turned { PI } else { 0.0 };
@@ -630,6 +748,132 @@ mod tests {
                 "{turned} {tracks_at:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_mover_that_turns_at_the_world_bound_behind_the_robot_is_expected_back() {
+        // A disc 4 m ahead going away at 1 m/s, seen for a second; then the robot turns its
+        // back on it. Blind, its track coasts on to the world's bound (x = 20), turns there
+        // as the contract's movers do, and is where the disc is on its way back; without
+        // the bounds it would be beyond the wall, going on.
+        let spec = LaserSpec::jackal();
+        let params = TrackerParams::default();
+        let x = DVec2::new(10.0, 10.0);
+        let keep = |p: DVec2| (p - x).length() < 9.0;
+        let (r, v) = (0.35, DVec2::new(1.0, 0.0));
+        let motion = ObstacleSpec {
+            shape: Shape::Circle {
+                center: DVec2::new(14.0, 10.0),
+                radius: r,
+            },
+            motion: Motion::Velocity(v),
+        };
+        let end = 8.0;
+        assert!(params.max_blind_s > end - 1.0);
+        for bouncing in [true, false] {
+            let mut laser = Laser::new(spec, bounds(), Vec::new());
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+            let mut tracker = Tracker::new(params);
+            if bouncing {
+                tracker = tracker.bouncing_off(bounds());
+            }
+            let mut ranges = vec![0f32; spec.beams];
+            for k in 0..=(end / 0.05).round() as usize {
+                let t = k as f64 * 0.05;
+                let heading = if t > 1.0 { PI } else { 0.0 };
+                let world: Vec<Geom> = Geom::new(&motion.shape_at(t, &bounds()))
+                    .into_iter()
+                    .collect();
+                laser.scan(x, heading, &world, &mut rng, &mut ranges);
+                let scan = Scan::of(&spec, t, x, heading, &ranges);
+                tracker.update(&scan, keep);
+            }
+            let (truth, truth_v) = motion.motion_at(end, &bounds());
+            let truth = DVec2::new(14.0, 10.0) + truth;
+            assert!(truth_v.x < 0.0 && truth.x < 19.0, "{truth} {truth_v}");
+            let t = tracker.tracks();
+            assert_eq!(t.len(), 1, "{t:?}");
+            if bouncing {
+                assert!((t[0].position - truth).length() < 0.3, "{t:?} {truth}");
+                assert!((t[0].velocity - truth_v).length() < 0.2, "{t:?} {truth_v}");
+            } else {
+                assert!(t[0].position.x > 20.0 && t[0].velocity.x > 0.0, "{t:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_disc_going_straight_away_shows_motion_by_the_space_it_leaves() {
+        // The robot drives at 0.5 m/s toward a post and behind a disc that goes straight
+        // away from it at 0.8 m/s: no beam of an earlier scan saw through where the disc's
+        // hits are now (they stopped at its back, nearer), but the new beams pass where the
+        // old hits were. The disc's track gathers that evidence; the post's does not.
+        let spec = LaserSpec::jackal();
+        let params = TrackerParams::default();
+        let disc0 = DVec2::new(7.0, 10.0);
+        let v = DVec2::new(0.8, 0.0);
+        let post = Shape::Circle {
+            center: DVec2::new(9.0, 12.5),
+            radius: 0.3,
+        };
+        let mut laser = Laser::new(spec, bounds(), Vec::new());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut tracker = Tracker::new(params);
+        let mut ranges = vec![0f32; spec.beams];
+        for k in 0..=60 {
+            let t = k as f64 * 0.05;
+            let x = DVec2::new(4.0 + 0.5 * t, 10.0);
+            let disc = Shape::Circle {
+                center: disc0 + v * t,
+                radius: 0.4,
+            };
+            let world: Vec<Geom> = [&disc, &post].into_iter().filter_map(Geom::new).collect();
+            laser.scan(x, 0.0, &world, &mut rng, &mut ranges);
+            let scan = Scan::of(&spec, t, x, 0.0, &ranges);
+            tracker.update(&scan, |p| (p - x).length() < 9.0);
+        }
+        let near = |c: DVec2| {
+            tracker
+                .tracks()
+                .iter()
+                .find(|t| (t.position - c).length() < 0.3)
+                .copied()
+        };
+        let disc = near(disc0 + v * 3.0).expect("the disc tracked");
+        let still = near(DVec2::new(9.0, 12.5)).expect("the post tracked");
+        assert!(disc.moved >= 10, "{disc:?}");
+        assert!((disc.velocity - v).length() < 0.15, "{disc:?}");
+        assert_eq!(still.moved, 0, "{still:?}");
+    }
+
+    #[test]
+    fn reflecting_leaves_a_centre_that_was_beyond_the_bound_already() {
+        let b = bounds();
+        let mut t = Track {
+            id: 0,
+            position: DVec2::new(0.2, 5.0),
+            velocity: DVec2::new(-0.01, 0.0),
+            radius: 1.0,
+            seen: 0.0,
+            hits: 1,
+            first: DVec2::new(0.2, 5.0),
+            farthest: 0.0,
+            moved: 0,
+            cov: [[1.0, 0.0], [0.0, 1.0]],
+        };
+        // A wide cluster on a wall at the world's edge: its centre already within its radius
+        // of the bound, jitter outward does not throw it across the world.
+        assert!(!reflect(&mut t, DVec2::new(0.21, 5.0), &b));
+        assert_eq!(t.position, DVec2::new(0.2, 5.0));
+        // A disc that crossed the line this prediction comes back mirrored.
+        t.position = DVec2::new(19.2, 5.0);
+        t.velocity = DVec2::new(1.0, 0.5);
+        assert!(reflect(&mut t, DVec2::new(18.9, 4.8), &b));
+        assert!(
+            (t.position - DVec2::new(18.8, 5.0)).length() < 1e-12,
+            "{t:?}"
+        );
+        assert_eq!(t.velocity, DVec2::new(-1.0, 0.5));
     }
 
     #[test]
