@@ -4,7 +4,7 @@
 //! | what | item |
 //! |---|---|
 //! | the speed cap near movers that are ahead or closing in, by the clearance now or predicted | [`speed_cap`], [`MoverClearance`] |
-//! | the shield: the nearest velocity whose step stays clear of everything known, movers swept relative to their own motion | [`shield`], [`SHIELD_MARGIN`] |
+//! | the shield: the nearest velocity whose step stays clear of everything known, movers swept relative to their own motion | `shield`, [`SHIELD_MARGIN`] |
 //!
 //! Both are pure functions of the planner's setup, its picture of the world and the robot's
 //! position, with no state. They allocate only near movers: the speed cap its eight candidate

@@ -415,7 +415,7 @@ pub enum Event {
     },
     /// With a laser, the robot's body overlapped what it knows or stood within the shield's
     /// margin of it (a surface it passes close to, marked since the last step) and it backed
-    /// off ([`crate::safety::back_off`]).
+    /// off (`safety::back_off`).
     BackedOff {
         /// Where the robot was.
         position: DVec2,

@@ -22,13 +22,13 @@
 //!    kept. A robot at speed cannot stop at once, so checking the step alone lets it close on
 //!    an obstacle it then cannot brake for.
 //! 5. **Out of a mover's way.** When even the least of those is reached by a mover, the twist
-//!    of the window that keeps the most clearance from every mover over [`EVADE_HORIZON`]
-//!    ([`evade`]).
+//!    of the window that keeps the most clearance from every mover over `EVADE_HORIZON`
+//!    (`evade`).
 //! 6. **Room to turn.** A disc turns in place without moving; a footprint's corner may sweep
 //!    into what is beside it. A footprint that can neither go on nor turn drives straight to
 //!    the nearest point along its heading from which the turn is clear ([`Room`]), or else
 //!    takes the clear twist of the window that leaves the least heading error
-//!    ([`make_room`]).
+//!    (`make_room`).
 //!
 //! A holonomic robot does not pass here: its planners' velocities are its commands.
 
@@ -227,7 +227,7 @@ fn evade(
 
 /// A footprint's way out of a wedge, where it can neither follow the law nor turn in place: a
 /// straight move along its heading (backward where the robot may reverse) to the nearest
-/// point from which it can turn to the desired heading in place, driven at up to [`CREEP`];
+/// point from which it can turn to the desired heading in place, driven at up to `CREEP`;
 /// the law takes over again once it is there, or as soon as the move is not clear.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Room {

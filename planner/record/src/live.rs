@@ -266,7 +266,7 @@ impl LogSink for LiveSink {
         }
     }
 
-    /// Waits for the viewer to take what was sent, at most [`LIVE_FLUSH`]; never an error (a
+    /// Waits for the viewer to take what was sent, at most `LIVE_FLUSH`; never an error (a
     /// viewer that is gone must not fail the run).
     fn flush_blocking(&self, timeout: Duration) -> Result<(), SinkFlushError> {
         if self.off.load(Ordering::Relaxed) {

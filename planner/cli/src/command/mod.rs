@@ -8,7 +8,7 @@
 //! | `run` | [`run`] |
 //! | `check` | [`check`] |
 //! | `compare` | [`compare`] |
-//! | `bench` | [`bench`] |
+//! | `bench` | [`bench`](mod@bench) |
 //! | `movingai` | [`movingai`] |
 //! | `optimal` | [`optimal`] |
 //! | `generate` | [`generate`] |

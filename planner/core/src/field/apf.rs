@@ -75,7 +75,7 @@ pub struct Repulsion {
 }
 
 /// Sums eq. 4 over every obstacle within `rho0` of the robot's disc at `x` for which `keep`
-/// says yes. With `goal`, each term is Ge and Cui's ([`goal_factor`], `goal_power` and
+/// says yes. With `goal`, each term is Ge and Cui's (`goal_factor`, `goal_power` and
 /// `goal_radius`): the eq. 4 force times the factor, plus the eq. 2 potential times the
 /// factor's pull toward the goal (the minus gradient of the product).
 pub fn repulsion<'b>(

@@ -68,8 +68,8 @@ impl Approach {
 
 /// Near a goal that leaves less room than `risk_margin` (in a corner, a gap, a niche):
 /// straight to it if the line keeps the goal's own clearance ([`corridor_margin`]); otherwise
-/// the start of a straight approach, a point `L` from the goal ([`APPROACH_LENGTHS`], in
-/// [`APPROACH_DIRECTIONS`] directions) from which the body reaches the goal keeping the goal's
+/// the start of a straight approach, a point `L` from the goal (`APPROACH_LENGTHS`, in
+/// `APPROACH_DIRECTIONS` directions) from which the body reaches the goal keeping the goal's
 /// own clearance, that keeps it itself and that the robot reaches in a straight line; of
 /// those, the one with the shortest way (to it, then on to the goal); none in sight, a point
 /// round the obstacle in sight of both. `None` when the goal has room, is far (beyond

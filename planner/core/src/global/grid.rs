@@ -271,7 +271,7 @@ impl Grid {
         self.jumps = Some(Box::new(JumpTable { stops }));
     }
 
-    /// Places [`LANDMARKS`] landmarks, each the free cell farthest from those placed before
+    /// Places `LANDMARKS` landmarks, each the free cell farthest from those placed before
     /// (the first the farthest from the free cell nearest the grid's centre), and stores the
     /// distance from each to every cell (rounded to 16-bit fixed point): [`AStar::search`] then
     /// takes the larger of the octile distance and the differential heuristic `max_L |d(L, n) -

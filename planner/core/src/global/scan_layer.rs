@@ -77,7 +77,7 @@ pub struct ScanLayer {
 
 impl ScanLayer {
     /// An empty layer over `bounds` with cells of `resolution` (coarser where the world
-    /// would need more than [`MAX_CELLS`]).
+    /// would need more than `MAX_CELLS`).
     pub fn new(bounds: &Bounds, resolution: f64, params: LayerParams) -> ScanLayer {
         let size = bounds.size();
         let resolution = resolution.max((size.x * size.y / MAX_CELLS as f64).sqrt());
