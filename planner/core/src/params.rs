@@ -103,6 +103,13 @@ pub struct Params {
     /// How far ahead moving obstacles are predicted from their velocities (s): the hybrid's
     /// collision course, and section 4.3's speed cap.
     pub prediction_horizon: f64,
+    /// Section 4.3's speed cap, when it slows down, ranks the slower speeds by each one's
+    /// closest approach to the movers at any time ahead (`true`) instead of within
+    /// `prediction_horizon` (`false`, the default): within the horizon a slower robot seems
+    /// to gain on a mover whose meeting it only puts off beyond the horizon, and it crawls at
+    /// `slow_min` behind a slower mover, where a faster one runs into it from behind. Whether
+    /// it slows at all still goes by the horizon. Measured in docs/results.md.
+    pub slow_by_closest_approach: bool,
     /// Fewest seconds between two replans triggered by deviation or a blocked path.
     pub replan_interval_s: f64,
     /// How far along the path ahead a blocking obstacle triggers a replan (m).
@@ -403,6 +410,7 @@ impl Default for Params {
             slow_radius: 2.0,
             slow_min: 0.3,
             prediction_horizon: 2.0,
+            slow_by_closest_approach: false,
             replan_interval_s: 1.0,
             path_check_distance: 4.0,
             replan_blocked: true,

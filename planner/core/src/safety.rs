@@ -40,7 +40,9 @@ const GAIN: f64 = 0.05;
 ///   mover within `prediction_horizon`, predicted from both velocities (a disc exactly, by
 ///   its centre; another shape as the least of five instants). When going on at `speed`
 ///   is within its cap, the robot does; otherwise, of eight speeds down to the floor, the
-///   one with the most predicted clearance (the fastest within `GAIN` of it) is taken,
+///   one with the most predicted clearance (the fastest within `GAIN` of it; with
+///   `slow_by_closest_approach`, the clearance at the closest approach at any time ahead,
+///   so that putting a meeting off beyond the horizon is no gain) is taken,
 ///   no faster than its own prediction allows, and only if it gains more than `GAIN` over
 ///   going on: a mover crossing ahead is passed, not waited for, one coming from the side
 ///   is not waited for either, and slowing for one mover never leaves the robot in
@@ -84,10 +86,17 @@ pub fn speed_cap(
         return top;
     }
     let horizon = p.prediction_horizon.max(0.0);
+    // What the slower speeds are ranked by: the closest approach within the horizon, or at
+    // any time ahead (`slow_by_closest_approach`).
+    let rank_horizon = if p.slow_by_closest_approach {
+        f64::INFINITY
+    } else {
+        horizon
+    };
     // The least clearance to any of them within the horizon at speed `s`: a disc's at the
     // closest approach of the centres; another shape's the least of five instants (the
     // robot relative to the shape moves along a line).
-    let clearance = |s: f64| -> f64 {
+    let clearance_within = |s: f64, horizon: f64| -> f64 {
         let v = heading * s;
         movers().fold(f64::INFINITY, |least, (o, g)| {
             let u = o.velocity - v;
@@ -102,13 +111,19 @@ pub fn speed_cap(
                     };
                     (rel + u * t).length() - radius
                 }
-                _ => (0..5)
-                    .map(|k| g.separation(x - u * (horizon * k as f64 / 4.0)).distance)
-                    .fold(f64::INFINITY, f64::min),
+                // (Another shape's least of five instants stays within the horizon.)
+                _ => {
+                    let h = horizon.min(p.prediction_horizon.max(0.0));
+                    (0..5)
+                        .map(|k| g.separation(x - u * (h * k as f64 / 4.0)).distance)
+                        .fold(f64::INFINITY, f64::min)
+                }
             };
             least.min(c - r)
         })
     };
+    let clearance = |s: f64| clearance_within(s, horizon);
+    let ranked = |s: f64| clearance_within(s, rank_horizon);
     let allowed =
         |s: f64, c: f64| s <= setup.max_speed * (c / p.slow_radius).clamp(p.slow_min, 1.0) + 1e-12;
     let c_top = clearance(top);
@@ -121,24 +136,40 @@ pub fn speed_cap(
     // the way, slowing down would only wait for it; beside one that comes from the side,
     // it would change nothing); then no faster than its own prediction allows.
     let floor = (p.slow_min * setup.max_speed).min(top);
-    let rungs: Vec<(f64, f64)> = (1..8)
+    // Each rung: its speed, its clearance within the horizon, and what it is ranked by.
+    let rungs: Vec<(f64, f64, f64)> = (1..8)
         .map(|k| top * (1.0 - k as f64 / 8.0))
         .filter(|&s| s > floor)
         .chain([floor])
-        .map(|s| (s, clearance(s)))
+        .map(|s| {
+            let c = clearance(s);
+            (
+                s,
+                c,
+                if p.slow_by_closest_approach {
+                    ranked(s)
+                } else {
+                    c
+                },
+            )
+        })
         .collect();
     let best = rungs
         .iter()
-        .map(|&(_, c)| c)
+        .map(|&(.., rank)| rank)
         .fold(f64::NEG_INFINITY, f64::max);
-    if best <= c_top + GAIN {
+    let top_rank = if p.slow_by_closest_approach {
+        ranked(top)
+    } else {
+        c_top
+    };
+    if best <= top_rank + GAIN {
         return top;
     }
     let (s, c) = rungs
         .iter()
-        .copied()
-        .find(|&(_, c)| c >= best - GAIN)
-        .unwrap_or((floor, best));
+        .find(|&&(.., rank)| rank >= best - GAIN)
+        .map_or((floor, c_top), |&(s, c, _)| (s, c));
     s.min(setup.max_speed * (c / p.slow_radius).clamp(p.slow_min, 1.0))
         .max(floor)
 }
@@ -461,6 +492,36 @@ mod tests {
         // Behind but closing in: slowed.
         let chasing = [disc(1, DVec2::new(3.75, 10.0), 0.5, DVec2::new(0.5, 0.0))];
         assert!(cap(&mut env, &chasing) < 1.0);
+    }
+
+    #[test]
+    fn ranked_by_the_closest_approach_the_cap_slows_only_where_slowing_misses_a_mover() {
+        // The head-on disc below sits on the robot's line: it is met at every speed, and
+        // within the horizon a slower robot only seems farther from it (the meeting put off
+        // beyond the horizon). Ranked by the closest approach at any time, no slower speed
+        // gains and the robot goes on (its field and the shield steer round). A disc that
+        // crosses the line where the robot would be at its speed, and is gone by the time a
+        // slower robot gets there, still slows it.
+        let x = DVec2::new(5.0, 10.0);
+        let cap = |p: Params, sensed: &[SensedObstacle]| {
+            let s = setup(p);
+            let mut env = Environment::new(s.bounds, Vec::new());
+            env.set_sensed(sensed);
+            speed_cap(&s, &env, x, DVec2::X, 1.0, MoverClearance::Predicted)
+        };
+        let horizon = Params::default();
+        assert!(!horizon.slow_by_closest_approach);
+        let closest = Params {
+            slow_by_closest_approach: true,
+            ..horizon
+        };
+        let head_on = [disc(1, DVec2::new(9.0, 10.0), 0.5, DVec2::new(-1.0, 0.0))];
+        assert!(cap(horizon, &head_on) < 0.9);
+        assert_eq!(cap(closest, &head_on), 1.0);
+        let crossing = [disc(1, DVec2::new(7.0, 8.0), 0.5, DVec2::new(0.0, 1.0))];
+        let slowed = cap(closest, &crossing);
+        assert!(slowed < 0.9, "{slowed}");
+        assert!(slowed >= closest.slow_min - 1e-9, "{slowed}");
     }
 
     #[test]
