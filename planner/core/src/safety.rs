@@ -86,13 +86,6 @@ pub fn speed_cap(
         return top;
     }
     let horizon = p.prediction_horizon.max(0.0);
-    // What the slower speeds are ranked by: the closest approach within the horizon, or at
-    // any time ahead (`slow_by_closest_approach`).
-    let rank_horizon = if p.slow_by_closest_approach {
-        f64::INFINITY
-    } else {
-        horizon
-    };
     // The least clearance to any of them within the horizon at speed `s`: a disc's at the
     // closest approach of the centres; another shape's the least of five instants (the
     // robot relative to the shape moves along a line).
@@ -123,7 +116,16 @@ pub fn speed_cap(
         })
     };
     let clearance = |s: f64| clearance_within(s, horizon);
-    let ranked = |s: f64| clearance_within(s, rank_horizon);
+    // What a speed `s` of clearance `c` within the horizon is ranked by when slowing down:
+    // `c`, or with `slow_by_closest_approach` the clearance at the closest approach at any
+    // time ahead.
+    let rank = |s: f64, c: f64| {
+        if p.slow_by_closest_approach {
+            clearance_within(s, f64::INFINITY)
+        } else {
+            c
+        }
+    };
     let allowed =
         |s: f64, c: f64| s <= setup.max_speed * (c / p.slow_radius).clamp(p.slow_min, 1.0) + 1e-12;
     let c_top = clearance(top);
@@ -143,27 +145,14 @@ pub fn speed_cap(
         .chain([floor])
         .map(|s| {
             let c = clearance(s);
-            (
-                s,
-                c,
-                if p.slow_by_closest_approach {
-                    ranked(s)
-                } else {
-                    c
-                },
-            )
+            (s, c, rank(s, c))
         })
         .collect();
     let best = rungs
         .iter()
         .map(|&(.., rank)| rank)
         .fold(f64::NEG_INFINITY, f64::max);
-    let top_rank = if p.slow_by_closest_approach {
-        ranked(top)
-    } else {
-        c_top
-    };
-    if best <= top_rank + GAIN {
+    if best <= rank(top, c_top) + GAIN {
         return top;
     }
     let (s, c) = rungs

@@ -168,8 +168,7 @@ impl PastScan {
         if d >= self.range_max || self.angle_increment <= 0.0 {
             return false;
         }
-        let bearing = (rel.to_angle() - self.heading - self.angle_min).rem_euclid(TAU);
-        let k = (bearing / self.angle_increment).round();
+        let k = (self.bearing(rel) / self.angle_increment).round();
         if k < 1.0 || k + 1.0 >= self.ranges.len() as f64 {
             return false;
         }
@@ -177,6 +176,20 @@ impl PastScan {
         self.ranges[k - 1..=k + 1].iter().all(|&r| {
             let r = f64::from(r);
             r > self.range_min && (r >= self.range_max || r > d + beyond)
+        })
+    }
+
+    /// The angle of `rel` (from the origin) past the first beam's, in `[0, 2 pi)`.
+    fn bearing(&self, rel: DVec2) -> f64 {
+        (rel.to_angle() - self.heading - self.angle_min).rem_euclid(TAU)
+    }
+
+    /// Where beam `k` hit, if it hit anything.
+    fn hit(&self, k: usize) -> Option<DVec2> {
+        let r = f64::from(self.ranges[k]);
+        (r > self.range_min && r < self.range_max).then(|| {
+            let a = self.heading + self.angle_min + self.angle_increment * k as f64;
+            self.origin + DVec2::from_angle(a) * r
         })
     }
 }
@@ -246,10 +259,7 @@ impl Tracker {
         {
             let before = t.position;
             t.position += t.velocity * dt;
-            let mut bounced = false;
-            if let Some(b) = &self.bounds {
-                bounced = reflect(t, before, b);
-            }
+            let bounced = self.bounds.as_ref().is_some_and(|b| reflect(t, before, b));
             let [[pxx, pxv], [_, pvv]] = t.cov;
             let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
             let n_xx = pxx + 2.0 * dt * pxv + dt2 * pvv + 0.25 * dt4 * q;
@@ -382,25 +392,18 @@ impl Tracker {
             return false;
         }
         let half = (reach / d).asin();
-        let bearing = (rel.to_angle() - old.heading - old.angle_min).rem_euclid(TAU);
+        let bearing = old.bearing(rel);
         let last = old.ranges.len() - 1;
         let k0 = ((bearing - half) / inc).floor().max(0.0) as usize;
         let k1 = (((bearing + half) / inc).ceil().max(0.0) as usize).min(last);
         let (mut hits, mut through) = (0usize, 0usize);
-        for k in k0..=k1 {
-            let r = f64::from(old.ranges[k]);
-            if !(r > old.range_min && r < old.range_max) {
-                continue;
+        // Its hits on its circle then: hits inside it or off it are something else's (a
+        // mover passing beside a static obstacle whose cluster merged with it).
+        for q in (k0..=k1).filter_map(|k| old.hit(k)) {
+            if ((q - was).length() - t.radius).abs() <= VACATED_BAND {
+                hits += 1;
+                through += usize::from(now.saw_through(q, beyond));
             }
-            let q =
-                old.origin + DVec2::from_angle(old.heading + old.angle_min + inc * k as f64) * r;
-            // On its circle then: hits inside it or off it are something else's (a mover
-            // passing beside a static obstacle whose cluster merged with it).
-            if ((q - was).length() - t.radius).abs() > VACATED_BAND {
-                continue;
-            }
-            hits += 1;
-            through += usize::from(now.saw_through(q, beyond));
         }
         through >= 3 && 3 * through >= hits
     }
