@@ -14,9 +14,10 @@
 //! velocity that settles to zero; a planner tells movers by speed.
 //!
 //! Evidence of motion, which nothing static gives: a cluster standing where the scan
-//! `lag_s` earlier saw through (free then, taken now: a mover coming toward the sensor or
-//! across), or the hits of that scan on a track's circle then seen through now (the space a
-//! mover going away has left). Predictions bounce off the world's bounds, as the scenario
+//! `lag_s` earlier, or the one `recent_lag_s` earlier, saw through (free then, taken now: a
+//! mover coming toward the sensor or across, also one just out from behind something), or
+//! the hits of such a scan on a track's circle then seen through now (the space a mover
+//! going away has left). Predictions bounce off the world's bounds, as the scenario
 //! contract's movers do ([`Tracker::bouncing_off`]).
 
 use std::f64::consts::{PI, TAU};
@@ -55,6 +56,10 @@ pub struct TrackerParams {
     /// A hit is evidence of motion when the scan this long ago saw through where it is now
     /// (s).
     pub lag_s: f64,
+    /// ... or the scan this long ago (s): a mover that comes out from behind something has
+    /// been seen for less than `lag_s`, and the scan that old saw what hid it, not through
+    /// where it is now.
+    pub recent_lag_s: f64,
     /// ... by at least this (m): the old beams toward it reached this far beyond it.
     pub see_through: f64,
 }
@@ -70,6 +75,7 @@ impl Default for TrackerParams {
             accel_std: 2.0,
             measure_std: 0.03,
             lag_s: 0.5,
+            recent_lag_s: 0.2,
             see_through: 0.05,
         }
     }
@@ -102,8 +108,9 @@ pub struct Track {
     /// How far from `first` its estimate has been at most (m): a mover that turns back
     /// toward where it was first seen has still left it.
     pub farthest: f64,
-    /// Scans in which its cluster stood where the scan `lag_s` earlier saw through (free
-    /// space then, taken now): evidence that it moved, which nothing static gives.
+    /// Scans in which its cluster stood where the scan `lag_s` (or `recent_lag_s`) earlier
+    /// saw through (free space then, taken now), or left what such a scan saw of it:
+    /// evidence that it moved, which nothing static gives.
     pub moved: u32,
     /// The covariance of (x, vx) and of (y, vy): the two axes are independent in this model.
     pub(super) cov: [[f64; 2]; 2],
@@ -237,15 +244,25 @@ impl Tracker {
             .front()
             .filter(|h| h.time <= time - lag)
             .map(|_| 0);
-        self.cluster(scan, keep, reference);
+        // The recent reference: the newest scan at least `recent_lag_s` old, if it is not the
+        // reference itself.
+        let recent_lag = self.params.recent_lag_s - 1e-9;
+        let recent = self
+            .history
+            .iter()
+            .rposition(|h| h.time <= time - recent_lag)
+            .filter(|&i| Some(i) != reference);
+        self.cluster(scan, keep, [reference, recent]);
+        let full = spare.is_none() && self.history.len() >= HISTORY;
         let mut slot = match spare {
             Some(s) => s,
-            None if self.history.len() >= HISTORY => self.history.pop_front().unwrap_or_default(),
+            None if full => self.history.pop_front().unwrap_or_default(),
             None => PastScan::default(),
         };
         // (A full history gave up its oldest scan, the reference: none to look back into.)
         let reference =
             reference.filter(|_| self.history.front().is_some_and(|h| h.time <= time - lag));
+        let recent = recent.and_then(|i| if full { i.checked_sub(1) } else { Some(i) });
         slot.fill(scan);
         self.history.push_back(slot);
         // Predict.
@@ -286,7 +303,9 @@ impl Tracker {
             used[c] = true;
             taken[k] = true;
             let mut cluster = self.clusters[c];
-            cluster.2 = cluster.2 || self.vacated(&self.tracks[k], reference);
+            cluster.2 = cluster.2
+                || self.vacated(&self.tracks[k], reference)
+                || self.vacated(&self.tracks[k], recent);
             correct(&mut self.tracks[k], cluster, r, time);
         }
         // A cluster no live track takes may be a lost one's, where it would be now: the
@@ -302,7 +321,7 @@ impl Tracker {
             revived[k] = true;
             let mut t = self.lost[k].0;
             let mut cluster = self.clusters[c];
-            cluster.2 = cluster.2 || self.vacated(&t, reference);
+            cluster.2 = cluster.2 || self.vacated(&t, reference) || self.vacated(&t, recent);
             correct(&mut t, cluster, r, time);
             self.tracks.push(t);
         }
@@ -408,8 +427,14 @@ impl Tracker {
         through >= 3 && 3 * through >= hits
     }
 
-    /// Cuts this scan's kept hits into clusters, into `self.clusters`.
-    fn cluster(&mut self, scan: &Scan, keep: impl Fn(DVec2) -> bool, reference: Option<usize>) {
+    /// Cuts this scan's kept hits into clusters, into `self.clusters`; a hit that either of
+    /// the `references` saw through is evidence of motion.
+    fn cluster(
+        &mut self,
+        scan: &Scan,
+        keep: impl Fn(DVec2) -> bool,
+        references: [Option<usize>; 2],
+    ) {
         self.clusters.clear();
         self.points.clear();
         self.seen_through = 0;
@@ -436,8 +461,10 @@ impl Tracker {
             {
                 self.flush();
             }
-            if let Some(h) = reference
-                && self.history[h].saw_through(p, beyond)
+            if references
+                .iter()
+                .flatten()
+                .any(|&h| self.history[h].saw_through(p, beyond))
             {
                 self.seen_through += 1;
             }
@@ -847,6 +874,85 @@ mod tests {
         assert!(disc.moved >= 10, "{disc:?}");
         assert!((disc.velocity - v).length() < 0.15, "{disc:?}");
         assert_eq!(still.moved, 0, "{still:?}");
+    }
+
+    #[test]
+    fn a_disc_out_from_behind_a_wall_shows_motion_at_once_and_a_post_revealed_does_not() {
+        // The robot drives at 1 m/s along a wall 3 m ahead (the static map's: not tracked);
+        // from behind it a disc comes toward the robot's way at 1 m/s as the robot's passing
+        // uncovers it, and a post further right comes into view the same way. The scan
+        // `lag_s` earlier saw the wall where the disc is now, not through it: with only that
+        // reference the disc's track shows motion (two scans of evidence) half a second
+        // after it came out; with the recent one too, within a quarter of a second. The post
+        // shows none either way.
+        let spec = LaserSpec::jackal();
+        let wall = Shape::Rect {
+            center: DVec2::new(10.0, 8.0),
+            half_extents: DVec2::new(1.0, 0.1),
+            angle: 0.0,
+        };
+        let post = Shape::Circle {
+            center: DVec2::new(13.0, 12.0),
+            radius: 0.3,
+        };
+        let disc0 = DVec2::new(12.0, 12.5);
+        let v = DVec2::new(0.0, -1.0);
+        let in_wall = |p: DVec2| (p.x - 10.0).abs() <= 1.05 && (p.y - 8.0).abs() <= 0.15;
+        // When the disc's track first shows motion, after its first sighting (s).
+        let shown_after = |params: TrackerParams| -> (f64, Track) {
+            let mut laser = Laser::new(spec, bounds(), Vec::new());
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let mut tracker = Tracker::new(params);
+            let mut ranges = vec![0f32; spec.beams];
+            let (mut first, mut shown) = (None, None);
+            for k in 0..=50 {
+                let t = k as f64 * 0.05;
+                let x = DVec2::new(9.0 + t, 5.0);
+                let centre = disc0 + v * t;
+                let disc = Shape::Circle {
+                    center: centre,
+                    radius: 0.3,
+                };
+                let world: Vec<Geom> = [&wall, &disc, &post]
+                    .into_iter()
+                    .filter_map(Geom::new)
+                    .collect();
+                laser.scan(
+                    x,
+                    std::f64::consts::FRAC_PI_2,
+                    &world,
+                    &mut rng,
+                    &mut ranges,
+                );
+                let scan = Scan::of(&spec, t, x, std::f64::consts::FRAC_PI_2, &ranges);
+                tracker.update(&scan, |p| !in_wall(p));
+                let track = tracker
+                    .tracks()
+                    .iter()
+                    .find(|t| (t.position - centre).length() < 0.45);
+                if let Some(track) = track {
+                    first = first.or(Some(t));
+                    if shown.is_none() && track.moved >= 2 {
+                        shown = Some(t);
+                    }
+                }
+            }
+            let post = *tracker
+                .tracks()
+                .iter()
+                .find(|t| (t.position - DVec2::new(13.0, 12.0)).length() < 0.3)
+                .expect("the post tracked");
+            (shown.expect("motion shown") - first.expect("seen"), post)
+        };
+        let (with, post) = shown_after(TrackerParams::default());
+        let (without, post_without) = shown_after(TrackerParams {
+            recent_lag_s: TrackerParams::default().lag_s,
+            ..TrackerParams::default()
+        });
+        assert!(with <= 0.3, "{with} s");
+        assert!(without >= 0.45, "{without} s");
+        assert_eq!(post.moved, 0, "{post:?}");
+        assert_eq!(post_without.moved, 0, "{post_without:?}");
     }
 
     #[test]
