@@ -409,6 +409,22 @@ mod testing {
                 assert!(s.reason.contains("straight approach"), "{}", s.reason);
             });
         });
+        // Landed a centimetre beside a start (as the planners land, within 1 cm): the line
+        // judged from there comes nearer the niche's side than the goal's own margin, so the
+        // same start would be placed again at once; the goal itself is the next start.
+        // (The nearest start on the axis, 0.6 m in, inside the niche.)
+        let beside = goal + DVec2::new(0.6, 0.01);
+        with_ctx(square(5.0), shapes.clone(), beside, goal, |ctx| {
+            assert!(matches!(
+                field::judge(ctx.env, beside, goal, ctx.body, ctx.p.risk_margin),
+                field::Risk::Blocked(_)
+            ));
+            let Some(Decision::Target(t)) = approach(ctx) else {
+                panic!("a target");
+            };
+            assert_eq!(t.point, goal);
+            assert!(t.reason.contains("straight in"), "{}", t.reason);
+        });
         // On the axis already: straight in.
         with_ctx(square(5.0), shapes, DVec2::new(2.0, 0.0), goal, |ctx| {
             assert!(matches!(approach(ctx), Some(Decision::Direct { .. })));

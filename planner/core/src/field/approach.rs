@@ -12,6 +12,9 @@ use crate::world::{Body, Environment, GUARD_MARGIN};
 const APPROACH_DIRECTIONS: usize = 72;
 /// Lengths of the straight approach to a goal (m).
 const APPROACH_LENGTHS: [f64; 6] = [0.6, 1.0, 1.5, 2.0, 2.5, 3.0];
+/// A robot this near the start of an approach has landed on it (m): the virtual-target
+/// planners land within 1 cm of it, a differential robot within 5 cm.
+const LANDED: f64 = 0.05;
 
 /// How to get into a goal with little room ([`approach`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,6 +58,11 @@ impl Approach {
         match *self {
             Approach::Straight { room } => format!(
                 "local minimum {distance:.2} m from a goal with {room:.3} m of room, in straight sight keeping it: repulsion ignored"
+            ),
+            Approach::Start {
+                length: 0.0, room, ..
+            } => format!(
+                "local minimum {distance:.2} m from a goal with {room:.3} m of room, on the start of its straight approach: straight in"
             ),
             Approach::Start { length, room, .. } => format!(
                 "local minimum {distance:.2} m from a goal with {room:.3} m of room: the start of a {length:.1} m straight approach that keeps it"
@@ -118,6 +126,18 @@ pub fn approach(
         .map(|&(s, l)| ((s - x).length() + l, s, l))
         .min_by(|a, b| a.0.total_cmp(&b.0));
     if let Some((_, point, length)) = direct {
+        // Landed on the start (within `LANDED` of it), the goal itself is the next start,
+        // driven to as a start is (in straight sight with the step guard's margin, the
+        // repulsion ignored): from a centimetre beside a start whose line keeps only the
+        // goal's own few centimetres, the line judged may graze, and the same start would be
+        // reached again at once, over and over until `max_escapes`.
+        if (point - x).length() <= LANDED && sight(x, goal) {
+            return Some(Approach::Start {
+                point: goal,
+                length: 0.0,
+                room,
+            });
+        }
         return Some(Approach::Start {
             point,
             length,
