@@ -396,9 +396,10 @@ fn the_hybrid_keeps_clear_of_the_pushing_bar_on_a_fresh_deviation_set() {
 fn tight_goals_end_honestly_and_every_improved_planner_gets_in() {
     // 12 tight-goal scenes of seed 5 (goals with 0.01-0.10 m to spare): T-APF ends each as
     // `local_minimum` (never `timeout`), nothing collides, and every improved planner
-    // reaches at least 11 (12 each now but contour, 11; the virtual-target planners 6 of 12 before the
-    // corridor kept the goal's own clearance and the approach targets, the fusions fewer
-    // before their plans entered such goals from in front).
+    // reaches all 12 (contour 11 before it took the approach at such goals; the
+    // virtual-target planners 6 of 12 before the corridor kept the goal's own clearance and
+    // the approach targets, the fusions fewer before their plans entered such goals from in
+    // front).
     let dir = scratch("tight-goal-5");
     generate("tight-goal", &dir, 12, 5);
     let rows = bench(
@@ -422,7 +423,7 @@ fn tight_goals_end_honestly_and_every_improved_planner_gets_in() {
         "hybrid",
     ] {
         let reached = count(&rows, &suite, a, "reached");
-        assert!(reached >= 11, "{a}: {reached} of 12");
+        assert_eq!(reached, 12, "{a}: {reached} of 12");
     }
 }
 

@@ -912,7 +912,7 @@ impl Planner {
     ) -> Result<(), GiveUp> {
         let approaches = matches!(
             self.algorithm,
-            Algorithm::BApf | Algorithm::ImApf | Algorithm::LiVtp
+            Algorithm::BApf | Algorithm::ImApf | Algorithm::LiVtp | Algorithm::Contour
         );
         let Some((escape, ctx, budget)) = self.escape_and_ctx(obs, rep) else {
             return Err(GiveUp::LocalMinimum(format!(
@@ -921,8 +921,9 @@ impl Planner {
             )));
         };
         // A goal with little room, near: straight to it, or first to the start of a straight
-        // approach, keeping its clearance (the virtual-target planners; T-APF has no escape,
-        // contour tracing follows the contour there).
+        // approach, keeping its clearance (the virtual-target planners and contour tracing,
+        // whose contour round a goal in a niche or a gap can close both ways; T-APF has no
+        // escape).
         let decision = match approaches.then(|| escape::approach(&ctx)).flatten() {
             Some(decision) => {
                 budget.spend()?;
