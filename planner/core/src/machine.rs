@@ -661,13 +661,15 @@ impl Planner {
                 let (point, conical, chain, approach) = (vt.point, *conical, *chain, *approach);
                 let d = (point - x).length();
                 // An approach's start is where the straight way in begins: reached only on it
-                // (within 1 cm; 5 cm for a differential robot, which cannot side-step), not
-                // within `vt_reach`.
+                // (within 1 mm, where the last step lands; 5 cm for a differential robot,
+                // which cannot side-step), not within `vt_reach`: from a centimetre beside a
+                // start 2.5 m out the line into a goal with 0.011 m of room came 3 mm nearer
+                // the niche's side at its mouth than the step guard lets it.
                 let reached = if approach {
                     let on: f64 = if self.setup.drive.is_some() {
                         0.05
                     } else {
-                        0.01
+                        0.001
                     };
                     d <= on.min(p.vt_reach)
                 } else {
