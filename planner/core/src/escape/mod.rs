@@ -154,7 +154,9 @@ pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
     let reason = a.reason((ctx.goal - ctx.x).length());
     Some(match a {
         Approach::Straight { .. } => Decision::Direct { reason },
-        Approach::Start { point, .. } | Approach::Via { point, .. } => Decision::Target(Target {
+        Approach::Start { point, .. }
+        | Approach::Via { point, .. }
+        | Approach::Landed { goal: point, .. } => Decision::Target(Target {
             point,
             reason,
             kind: Placement::Approach,
@@ -409,7 +411,7 @@ mod testing {
                 assert!(s.reason.contains("straight approach"), "{}", s.reason);
             });
         });
-        // Landed a centimetre beside a start (as the planners land, within 1 cm): the line
+        // Landed a centimetre beside a start (as the fusions land, within 1 cm): the line
         // judged from there comes nearer the niche's side than the goal's own margin, so the
         // same start would be placed again at once; the goal itself is the next start.
         // (The nearest start on the axis, 0.6 m in, inside the niche.)

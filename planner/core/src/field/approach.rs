@@ -12,8 +12,8 @@ use crate::world::{Body, Environment, GUARD_MARGIN};
 const APPROACH_DIRECTIONS: usize = 72;
 /// Lengths of the straight approach to a goal (m).
 const APPROACH_LENGTHS: [f64; 6] = [0.6, 1.0, 1.5, 2.0, 2.5, 3.0];
-/// A robot this near the start of an approach has landed on it (m): the virtual-target
-/// planners land within 1 cm of it, a differential robot within 5 cm.
+/// A robot this near the start of an approach has landed on it (m): the fusions land within
+/// 1 cm of it, the virtual-target planners within 1 mm, a differential robot within 5 cm.
 const LANDED: f64 = 0.05;
 
 /// How to get into a goal with little room ([`approach`]).
@@ -30,6 +30,15 @@ pub enum Approach {
         point: DVec2,
         /// Its length (m).
         length: f64,
+        /// The goal's room (m).
+        room: f64,
+    },
+    /// Landed on the start of a straight approach (within `LANDED`) whose line from here
+    /// is still in straight sight: the goal itself is the next start, driven to as a start
+    /// is.
+    Landed {
+        /// The goal.
+        goal: DVec2,
         /// The goal's room (m).
         room: f64,
     },
@@ -50,6 +59,7 @@ impl Approach {
         match *self {
             Approach::Straight { .. } => None,
             Approach::Start { point, .. } | Approach::Via { point, .. } => Some(point),
+            Approach::Landed { goal, .. } => Some(goal),
         }
     }
 
@@ -59,9 +69,7 @@ impl Approach {
             Approach::Straight { room } => format!(
                 "local minimum {distance:.2} m from a goal with {room:.3} m of room, in straight sight keeping it: repulsion ignored"
             ),
-            Approach::Start {
-                length: 0.0, room, ..
-            } => format!(
+            Approach::Landed { room, .. } => format!(
                 "local minimum {distance:.2} m from a goal with {room:.3} m of room, on the start of its straight approach: straight in"
             ),
             Approach::Start { length, room, .. } => format!(
@@ -132,11 +140,7 @@ pub fn approach(
         // goal's own few centimetres, the line judged may graze, and the same start would be
         // reached again at once, over and over until `max_escapes`.
         if (point - x).length() <= LANDED && sight(x, goal) {
-            return Some(Approach::Start {
-                point: goal,
-                length: 0.0,
-                room,
-            });
+            return Some(Approach::Landed { goal, room });
         }
         return Some(Approach::Start {
             point,

@@ -263,6 +263,7 @@ impl Tracker {
         let reference =
             reference.filter(|_| self.history.front().is_some_and(|h| h.time <= time - lag));
         let recent = recent.and_then(|i| if full { i.checked_sub(1) } else { Some(i) });
+        let references = [reference, recent];
         slot.fill(scan);
         self.history.push_back(slot);
         // Predict.
@@ -303,9 +304,7 @@ impl Tracker {
             used[c] = true;
             taken[k] = true;
             let mut cluster = self.clusters[c];
-            cluster.2 = cluster.2
-                || self.vacated(&self.tracks[k], reference)
-                || self.vacated(&self.tracks[k], recent);
+            cluster.2 = cluster.2 || self.vacated(&self.tracks[k], references);
             correct(&mut self.tracks[k], cluster, r, time);
         }
         // A cluster no live track takes may be a lost one's, where it would be now: the
@@ -321,7 +320,7 @@ impl Tracker {
             revived[k] = true;
             let mut t = self.lost[k].0;
             let mut cluster = self.clusters[c];
-            cluster.2 = cluster.2 || self.vacated(&t, reference) || self.vacated(&t, recent);
+            cluster.2 = cluster.2 || self.vacated(&t, references);
             correct(&mut t, cluster, r, time);
             self.tracks.push(t);
         }
@@ -390,9 +389,17 @@ impl Tracker {
     /// mover left. A mover going straight away from the sensor never stands where an earlier
     /// scan saw through (the beams toward it stopped short of it), but it leaves where one
     /// saw it; nothing static does, its surface stops the new beams where it stopped the old.
-    /// Three points and a third of those hits.
-    fn vacated(&self, t: &Track, reference: Option<usize>) -> bool {
-        let (Some(h), Some(now)) = (reference, self.history.back()) else {
+    /// Three points and a third of those hits, in either of the `references`.
+    fn vacated(&self, t: &Track, references: [Option<usize>; 2]) -> bool {
+        references
+            .into_iter()
+            .flatten()
+            .any(|h| self.vacated_since(t, h))
+    }
+
+    /// [`Tracker::vacated`] against the one scan `h` of the history.
+    fn vacated_since(&self, t: &Track, h: usize) -> bool {
+        let Some(now) = self.history.back() else {
             return false;
         };
         let old = &self.history[h];
