@@ -428,6 +428,34 @@ fn tight_goals_end_honestly_and_every_improved_planner_gets_in() {
 }
 
 #[test]
+fn goals_in_roomy_niches_of_a_fresh_near_goal_seed_are_reached() {
+    // 20 near-goal scenes of seed 77, not the shipped seed: its niches leave the goal
+    // 0.16-0.4 m, more than `risk_margin`, and B-APF's targets circled three of them until
+    // the timeout, IM-APF's chained boundary targets one (17 and 19 of 20), before the virtual-target planners took the approach at any goal within `rho0` of an
+    // obstacle. Every local escape planner reaches all 20, with no collision.
+    let dir = scratch("near-goal-77");
+    generate("near-goal", &dir, 20, 77);
+    let rows = bench(
+        &dir.display().to_string(),
+        &["--algorithms", "b-apf,im-apf,li-vtp,contour"],
+        "near-goal-77-bench",
+    );
+    let suite = rows[0]["suite"].clone();
+    for a in ["b-apf", "im-apf", "li-vtp", "contour"] {
+        let reached = count(&rows, &suite, a, "reached");
+        assert_eq!(
+            reached,
+            20,
+            "{a}: {reached} of 20: {:?}",
+            rows.iter()
+                .filter(|r| r["algorithm"] == a && r["outcome"] != "reached")
+                .map(|r| (&r["scenario"], &r["outcome"], &r["reason"]))
+                .collect::<Vec<_>>()
+        );
+    }
+}
+
+#[test]
 fn indoor_buildings_are_reached_through_their_doorways_and_never_called_unreachable() {
     // Six generated buildings (ROS maps at 0.05 and 0.1 m, doorways from 0.6 m, robots of
     // six sizes): the A*-based planners plan on the maps' cells with the costmap; none says

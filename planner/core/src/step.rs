@@ -269,7 +269,9 @@ pub enum Placement {
     PlanPoint,
     /// The fusions' escape going on to the next plan point, not yet `rho0` nearer the goal.
     PlanPointOn,
-    /// A goal with less room than the risk margin: the start of a straight approach to it
+    /// A goal with little room (an obstacle within `rho0` of it for the virtual-target
+    /// planners and contour tracing, within `risk_margin` for the fusions): the start of a
+    /// straight approach to it
     /// that keeps the goal's own clearance, which the robot reaches in a straight line; from
     /// there, straight to the goal.
     Approach,

@@ -20,10 +20,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
     for f in &files {
         match Scenario::load(f) {
             Ok(s) => println!(
-                "{}: ok ({}, {} obstacles{})",
+                "{}: ok ({}, {} obstacle{}{})",
                 f.display(),
                 s.name,
                 s.obstacles.len(),
+                if s.obstacles.len() == 1 { "" } else { "s" },
                 if s.grid.is_some() { ", grid" } else { "" }
             ),
             Err(e) => {

@@ -146,11 +146,12 @@ pub(crate) fn chained_target(
     })
 }
 
-/// At a local minimum near a goal that leaves less room than `risk_margin` (in a corner, a
-/// gap, a niche): straight to it, or to the start of a straight approach, or round to one
-/// ([`crate::field::approach`]); `None` when the goal has room, is far, or has no approach.
+/// At a local minimum near a goal within `rho0` of an obstacle (in a corner, a gap, a niche:
+/// the goal's surroundings repel, and the field's minima gather round it): straight to it,
+/// or to the start of a straight approach, or round to one ([`crate::field::approach`]);
+/// `None` when nothing is within `rho0` of the goal, the goal is far, or it has no approach.
 pub(crate) fn approach(ctx: &Ctx) -> Option<Decision> {
-    let a = crate::field::approach(ctx.env, ctx.x, ctx.goal, ctx.body, ctx.p)?;
+    let a = crate::field::approach(ctx.env, ctx.x, ctx.goal, ctx.body, ctx.p, ctx.p.rho0)?;
     let reason = a.reason((ctx.goal - ctx.x).length());
     Some(match a {
         Approach::Straight { .. } => Decision::Direct { reason },
@@ -431,8 +432,61 @@ mod testing {
         with_ctx(square(5.0), shapes, DVec2::new(2.0, 0.0), goal, |ctx| {
             assert!(matches!(approach(ctx), Some(Decision::Direct { .. })));
         });
-        // A goal with room is none of its business.
+        // A goal with nothing within rho0 of it is none of its business.
         with_ctx(square(5.0), Vec::new(), DVec2::new(2.0, 1.6), goal, |ctx| {
+            assert!(approach(ctx).is_none());
+        });
+    }
+
+    #[test]
+    fn a_goal_in_a_roomy_niche_is_approached_too() {
+        // The same niche 1.1 m wide inside, its goal 0.3 m from the back wall and from each
+        // side: more room than `risk_margin`, but every wall within rho0, so the field's
+        // minima gather at the mouth (near-goal seed 77: B-APF's targets circled the niche
+        // for 150 s). Approached along its axis as the narrow one is.
+        let goal = DVec2::new(0.0, 0.0);
+        let (w, t) = (0.55, 0.1);
+        let back = goal.x - 0.25 - 0.3;
+        let shapes = vec![
+            wall(DVec2::new(back - t, -w - t), DVec2::new(back - t, w + t)),
+            wall(DVec2::new(back, w + 0.02), DVec2::new(back + 1.5, w + 0.02)),
+            wall(
+                DVec2::new(back, -w - 0.02),
+                DVec2::new(back + 1.5, -w - 0.02),
+            ),
+        ];
+        let x = DVec2::new(2.0, 2.2);
+        with_ctx(square(5.0), shapes.clone(), x, goal, |ctx| {
+            assert!(ctx.p.risk_margin < 0.3 && 0.3 < ctx.p.rho0);
+            assert!(matches!(
+                field::judge(ctx.env, x, goal, ctx.body, ctx.p.risk_margin),
+                field::Risk::Blocked(_)
+            ));
+            let Some(Decision::Target(t)) = approach(ctx) else {
+                panic!("an approach target");
+            };
+            assert_eq!(t.kind, Placement::Approach);
+            assert!(t.reason.contains("0.300 m of room"), "{}", t.reason);
+            assert!(ctx.env.body_sweep_free(x, t.point, ctx.body, 0.0));
+            assert!(ctx.env.body_sweep_free(t.point, goal, ctx.body, 0.15));
+        });
+        // The same walls moved 2.75 m back (beyond rho0 of the goal): the algorithm's own escape.
+        let far: Vec<Shape> = shapes
+            .iter()
+            .map(|s| match s {
+                Shape::Rect {
+                    center,
+                    half_extents,
+                    angle,
+                } => Shape::Rect {
+                    center: *center + DVec2::new(-2.75, 0.0),
+                    half_extents: *half_extents,
+                    angle: *angle,
+                },
+                other => other.clone(),
+            })
+            .collect();
+        with_ctx(square(5.0), far, x, goal, |ctx| {
             assert!(approach(ctx).is_none());
         });
     }

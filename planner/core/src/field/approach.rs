@@ -82,7 +82,9 @@ impl Approach {
     }
 }
 
-/// Near a goal that leaves less room than `risk_margin` (in a corner, a gap, a niche):
+/// Near a goal that leaves less room than `within` (in a corner, a gap, a niche: the
+/// virtual-target planners and contour tracing pass `rho0`, the goal within the repulsion's
+/// reach; the fusions, whose plan leads them in, `risk_margin`):
 /// straight to it if the line keeps the goal's own clearance ([`corridor_margin`]); otherwise
 /// the start of a straight approach, a point `L` from the goal (`APPROACH_LENGTHS`, in
 /// `APPROACH_DIRECTIONS` directions) from which the body reaches the goal keeping the goal's
@@ -96,12 +98,13 @@ pub fn approach(
     goal: DVec2,
     body: Body<'_>,
     p: &Params,
+    within: f64,
 ) -> Option<Approach> {
     if (goal - x).length() > p.rho0 + 2.0 * p.vt_distance {
         return None;
     }
     let (room, n) = env
-        .nearest_body(goal, body.facing_along(x, goal), p.risk_margin)
+        .nearest_body(goal, body.facing_along(x, goal), within)
         .map(|(_, s)| (s.distance, s.normal))?;
     if matches!(judge(env, x, goal, body, p.risk_margin), Risk::Clear) {
         return Some(Approach::Straight { room });

@@ -75,8 +75,14 @@ impl Follower {
         let from = path.project(x, g.segment).1;
         let body = setup.body(obs.heading);
         let floor = (setup.goal - x).length() - setup.params.rho0;
-        if let Some(a) = apf::approach(env, x, setup.goal, body, &setup.params)
-            && let Some(point) = a.point()
+        if let Some(a) = apf::approach(
+            env,
+            x,
+            setup.goal,
+            body,
+            &setup.params,
+            setup.params.risk_margin,
+        ) && let Some(point) = a.point()
         {
             let reason = format!(
                 "{}: {}",
@@ -332,7 +338,7 @@ impl Follower {
                         "straight in to the goal, keeping its room".into(),
                     ))
                 } else if legs < MAX_APPROACH_LEGS {
-                    apf::approach(env, x, goal, body, &p).and_then(|a| {
+                    apf::approach(env, x, goal, body, &p, p.risk_margin).and_then(|a| {
                         let point = a.point()?;
                         Some((point, GUARD_MARGIN, true, a.reason((goal - x).length())))
                     })
