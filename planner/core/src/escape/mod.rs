@@ -357,6 +357,20 @@ mod testing {
         })
     }
 
+    /// A niche open toward +x, 1.5 m deep, `w` wide inside on each side of the x axis, its
+    /// back wall (0.1 m thick) ending at `back`.
+    pub(super) fn niche(back: f64, w: f64) -> Vec<Shape> {
+        let t = 0.1;
+        vec![
+            wall(DVec2::new(back - t, -w - t), DVec2::new(back - t, w + t)),
+            wall(DVec2::new(back, w + 0.02), DVec2::new(back + 1.5, w + 0.02)),
+            wall(
+                DVec2::new(back, -w - 0.02),
+                DVec2::new(back + 1.5, -w - 0.02),
+            ),
+        ]
+    }
+
     /// A wall 4 cm thick from `a` to `b`.
     pub(super) fn wall(a: DVec2, b: DVec2) -> Shape {
         Shape::Rect {
@@ -372,16 +386,8 @@ mod testing {
         // 0.25 m disc) and 1.5 m deep, its goal 0.04 m from the back wall; the robot stands
         // off the axis, where the straight line clips the niche's mouth.
         let goal = DVec2::new(0.0, 0.0);
-        let (w, t) = (0.29, 0.1);
         let back = goal.x - 0.25 - 0.04;
-        let shapes = vec![
-            wall(DVec2::new(back - t, -w - t), DVec2::new(back - t, w + t)),
-            wall(DVec2::new(back, w + 0.02), DVec2::new(back + 1.5, w + 0.02)),
-            wall(
-                DVec2::new(back, -w - 0.02),
-                DVec2::new(back + 1.5, -w - 0.02),
-            ),
-        ];
+        let shapes = niche(back, 0.29);
         let x = DVec2::new(2.0, 1.6);
         with_ctx(square(5.0), shapes.clone(), x, goal, |ctx| {
             let Some(Decision::Target(t)) = approach(ctx) else {
@@ -445,16 +451,8 @@ mod testing {
         // minima gather at the mouth (near-goal seed 77: B-APF's targets circled the niche
         // for 150 s). Approached along its axis as the narrow one is.
         let goal = DVec2::new(0.0, 0.0);
-        let (w, t) = (0.55, 0.1);
         let back = goal.x - 0.25 - 0.3;
-        let shapes = vec![
-            wall(DVec2::new(back - t, -w - t), DVec2::new(back - t, w + t)),
-            wall(DVec2::new(back, w + 0.02), DVec2::new(back + 1.5, w + 0.02)),
-            wall(
-                DVec2::new(back, -w - 0.02),
-                DVec2::new(back + 1.5, -w - 0.02),
-            ),
-        ];
+        let shapes = niche(back, 0.55);
         let x = DVec2::new(2.0, 2.2);
         with_ctx(square(5.0), shapes.clone(), x, goal, |ctx| {
             assert!(ctx.p.risk_margin < 0.3 && 0.3 < ctx.p.rho0);
@@ -471,22 +469,7 @@ mod testing {
             assert!(ctx.env.body_sweep_free(t.point, goal, ctx.body, 0.15));
         });
         // The same walls moved 2.75 m back (beyond rho0 of the goal): the algorithm's own escape.
-        let far: Vec<Shape> = shapes
-            .iter()
-            .map(|s| match s {
-                Shape::Rect {
-                    center,
-                    half_extents,
-                    angle,
-                } => Shape::Rect {
-                    center: *center + DVec2::new(-2.75, 0.0),
-                    half_extents: *half_extents,
-                    angle: *angle,
-                },
-                other => other.clone(),
-            })
-            .collect();
-        with_ctx(square(5.0), far, x, goal, |ctx| {
+        with_ctx(square(5.0), niche(back - 2.75, 0.55), x, goal, |ctx| {
             assert!(approach(ctx).is_none());
         });
     }
