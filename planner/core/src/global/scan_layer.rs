@@ -4,6 +4,8 @@
 //! `costmap_2d`, where a marked cell that leaves the field of view stays marked until a beam
 //! clears it, a mark here is forgotten `memory_s` after it was last seen: behind a robot that
 //! turns, what it saw a second ago is still there; an obstacle that left is not kept for ever.
+//! A mark within [`HOLD`] of the laser is not forgotten while the laser stays that near it (a
+//! robot that stands with something behind it, out of view, would turn into it).
 //! Cells are over the whole world (an equivalent of the rolling window that never has to be
 //! shifted; at most [`MAX_CELLS`], coarser cells beyond).
 //!
@@ -23,6 +25,12 @@ use crate::world::walk_cells;
 /// a post or a wall at a shallow angle runs along the surface it hits, within the slack of
 /// the points other beams hit there, before it ends.
 pub const SURFACE: f64 = 0.1;
+
+/// A mark this near the laser is not forgotten while the laser stays this near it (m).
+pub const HOLD: f64 = 1.0;
+
+/// Most beams on either side of one that a mark it passes is checked against for a graze.
+const GRAZE_BEAMS: usize = 64;
 
 /// Most cells of a layer; a world that would need more gets coarser cells.
 pub const MAX_CELLS: usize = 4_000_000;
@@ -192,18 +200,34 @@ impl ScanLayer {
                 .then(|| origin + dir * f64::from(scan.ranges[k]));
             (dir, hit)
         }));
+        let range_min = f64::from(scan.range_min);
         for k in 0..n {
             let r = f64::from(scan.ranges[k]);
+            // A beam at `range_min` saw something nearer than it can measure: it says nothing
+            // of the cells along it (as `costmap_2d` drops such readings), not even that they
+            // are empty.
+            if r <= range_min + 1e-6 {
+                continue;
+            }
             let dir = beams[k].0;
             // Clear up to the hit, or the whole beam where nothing was hit.
             let clear_to = r.min(p.raytrace_range).min(range_max);
-            // The neighbours' hits: a beam beside one that hits where a mark is grazes that
-            // surface (a corner, a face seen edge-on); it does not see through it.
-            let beside = [
-                k.checked_sub(1).and_then(|b| beams[b].1),
-                beams.get(k + 1).and_then(|b| b.1),
-            ];
-            self.trace(origin, dir, clear_to, slack, beside);
+            // A beam that passes a mark within its slack grazes the surface there (a corner, a
+            // face seen edge-on) if a beam within that slack's angle of it hit within a cell
+            // of the mark, or was too near to measure (it hit something within `range_min`):
+            // it does not see through it. Near the laser the slack spans many beams.
+            let res = self.resolution;
+            let increment = f64::from(scan.angle_increment).max(1e-9);
+            let grazes = |q: DVec2, t: f64| {
+                let w = (((slack(t) + res) / t.max(1e-3)) / increment).ceil() as usize;
+                let w = w.clamp(1, GRAZE_BEAMS);
+                (k.saturating_sub(w)..(k + w + 1).min(n)).any(|j| {
+                    j != k
+                        && (f64::from(scan.ranges[j]) <= range_min + 1e-6
+                            || beams[j].1.is_some_and(|h| (h - q).length() < res))
+                })
+            };
+            self.trace(origin, dir, clear_to, slack, grazes);
         }
         let time = scan.time as f32;
         for (&r, &(_, hit)) in scan.ranges.iter().zip(&beams) {
@@ -242,6 +266,17 @@ impl ScanLayer {
                 self.points[i] = [end.x as f32, end.y as f32];
             }
         }
+        // A live mark within HOLD of the laser is held while the laser stays that near it:
+        // behind a robot that stands (wedged, or waiting) it is out of view for as long, and
+        // it is what the robot's turn would sweep into.
+        for &i in &self.live_cells {
+            let i = i as usize;
+            if self.live(self.marked[i], scan.time)
+                && (self.center_of(i) - origin).length_squared() < HOLD * HOLD
+            {
+                self.marked[i] = time;
+            }
+        }
         // Drop the marks cleared or forgotten from the list (it holds each live mark once).
         let (marked, memory) = (&self.marked, self.params.memory_s);
         self.live_cells
@@ -253,18 +288,19 @@ impl ScanLayer {
 
     /// Walks the cells the ray from `o` along the unit `dir` crosses up to `len` (each once,
     /// as Amanatides and Woo do). A marked cell is cleared only when the ray passes through
-    /// the hit that marked it (within `slack(t)` of it, `t` along the ray and at least
-    /// [`SURFACE`] before the ray's end, and neither neighbouring beam of the scan hit within a
-    /// cell of it): a beam that grazes a cell of a cylinder another beam hit, or passes a
-    /// corner its neighbour hits, saw past it, not through it, and leaves it marked. A cell whose centre the ray passes within a quarter cell of was seen
-    /// empty.
+    /// the hit that marked it (within `slack(t)` of it, ahead of the laser at `t` along the
+    /// ray and at least [`SURFACE`] before the ray's end, and `grazes(q, t)` false: no beam
+    /// within the slack's angle hit within a cell of it or was too near to measure): a beam
+    /// that grazes a cell of a cylinder another beam hit, or passes a corner its neighbours
+    /// hit, saw past it, not through it, and leaves it marked. A cell whose centre the ray
+    /// passes within a quarter cell of was seen empty.
     fn trace(
         &mut self,
         o: DVec2,
         dir: DVec2,
         len: f64,
         slack: impl Fn(f64) -> f64,
-        beside: [Option<DVec2>; 2],
+        grazes: impl Fn(DVec2, f64) -> bool,
     ) {
         let Some(start) = self.cell_of(o) else {
             return;
@@ -289,8 +325,7 @@ impl ScanLayer {
                 let q = DVec2::new(f64::from(points[i][0]), f64::from(points[i][1]));
                 let (t, d) = off(q);
                 let e = slack(t);
-                let grazed = beside.iter().flatten().any(|h| (*h - q).length() < res);
-                if d <= e && t < len - SURFACE && !grazed {
+                if t > 0.0 && d <= e && t < len - SURFACE && !grazes(q, t) {
                     marked[i] = f32::NEG_INFINITY;
                 }
             }
@@ -362,6 +397,83 @@ mod tests {
         let mut marked = Vec::new();
         layer.marked_cells(0.05, &mut marked);
         assert!(marked.is_empty(), "{marked:?}");
+    }
+
+    #[test]
+    fn a_corner_nearer_than_range_min_is_not_cleared_by_the_beam_that_passes_it() {
+        // A box whose lower left corner is at (3.3, 5.03), marked from 1 m below.
+        let boxed = || {
+            [Shape::Rect {
+                center: DVec2::new(3.5, 5.33),
+                half_extents: DVec2::new(0.2, 0.3),
+                angle: 0.0,
+            }]
+            .iter()
+            .filter_map(Geom::new)
+            .collect::<Vec<_>>()
+        };
+        let corner = DVec2::new(3.3 + 0.01, 5.03 + 0.01);
+        let mut layer = ScanLayer::new(&bounds(), 0.05, LayerParams::default());
+        let far = DVec2::new(3.0, 4.0);
+        let up = std::f64::consts::FRAC_PI_2;
+        for k in 0..4 {
+            let x = far + DVec2::new(0.1 * f64::from(k), 0.0);
+            let r = scan(boxed(), x, up);
+            layer.update(&Scan::of(&spec(), 0.0, x, up, &r), |_| false);
+        }
+        assert!(layer.is_marked(corner, 0.0));
+        // The robot comes up under the face, 3 cm from it and 2 cm right of the corner: the
+        // beams toward the face report range_min (too near to measure), the ones left of the
+        // corner pass it by millimetres. Those that hit beside them would have said they
+        // graze it; the ones too near say nothing, and the corner stays marked.
+        for k in 0..20 {
+            let near = DVec2::new(3.32 + 0.001 * f64::from(k), 5.0);
+            let r = scan(boxed(), near, up);
+            layer.update(&Scan::of(&spec(), 0.05, near, up, &r), |_| false);
+            assert!(
+                layer.is_marked(corner, 0.05),
+                "the corner was cleared from {near}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_mark_behind_a_robot_that_stands_near_it_is_held_until_it_leaves() {
+        // The post 0.8 m ahead, then behind the robot, which stands with its back to it
+        // (wedged, or waiting) for longer than the memory: the post is still there, and it is
+        // what the robot's turn would sweep into.
+        let x = DVec2::new(3.0, 5.0);
+        let params = LayerParams {
+            memory_s: 2.0,
+            ..LayerParams::default()
+        };
+        let mut layer = ScanLayer::new(&bounds(), 0.05, params);
+        let world = post(DVec2::new(3.8, 5.0));
+        let face = DVec2::new(3.61, 5.0);
+        let r = scan(world.clone(), x, 0.0);
+        layer.update(&Scan::of(&spec(), 0.0, x, 0.0, &r), |_| false);
+        assert!(layer.is_marked(face, 0.0), "seen");
+        let back = std::f64::consts::PI;
+        for k in 1..=10 {
+            let t = f64::from(k);
+            let r = scan(world.clone(), x, back);
+            layer.update(&Scan::of(&spec(), t, x, back, &r), |_| false);
+        }
+        assert!(
+            layer.is_marked(face, 10.0),
+            "held while the laser stays near it"
+        );
+        // The robot drives off, its back still to the post: beyond HOLD the memory runs.
+        let away = DVec2::new(1.0, 5.0);
+        let r = scan(world.clone(), away, back);
+        layer.update(&Scan::of(&spec(), 11.0, away, back, &r), |_| false);
+        assert!(layer.is_marked(face, 11.0), "remembered");
+        let r = scan(world, away, back);
+        layer.update(&Scan::of(&spec(), 13.5, away, back, &r), |_| false);
+        assert!(
+            !layer.is_marked(face, 13.5),
+            "forgotten 2 s after the laser left"
+        );
     }
 
     #[test]
