@@ -426,6 +426,7 @@ impl Planner {
                 && follower
                     .escape_along_plan(
                         &self.setup,
+                        &self.env,
                         obs,
                         "local minimum again where one was escaped from",
                         out,
@@ -456,6 +457,7 @@ impl Planner {
                 found = follower
                     .escape_along_plan(
                         &self.setup,
+                        &self.env,
                         obs,
                         "local minimum and no plan point in straight sight",
                         out,

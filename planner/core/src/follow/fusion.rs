@@ -148,12 +148,13 @@ impl Follower {
     pub fn escape_along_plan(
         &mut self,
         setup: &PlannerSetup,
+        env: &Environment,
         obs: &Observation,
         why: &str,
         out: &mut StepOutput,
     ) -> Option<DVec2> {
         let x = obs.position;
-        let point = self.lookahead_point(setup, x)?;
+        let point = self.lookahead_point(setup, env, x)?;
         let reason = format!(
             "{}: {why}; along the plan, repulsion ignored, until rho0 nearer the goal",
             self.algorithm
@@ -198,7 +199,7 @@ impl Follower {
         };
         let point = match release {
             Some(_) => None,
-            None => self.lookahead_point(setup, x),
+            None => self.lookahead_point(setup, env, x),
         };
         let g = &mut self.plan;
         let Some(point) = point else {

@@ -32,7 +32,7 @@ impl Follower {
         let goal = setup.goal;
         // The farthest point up to `lookahead` ahead that the robot can reach in a straight
         // line.
-        let Some(carrot) = self.lookahead_point(setup, x) else {
+        let Some(carrot) = self.lookahead_point(setup, env, x) else {
             return DVec2::ZERO;
         };
         out.lookahead = Some(carrot);

@@ -32,7 +32,7 @@ use glam::DVec2;
 use crate::field::Repulsion;
 use crate::global::{GlobalPath, GlobalPlanner, ReplanReason};
 use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, Released, StepOutput};
-use crate::world::{Environment, Geom, SensedObstacle};
+use crate::world::{Aabb, Environment, Geom, SensedObstacle};
 
 mod fusion;
 mod hybrid;
@@ -285,20 +285,52 @@ impl Follower {
     }
 
     /// The look-ahead point on the plan (the hybrid's, and the fusions' escape along the
-    /// plan): the farthest up to `lookahead` ahead of the robot's projection that the grid
-    /// sees in a straight line (halving five times), else the next key point; the robot's
-    /// segment is updated. `None` without a plan.
-    fn lookahead_point(&mut self, setup: &PlannerSetup, x: DVec2) -> Option<DVec2> {
+    /// plan): the farthest up to `lookahead` ahead of the robot's projection that the robot
+    /// reaches in a straight line (halving five times), else the next key point; the robot's
+    /// segment is updated. `None` without a plan. The line keeps half the margin from what the
+    /// plan knew, and does not pass through the static obstacles `env` has remembered since
+    /// (a laser marks a wall cell by cell as it comes into view: a look-ahead through what
+    /// was seen after the plan leads the robot at it until the next replan).
+    fn lookahead_point(
+        &mut self,
+        setup: &PlannerSetup,
+        env: &Environment,
+        x: DVec2,
+    ) -> Option<DVec2> {
         let p = &setup.params;
         let g = &mut self.plan;
         let path = g.path.as_ref()?;
         let (seg, s, _) = path.project(x, g.segment);
         g.segment = seg;
+        let margin = 0.5 * p.inflation_margin;
+        let body = setup.body(0.0);
+        let fresh: Vec<&Geom> = if g.unplanned.is_empty() {
+            Vec::new()
+        } else {
+            let mut ids = g.unplanned.clone();
+            ids.sort_unstable();
+            env.sensed_geoms()
+                .filter(|(o, _)| !o.is_moving() && ids.binary_search(&o.id).is_ok())
+                .map(|(_, geom)| geom)
+                .collect()
+        };
+        // Not through them (no margin: a doorway the plan passes with less than the margin
+        // to spare is marked again, a cell or two off, scan after scan).
+        let clear_of_fresh = |c: DVec2| {
+            let swept = Aabb {
+                min: x.min(c) - DVec2::splat(body.radius),
+                max: x.max(c) + DVec2::splat(body.radius),
+            };
+            let b = body.facing_along(x, c);
+            fresh
+                .iter()
+                .all(|geom| !geom.aabb().overlaps(&swept) || b.sweep_clear(geom, x, c, 0.0))
+        };
         // The path bends around corners; cutting one would graze it.
         let mut ahead = p.lookahead;
         for _ in 0..6 {
             let c = path.point_at(s + ahead);
-            if g.planner.segment_clear(x, c, 0.5 * p.inflation_margin) {
+            if g.planner.segment_clear(x, c, margin) && clear_of_fresh(c) {
                 return Some(c);
             }
             ahead *= 0.5;

@@ -173,6 +173,24 @@ fn a_newly_seen_obstacle_on_the_path_triggers_a_replan() {
 }
 
 #[test]
+fn the_look_ahead_is_not_taken_through_an_obstacle_seen_since_the_plan() {
+    let p = Params::default();
+    let mut planner = Planner::new(Algorithm::Hybrid, setup(p));
+    let x = DVec2::new(5.0, 10.0);
+    let first = planner.step(&observe(0, x, &[]));
+    assert_eq!(first.lookahead, Some(DVec2::new(5.0 + p.lookahead, 10.0)));
+    // A post appears 1 m ahead, on the line to that look-ahead, before the replan interval:
+    // the plan still runs through it, the look-ahead no longer does.
+    let seen = [disc(7, DVec2::new(6.0, 10.0), 0.2, DVec2::ZERO)];
+    let out = planner.step(&observe(1, x, &seen));
+    assert!(replans(&out).is_empty(), "no replan before the interval");
+    let carrot = out.lookahead.expect("a look-ahead");
+    let g = Geom::new(&seen[0].shape).expect("disc");
+    assert!(g.sweep_clear(x, carrot, 0.25, 0.0), "{carrot}");
+    assert!(carrot.x > x.x, "still along the plan: {carrot}");
+}
+
+#[test]
 fn a_replan_that_finds_no_path_keeps_the_plan() {
     let p = Params::default();
     let mut planner = Planner::new(Algorithm::FusionDd, setup(p));
@@ -447,7 +465,7 @@ fn an_escape_along_the_plan_follows_it_round_a_wall_until_rho0_nearer_the_goal()
     let rep = first_plan(&mut follower, &s, &env, start);
     let mut out = StepOutput::default();
     follower
-        .escape_along_plan(&s, &observe(0, start, &[]), "a test", &mut out)
+        .escape_along_plan(&s, &env, &observe(0, start, &[]), "a test", &mut out)
         .expect("a plan to follow");
     let mut x = start;
     let mut released = false;
