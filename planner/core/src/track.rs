@@ -26,9 +26,13 @@
 //!    (`evade`).
 //! 6. **Room to turn.** A disc turns in place without moving; a footprint's corner may sweep
 //!    into what is beside it. A footprint that can neither go on nor turn drives straight to
-//!    the nearest point along its heading from which the turn is clear ([`Room`]), or else
-//!    takes the clear twist of the window that leaves the least heading error
-//!    (`make_room`).
+//!    the nearest point along its heading from which the turn keeps [`GUARD_MARGIN`] clear
+//!    ([`Room`]), or else takes the clear twist of the window that leaves the least heading
+//!    error (`make_room`). A footprint that cannot reverse keeps the room it has: more than
+//!    [`ALIGNED`] off the way it wants, it turns in place rather than drive its covering
+//!    circle from clear of everything to within its room to turn (covering less inscribed
+//!    radius) of something: the arc of a turn drifts sideways, and a robot left beside a wall
+//!    with no room to turn and no reverse stays there.
 //!
 //! A holonomic robot does not pass here: its planners' velocities are its commands.
 
@@ -42,6 +46,11 @@ use crate::world::{Body, DriveLimits, Environment, GUARD_MARGIN, TURN_SLACK, Twi
 pub const TURN_TIME: f64 = 0.25;
 /// Beyond this heading error (rad) the robot turns in place before it drives.
 pub const ROTATE_IN_PLACE: f64 = std::f64::consts::FRAC_PI_2;
+/// Beyond this heading error (rad) a footprint does not drive its covering circle nearer
+/// to what is beside it (step 6 of the module doc).
+pub const ALIGNED: f64 = 0.35;
+/// How far the covering circle's room is looked for (m).
+const TURN_ROOM_RANGE: f64 = 1.0;
 
 /// The twist that follows the desired world velocity `desired` from the pose and twist of
 /// `obs`, for a robot with `limits` (see the module doc).
@@ -55,10 +64,14 @@ pub fn track(
 ) -> Twist {
     let dt = setup.dt;
     let speed = desired.length().min(limits.max_speed);
+    let alpha = if speed < 1e-9 {
+        0.0
+    } else {
+        wrap(desired.to_angle() - obs.heading)
+    };
     let wanted = if speed < 1e-9 {
         Twist::default()
     } else {
-        let alpha = wrap(desired.to_angle() - obs.heading);
         let omega = (alpha / TURN_TIME.max(dt)).clamp(-limits.max_turn_rate, limits.max_turn_rate);
         let v = if alpha.abs() < ROTATE_IN_PLACE {
             speed * alpha.cos()
@@ -90,6 +103,34 @@ pub fn track(
                 return t;
             }
             _ => *room = None,
+        }
+    }
+    // Room to turn kept: a footprint that cannot reverse, still turning toward the way it
+    // wants (more than ALIGNED off) and with its room to turn (its covering circle that far
+    // from everything: covering less inscribed radius), turns in place rather than drive
+    // that circle nearer: the drift of a turning arc would leave it beside a wall, too near
+    // to turn and unable to back away. (Already nearer, in a corridor or a doorway, the law
+    // goes on: turning in place there is what wedges a footprint.)
+    if turning && limits.max_reverse_speed <= 0.0 && alpha.abs() > ALIGNED && twist.v > 0.0 {
+        let room = |x: DVec2| {
+            env.nearest(x, r.radius + TURN_ROOM_RANGE)
+                .map_or(TURN_ROOM_RANGE, |(_, s)| s.distance - r.radius)
+        };
+        let (end, _) = arc(obs.position, obs.heading, twist, dt);
+        let (now, then) = (room(obs.position), room(end));
+        let keep = r.radius - r.inscribed();
+        if now >= keep && then < keep {
+            let spin = limits.window(
+                obs.twist,
+                Twist {
+                    v: 0.0,
+                    omega: twist.omega,
+                },
+                dt,
+            );
+            if arc_free(env, obs.position, obs.heading, spin, ahead(spin), r, margin) {
+                return spin;
+            }
         }
     }
     if arc_free(
@@ -242,7 +283,8 @@ impl Room {
     const DISTANCES: [f64; 8] = [0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5];
 
     /// The nearest straight move, forward or backward, from whose end the footprint turns
-    /// to `desired` in place; `None` if there is none within half a metre.
+    /// to `desired` in place, keeping [`GUARD_MARGIN`]; `None` if there is none within half a
+    /// metre.
     fn find(
         env: &Environment,
         obs: &Observation,
@@ -261,7 +303,7 @@ impl Room {
             signs.iter().find_map(|&sign| {
                 let end = obs.position + dir * (sign * d);
                 (env.body_translate_free(obs.position, end, body, 0.0)
-                    && env.body_turn_free(end, body, want, 0.0))
+                    && env.body_turn_free(end, body, want, GUARD_MARGIN))
                 .then_some(Room {
                     from: obs.position,
                     heading: obs.heading,
@@ -292,8 +334,8 @@ const CREEP: f64 = 0.5;
 /// what is beside it): of the twists the window reaches (forward and, where the robot may,
 /// backward at up to [`CREEP`], every turn rate), the clear ones are ranked by the heading
 /// error to `desired` they leave; the first from whose end the footprint can turn to
-/// `desired` in place is taken, else the best aligned that moves; with none clear, the stop
-/// the window allows.
+/// `desired` in place (keeping [`GUARD_MARGIN`]) is taken, else the best aligned that
+/// moves; with none clear, the stop the window allows.
 #[allow(clippy::too_many_arguments)]
 fn make_room(
     env: &Environment,
@@ -322,7 +364,7 @@ fn make_room(
     clear.sort_by(|a, b| a.0.total_cmp(&b.0));
     clear
         .iter()
-        .find(|(_, _, p, h)| env.body_turn_free(*p, body.facing(*h), want, 0.0))
+        .find(|(_, _, p, h)| env.body_turn_free(*p, body.facing(*h), want, GUARD_MARGIN))
         .or(clear.first())
         .map_or_else(|| limits.window(obs.twist, Twist::default(), dt), |c| c.1)
 }
@@ -487,18 +529,29 @@ mod tests {
         desired: DVec2,
         steps: usize,
     ) -> (Vec<(DVec2, f64)>, bool) {
+        let shapes: Vec<Shape> = posts
+            .iter()
+            .map(|&(center, radius)| Shape::Circle { center, radius })
+            .collect();
+        drive_footprint_among(shapes, reverse, 0.0, desired, steps)
+    }
+
+    /// [`drive_footprint`] among any `shapes`, from heading `heading`.
+    fn drive_footprint_among(
+        shapes: Vec<Shape>,
+        reverse: f64,
+        heading: f64,
+        desired: DVec2,
+        steps: usize,
+    ) -> (Vec<(DVec2, f64)>, bool) {
         let mut s = jackal_setup();
         let limits = DriveLimits {
             max_reverse_speed: reverse,
             ..JACKAL
         };
         s.drive = Some(limits);
-        let shapes: Vec<Shape> = posts
-            .iter()
-            .map(|&(center, radius)| Shape::Circle { center, radius })
-            .collect();
         let env = Environment::new(s.bounds, shapes);
-        let (mut x, mut h, mut tw) = (DVec2::new(10.0, 10.0), 0.0, Twist::default());
+        let (mut x, mut h, mut tw) = (DVec2::new(10.0, 10.0), heading, Twist::default());
         let mut room = None;
         let mut poses = vec![(x, h)];
         let mut clear = true;
@@ -564,6 +617,52 @@ mod tests {
         let ahead = (DVec2::new(10.0 + 0.21 + 0.02 + 0.05, 10.0), 0.05);
         let (_, clear) = drive_footprint(&[post, ahead], 0.0, DVec2::new(0.0, 1.0), 80);
         assert!(clear, "the footprint touched a post");
+    }
+
+    #[test]
+    fn a_footprint_turning_round_beside_a_wall_keeps_its_room_to_turn() {
+        // A wall 0.45 m to the right of the centre (its covering circle 0.18 m clear of it),
+        // the robot facing down along it and wanting to go up: the shorter turn passes facing
+        // the wall, and an arc driven while still far off the way would carry the footprint
+        // toward the wall, too near to turn at all (a robot that does not reverse stays
+        // there).
+        let wall = || Shape::Rect {
+            center: DVec2::new(10.45 + 0.1, 10.0),
+            half_extents: DVec2::new(0.1, 5.0),
+            angle: 0.0,
+        };
+        let s = jackal_setup();
+        let room = |x: DVec2| 10.45 - x.x - s.radius;
+        let up = DVec2::new(-0.06, 1.0);
+        let (poses, clear) = drive_footprint_among(vec![wall()], 0.0, -1.36, up, 60);
+        assert!(clear, "the footprint touched the wall");
+        let turned = poses
+            .iter()
+            .position(|&(_, h)| wrap(up.to_angle() - h).abs() < ALIGNED)
+            .expect("it turned toward the way it wants");
+        let least = poses[..=turned]
+            .iter()
+            .map(|&(x, _)| room(x))
+            .fold(f64::INFINITY, f64::min);
+        // Nearer than its room to turn (covering less inscribed radius) only by what the
+        // last step's arc drifts before the law stops it.
+        let keep = s.radius - s.body(0.0).inscribed();
+        assert!(
+            least > keep - 0.01,
+            "its covering circle came within {least} m of the wall"
+        );
+        // Turned, and it drives on up.
+        let (x, _) = *poses.last().expect("the start at least");
+        assert!(x.y > 10.5, "{x}");
+        assert!(
+            Environment::new(s.bounds, vec![wall()]).body_turn_free(
+                poses[turned].0,
+                s.body(poses[turned].1),
+                poses[turned].1 + PI,
+                0.0
+            ),
+            "it can still turn round where it turned"
+        );
     }
 
     #[test]
