@@ -62,7 +62,7 @@ struct PlanState {
     /// Next key point to reach (astar).
     next_key: usize,
     last_plan_time: f64,
-    /// Static obstacles remembered since the last plan (they are not in it).
+    /// Static obstacles remembered since the last plan (they are not in it), sorted.
     unplanned: Vec<u32>,
     /// `fusion_escape`: the waypoint the robot heads for, repulsion ignored, after a local
     /// minimum (fusion and fusion-dd).
@@ -137,7 +137,12 @@ impl Follower {
         }
         let new = g.planner.remember(obs.obstacles);
         if g.path.is_some() {
+            let before = g.unplanned.len();
             g.unplanned.extend(new);
+            if g.unplanned.len() > before {
+                g.unplanned.sort_unstable();
+                g.unplanned.dedup();
+            }
         }
         let reason = if g.path.is_none() {
             Some(ReplanReason::Start)
@@ -213,7 +218,7 @@ impl Follower {
                 // will not clear the path soon) make it replan.
                 self.algorithm != Algorithm::Hybrid || o.velocity.length() < 0.1
             } else {
-                g.unplanned.contains(&o.id)
+                g.unplanned.binary_search(&o.id).is_ok()
             };
             if candidate && blocks(geom) {
                 return Some(ReplanReason::Blocked { obstacle: o.id });
@@ -304,16 +309,7 @@ impl Follower {
         g.segment = seg;
         let margin = 0.5 * p.inflation_margin;
         let body = setup.body(0.0);
-        let fresh: Vec<&Geom> = if g.unplanned.is_empty() {
-            Vec::new()
-        } else {
-            let mut ids = g.unplanned.clone();
-            ids.sort_unstable();
-            env.sensed_geoms()
-                .filter(|(o, _)| !o.is_moving() && ids.binary_search(&o.id).is_ok())
-                .map(|(_, geom)| geom)
-                .collect()
-        };
+        let unplanned = &g.unplanned;
         // Not through them (no margin: a doorway the plan passes with less than the margin
         // to spare is marked again, a cell or two off, scan after scan).
         let clear_of_fresh = |c: DVec2| {
@@ -322,9 +318,13 @@ impl Follower {
                 max: x.max(c) + DVec2::splat(body.radius),
             };
             let b = body.facing_along(x, c);
-            fresh
-                .iter()
-                .all(|geom| !geom.aabb().overlaps(&swept) || b.sweep_clear(geom, x, c, 0.0))
+            unplanned.is_empty()
+                || env
+                    .sensed_geoms()
+                    .filter(|(o, _)| !o.is_moving() && unplanned.binary_search(&o.id).is_ok())
+                    .all(|(_, geom)| {
+                        !geom.aabb().overlaps(&swept) || b.sweep_clear(geom, x, c, 0.0)
+                    })
         };
         // The path bends around corners; cutting one would graze it.
         let mut ahead = p.lookahead;
