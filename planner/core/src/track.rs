@@ -112,12 +112,12 @@ pub fn track(
     // to turn and unable to back away. (Already nearer, in a corridor or a doorway, the law
     // goes on: turning in place there is what wedges a footprint.)
     if turning && limits.max_reverse_speed <= 0.0 && alpha.abs() > ALIGNED && twist.v > 0.0 {
-        let room = |x: DVec2| {
+        let clearance = |x: DVec2| {
             env.nearest(x, r.radius + TURN_ROOM_RANGE)
                 .map_or(TURN_ROOM_RANGE, |(_, s)| s.distance - r.radius)
         };
         let (end, _) = arc(obs.position, obs.heading, twist, dt);
-        let (now, then) = (room(obs.position), room(end));
+        let (now, then) = (clearance(obs.position), clearance(end));
         let keep = r.radius - r.inscribed();
         if now >= keep && then < keep {
             let spin = limits.window(

@@ -200,15 +200,16 @@ impl ScanLayer {
                 .then(|| origin + dir * f64::from(scan.ranges[k]));
             (dir, hit)
         }));
-        let range_min = f64::from(scan.range_min);
+        let res = self.resolution;
+        let increment = f64::from(scan.angle_increment).max(1e-9);
         for k in 0..n {
-            let r = f64::from(scan.ranges[k]);
             // A beam at `range_min` saw something nearer than it can measure: it says nothing
             // of the cells along it (as `costmap_2d` drops such readings), not even that they
             // are empty.
-            if r <= range_min + 1e-6 {
+            if scan.is_too_near(k) {
                 continue;
             }
+            let r = f64::from(scan.ranges[k]);
             let dir = beams[k].0;
             // Clear up to the hit, or the whole beam where nothing was hit.
             let clear_to = r.min(p.raytrace_range).min(range_max);
@@ -216,14 +217,12 @@ impl ScanLayer {
             // face seen edge-on) if a beam within that slack's angle of it hit within a cell
             // of the mark, or was too near to measure (it hit something within `range_min`):
             // it does not see through it. Near the laser the slack spans many beams.
-            let res = self.resolution;
-            let increment = f64::from(scan.angle_increment).max(1e-9);
             let grazes = |q: DVec2, t: f64| {
                 let w = (((slack(t) + res) / t.max(1e-3)) / increment).ceil() as usize;
                 let w = w.clamp(1, GRAZE_BEAMS);
                 (k.saturating_sub(w)..(k + w + 1).min(n)).any(|j| {
                     j != k
-                        && (f64::from(scan.ranges[j]) <= range_min + 1e-6
+                        && (scan.is_too_near(j)
                             || beams[j].1.is_some_and(|h| (h - q).length() < res))
                 })
             };

@@ -200,6 +200,11 @@ impl<'a> Scan<'a> {
         let r = self.ranges[k];
         r < self.range_max - 1e-6 && r > self.range_min + 1e-6
     }
+
+    /// Whether beam `k` saw something nearer than it can measure (its range is `range_min`).
+    pub fn is_too_near(&self, k: usize) -> bool {
+        self.ranges[k] <= self.range_min + 1e-6
+    }
 }
 
 /// A laser over a static world: its walls and shapes indexed once.
