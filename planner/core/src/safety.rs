@@ -4,7 +4,7 @@
 //! | what | item |
 //! |---|---|
 //! | the speed cap near movers that are ahead or closing in, by the clearance now or predicted | [`speed_cap`], [`MoverClearance`] |
-//! | the shield: the nearest velocity whose step stays clear of everything known, movers swept relative to their own motion | `shield`, [`SHIELD_MARGIN`] |
+//! | the shield: the nearest velocity whose step stays clear of everything known, movers swept relative to their own motion (for a differential footprint in a tight passage, near its own heading) | `shield`, [`SHIELD_MARGIN`] |
 //!
 //! Both are pure functions of the planner's setup, its picture of the world and the robot's
 //! position, with no state. They allocate only near movers: the speed cap its eight candidate
@@ -14,7 +14,7 @@
 use glam::DVec2;
 
 use crate::step::PlannerSetup;
-use crate::world::{Environment, Geom, ObstacleRef, Shape};
+use crate::world::{Body, Environment, Geom, ObstacleRef, Shape};
 
 /// Which clearance to a mover section 4.3's speed cap ([`speed_cap`]) goes
 /// by.
@@ -186,6 +186,10 @@ pub(crate) fn shield(
     shield_over(setup, env, x, heading, v, setup.dt)
 }
 
+/// The headings off its own (rad) a differential robot's shield tries when none of the
+/// others is clear (see [`shield_over`]).
+const NEAR_HEADING: [f64; 9] = [0.0, 0.02, -0.02, 0.05, -0.05, 0.1, -0.1, 0.2, -0.2];
+
 /// How long the local planners' shield holds a step against the movers a laser tracks (s):
 /// a step clear for one control period can still lead in between two movers closing in.
 pub const MOVER_LOOKAHEAD_S: f64 = 0.25;
@@ -213,13 +217,14 @@ pub(crate) fn shield_over(
         })
         .map(|(o, g)| (o.velocity, g))
         .collect();
-    let free = |u: DVec2| {
-        let b = body.facing_along(x, x + u * dt);
-        env.body_sweep_free(x, x + u * dt, b, SHIELD_MARGIN)
+    // A step swept by the body `b` translated along it.
+    let free_as = |u: DVec2, b: Body<'_>| {
+        env.body_translate_free(x, x + u * dt, b, SHIELD_MARGIN)
             && movers
                 .iter()
                 .all(|(w, g)| b.sweep_clear(g, x, x + (u - *w) * hold, SHIELD_MARGIN))
     };
+    let free = |u: DVec2| free_as(u, body.facing_along(x, x + u * dt));
     if free(v) {
         return v;
     }
@@ -248,6 +253,24 @@ pub(crate) fn shield_over(
         let cost = (u - v).length_squared();
         if best.is_none_or(|b| cost < b.1) && free(u) {
             best = Some((u, cost));
+        }
+    }
+    // A differential robot's footprint faces each step it is checked for; in a passage barely
+    // wider than the footprint, every heading but its own may sweep a corner into a wall
+    // beside it (the ones above step 11.25 degrees from `v`'s). Near its own heading it turns
+    // no corner: a step a little off it, swept by the footprint as it stands, is one the
+    // tracking law drives as a gentle arc (and checks as one: `track::arc_free`), before
+    // standing still. (Forward only: the law turns round rather than reverse.)
+    if best.is_none() && setup.drive.is_some() && body.footprint.is_some() {
+        for off in NEAR_HEADING {
+            let dir = DVec2::from_angle(body.heading + off);
+            for share in [1.0, 0.6, 0.3, 0.1] {
+                let u = dir * speed * share;
+                let cost = (u - v).length_squared();
+                if best.is_none_or(|b| cost < b.1) && free_as(u, body) {
+                    best = Some((u, cost));
+                }
+            }
         }
     }
     if best.is_none() && !free(DVec2::ZERO) {
@@ -383,6 +406,49 @@ mod tests {
     use crate::follow::tests::{disc, setup};
     use crate::params::Params;
     use crate::world::SensedObstacle;
+
+    #[test]
+    fn in_a_passage_barely_wider_than_its_footprint_the_shield_keeps_a_differential_robot_going() {
+        // The Jackal facing up a passage 12 mm from the wall on its right and 50 mm from the
+        // one on its left, asked to go 50 degrees to the left: every heading the shield tries
+        // around that one turns a corner of the footprint into a wall where it stands.
+        let mut s = setup(Params::default());
+        s.footprint = Some(vec![
+            DVec2::new(-0.21, -0.165),
+            DVec2::new(0.21, -0.165),
+            DVec2::new(0.21, 0.165),
+            DVec2::new(-0.21, 0.165),
+        ]);
+        s.radius = 0.21f64.hypot(0.165);
+        s.max_speed = 2.0;
+        s.drive = Some(crate::world::DriveLimits::JACKAL);
+        let wall = |x: f64| Shape::Rect {
+            center: DVec2::new(x, 10.0),
+            half_extents: DVec2::new(0.1, 3.0),
+            angle: 0.0,
+        };
+        let x = DVec2::new(10.0, 10.0);
+        let heading = std::f64::consts::FRAC_PI_2;
+        let env = Environment::new(
+            s.bounds,
+            vec![
+                wall(10.0 + 0.165 + 0.012 + 0.1),
+                wall(10.0 - 0.165 - 0.05 - 0.1),
+            ],
+        );
+        let v = DVec2::from_angle(heading + 0.86) * 2.0;
+        let u = shield(&s, &env, x, heading, v);
+        assert!(u.length() > 0.1, "it stood still: {u}");
+        let off = crate::world::unicycle::wrap(u.to_angle() - heading);
+        assert!(
+            off > 0.0 && off <= 0.2 + 1e-9,
+            "{off} rad off its heading, toward v"
+        );
+        assert!(
+            env.body_translate_free(x, x + u * s.dt, s.body(heading), SHIELD_MARGIN),
+            "the step is clear for the footprint as it stands"
+        );
+    }
 
     #[test]
     fn the_shield_moves_a_robot_out_of_a_closing_movers_way() {

@@ -20,12 +20,17 @@
 //!    guard's margin from everything the planner knows (each mover along its own motion); if
 //!    it does not, the speed is cut (a half, a quarter, the least the window allows), the turn
 //!    kept. A robot at speed cannot stop at once, so checking the step alone lets it close on
-//!    an obstacle it then cannot brake for.
+//!    an obstacle it then cannot brake for. Within twice the margin of something (where the
+//!    margin is half the clearance) a footprint first takes a twist that ends its step no
+//!    nearer than it is, turning less if it must: giving up half its clearance each step, a
+//!    corner swinging toward a wall along which it turns would wear the clearance away.
 //! 5. **Out of a mover's way.** When even the least of those is reached by a mover, the twist
 //!    of the window that keeps the most clearance from every mover over `EVADE_HORIZON`
 //!    (`evade`).
 //! 6. **Room to turn.** A disc turns in place without moving; a footprint's corner may sweep
-//!    into what is beside it. A footprint that can neither go on nor turn drives straight to
+//!    into what is beside it. A footprint that may reverse first tries a gentler turn at the
+//!    law's speed (a half, a quarter, none): a wide arc clears a wall a sharp turn would swing
+//!    a corner into. A footprint that can neither go on nor turn drives straight to
 //!    the nearest point along its heading from which the turn keeps [`GUARD_MARGIN`] clear
 //!    ([`Room`]), or else takes the clear twist of the window that leaves the least heading
 //!    error (`make_room`). A footprint that cannot reverse keeps the room it has: more than
@@ -49,6 +54,9 @@ pub const ROTATE_IN_PLACE: f64 = std::f64::consts::FRAC_PI_2;
 /// Beyond this heading error (rad) a footprint does not drive its covering circle nearer
 /// to what is beside it (step 6 of the module doc).
 pub const ALIGNED: f64 = 0.35;
+/// How much of its clearance a footprint within twice the guard's margin may lose in a step
+/// while it keeps what it has (m; see [`track`]).
+const KEEP_SLACK: f64 = 1e-4;
 /// How far the covering circle's room is looked for (m).
 const TURN_ROOM_RANGE: f64 = 1.0;
 
@@ -133,6 +141,36 @@ pub fn track(
             }
         }
     }
+    // Within twice the guard's margin of something, the margin is half the clearance, and a
+    // twist that takes half of it each step wears it away (a corner swinging toward a wall
+    // as the robot turns along it, until it can neither turn nor go on). There a footprint
+    // first takes a twist that ends its step no nearer than it is, turning less if it must;
+    // only if none does may it give up half.
+    if turning && margin < GUARD_MARGIN {
+        let clearance = |x: DVec2, heading: f64| {
+            env.nearest_body(x, r.facing(heading), 2.0 * GUARD_MARGIN)
+                .map_or(2.0 * GUARD_MARGIN, |(_, s)| s.distance)
+        };
+        let now = clearance(obs.position, obs.heading);
+        for share in [1.0, 0.5, 0.25, 0.0] {
+            let kept = limits.window(
+                obs.twist,
+                Twist {
+                    v: twist.v,
+                    omega: twist.omega * share,
+                },
+                dt,
+            );
+            let moves = kept.v > 0.0 || (share > 0.0 && kept.omega.abs() > 1e-9);
+            let (end, heading) = arc(obs.position, obs.heading, kept, dt);
+            if moves
+                && clearance(end, heading) >= now - KEEP_SLACK
+                && arc_free(env, obs.position, obs.heading, kept, ahead(kept), r, margin)
+            {
+                return kept;
+            }
+        }
+    }
     if arc_free(
         env,
         obs.position,
@@ -179,6 +217,40 @@ pub fn track(
         return t;
     }
     if r.footprint.is_some() {
+        // A gentler turn at the speed the law asks: a footprint beside a wall swings a corner
+        // into it when it turns sharply, but a wide arc clears it as the robot drives on (as
+        // move_base's DWA would pick the clear arc of its window nearest to the one it wants).
+        // Only where it may reverse: a wider arc may end where it cannot turn, and a robot
+        // that cannot back out of that stays there (measured: `stale-map` seed 13 lost two
+        // buildings to it, and BARN-like worlds with the Jackal gained).
+        let shares: &[f64] = if limits.max_reverse_speed > 0.0 {
+            &[0.5, 0.25, 0.0]
+        } else {
+            &[]
+        };
+        for &share in shares {
+            let gentler = limits.window(
+                obs.twist,
+                Twist {
+                    v: twist.v,
+                    omega: twist.omega * share,
+                },
+                dt,
+            );
+            if gentler.v > 0.0
+                && arc_free(
+                    env,
+                    obs.position,
+                    obs.heading,
+                    gentler,
+                    ahead(gentler),
+                    r,
+                    margin,
+                )
+            {
+                return gentler;
+            }
+        }
         if let Some(m) = Room::find(env, obs, limits, desired, r) {
             *room = Some(m);
             if let Some(t) = m.twist(obs, limits, dt)
@@ -662,6 +734,43 @@ mod tests {
                 0.0
             ),
             "it can still turn round where it turned"
+        );
+    }
+
+    #[test]
+    fn along_a_wall_a_footprint_turning_away_does_not_wear_its_clearance_away() {
+        // Facing along a wall 18 mm to its left, heading 0.1 rad away from it, wanting to go
+        // at right angles away from it: turning in place swings its rear corner into the
+        // wall, and a turn that takes half its clearance each step ends with none, neither
+        // turning nor going on. It keeps what it has, driving on until it can turn.
+        let s = jackal_setup();
+        // The footprint's highest corner, its rear left one, at that heading.
+        let top = 0.21 * 0.1f64.sin() + 0.165 * 0.1f64.cos();
+        let wall = Shape::Rect {
+            center: DVec2::new(10.0, 10.0 + top + 0.018 + 0.1),
+            half_extents: DVec2::new(5.0, 0.1),
+            angle: 0.0,
+        };
+        let env = Environment::new(s.bounds, vec![wall.clone()]);
+        let right = DVec2::new(0.0, -1.0);
+        let (poses, clear) = drive_footprint_among(vec![wall], 2.0, -0.1, right, 80);
+        assert!(clear, "the footprint touched the wall");
+        let start = env
+            .nearest_body(poses[0].0, s.body(poses[0].1), 1.0)
+            .map(|(_, n)| n.distance)
+            .expect("the wall is near");
+        let least = poses
+            .iter()
+            .map(|&(x, h)| {
+                env.nearest_body(x, s.body(h), 1.0)
+                    .map_or(1.0, |(_, n)| n.distance)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(least > start - 0.002, "{least} m left of {start}");
+        let &(x, h) = poses.last().expect("the start at least");
+        assert!(
+            wrap(right.to_angle() - h).abs() < 0.3 && x.y < 9.5,
+            "it turned and drove away: {x} {h}"
         );
     }
 

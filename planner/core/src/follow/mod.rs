@@ -32,7 +32,7 @@ use glam::DVec2;
 use crate::field::Repulsion;
 use crate::global::{GlobalPath, GlobalPlanner, ReplanReason};
 use crate::step::{Algorithm, Event, GiveUp, Observation, PlannerSetup, Released, StepOutput};
-use crate::world::{Aabb, Environment, Geom, SensedObstacle};
+use crate::world::{Aabb, Body, Environment, Geom, SensedObstacle};
 
 mod fusion;
 mod hybrid;
@@ -312,7 +312,7 @@ impl Follower {
         let unplanned = &g.unplanned;
         // Not through them (no margin: a doorway the plan passes with less than the margin
         // to spare is marked again, a cell or two off, scan after scan).
-        let clear_of_fresh = |c: DVec2| {
+        let clear_of_fresh = |c: DVec2, body: Body<'_>| {
             let swept = Aabb {
                 min: x.min(c) - DVec2::splat(body.radius),
                 max: x.max(c) + DVec2::splat(body.radius),
@@ -330,10 +330,30 @@ impl Follower {
         let mut ahead = p.lookahead;
         for _ in 0..6 {
             let c = path.point_at(s + ahead);
-            if g.planner.segment_clear(x, c, margin) && clear_of_fresh(c) {
+            if g.planner.segment_clear(x, c, margin) && clear_of_fresh(c, body) {
                 return Some(c);
             }
             ahead *= 0.5;
+        }
+        // A footprint in a passage barely wider than itself reaches no point off its heading
+        // facing along the line from where it stands (a corner would swing into the side),
+        // and the next key point may be beside it. The line its inscribed disc keeps clear
+        // is one it drives as an arc (the shield and the tracking law check the arc, with
+        // their margins; the plan's margin is more than such a passage leaves).
+        if body.footprint.is_some() {
+            let core = Body {
+                radius: body.inscribed(),
+                footprint: None,
+                heading: 0.0,
+            };
+            let mut ahead = p.lookahead;
+            for _ in 0..6 {
+                let c = path.point_at(s + ahead);
+                if g.planner.core_segment_clear(x, c, 0.0) && clear_of_fresh(c, core) {
+                    return Some(c);
+                }
+                ahead *= 0.5;
+            }
         }
         Some(path.key_points[(seg + 1).min(path.key_points.len() - 1)])
     }

@@ -496,3 +496,51 @@ fn an_escape_along_the_plan_follows_it_round_a_wall_until_rho0_nearer_the_goal()
     assert!((s.goal - x).length() < floor, "rho0 nearer the goal: {x}");
     assert!(x.x > 8.5, "round the wall: {x}");
 }
+
+#[test]
+fn a_footprint_in_a_passage_barely_wider_than_itself_looks_ahead_along_the_plan() {
+    // The Jackal facing up a passage 12 mm from the wall on its right; the wall on its left
+    // ends beside its rear. The plan steps to a cell centre beside it, then leads up and to
+    // the left. Facing along any line to the plan from where it stands, a corner would swing
+    // into the wall on its right: the look-ahead is the line its inscribed disc keeps clear,
+    // up the plan, not the key point beside it.
+    let mut s = setup(Params::default());
+    s.footprint = Some(vec![
+        DVec2::new(-0.21, -0.165),
+        DVec2::new(0.21, -0.165),
+        DVec2::new(0.21, 0.165),
+        DVec2::new(-0.21, 0.165),
+    ]);
+    s.radius = 0.21f64.hypot(0.165);
+    s.drive = Some(crate::world::DriveLimits::JACKAL);
+    s.static_map = vec![
+        Shape::Rect {
+            center: DVec2::new(10.0 + 0.165 + 0.012 + 0.1, 10.0),
+            half_extents: DVec2::new(0.1, 3.0),
+            angle: 0.0,
+        },
+        Shape::Rect {
+            center: DVec2::new(10.0 - 0.165 - 0.05 - 0.1, 8.45),
+            half_extents: DVec2::new(0.1, 1.45),
+            angle: 0.0,
+        },
+    ];
+    let env = Environment::new(s.bounds, s.static_map.clone());
+    let mut follower = Follower::new(Algorithm::Hybrid, &s);
+    let x = DVec2::new(10.0, 10.0);
+    let key_points = vec![x, DVec2::new(9.89, 10.0), DVec2::new(9.5, 11.5)];
+    let length = key_points.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+    follower.plan.path = Some(GlobalPath {
+        waypoints: key_points.clone(),
+        key_points,
+        grid_cost: length,
+        length,
+        method: crate::global::PlanMethod::GridAStar,
+    });
+    let carrot = follower
+        .lookahead_point(&s, &env, x)
+        .expect("a look-ahead on a plan");
+    assert!(carrot.y > 10.5, "{carrot}");
+    let core = 0.165;
+    assert!(env.sweep_free(x, carrot, core, 0.0), "{carrot}");
+}

@@ -717,6 +717,14 @@ impl GlobalPlanner {
     pub fn segment_clear(&self, a: DVec2, b: DVec2, margin: f64) -> bool {
         self.env.body_sweep_free(a, b, self.body(0.0), margin)
     }
+
+    /// Whether the disc inscribed in the robot's body (its disc itself, or the largest disc
+    /// inside its footprint) moving straight from `a` to `b` is clear of the obstacles of the
+    /// last plan.
+    pub fn core_segment_clear(&self, a: DVec2, b: DVec2, margin: f64) -> bool {
+        self.env
+            .sweep_free(a, b, self.body(0.0).inscribed(), margin)
+    }
 }
 
 /// `points` pruned to key points: from each key point (index `a`), on to the farthest path
