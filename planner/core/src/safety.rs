@@ -403,7 +403,7 @@ pub(crate) fn back_off(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::follow::tests::{disc, setup};
+    use crate::follow::tests::{disc, jackal, setup};
     use crate::params::Params;
     use crate::world::SensedObstacle;
 
@@ -412,16 +412,8 @@ mod tests {
         // The Jackal facing up a passage 12 mm from the wall on its right and 50 mm from the
         // one on its left, asked to go 50 degrees to the left: every heading the shield tries
         // around that one turns a corner of the footprint into a wall where it stands.
-        let mut s = setup(Params::default());
-        s.footprint = Some(vec![
-            DVec2::new(-0.21, -0.165),
-            DVec2::new(0.21, -0.165),
-            DVec2::new(0.21, 0.165),
-            DVec2::new(-0.21, 0.165),
-        ]);
-        s.radius = 0.21f64.hypot(0.165);
+        let mut s = jackal(Params::default());
         s.max_speed = 2.0;
-        s.drive = Some(crate::world::DriveLimits::JACKAL);
         let wall = |x: f64| Shape::Rect {
             center: DVec2::new(x, 10.0),
             half_extents: DVec2::new(0.1, 3.0),

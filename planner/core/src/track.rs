@@ -32,9 +32,10 @@
 //!    law's speed (a half, a quarter, none): a wide arc clears a wall a sharp turn would swing
 //!    a corner into. A footprint that can neither go on nor turn drives straight to
 //!    the nearest point along its heading from which the turn keeps [`GUARD_MARGIN`] clear
-//!    ([`Room`]), or else takes the clear twist of the window that leaves the least heading
-//!    error (`make_room`). A footprint that cannot reverse keeps the room it has: more than
-//!    [`ALIGNED`] off the way it wants, it turns in place rather than drive its covering
+//!    ([`Room`]), or with none within half a metre along the nearest arc (curvature 2 to 8
+//!    per metre, backward first) to such a point, or else takes the clear twist of the
+//!    window that leaves the least heading error (`make_room`). A footprint that cannot
+//!    reverse keeps the room it has: more than [`ALIGNED`] off the way it wants, it turns in place rather than drive its covering
 //!    circle from clear of everything to within its room to turn (covering less inscribed
 //!    radius) of something: the arc of a turn drifts sideways, and a robot left beside a wall
 //!    with no room to turn and no reverse stays there.
@@ -146,6 +147,14 @@ pub fn track(
     // as the robot turns along it, until it can neither turn nor go on). There a footprint
     // first takes a twist that ends its step no nearer than it is, turning less if it must;
     // only if none does may it give up half.
+    // The law's speed with a share of its turn rate, within the window.
+    let turning_less = |share: f64| {
+        let t = Twist {
+            v: twist.v,
+            omega: twist.omega * share,
+        };
+        limits.window(obs.twist, t, dt)
+    };
     if turning && margin < GUARD_MARGIN {
         let clearance = |x: DVec2, heading: f64| {
             env.nearest_body(x, r.facing(heading), 2.0 * GUARD_MARGIN)
@@ -153,14 +162,7 @@ pub fn track(
         };
         let now = clearance(obs.position, obs.heading);
         for share in [1.0, 0.5, 0.25, 0.0] {
-            let kept = limits.window(
-                obs.twist,
-                Twist {
-                    v: twist.v,
-                    omega: twist.omega * share,
-                },
-                dt,
-            );
+            let kept = turning_less(share);
             let moves = kept.v > 0.0 || (share > 0.0 && kept.omega.abs() > 1e-9);
             let (end, heading) = arc(obs.position, obs.heading, kept, dt);
             if moves
@@ -229,14 +231,7 @@ pub fn track(
             &[]
         };
         for &share in shares {
-            let gentler = limits.window(
-                obs.twist,
-                Twist {
-                    v: twist.v,
-                    omega: twist.omega * share,
-                },
-                dt,
-            );
+            let gentler = turning_less(share);
             if gentler.v > 0.0
                 && arc_free(
                     env,
@@ -251,15 +246,23 @@ pub fn track(
                 return gentler;
             }
         }
-        if let Some(m) = Room::find(env, obs, limits, desired, r) {
-            *room = Some(m);
+        // Straight on or back first; then along an arc (a robot wedged at an angle between
+        // posts backs out as it turns, as a driver does: the twist of one step that
+        // `make_room` takes can undo the last one, two poses a step apart for ever).
+        let straight = || Room::find(env, obs, limits, desired, r, &[0.0]);
+        let curved = || Room::find(env, obs, limits, desired, r, &Room::CURVATURES);
+        for m in std::iter::once_with(straight)
+            .chain(std::iter::once_with(curved))
+            .flatten()
+        {
             if let Some(t) = m.twist(obs, limits, dt)
                 && arc_free(env, obs.position, obs.heading, t, ahead(t), r, margin)
             {
+                *room = Some(m);
                 return t;
             }
-            *room = None;
         }
+        *room = None;
         return make_room(env, obs, limits, desired, r, margin, dt, &ahead);
     }
     least
@@ -348,21 +351,28 @@ pub struct Room {
     heading: f64,
     /// Signed distance along the heading (m; negative: backward).
     distance: f64,
+    /// The move's curvature (1/m; 0: straight, positive: turning left as it goes forward).
+    curvature: f64,
 }
 
 impl Room {
     /// Distances tried along the heading (m).
     const DISTANCES: [f64; 8] = [0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5];
 
-    /// The nearest straight move, forward or backward, from whose end the footprint turns
-    /// to `desired` in place, keeping [`GUARD_MARGIN`]; `None` if there is none within half a
-    /// metre.
+    /// Curvatures tried for an arc (1/m), gentlest first, where no straight move makes room.
+    const CURVATURES: [f64; 6] = [2.0, -2.0, 4.0, -4.0, 8.0, -8.0];
+
+    /// The nearest move along one of `curvatures` (0: straight on or back), backward first
+    /// where the robot may reverse, clear of everything, from whose end the footprint turns
+    /// to `desired` in place keeping [`GUARD_MARGIN`]; `None` if there is none within half a
+    /// metre. An arc is driven at [`CREEP`].
     fn find(
         env: &Environment,
         obs: &Observation,
         limits: &DriveLimits,
         desired: DVec2,
         body: Body<'_>,
+        curvatures: &[f64],
     ) -> Option<Room> {
         let want = desired.to_angle();
         let dir = DVec2::from_angle(obs.heading);
@@ -371,23 +381,52 @@ impl Room {
         } else {
             &[1.0]
         };
+        let clear = |d: f64, sign: f64, k: f64| {
+            if k == 0.0 {
+                let end = obs.position + dir * (sign * d);
+                return env.body_translate_free(obs.position, end, body, 0.0)
+                    && env.body_turn_free(end, body, want, GUARD_MARGIN);
+            }
+            let top = if sign < 0.0 {
+                limits.max_reverse_speed
+            } else {
+                limits.max_speed
+            };
+            let t = Twist {
+                v: sign * CREEP.min(top),
+                omega: k * sign * CREEP.min(top),
+            };
+            if t.omega.abs() > limits.max_turn_rate || t.v.abs() < 1e-9 {
+                return false;
+            }
+            let time = d / t.v.abs();
+            let (end, h) = arc(obs.position, obs.heading, t, time);
+            arc_free(env, obs.position, obs.heading, t, time, body, 0.0)
+                && env.body_turn_free(end, body.facing(h), want, GUARD_MARGIN)
+        };
         Self::DISTANCES.iter().find_map(|&d| {
             signs.iter().find_map(|&sign| {
-                let end = obs.position + dir * (sign * d);
-                (env.body_translate_free(obs.position, end, body, 0.0)
-                    && env.body_turn_free(end, body, want, GUARD_MARGIN))
-                .then_some(Room {
-                    from: obs.position,
-                    heading: obs.heading,
-                    distance: sign * d,
-                })
+                curvatures
+                    .iter()
+                    .find(|&&k| clear(d, sign, k))
+                    .map(|&k| Room {
+                        from: obs.position,
+                        heading: obs.heading,
+                        distance: sign * d,
+                        curvature: k,
+                    })
             })
         })
     }
 
     /// This step's twist toward the move's end; `None` once it is there.
     fn twist(&self, obs: &Observation, limits: &DriveLimits, dt: f64) -> Option<Twist> {
-        let done = (obs.position - self.from).dot(DVec2::from_angle(self.heading));
+        // How far along: by the heading turned on an arc (its length times the curvature).
+        let done = if self.curvature == 0.0 {
+            (obs.position - self.from).dot(DVec2::from_angle(self.heading))
+        } else {
+            wrap(obs.heading - self.heading) / self.curvature
+        };
         let left = self.distance - done;
         if left.abs() < 1e-3 || left * self.distance < 0.0 {
             return None;
@@ -395,7 +434,8 @@ impl Room {
         // No faster than it can stop at the end, nor than CREEP.
         let stop = (2.0 * limits.max_accel * left.abs()).sqrt();
         let v = left.signum() * CREEP.min(stop).min(left.abs() / dt);
-        Some(limits.window(obs.twist, Twist { v, omega: 0.0 }, dt))
+        let omega = self.curvature * v;
+        Some(limits.window(obs.twist, Twist { v, omega }, dt))
     }
 }
 
@@ -647,6 +687,72 @@ mod tests {
     }
 
     #[test]
+    fn a_footprint_wedged_among_posts_backs_out_along_an_arc_to_turn() {
+        // The Jackal among BARN-like posts of 0.075 m on a 0.15 m lattice (`planner generate
+        // barn-like --robot jackal --seed 4747`, world 4, where the hybrid stood to
+        // `max_escapes`), facing up into a row of posts with a column of them on its right,
+        // wanting to turn round: its corners sweep into the row or the column wherever it
+        // stands along its heading within half a metre, forward or back; backing out along an
+        // arc away from the column makes the room.
+        let posts = [
+            (-0.2982, -0.5899),
+            (0.3018, -0.5899),
+            (0.3018, -0.4399),
+            (0.3018, -0.2899),
+            (0.3018, -0.1399),
+            (0.3018, 0.0101),
+            (0.3018, 0.1601),
+            (0.0018, 0.3101),
+            (0.1518, 0.3101),
+            (0.3018, 0.3101),
+            (-0.1482, 0.4601),
+            (0.0018, 0.4601),
+            (0.1518, 0.4601),
+            (0.3018, 0.4601),
+            (-0.1482, 0.6101),
+            (0.0018, 0.6101),
+            (0.3018, 0.6101),
+        ];
+        let shapes: Vec<Shape> = posts
+            .iter()
+            .map(|&(x, y)| Shape::Circle {
+                center: DVec2::new(10.0 + x, 10.0 + y),
+                radius: 0.075,
+            })
+            .collect();
+        let (heading, desired) = (-4.694921120498765, DVec2::new(-0.0188, -0.1991));
+        let s = jackal_setup();
+        let env = Environment::new(s.bounds, shapes.clone());
+        let o = Observation {
+            step: 0,
+            time: 0.0,
+            position: DVec2::new(10.0, 10.0),
+            velocity: DVec2::ZERO,
+            heading,
+            twist: Twist::default(),
+            obstacles: &[],
+            scan: None,
+        };
+        let body = s.body(heading);
+        let limits = DriveLimits {
+            max_reverse_speed: 2.0,
+            ..JACKAL
+        };
+        assert_eq!(Room::find(&env, &o, &limits, desired, body, &[0.0]), None);
+        assert!(Room::find(&env, &o, &limits, desired, body, &Room::CURVATURES).is_some());
+        let (poses, clear) = drive_footprint_among(shapes, 2.0, heading, desired, 160);
+        assert!(clear, "the footprint touched a post");
+        let turned = poses
+            .iter()
+            .any(|&(_, h)| wrap(desired.to_angle() - h).abs() < 0.3);
+        assert!(
+            turned,
+            "it never faced the way it wants: {:?}",
+            poses.last()
+        );
+    }
+
+    #[test]
     fn a_footprint_wedged_beside_a_post_backs_out_to_turn() {
         // A post inside the covering circle, beside the front-left corner: turning toward +y
         // in place would sweep that corner into it.
@@ -677,12 +783,12 @@ mod tests {
             max_reverse_speed: 0.5,
             ..JACKAL
         };
-        let m = Room::find(&env, &o, &reversing, up, s.body(0.0)).expect("a way back");
+        let m = Room::find(&env, &o, &reversing, up, s.body(0.0), &[0.0]).expect("a way back");
         assert!(m.distance < 0.0 && m.distance > -0.2, "{m:?}");
         let end = o.position + DVec2::X * m.distance;
         assert!(env.body_turn_free(end, s.body(0.0), PI / 2.0, 0.0));
         // Without reversing, forward: past the post, where the rear corner clears it.
-        let m = Room::find(&env, &o, &JACKAL, up, s.body(0.0)).expect("a way forward");
+        let m = Room::find(&env, &o, &JACKAL, up, s.body(0.0), &[0.0]).expect("a way forward");
         assert!(m.distance > 0.0, "{m:?}");
         // A robot that may not reverse, with the way ahead closed too, stops short: it never
         // turns its corner into the post.

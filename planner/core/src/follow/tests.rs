@@ -504,15 +504,7 @@ fn a_footprint_in_a_passage_barely_wider_than_itself_looks_ahead_along_the_plan(
     // the left. Facing along any line to the plan from where it stands, a corner would swing
     // into the wall on its right: the look-ahead is the line its inscribed disc keeps clear,
     // up the plan, not the key point beside it.
-    let mut s = setup(Params::default());
-    s.footprint = Some(vec![
-        DVec2::new(-0.21, -0.165),
-        DVec2::new(0.21, -0.165),
-        DVec2::new(0.21, 0.165),
-        DVec2::new(-0.21, 0.165),
-    ]);
-    s.radius = 0.21f64.hypot(0.165);
-    s.drive = Some(crate::world::DriveLimits::JACKAL);
+    let mut s = jackal(Params::default());
     s.static_map = vec![
         Shape::Rect {
             center: DVec2::new(10.0 + 0.165 + 0.012 + 0.1, 10.0),
@@ -543,4 +535,18 @@ fn a_footprint_in_a_passage_barely_wider_than_itself_looks_ahead_along_the_plan(
     assert!(carrot.y > 10.5, "{carrot}");
     let core = 0.165;
     assert!(env.sweep_free(x, carrot, core, 0.0), "{carrot}");
+}
+
+/// [`setup`] with the Jackal's footprint and drive limits.
+pub(crate) fn jackal(params: Params) -> PlannerSetup {
+    let mut s = setup(params);
+    s.footprint = Some(vec![
+        DVec2::new(-0.21, -0.165),
+        DVec2::new(0.21, -0.165),
+        DVec2::new(0.21, 0.165),
+        DVec2::new(-0.21, 0.165),
+    ]);
+    s.radius = 0.21f64.hypot(0.165);
+    s.drive = Some(crate::world::DriveLimits::JACKAL);
+    s
 }
