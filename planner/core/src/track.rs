@@ -32,8 +32,8 @@
 //!    law's speed (a half, a quarter, none): a wide arc clears a wall a sharp turn would swing
 //!    a corner into. A footprint that can neither go on nor turn drives straight to
 //!    the nearest point along its heading from which the turn keeps [`GUARD_MARGIN`] clear
-//!    ([`Room`]), or with none within half a metre along the nearest arc (curvature 2 to 8
-//!    per metre, backward first) to such a point, or else takes the clear twist of the
+//!    ([`Room`]), or with none within half a metre, where it may reverse, along the nearest
+//!    arc (curvature 2 to 8 per metre, backward first) to such a point, or else takes the clear twist of the
 //!    window that leaves the least heading error (`make_room`). A footprint that cannot
 //!    reverse keeps the room it has: more than [`ALIGNED`] off the way it wants, it turns in place rather than drive its covering
 //!    circle from clear of everything to within its room to turn (covering less inscribed
@@ -250,7 +250,14 @@ pub fn track(
         // posts backs out as it turns, as a driver does: the twist of one step that
         // `make_room` takes can undo the last one, two poses a step apart for ever).
         let straight = || Room::find(env, obs, limits, desired, r, &[0.0]);
-        let curved = || Room::find(env, obs, limits, desired, r, &Room::CURVATURES);
+        // Only where it may reverse: a forward arc may end where a robot that cannot back out
+        // cannot turn either (`differential` seed 202 with the laser, scene 4: it drove into
+        // a trap's corner along one and stood there).
+        let curved = || {
+            (limits.max_reverse_speed > 0.0)
+                .then(|| Room::find(env, obs, limits, desired, r, &Room::CURVATURES))
+                .flatten()
+        };
         for m in std::iter::once_with(straight)
             .chain(std::iter::once_with(curved))
             .flatten()
