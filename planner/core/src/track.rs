@@ -30,15 +30,16 @@
 //! 6. **Room to turn.** A disc turns in place without moving; a footprint's corner may sweep
 //!    into what is beside it. A footprint that may reverse first tries a gentler turn at the
 //!    law's speed (a half, a quarter, none): a wide arc clears a wall a sharp turn would swing
-//!    a corner into. A footprint that can neither go on nor turn drives straight to
-//!    the nearest point along its heading from which the turn keeps [`GUARD_MARGIN`] clear
-//!    ([`Room`]), or with none within half a metre, where it may reverse, along the nearest
-//!    arc (curvature 2 to 8 per metre, backward first) to such a point, or else takes the clear twist of the
-//!    window that leaves the least heading error (`make_room`). A footprint that cannot
-//!    reverse keeps the room it has: more than [`ALIGNED`] off the way it wants, it turns in place rather than drive its covering
-//!    circle from clear of everything to within its room to turn (covering less inscribed
-//!    radius) of something: the arc of a turn drifts sideways, and a robot left beside a wall
-//!    with no room to turn and no reverse stays there.
+//!    a corner into. A footprint that can neither go on nor turn drives straight to the
+//!    nearest point along its heading from which the turn keeps [`GUARD_MARGIN`] clear
+//!    ([`Room`]); with none within half a metre, where it may reverse, along the nearest arc
+//!    (curvature 2 to 8 per metre, backward first) to such a point; or else it takes the
+//!    clear twist of the window that leaves the least heading error (`make_room`). A
+//!    footprint that cannot reverse keeps the room it has: more than [`ALIGNED`] off the way
+//!    it wants, it turns in place rather than drive its covering circle from clear of
+//!    everything to within its room to turn (covering less inscribed radius) of something:
+//!    the arc of a turn drifts sideways, and a robot left beside a wall with no room to turn
+//!    and no reverse stays there.
 //!
 //! A holonomic robot does not pass here: its planners' velocities are its commands.
 
@@ -142,11 +143,6 @@ pub fn track(
             }
         }
     }
-    // Within twice the guard's margin of something, the margin is half the clearance, and a
-    // twist that takes half of it each step wears it away (a corner swinging toward a wall
-    // as the robot turns along it, until it can neither turn nor go on). There a footprint
-    // first takes a twist that ends its step no nearer than it is, turning less if it must;
-    // only if none does may it give up half.
     // The law's speed with a share of its turn rate, within the window.
     let turning_less = |share: f64| {
         let t = Twist {
@@ -155,6 +151,11 @@ pub fn track(
         };
         limits.window(obs.twist, t, dt)
     };
+    // Within twice the guard's margin of something, the margin is half the clearance, and a
+    // twist that takes half of it each step wears it away (a corner swinging toward a wall
+    // as the robot turns along it, until it can neither turn nor go on). There a footprint
+    // first takes a twist that ends its step no nearer than it is, turning less if it must;
+    // only if none does may it give up half.
     if turning && margin < GUARD_MARGIN {
         let clearance = |x: DVec2, heading: f64| {
             env.nearest_body(x, r.facing(heading), 2.0 * GUARD_MARGIN)
@@ -225,12 +226,8 @@ pub fn track(
         // Only where it may reverse: a wider arc may end where it cannot turn, and a robot
         // that cannot back out of that stays there (measured: `stale-map` seed 13 lost two
         // buildings to it, and BARN-like worlds with the Jackal gained).
-        let shares: &[f64] = if limits.max_reverse_speed > 0.0 {
-            &[0.5, 0.25, 0.0]
-        } else {
-            &[]
-        };
-        for &share in shares {
+        let reverses = limits.max_reverse_speed > 0.0;
+        for share in [0.5, 0.25, 0.0].into_iter().filter(|_| reverses) {
             let gentler = turning_less(share);
             if gentler.v > 0.0
                 && arc_free(
@@ -254,7 +251,7 @@ pub fn track(
         // cannot turn either (`differential` seed 202 with the laser, scene 4: it drove into
         // a trap's corner along one and stood there).
         let curved = || {
-            (limits.max_reverse_speed > 0.0)
+            reverses
                 .then(|| Room::find(env, obs, limits, desired, r, &Room::CURVATURES))
                 .flatten()
         };
