@@ -80,8 +80,8 @@ pub struct Planner {
     reached: Vec<DVec2>,
     /// How long the hybrid has given way to movers in a row (s).
     yielded_s: f64,
-    /// A footprint's straight move to where it can turn ([`track::Room`]), under way.
-    room: Option<track::Room>,
+    /// A footprint's way out of a wedge, under way ([`track::Wedge`]).
+    room: track::Wedge,
     /// With a laser: the perception, made at the first scan.
     perception: Option<Box<Perception>>,
     /// With a laser: what the perception made of this step's scan.
@@ -127,7 +127,7 @@ impl Planner {
             minima_here: 0,
             reached: Vec::new(),
             yielded_s: 0.0,
-            room: None,
+            room: track::Wedge::default(),
             perception: None,
             perceived: Vec::new(),
         }
@@ -370,6 +370,14 @@ impl Planner {
                 &mut self.room,
             );
             out.velocity = DVec2::from_angle(obs.heading) * twist.v;
+            if let Some(m) = self.room.take_planned() {
+                out.events.push(Event::Manoeuvre {
+                    position: x,
+                    moves: m.moves().len(),
+                    length: m.length(),
+                    margin: m.margin,
+                });
+            }
             twist
         });
     }

@@ -732,7 +732,8 @@ impl Metrics {
                 Event::VirtualTargetPlaced { .. } => self.virtual_targets += 1,
                 Event::VirtualTargetReleased { .. }
                 | Event::ReplanFailed { .. }
-                | Event::BackedOff { .. } => {}
+                | Event::BackedOff { .. }
+                | Event::Manoeuvre { .. } => {}
                 Event::Replanned { reason, .. } => {
                     if *reason != ReplanReason::Start {
                         self.replans += 1;

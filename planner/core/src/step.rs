@@ -424,6 +424,18 @@ pub enum Event {
         /// How far the body was inside the shield's margin (m).
         overlap: f64,
     },
+    /// A differential footprint wedged where no single move makes room to turn planned a
+    /// manoeuvre of several moves out of it (`track::Manoeuvre`).
+    Manoeuvre {
+        /// Where the robot was.
+        position: DVec2,
+        /// How many moves (drives along arcs and turns in place), the last turn included.
+        moves: usize,
+        /// How far it drives (m).
+        length: f64,
+        /// The clearance each move keeps (m).
+        margin: f64,
+    },
 }
 
 /// The input of one control step.

@@ -933,6 +933,18 @@ impl Recorder {
                         position.x, position.y
                     ),
                 ),
+                Event::Manoeuvre {
+                    position,
+                    moves,
+                    length,
+                    margin,
+                } => (
+                    "INFO",
+                    format!(
+                        "manoeuvre out of a wedge at ({:.2}, {:.2}): {moves} moves, {length:.2} m of driving, keeping {margin:.3} m",
+                        position.x, position.y
+                    ),
+                ),
                 Event::ReplanFailed { reason, error, .. } => (
                     "WARN",
                     format!(

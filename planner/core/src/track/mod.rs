@@ -33,8 +33,11 @@
 //!    a corner into. A footprint that can neither go on nor turn drives straight to the
 //!    nearest point along its heading from which the turn keeps [`GUARD_MARGIN`] clear
 //!    ([`Room`]); with none within half a metre, where it may reverse, along the nearest arc
-//!    (curvature 2 to 8 per metre, backward first) to such a point; or else it takes the
-//!    clear twist of the window that leaves the least heading error (`make_room`). A
+//!    (curvature 2 to 8 per metre, backward first) to such a point; with none, where it may
+//!    reverse, along a manoeuvre of several moves a search finds ([`Manoeuvre`], the
+//!    [`manoeuvre`] module: a lattice of poses, as a hybrid A* plans a car's parking), once
+//!    per pose it stands wedged in; or else it takes the clear twist of the window that
+//!    leaves the least heading error (`make_room`). A
 //!    footprint that cannot reverse keeps the room it has: more than [`ALIGNED`] off the way
 //!    it wants, it turns in place rather than drive its covering circle from clear of
 //!    everything to within its room to turn (covering less inscribed radius) of something:
@@ -42,6 +45,10 @@
 //!    and no reverse stays there.
 //!
 //! A holonomic robot does not pass here: its planners' velocities are its commands.
+
+pub mod manoeuvre;
+
+pub use manoeuvre::{Manoeuvre, Move, Progress, Search};
 
 use glam::DVec2;
 
@@ -70,8 +77,15 @@ pub fn track(
     obs: &Observation,
     limits: &DriveLimits,
     desired: DVec2,
-    room: &mut Option<Room>,
+    wedge: &mut Wedge,
 ) -> Twist {
+    let Wedge {
+        room,
+        manoeuvre,
+        searching,
+        searched,
+        fresh,
+    } = wedge;
     let dt = setup.dt;
     let speed = desired.length().min(limits.max_speed);
     let alpha = if speed < 1e-9 {
@@ -106,6 +120,19 @@ pub fn track(
             dt + brake
         }
     };
+    // A manoeuvre out of a wedge, while each step of it keeps the margin it was planned with.
+    if let Some(m) = manoeuvre.as_mut() {
+        // Each mover along its own motion too (the manoeuvre was planned among what is
+        // there now).
+        let movers_clear = |t: Twist| {
+            !env.sensed().any(|o| o.is_moving())
+                || arc_free(env, obs.position, obs.heading, t, ahead(t), r, 0.0)
+        };
+        match m.twist(obs, limits, dt) {
+            Some(t) if m.step_free(env, obs, t, dt, r, margin) && movers_clear(t) => return t,
+            _ => *manoeuvre = None,
+        }
+    }
     // Making room: straight on to where the footprint can turn, while that stays clear.
     if let Some(m) = *room {
         match m.twist(obs, limits, dt) {
@@ -267,6 +294,36 @@ pub fn track(
             }
         }
         *room = None;
+        // No single move makes room: a search over short moves, begun once per pose it stands
+        // wedged in and run a bounded share a step, the robot standing while it runs.
+        let here = |(x, h): (DVec2, f64)| {
+            (x - obs.position).length() < SEARCHED_NEAR && wrap(h - obs.heading).abs() < 0.05
+        };
+        if searching.as_ref().is_some_and(|s| !here(s.from)) {
+            *searching = None;
+        }
+        if reverses && speed > 1e-9 {
+            if searching.is_none() && !searched.is_some_and(here) {
+                *searched = Some((obs.position, obs.heading));
+                *searching = Some(Search::new(env, obs, limits, desired.to_angle(), r, margin));
+            }
+            if let Some(s) = searching.as_mut() {
+                match s.run(env, r, manoeuvre::PER_STEP) {
+                    Progress::Pending => return limits.window(obs.twist, Twist::default(), dt),
+                    Progress::Found(mut m) => {
+                        *searching = None;
+                        if let Some(t) = m.twist(obs, limits, dt)
+                            && m.step_free(env, obs, t, dt, r, margin)
+                        {
+                            *manoeuvre = Some(m);
+                            *fresh = true;
+                            return t;
+                        }
+                    }
+                    Progress::None => *searching = None,
+                }
+            }
+        }
         return make_room(env, obs, limits, desired, r, margin, dt, &ahead);
     }
     least
@@ -443,6 +500,37 @@ impl Room {
     }
 }
 
+/// What a footprint does across steps to get out of a wedge: a move under way to where it
+/// can turn ([`Room`]), a manoeuvre a search found ([`Manoeuvre`]), the search under way,
+/// and where it last began one.
+#[derive(Debug, Clone, Default)]
+pub struct Wedge {
+    room: Option<Room>,
+    manoeuvre: Option<Manoeuvre>,
+    searching: Option<Search>,
+    searched: Option<(DVec2, f64)>,
+    /// Whether the manoeuvre was planned at the last step.
+    fresh: bool,
+}
+
+impl Wedge {
+    /// The manoeuvre under way, if any.
+    pub fn manoeuvre(&self) -> Option<&Manoeuvre> {
+        self.manoeuvre.as_ref()
+    }
+
+    /// The manoeuvre planned at the last step, once (`None` at the steps after).
+    pub fn take_planned(&mut self) -> Option<&Manoeuvre> {
+        std::mem::take(&mut self.fresh)
+            .then_some(self.manoeuvre.as_ref())
+            .flatten()
+    }
+}
+
+/// Within this of where it last searched (m), and facing the same way, a wedged footprint
+/// does not search again.
+const SEARCHED_NEAR: f64 = 0.01;
+
 /// The fastest a footprint creeps while it makes room to turn (m/s).
 const CREEP: f64 = 0.5;
 
@@ -577,7 +665,7 @@ mod tests {
     use super::*;
     use crate::params::Params;
     use crate::world::{Bounds, SensedObstacle, Shape};
-    use std::f64::consts::PI;
+    use std::f64::consts::{FRAC_PI_2, PI};
 
     const JACKAL: DriveLimits = DriveLimits::JACKAL;
 
@@ -668,7 +756,7 @@ mod tests {
         s.drive = Some(limits);
         let env = Environment::new(s.bounds, shapes);
         let (mut x, mut h, mut tw) = (DVec2::new(10.0, 10.0), heading, Twist::default());
-        let mut room = None;
+        let mut room = Wedge::default();
         let mut poses = vec![(x, h)];
         let mut clear = true;
         for step in 0..steps {
@@ -753,6 +841,256 @@ mod tests {
             turned,
             "it never faced the way it wants: {:?}",
             poses.last()
+        );
+    }
+
+    /// BARN-like posts of 0.075 m on BARN's 0.15 m lattice around a Jackal wedged between a
+    /// column of them on its left and one ahead (`planner generate barn-like --robot jackal
+    /// --seed 2512`, world 14, where the hybrid stood to `max_escapes`), as lattice indices,
+    /// placed so that the robot stands at (10, 10).
+    fn wedged_posts() -> Vec<Shape> {
+        let lattice = [
+            (0, 52),
+            (0, 53),
+            (5, 53),
+            (6, 53),
+            (0, 54),
+            (7, 54),
+            (0, 55),
+            (5, 55),
+            (0, 56),
+            (0, 57),
+            (0, 58),
+            (8, 58),
+            (0, 59),
+            (0, 60),
+            (2, 60),
+            (0, 61),
+            (0, 62),
+            (0, 63),
+        ];
+        lattice
+            .iter()
+            .map(|&(i, j)| Shape::Circle {
+                center: DVec2::new(
+                    10.0 + 4.152 - 4.425 + 0.15 * f64::from(i),
+                    10.0 - 8.758 + 0.075 + 0.15 * f64::from(j),
+                ),
+                radius: 0.075,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_footprint_no_single_move_frees_searches_a_manoeuvre_and_turns() {
+        // Facing up (1.455 rad) with the column 6 cm from its left side and a post 3 cm ahead,
+        // wanting to go right: no move along one arc within half a metre leaves it where it
+        // can turn, and one-step twists undid each other (the hybrid stood there 80 s).
+        let (heading, desired) = (1.455, DVec2::new(2.0, 0.0));
+        let s = jackal_setup();
+        let env = Environment::new(s.bounds, wedged_posts());
+        let o = Observation {
+            heading,
+            position: DVec2::new(10.0, 10.0),
+            ..obs(heading, Twist::default())
+        };
+        let body = s.body(heading);
+        let limits = DriveLimits {
+            max_reverse_speed: 2.0,
+            ..JACKAL
+        };
+        assert_eq!(Room::find(&env, &o, &limits, desired, body, &[0.0]), None);
+        assert_eq!(
+            Room::find(&env, &o, &limits, desired, body, &Room::CURVATURES),
+            None
+        );
+        let margin = env
+            .body_guard_margin(o.position, body, 0.1)
+            .expect("a post near");
+        let m = Manoeuvre::search(&env, &o, &limits, 0.0, body, margin).expect("a manoeuvre");
+        assert!(m.moves().len() >= 2, "{:?}", m.moves());
+        // Driven by the law: it turns to face the way it wants without touching a post.
+        let (poses, clear) = drive_footprint_among(wedged_posts(), 2.0, heading, desired, 100);
+        assert!(clear, "the footprint touched a post");
+        let faced = poses.iter().position(|&(_, h)| wrap(h).abs() < ALIGNED);
+        assert!(
+            faced.is_some(),
+            "it never faced the way it wants: {:?}",
+            poses.last()
+        );
+    }
+
+    #[test]
+    fn a_manoeuvre_keeps_its_margin_along_every_move() {
+        // The search's moves, driven exactly from the wedge, keep the margin at every pose
+        // (checked every half millimetre of the footprint's travel), and the turn at the end
+        // faces the way wanted.
+        let (heading, want) = (1.455, 0.0);
+        let s = jackal_setup();
+        let env = Environment::new(s.bounds, wedged_posts());
+        let o = Observation {
+            heading,
+            position: DVec2::new(10.0, 10.0),
+            ..obs(heading, Twist::default())
+        };
+        let body = s.body(heading);
+        let margin = env
+            .body_guard_margin(o.position, body, 0.1)
+            .expect("a post near");
+        let limits = DriveLimits {
+            max_reverse_speed: 2.0,
+            ..JACKAL
+        };
+        let m = Manoeuvre::search(&env, &o, &limits, want, body, margin).expect("a manoeuvre");
+        let (mut x, mut h) = (o.position, heading);
+        for &mv in m.moves() {
+            let (twist, time) = match mv {
+                Move::Drive { length, curvature } => (
+                    Twist {
+                        v: length.signum(),
+                        omega: curvature * length.signum(),
+                    },
+                    length.abs(),
+                ),
+                Move::Turn { angle } => (
+                    Twist {
+                        v: 0.0,
+                        omega: angle.signum(),
+                    },
+                    angle.abs(),
+                ),
+            };
+            let n = (body.reach(twist.v.abs() * time, twist.omega * time) / 5e-4).ceil() as usize;
+            for k in 0..=n {
+                let (p, q) = arc(x, h, twist, time * k as f64 / n as f64);
+                let c = env
+                    .nearest_body(p, body.facing(q), 1.0)
+                    .expect("a post near")
+                    .1
+                    .distance;
+                assert!(c >= margin - 1e-9, "{mv:?}: {c} < {margin} at {p} {q}");
+            }
+            (x, h) = arc(x, h, twist, time);
+        }
+        assert!(wrap(h - want).abs() < 1e-6, "it ends facing {h}");
+    }
+
+    #[test]
+    fn a_manoeuvre_driven_step_by_step_can_stop_at_every_step() {
+        // Driven one control step at a time from the wedge: every step's twist is one the
+        // robot can stop from in the next (its turn rate within a step's turn acceleration),
+        // every step keeps the search's margin, and the manoeuvre ends facing the way wanted.
+        let (heading, want) = (1.455, 0.0);
+        let s = jackal_setup();
+        let env = Environment::new(s.bounds, wedged_posts());
+        let limits = DriveLimits {
+            max_reverse_speed: 2.0,
+            ..JACKAL
+        };
+        let (mut x, mut h, mut tw) = (DVec2::new(10.0, 10.0), heading, Twist::default());
+        let body = s.body(heading);
+        let margin = env.body_guard_margin(x, body, 0.1).expect("a post near");
+        let o = Observation {
+            position: x,
+            ..obs(heading, tw)
+        };
+        let mut m = Manoeuvre::search(&env, &o, &limits, want, body, margin).expect("a manoeuvre");
+        let mut steps = 0;
+        loop {
+            let o = Observation {
+                position: x,
+                velocity: DVec2::from_angle(h) * tw.v,
+                ..obs(h, tw)
+            };
+            let Some(t) = m.twist(&o, &limits, s.dt) else {
+                break;
+            };
+            assert!(
+                m.step_free(&env, &o, t, s.dt, body, margin),
+                "step {steps}: {t:?}"
+            );
+            assert!(
+                t.omega.abs() <= limits.max_turn_accel * s.dt + 1e-9,
+                "{t:?}"
+            );
+            assert!(t.v.abs() <= limits.max_accel * s.dt + 1e-9, "{t:?}");
+            tw = limits.window(tw, t, s.dt);
+            assert_eq!(tw, t, "the window cut the twist");
+            (x, h) = arc(x, h, tw, s.dt);
+            steps += 1;
+            assert!(steps < 400, "the manoeuvre never ended");
+        }
+        assert!(wrap(h - want).abs() < 0.01, "it ends facing {h}");
+    }
+
+    #[test]
+    fn a_search_run_a_share_at_a_time_finds_the_same_manoeuvre() {
+        // Run ten poses a step (a control step that searches stays short), the search finds
+        // what it finds run to its end.
+        let heading = 1.455;
+        let s = jackal_setup();
+        let env = Environment::new(s.bounds, wedged_posts());
+        let o = Observation {
+            position: DVec2::new(10.0, 10.0),
+            ..obs(heading, Twist::default())
+        };
+        let body = s.body(heading);
+        let margin = env
+            .body_guard_margin(o.position, body, 0.1)
+            .expect("a post near");
+        let limits = DriveLimits {
+            max_reverse_speed: 2.0,
+            ..JACKAL
+        };
+        let whole = Manoeuvre::search(&env, &o, &limits, 0.0, body, margin).expect("a manoeuvre");
+        let mut search = Search::new(&env, &o, &limits, 0.0, body, margin);
+        let mut runs = 1;
+        let found = loop {
+            match search.run(&env, body, 10) {
+                Progress::Pending => runs += 1,
+                Progress::Found(m) => break m,
+                Progress::None => panic!("no manoeuvre run by shares"),
+            }
+        };
+        assert!(runs > 1, "one run of ten poses found it");
+        assert_eq!(found, whole);
+    }
+
+    #[test]
+    fn a_footprint_boxed_in_finds_no_manoeuvre() {
+        // A box 2 cm wider and longer than the footprint: it cannot turn anywhere in it, and
+        // the search says so (within its budget) rather than plan through a wall.
+        let s = jackal_setup();
+        let (w, l) = (0.33 + 0.02, 0.42 + 0.02);
+        let (x0, x1, y0, y1) = (
+            10.0 - l / 2.0,
+            10.0 + l / 2.0,
+            10.0 - w / 2.0,
+            10.0 + w / 2.0,
+        );
+        let wall = |a: DVec2, b: DVec2| Shape::Polygon {
+            points: vec![a, DVec2::new(b.x, a.y), b, DVec2::new(a.x, b.y)],
+        };
+        let shapes = vec![
+            wall(DVec2::new(x0 - 0.1, y0 - 0.1), DVec2::new(x1 + 0.1, y0)),
+            wall(DVec2::new(x0 - 0.1, y1), DVec2::new(x1 + 0.1, y1 + 0.1)),
+            wall(DVec2::new(x0 - 0.1, y0), DVec2::new(x0, y1)),
+            wall(DVec2::new(x1, y0), DVec2::new(x1 + 0.1, y1)),
+        ];
+        let env = Environment::new(s.bounds, shapes);
+        let o = obs(0.0, Twist::default());
+        let body = s.body(0.0);
+        let margin = env
+            .body_guard_margin(o.position, body, 0.1)
+            .expect("a post near");
+        assert!(margin > 0.0);
+        let limits = DriveLimits {
+            max_reverse_speed: 2.0,
+            ..JACKAL
+        };
+        assert_eq!(
+            Manoeuvre::search(&env, &o, &limits, FRAC_PI_2, body, margin),
+            None
         );
     }
 
@@ -899,7 +1237,7 @@ mod tests {
         let o = obs(0.0, Twist::default());
         let still = limits_window_zero();
         assert!(!arc_free(&env, o.position, 0.0, still, s.dt, s.radius, 0.0));
-        let t = track(&s, &env, &o, &JACKAL, DVec2::ZERO, &mut None);
+        let t = track(&s, &env, &o, &JACKAL, DVec2::ZERO, &mut Wedge::default());
         assert!(t.v > 0.5, "{t:?}");
     }
 
@@ -918,7 +1256,7 @@ mod tests {
             &obs(0.0, Twist::default()),
             &JACKAL,
             DVec2::new(-1.0, 0.1),
-            &mut None,
+            &mut Wedge::default(),
         );
         assert_eq!(t.v, 0.0);
         assert!((t.omega - 25.0 * 0.05).abs() < 1e-12, "{t:?}");
@@ -929,7 +1267,7 @@ mod tests {
             &obs(0.0, Twist { v: 1.5, omega: 0.0 }),
             &JACKAL,
             DVec2::new(2.0, 0.0),
-            &mut None,
+            &mut Wedge::default(),
         );
         assert!((t.v - 2.0).abs() < 1e-12 && t.omega.abs() < 1e-12, "{t:?}");
         // 60 degrees off: half the speed, turning toward it.
@@ -939,7 +1277,7 @@ mod tests {
             &obs(0.0, Twist { v: 1.0, omega: 3.0 }),
             &JACKAL,
             DVec2::from_angle(PI / 3.0) * 2.0,
-            &mut None,
+            &mut Wedge::default(),
         );
         assert!((t.v - 1.0).abs() < 1e-9, "{t:?}");
         assert!(
@@ -960,7 +1298,14 @@ mod tests {
         );
         env.set_sensed(&post);
         let o = obs(0.0, Twist { v: 2.0, omega: 0.0 });
-        let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0), &mut None);
+        let t = track(
+            &s,
+            &env,
+            &o,
+            &JACKAL,
+            DVec2::new(2.0, 0.0),
+            &mut Wedge::default(),
+        );
         assert!(t.v < 2.0, "{t:?}");
         assert!(
             arc_free(&env, o.position, o.heading, t, s.dt, s.radius, 0.0) || t.v <= 1.0 + 1e-12,
@@ -984,7 +1329,14 @@ mod tests {
         assert!(arc_free(
             &env, o.position, 0.0, o.twist, s.dt, s.radius, 0.05
         ));
-        let t = track(&s, &env, &o, &JACKAL, DVec2::new(2.0, 0.0), &mut None);
+        let t = track(
+            &s,
+            &env,
+            &o,
+            &JACKAL,
+            DVec2::new(2.0, 0.0),
+            &mut Wedge::default(),
+        );
         assert!((t.v - 1.0).abs() < 1e-12, "{t:?}");
     }
 }
