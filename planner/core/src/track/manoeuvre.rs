@@ -21,7 +21,7 @@
 //! faster than it can stop from within one step, and drops it as soon as a step of it is not
 //! clear (a mover, a mark the laser added): the robot can then stand still at once.
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 
 use glam::DVec2;
@@ -100,39 +100,28 @@ impl Move {
         }
     }
 
-    fn same_kind(self, other: Move) -> bool {
-        match (self, other) {
-            (
-                Move::Drive {
-                    length: a,
-                    curvature: k,
-                },
-                Move::Drive {
-                    length: b,
-                    curvature: l,
-                },
-            ) => a.signum() == b.signum() && k == l,
-            (Move::Turn { angle: a }, Move::Turn { angle: b }) => a.signum() == b.signum(),
-            _ => false,
-        }
-    }
-
-    fn merged(self, other: Move) -> Move {
+    /// This move and `other` after it as one, if they are the same kind of move (a drive
+    /// the same way along the same curvature, or a turn the same way).
+    fn merge(self, other: Move) -> Option<Move> {
         match (self, other) {
             (
                 Move::Drive { length, curvature },
                 Move::Drive {
                     length: more,
-                    curvature: _,
+                    curvature: k,
                 },
-            ) => Move::Drive {
+            ) if length.signum() == more.signum() && curvature == k => Some(Move::Drive {
                 length: length + more,
                 curvature,
-            },
-            (Move::Turn { angle }, Move::Turn { angle: more }) => Move::Turn {
-                angle: angle + more,
-            },
-            (a, _) => a,
+            }),
+            (Move::Turn { angle }, Move::Turn { angle: more })
+                if angle.signum() == more.signum() =>
+            {
+                Some(Move::Turn {
+                    angle: angle + more,
+                })
+            }
+            _ => None,
         }
     }
 }
@@ -160,29 +149,13 @@ struct Node {
     by: Option<Move>,
 }
 
-/// An entry of the open list: cost, then insertion order (the earlier first), for a
-/// deterministic order.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Open {
-    cost: f64,
-    order: usize,
-}
+/// An entry of the open list: a node's cost (non-negative, so its bits order as it does),
+/// then its index (the earlier first, for a deterministic order); the least first.
+type Open = Reverse<(u64, usize)>;
 
-impl Eq for Open {}
-
-impl Ord for Open {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .cost
-            .total_cmp(&self.cost)
-            .then(other.order.cmp(&self.order))
-    }
-}
-
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
+/// The open list's entry for `nodes[i]`.
+fn open(nodes: &[Node], i: usize) -> Open {
+    Reverse((nodes[i].cost.to_bits(), i))
 }
 
 /// The body's clearance at a pose, up to [`CLEAR_RANGE`].
@@ -323,10 +296,7 @@ impl Search {
         self.best.clear();
         self.best.insert(key(x, heading), 0.0);
         self.open.clear();
-        self.open.push(Open {
-            cost: 0.0,
-            order: 0,
-        });
+        self.open.push(open(&self.nodes, 0));
         self.expanded = 0;
     }
 
@@ -335,15 +305,16 @@ impl Search {
         let want = self.want;
         let mut spent = 0;
         loop {
-            let Some(Open { cost, order }) = self.open.pop() else {
+            let Some(Reverse((_, order))) = self.open.pop() else {
                 return self.exhausted(env, body);
             };
             let n = self.nodes[order];
-            if cost > n.cost
-                || self
-                    .best
-                    .get(&key(n.x, n.heading))
-                    .is_some_and(|&b| b < cost)
+            let cost = n.cost;
+            // Reached more cheaply since it was opened.
+            if self
+                .best
+                .get(&key(n.x, n.heading))
+                .is_some_and(|&b| b < cost)
             {
                 continue;
             }
@@ -362,7 +333,7 @@ impl Search {
                 return self.exhausted(env, body);
             }
             if spent >= budget {
-                self.open.push(Open { cost, order });
+                self.open.push(open(&self.nodes, order));
                 return Progress::Pending;
             }
             self.expanded += 1;
@@ -399,10 +370,7 @@ impl Search {
                     parent: order,
                     by: Some(m),
                 });
-                self.open.push(Open {
-                    cost: c,
-                    order: self.nodes.len() - 1,
-                });
+                self.open.push(open(&self.nodes, self.nodes.len() - 1));
             }
         }
     }
@@ -455,17 +423,17 @@ impl Manoeuvre {
         path.reverse();
         let mut moves: Vec<Move> = Vec::new();
         for m in path {
-            match moves.last_mut() {
-                Some(last) if last.same_kind(m) => *last = last.merged(m),
-                _ => moves.push(m),
+            match moves.last().and_then(|last| last.merge(m)) {
+                Some(merged) => *moves.last_mut().expect("a last move") = merged,
+                None => moves.push(m),
             }
         }
         let angle = wrap(want - nodes[end].heading);
         let turn = Move::Turn { angle };
-        match moves.last_mut() {
-            Some(last) if last.same_kind(turn) => *last = last.merged(turn),
-            _ if angle.abs() > DONE => moves.push(turn),
-            _ => {}
+        match moves.last().and_then(|last| last.merge(turn)) {
+            Some(merged) => *moves.last_mut().expect("a last move") = merged,
+            None if angle.abs() > DONE => moves.push(turn),
+            None => {}
         }
         Manoeuvre {
             moves,

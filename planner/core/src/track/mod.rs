@@ -514,11 +514,6 @@ pub struct Wedge {
 }
 
 impl Wedge {
-    /// The manoeuvre under way, if any.
-    pub fn manoeuvre(&self) -> Option<&Manoeuvre> {
-        self.manoeuvre.as_ref()
-    }
-
     /// The manoeuvre planned at the last step, once (`None` at the steps after).
     pub fn take_planned(&mut self) -> Option<&Manoeuvre> {
         std::mem::take(&mut self.fresh)
@@ -881,32 +876,41 @@ mod tests {
             .collect()
     }
 
+    /// The Jackal reversing at up to 2 m/s.
+    const REVERSING: DriveLimits = DriveLimits {
+        max_reverse_speed: 2.0,
+        ..JACKAL
+    };
+
+    /// The heading of the robot in [`wedged_posts`] (rad: facing up, a little to the right).
+    const WEDGED: f64 = 1.455;
+
+    /// The Jackal at rest at (10, 10) among [`wedged_posts`], facing [`WEDGED`]: its set-up,
+    /// its picture of the posts, its observation and the law's margin there.
+    fn wedge_scene() -> (PlannerSetup, Environment, Observation<'static>, f64) {
+        let s = jackal_setup();
+        let env = Environment::new(s.bounds, wedged_posts());
+        let o = obs(WEDGED, Twist::default());
+        let margin = env
+            .body_guard_margin(o.position, s.body(WEDGED), 0.1)
+            .expect("a post near");
+        (s, env, o, margin)
+    }
+
     #[test]
     fn a_footprint_no_single_move_frees_searches_a_manoeuvre_and_turns() {
         // Facing up (1.455 rad) with the column 6 cm from its left side and a post 3 cm ahead,
         // wanting to go right: no move along one arc within half a metre leaves it where it
         // can turn, and one-step twists undid each other (the hybrid stood there 80 s).
-        let (heading, desired) = (1.455, DVec2::new(2.0, 0.0));
-        let s = jackal_setup();
-        let env = Environment::new(s.bounds, wedged_posts());
-        let o = Observation {
-            heading,
-            position: DVec2::new(10.0, 10.0),
-            ..obs(heading, Twist::default())
-        };
+        let (heading, desired) = (WEDGED, DVec2::new(2.0, 0.0));
+        let (s, env, o, margin) = wedge_scene();
         let body = s.body(heading);
-        let limits = DriveLimits {
-            max_reverse_speed: 2.0,
-            ..JACKAL
-        };
+        let limits = REVERSING;
         assert_eq!(Room::find(&env, &o, &limits, desired, body, &[0.0]), None);
         assert_eq!(
             Room::find(&env, &o, &limits, desired, body, &Room::CURVATURES),
             None
         );
-        let margin = env
-            .body_guard_margin(o.position, body, 0.1)
-            .expect("a post near");
         let m = Manoeuvre::search(&env, &o, &limits, 0.0, body, margin).expect("a manoeuvre");
         assert!(m.moves().len() >= 2, "{:?}", m.moves());
         // Driven by the law: it turns to face the way it wants without touching a post.
@@ -925,23 +929,10 @@ mod tests {
         // The search's moves, driven exactly from the wedge, keep the margin at every pose
         // (checked every half millimetre of the footprint's travel), and the turn at the end
         // faces the way wanted.
-        let (heading, want) = (1.455, 0.0);
-        let s = jackal_setup();
-        let env = Environment::new(s.bounds, wedged_posts());
-        let o = Observation {
-            heading,
-            position: DVec2::new(10.0, 10.0),
-            ..obs(heading, Twist::default())
-        };
+        let (heading, want) = (WEDGED, 0.0);
+        let (s, env, o, margin) = wedge_scene();
         let body = s.body(heading);
-        let margin = env
-            .body_guard_margin(o.position, body, 0.1)
-            .expect("a post near");
-        let limits = DriveLimits {
-            max_reverse_speed: 2.0,
-            ..JACKAL
-        };
-        let m = Manoeuvre::search(&env, &o, &limits, want, body, margin).expect("a manoeuvre");
+        let m = Manoeuvre::search(&env, &o, &REVERSING, want, body, margin).expect("a manoeuvre");
         let (mut x, mut h) = (o.position, heading);
         for &mv in m.moves() {
             let (twist, time) = match mv {
@@ -980,20 +971,11 @@ mod tests {
         // Driven one control step at a time from the wedge: every step's twist is one the
         // robot can stop from in the next (its turn rate within a step's turn acceleration),
         // every step keeps the search's margin, and the manoeuvre ends facing the way wanted.
-        let (heading, want) = (1.455, 0.0);
-        let s = jackal_setup();
-        let env = Environment::new(s.bounds, wedged_posts());
-        let limits = DriveLimits {
-            max_reverse_speed: 2.0,
-            ..JACKAL
-        };
-        let (mut x, mut h, mut tw) = (DVec2::new(10.0, 10.0), heading, Twist::default());
+        let (heading, want) = (WEDGED, 0.0);
+        let (s, env, o, margin) = wedge_scene();
+        let limits = REVERSING;
+        let (mut x, mut h, mut tw) = (o.position, heading, Twist::default());
         let body = s.body(heading);
-        let margin = env.body_guard_margin(x, body, 0.1).expect("a post near");
-        let o = Observation {
-            position: x,
-            ..obs(heading, tw)
-        };
         let mut m = Manoeuvre::search(&env, &o, &limits, want, body, margin).expect("a manoeuvre");
         let mut steps = 0;
         loop {
@@ -1027,21 +1009,9 @@ mod tests {
     fn a_search_run_a_share_at_a_time_finds_the_same_manoeuvre() {
         // Run ten poses a step (a control step that searches stays short), the search finds
         // what it finds run to its end.
-        let heading = 1.455;
-        let s = jackal_setup();
-        let env = Environment::new(s.bounds, wedged_posts());
-        let o = Observation {
-            position: DVec2::new(10.0, 10.0),
-            ..obs(heading, Twist::default())
-        };
-        let body = s.body(heading);
-        let margin = env
-            .body_guard_margin(o.position, body, 0.1)
-            .expect("a post near");
-        let limits = DriveLimits {
-            max_reverse_speed: 2.0,
-            ..JACKAL
-        };
+        let (s, env, o, margin) = wedge_scene();
+        let body = s.body(WEDGED);
+        let limits = REVERSING;
         let whole = Manoeuvre::search(&env, &o, &limits, 0.0, body, margin).expect("a manoeuvre");
         let mut search = Search::new(&env, &o, &limits, 0.0, body, margin);
         let mut runs = 1;
@@ -1084,12 +1054,8 @@ mod tests {
             .body_guard_margin(o.position, body, 0.1)
             .expect("a post near");
         assert!(margin > 0.0);
-        let limits = DriveLimits {
-            max_reverse_speed: 2.0,
-            ..JACKAL
-        };
         assert_eq!(
-            Manoeuvre::search(&env, &o, &limits, FRAC_PI_2, body, margin),
+            Manoeuvre::search(&env, &o, &REVERSING, FRAC_PI_2, body, margin),
             None
         );
     }
