@@ -12,7 +12,10 @@
 //! cells and on problems whose lengths are spread evenly (as a `.scen` file's are), checked
 //! against `pathfinding` with `u64` costs.
 //!
-//! Run: `cargo bench -p planner --bench astar` (optionally `-- --quick`: every 10th problem).
+//! Run: `cargo bench -p planner --bench astar` (optionally `-- --quick`: every 10th problem;
+//! `-- --map FILE.map`, repeated: those maps, each with its `FILE.map.scen`, instead of the
+//! shipped ones under `launch/movingai/` and the generated ones). A cost that differs from
+//! the `.scen` file's optimal length, for ours or a baseline, is said and the exit code is 1.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -22,16 +25,55 @@ use planner::global::{AStar, Grid, SQRT2, octile};
 use planner::world::{GridMap, load_scen};
 use rand::{Rng, SeedableRng};
 
-fn maps() -> Vec<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/movingai");
-    [
-        "dao/arena2.map",
-        "room/8room_000.map",
-        "random/random512-10-0.map",
-    ]
-    .iter()
-    .map(|m| root.join(m))
-    .collect()
+/// The maps to time: each `--map FILE.map` given (its `.scen` beside it), else every `.map`
+/// under `launch/movingai/` that has one, in name order.
+fn maps(args: &[String]) -> Result<Vec<PathBuf>, String> {
+    let mut given = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == "--map" {
+            let m = it
+                .next()
+                .ok_or("--map: a MovingAI .map file must follow it")?;
+            given.push(PathBuf::from(m));
+        } else if let Some(m) = a.strip_prefix("--map=") {
+            given.push(PathBuf::from(m));
+        }
+    }
+    if given.is_empty() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/movingai");
+        let mut stack = vec![root];
+        while let Some(dir) = stack.pop() {
+            let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            for entry in entries.flatten() {
+                let path = entry.path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else if path.extension().is_some_and(|e| e == "map") && scen_of(&path).is_file() {
+                    given.push(path);
+                }
+            }
+        }
+        given.sort_by_key(|p| p.file_name().map(|f| f.to_os_string()));
+    }
+    for m in &given {
+        if !m.is_file() {
+            return Err(format!("{}: no such map file", m.display()));
+        }
+        if !scen_of(m).is_file() {
+            return Err(format!(
+                "{}: no scenario file {} beside it (the problems to time are read from it)",
+                m.display(),
+                scen_of(m).display()
+            ));
+        }
+    }
+    Ok(given)
+}
+
+/// The MovingAI scenario file of a map: `FILE.map.scen`.
+fn scen_of(map: &Path) -> PathBuf {
+    PathBuf::from(format!("{}.scen", map.display()))
 }
 
 /// The successors of `(x, y)` under the MovingAI rule, as `pathfinding` wants them.
@@ -233,17 +275,33 @@ mod bench_json;
 use bench_json::write_json;
 
 fn main() {
-    let quick = std::env::args().any(|a| a == "--quick");
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let maps = match maps(&args) {
+        Ok(maps) => maps,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
     println!(
         "| map | problems | ours: jump points, scanning (us/search) | ours: precomputed jumps (us/search; table) | ours: precomputed jumps and landmarks (us/search; landmarks) | ours: plain A* (us/search) | pathfinding::astar, f64 costs (us/search) | speed-up vs f64 | pathfinding::astar, u64 costs (us/search) | speed-up vs u64 | expanded: jump points / plain | max cost difference |"
     );
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     let (mut ours_all, mut theirs_all, mut int_all) = (0.0, 0.0, 0.0);
     let mut json_maps = Vec::new();
-    for map_path in maps() {
-        let map = GridMap::load(&map_path).expect("shipped map");
-        let scen = PathBuf::from(format!("{}.scen", map_path.display()));
-        let problems = load_scen(&scen, &map, &map_path).expect("shipped scen");
+    let mut failed = false;
+    for map_path in maps {
+        let loaded = GridMap::load(&map_path).and_then(|map| {
+            load_scen(&scen_of(&map_path), &map, &map_path).map(|problems| (map, problems))
+        });
+        let (map, problems) = match loaded {
+            Ok(loaded) => loaded,
+            Err(e) => {
+                eprintln!("error: {e}");
+                std::process::exit(2);
+            }
+        };
         let problems: Vec<_> = problems
             .into_iter()
             .enumerate()
@@ -318,39 +376,41 @@ fn main() {
             .map(|p| pathfinding_u64(&map, p.start, p.goal))
             .collect();
         let int_s = started.elapsed().as_secs_f64();
-        for (c, p) in integer.iter().zip(&problems) {
-            let c = c.expect("solvable");
-            assert!(
-                (c - p.optimal_length).abs() < 1e-4,
-                "pathfinding u64 {c} vs scen {}",
-                p.optimal_length
-            );
+        // Every search against the `.scen` cost: ours, plain A* and both baselines.
+        let off = |c: &Option<f64>, p: &planner::world::ScenProblem| {
+            c.is_none_or(|c| (c - p.optimal_length).abs() >= 1e-4)
+        };
+        let count = |costs: &[Option<f64>]| {
+            costs
+                .iter()
+                .zip(&problems)
+                .filter(|(c, p)| off(c, p))
+                .count()
+        };
+        let mismatches = count(&ours);
+        for (name, costs) in [
+            ("plain A*", &plain),
+            ("pathfinding f64", &theirs),
+            ("pathfinding u64", &integer),
+        ] {
+            let n = count(costs);
+            if n > 0 || mismatches > 0 {
+                eprintln!(
+                    "error: {}: {n} of {} costs of {name} ({mismatches} of ours) differ from the optimal lengths of {}",
+                    map_path.display(),
+                    problems.len(),
+                    scen_of(&map_path).display()
+                );
+                failed = true;
+            }
         }
-        let mut max_diff: f64 = 0.0;
-        let mismatches = ours
+        let max_diff = ours
             .iter()
-            .zip(&problems)
-            .filter(|(a, p)| a.is_none_or(|a| (a - p.optimal_length).abs() >= 1e-4))
-            .count();
-        for (((a, b), c), p) in ours.iter().zip(&theirs).zip(&plain).zip(&problems) {
-            let (a, b, c) = (
-                a.expect("solvable"),
-                b.expect("solvable"),
-                c.expect("solvable"),
-            );
-            max_diff = max_diff.max((a - c).abs());
-            max_diff = max_diff.max((a - b).abs());
-            assert!(
-                (a - p.optimal_length).abs() < 1e-4,
-                "ours {a} vs scen {}",
-                p.optimal_length
-            );
-            assert!(
-                (b - p.optimal_length).abs() < 1e-4,
-                "pathfinding {b} vs scen {}",
-                p.optimal_length
-            );
-        }
+            .zip(theirs.iter().zip(&plain))
+            .filter_map(|(a, (b, c))| Some((a.as_ref()?, b.as_ref()?, c.as_ref()?)))
+            .fold(0.0f64, |m, (a, b, c)| {
+                m.max((a - b).abs()).max((a - c).abs())
+            });
         let n = problems.len() as f64;
         ours_all += ours_s;
         theirs_all += theirs_s;
@@ -395,7 +455,9 @@ fn main() {
         theirs_all / ours_all,
         int_all / ours_all
     );
-    let generated = random_maps(quick);
+    // The generated maps are the shipped table's; with maps of one's own, only those.
+    let own = args.iter().any(|a| a == "--map" || a.starts_with("--map="));
+    let generated = if own { Vec::new() } else { random_maps(quick) };
     write_json(
         "astar",
         &serde_json::json!({
@@ -405,4 +467,7 @@ fn main() {
             "speedup_u64_all": int_all / ours_all,
         }),
     );
+    if failed {
+        std::process::exit(1);
+    }
 }
