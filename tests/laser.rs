@@ -46,6 +46,50 @@ fn every_planner_runs_on_the_laser_with_no_collision() {
     }
 }
 
+/// The Jackal on the laser, wedged in a BARN-like world (`planner generate barn-like --robot
+/// jackal --seed 6161`, world 33) within centimetres of the posts, where no straight step of
+/// any heading keeps the shield's margin: the hybrid hands the tracking law the way it wants,
+/// and the law turns and manoeuvres out, where a robot told to stand stood until it had spent
+/// every escape (`local_minimum`).
+#[test]
+fn the_hybrid_turns_out_of_a_wedge_no_straight_step_leaves() {
+    let dir = scratch("laser-wedge");
+    let out = planner(&[
+        "generate",
+        "barn-like",
+        "--robot",
+        "jackal",
+        "--seed",
+        "6161",
+        "--count",
+        "34",
+        "--out",
+        &dir.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.join("barn-like-033.toml")).expect("generated");
+    let laser = text.replacen("[sensor]\nrange = 2.5\n", "[sensor]\nkind = \"laser\"\n", 1);
+    assert_ne!(laser, text, "no [sensor] table to replace");
+    let file = dir.join("wedge-laser.toml");
+    std::fs::write(&file, laser).expect("write");
+    let r = report(&planner(&[
+        "plan",
+        "--scenario",
+        &file.display().to_string(),
+        "--algorithm",
+        "hybrid",
+        "--params",
+        "launch/params/barn-jackal.toml",
+        "--json",
+    ]));
+    assert_eq!(r["outcome"], "reached", "{r}");
+    assert!(r["min_clearance"].as_f64() > Some(0.0), "{r}");
+}
+
 /// A lockstep stack with a laser (`sensor-sim` casting the scans and publishing them on
 /// `apf/scan`, the planner building its layer and tracks from them) equals `planner plan`
 /// bit for bit, and the viewer bridge draws the scans.

@@ -178,11 +178,24 @@ impl Follower {
             _ => {
                 let v = self.hybrid_velocity(setup, env, obs, out);
                 let safe = crate::safety::shield(setup, env, x, obs.heading, v);
-                if safe != v {
-                    out.f_total = safe;
-                    self.yielding |= env.sensed().any(|o| o.is_moving());
+                // No straight step is clear, but a differential robot does not step
+                // straight: it turns toward the way it wants (in place, along an arc, by a
+                // manoeuvre), and the tracking law checks each of those for itself; told to
+                // stand, it would stand there for good. (With movers near, the shield's
+                // stop stands.)
+                let turns = safe == DVec2::ZERO
+                    && v != DVec2::ZERO
+                    && setup.drive.is_some()
+                    && !env.sensed().any(|o| o.is_moving());
+                if turns {
+                    v
+                } else {
+                    if safe != v {
+                        out.f_total = safe;
+                        self.yielding |= env.sensed().any(|o| o.is_moving());
+                    }
+                    safe
                 }
-                safe
             }
         };
         out.path_segment = Some(self.plan.segment);
