@@ -72,10 +72,8 @@ fn the_hybrid_turns_out_of_a_wedge_no_straight_step_leaves() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = std::fs::read_to_string(dir.join("barn-like-033.toml")).expect("generated");
-    let laser = text.replacen("[sensor]\nrange = 2.5\n", "[sensor]\nkind = \"laser\"\n", 1);
-    assert_ne!(laser, text, "no [sensor] table to replace");
     let file = dir.join("wedge-laser.toml");
-    std::fs::write(&file, laser).expect("write");
+    std::fs::write(&file, with_laser(&text)).expect("write");
     let r = report(&planner(&[
         "plan",
         "--scenario",
@@ -88,6 +86,50 @@ fn the_hybrid_turns_out_of_a_wedge_no_straight_step_leaves() {
     ]));
     assert_eq!(r["outcome"], "reached", "{r}");
     assert!(r["min_clearance"].as_f64() > Some(0.0), "{r}");
+}
+
+/// A differential robot that turns at 1.5 rad/s, on the laser, standing in the lane of a
+/// mover of 0.75 m coming at it (`planner generate differential --seed 101`, scene 67): the
+/// hybrid predicts each velocity it weighs as the robot would drive it, turning first, so it
+/// does not take a way round the mover's front that it cannot turn onto in time (it did, and
+/// was hit side-on).
+#[test]
+fn the_hybrid_predicts_a_slow_turning_robot_out_of_a_movers_way() {
+    let dir = scratch("laser-mover-lane");
+    let out = planner(&[
+        "generate",
+        "differential",
+        "--seed",
+        "101",
+        "--count",
+        "68",
+        "--out",
+        &dir.display().to_string(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.join("differential-067.toml")).expect("generated");
+    let file = dir.join("lane-laser.toml");
+    std::fs::write(&file, with_laser(&text)).expect("write");
+    let r = report(&plan_json(&file, "hybrid", None));
+    assert_eq!(r["outcome"], "reached", "{r}");
+    assert!(r["min_clearance"].as_f64() > Some(0.0), "{r}");
+}
+
+/// A scene's `[sensor]` table replaced by the laser of the defaults (the challenge's).
+fn with_laser(text: &str) -> String {
+    let start = text.find("[sensor]\n").expect("a [sensor] table");
+    let end = text[start..]
+        .find("\n\n")
+        .map_or(text.len(), |i| start + i + 1);
+    format!(
+        "{}[sensor]\nkind = \"laser\"\n{}",
+        &text[..start],
+        &text[end..]
+    )
 }
 
 /// A lockstep stack with a laser (`sensor-sim` casting the scans and publishing them on

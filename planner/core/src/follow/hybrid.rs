@@ -8,12 +8,34 @@ use glam::DVec2;
 use super::Follower;
 use crate::safety::{self, MoverClearance};
 use crate::step::{Observation, PlannerSetup, StepOutput};
-use crate::world::{Environment, Geom};
+use crate::track;
+use crate::world::unicycle::arc;
+use crate::world::{DriveLimits, Environment, Geom, Twist};
 
 /// Time step of the conflict prediction (s).
 const PREDICTION_STEP: f64 = 0.1;
 /// Clearance the hybrid keeps from a predicted obstacle (m, beyond its disc).
 const PREDICTION_MARGIN: f64 = 0.05;
+
+/// Where a differential robot at `pose` (position, heading, twist) is [`PREDICTION_STEP`]
+/// later following the world velocity `v` as the tracking law drives it (turning toward it
+/// at its limits, slowed by its heading error, within its window), controlled every `dt`: a
+/// robot that must turn round to go where `v` points gets there late, and the prediction says
+/// so.
+fn driven(
+    (mut x, mut heading, mut twist): (DVec2, f64, Twist),
+    v: DVec2,
+    limits: &DriveLimits,
+    dt: f64,
+) -> (DVec2, f64, Twist) {
+    let steps = (PREDICTION_STEP / dt).ceil().max(1.0);
+    let h = PREDICTION_STEP / steps;
+    for _ in 0..steps as usize {
+        twist = limits.window(twist, track::wanted(heading, v, limits, dt), h);
+        (x, heading) = arc(x, heading, twist, h);
+    }
+    (x, heading, twist)
+}
 
 impl Follower {
     /// `hybrid`: the velocity toward a look-ahead target in sight, or the nearest velocity
@@ -70,11 +92,20 @@ impl Follower {
         if movers.is_empty() {
             return preferred;
         }
+        let n = (p.prediction_horizon / PREDICTION_STEP).ceil() as usize;
         let conflict = |v: DVec2| -> Option<f64> {
-            let n = (p.prediction_horizon / PREDICTION_STEP).ceil() as usize;
+            let mut pose = (x, obs.heading, obs.twist);
             for k in 0..=n {
                 let t = k as f64 * PREDICTION_STEP;
-                let at = x + v * t;
+                let at = match setup.drive {
+                    None => x + v * t,
+                    Some(limits) => {
+                        if k > 0 {
+                            pose = driven(pose, v, &limits, dt);
+                        }
+                        pose.0
+                    }
+                };
                 for (m, u) in &movers {
                     if m.translated(*u * t).separation(at).distance < r + PREDICTION_MARGIN {
                         return Some(t);
@@ -133,5 +164,38 @@ impl Follower {
         out.f_total = v;
         self.yielding = true;
         v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Jackal, controlled at 20 Hz, predicted `steps` prediction steps ahead.
+    fn ahead(steps: usize, heading: f64, twist: Twist, v: DVec2) -> (DVec2, f64, Twist) {
+        let mut pose = (DVec2::ZERO, heading, twist);
+        for _ in 0..steps {
+            pose = driven(pose, v, &DriveLimits::JACKAL, 0.05);
+        }
+        pose
+    }
+
+    #[test]
+    fn a_differential_robot_is_predicted_to_turn_before_it_goes() {
+        // At rest facing +x, asked for 1 m/s along -x: for 0.4 s the law turns it in place
+        // (4 rad/s at most: the heading error stays beyond ROTATE_IN_PLACE), so it is where it
+        // stood, where a straight-line prediction puts it 0.4 m behind.
+        let (x, heading, twist) = ahead(4, 0.0, Twist::default(), DVec2::new(-1.0, 0.0));
+        assert!(x.length() < 1e-12, "{x}");
+        assert!(heading > 1.0 && twist.v == 0.0, "{heading} {twist:?}");
+        // Asked along its heading, it goes straight on within its acceleration.
+        let (x, heading, twist) = ahead(10, 0.0, Twist::default(), DVec2::new(1.0, 0.0));
+        assert!(x.y.abs() < 1e-12 && heading.abs() < 1e-12, "{x} {heading}");
+        assert!(x.x > 0.9 && x.x <= 1.0 + 1e-9, "{x}");
+        assert!((twist.v - 1.0).abs() < 1e-9, "{twist:?}");
+        // Asked to stand while driving at 2 m/s, it brakes within its window.
+        let (x, _, twist) = ahead(10, 0.0, Twist { v: 2.0, omega: 0.0 }, DVec2::ZERO);
+        let brake = 2.0 * 2.0 / (2.0 * DriveLimits::JACKAL.max_accel);
+        assert!(x.x > 0.0 && x.x <= brake && twist.v == 0.0, "{x} {twist:?}");
     }
 }

@@ -69,6 +69,23 @@ const KEEP_SLACK: f64 = 1e-4;
 /// How far the covering circle's room is looked for (m).
 const TURN_ROOM_RANGE: f64 = 1.0;
 
+/// The twist the law asks for (steps 1 and 2 of the module doc, before the window) to follow
+/// the world velocity `desired` from `heading`, controlled every `dt`.
+pub fn wanted(heading: f64, desired: DVec2, limits: &DriveLimits, dt: f64) -> Twist {
+    let speed = desired.length().min(limits.max_speed);
+    if speed < 1e-9 {
+        return Twist::default();
+    }
+    let alpha = wrap(desired.to_angle() - heading);
+    let omega = (alpha / TURN_TIME.max(dt)).clamp(-limits.max_turn_rate, limits.max_turn_rate);
+    let v = if alpha.abs() < ROTATE_IN_PLACE {
+        speed * alpha.cos()
+    } else {
+        0.0
+    };
+    Twist { v, omega }
+}
+
 /// The twist that follows the desired world velocity `desired` from the pose and twist of
 /// `obs`, for a robot with `limits` (see the module doc).
 pub fn track(
@@ -93,18 +110,7 @@ pub fn track(
     } else {
         wrap(desired.to_angle() - obs.heading)
     };
-    let wanted = if speed < 1e-9 {
-        Twist::default()
-    } else {
-        let omega = (alpha / TURN_TIME.max(dt)).clamp(-limits.max_turn_rate, limits.max_turn_rate);
-        let v = if alpha.abs() < ROTATE_IN_PLACE {
-            speed * alpha.cos()
-        } else {
-            0.0
-        };
-        Twist { v, omega }
-    };
-    let twist = limits.window(obs.twist, wanted, dt);
+    let twist = limits.window(obs.twist, wanted(obs.heading, desired, limits, dt), dt);
     let r = setup.body(obs.heading);
     let margin = env
         .body_guard_margin(obs.position, r, speed * dt)
