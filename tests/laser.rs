@@ -3,7 +3,8 @@
 //! for bit, and bad laser tables are refused naming the field and the rule.
 
 use stack_tests::{
-    jackal_version, laser_version, plan_json, planner, report, scratch, start_stack,
+    hybrid_reaches, hybrid_reaches_with, jackal_version, laser_version, plan_json, planner, report,
+    scratch, start_stack,
 };
 
 /// Every planner, `dwa` included, runs on the laser's scans alone, with the Jackal, among
@@ -54,38 +55,9 @@ fn every_planner_runs_on_the_laser_with_no_collision() {
 #[test]
 fn the_hybrid_turns_out_of_a_wedge_no_straight_step_leaves() {
     let dir = scratch("laser-wedge");
-    let out = planner(&[
-        "generate",
-        "barn-like",
-        "--robot",
-        "jackal",
-        "--seed",
-        "6161",
-        "--count",
-        "34",
-        "--out",
-        &dir.display().to_string(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = std::fs::read_to_string(dir.join("barn-like-033.toml")).expect("generated");
-    let file = dir.join("wedge-laser.toml");
-    std::fs::write(&file, with_laser(&text)).expect("write");
-    let r = report(&planner(&[
-        "plan",
-        "--scenario",
-        &file.display().to_string(),
-        "--algorithm",
-        "hybrid",
-        "--params",
-        "launch/params/barn-jackal.toml",
-        "--json",
-    ]));
-    assert_eq!(r["outcome"], "reached", "{r}");
-    assert!(r["min_clearance"].as_f64() > Some(0.0), "{r}");
+    let args = ["barn-like", "--robot", "jackal", "--seed", "6161"];
+    let file = generated_on_laser(&dir, &args, 33);
+    hybrid_reaches_with(&file, &["--params", "launch/params/barn-jackal.toml"]);
 }
 
 /// A differential robot that turns at 1.5 rad/s, on the laser, standing in the lane of a
@@ -96,40 +68,33 @@ fn the_hybrid_turns_out_of_a_wedge_no_straight_step_leaves() {
 #[test]
 fn the_hybrid_predicts_a_slow_turning_robot_out_of_a_movers_way() {
     let dir = scratch("laser-mover-lane");
-    let out = planner(&[
-        "generate",
-        "differential",
-        "--seed",
-        "101",
-        "--count",
-        "68",
-        "--out",
-        &dir.display().to_string(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = std::fs::read_to_string(dir.join("differential-067.toml")).expect("generated");
-    let file = dir.join("lane-laser.toml");
-    std::fs::write(&file, with_laser(&text)).expect("write");
-    let r = report(&plan_json(&file, "hybrid", None));
-    assert_eq!(r["outcome"], "reached", "{r}");
-    assert!(r["min_clearance"].as_f64() > Some(0.0), "{r}");
+    let file = generated_on_laser(&dir, &["differential", "--seed", "101"], 67);
+    hybrid_reaches(&file);
 }
 
-/// A scene's `[sensor]` table replaced by the laser of the defaults (the challenge's).
-fn with_laser(text: &str) -> String {
+/// Scene `index` of the suite `planner generate ARGS` writes into `dir`, with the laser of the
+/// defaults (the challenge's) in place of its `[sensor]` table, as `dir/laser.toml`.
+fn generated_on_laser(dir: &std::path::Path, args: &[&str], index: usize) -> std::path::PathBuf {
+    let (count, out) = ((index + 1).to_string(), dir.display().to_string());
+    let mut all = vec!["generate"];
+    all.extend_from_slice(args);
+    all.extend(["--count", &count, "--out", &out]);
+    let o = planner(&all);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let name = format!("{}-{index:03}.toml", args[0]);
+    let text = std::fs::read_to_string(dir.join(&name)).expect("generated");
     let start = text.find("[sensor]\n").expect("a [sensor] table");
     let end = text[start..]
         .find("\n\n")
         .map_or(text.len(), |i| start + i + 1);
-    format!(
+    let laser = format!(
         "{}[sensor]\nkind = \"laser\"\n{}",
         &text[..start],
         &text[end..]
-    )
+    );
+    let file = dir.join("laser.toml");
+    std::fs::write(&file, laser).expect("write");
+    file
 }
 
 /// A lockstep stack with a laser (`sensor-sim` casting the scans and publishing them on

@@ -123,14 +123,22 @@ pub fn scratch(name: &str) -> PathBuf {
 /// Runs the hybrid on `file` and holds it to reaching the goal with positive clearance;
 /// returns its report.
 pub fn hybrid_reaches(file: &Path) -> serde_json::Value {
-    let r = report(&planner(&[
+    hybrid_reaches_with(file, &[])
+}
+
+/// [`hybrid_reaches`] with more arguments of `planner plan` (`--params FILE`, `--set K=V`).
+pub fn hybrid_reaches_with(file: &Path, extra: &[&str]) -> serde_json::Value {
+    let file_arg = file.display().to_string();
+    let mut args = vec![
         "plan",
         "--scenario",
-        &file.display().to_string(),
+        &file_arg,
         "--algorithm",
         "hybrid",
         "--json",
-    ]));
+    ];
+    args.extend_from_slice(extra);
+    let r = report(&planner(&args));
     assert_eq!(r["outcome"], "reached", "{}: {r}", file.display());
     assert!(
         r["min_clearance"].as_f64() > Some(0.0),
