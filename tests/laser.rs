@@ -72,6 +72,20 @@ fn the_hybrid_predicts_a_slow_turning_robot_out_of_a_movers_way() {
     hybrid_reaches(&file);
 }
 
+/// A differential robot on the laser passing a mover that turns back at the end of its line
+/// (`planner generate differential --seed 111`, scene 63): the hybrid keeps a margin from the
+/// mover's prediction that grows with the time ahead, and is not caught by the turn (it
+/// followed the mover's wake at 2 m/s and was hit when it came back).
+#[test]
+fn the_hybrid_keeps_a_growing_margin_from_a_mover_that_may_turn_back() {
+    let dir = scratch("laser-mover-turn");
+    hybrid_reaches(&generated_on_laser(
+        &dir,
+        &["differential", "--seed", "111"],
+        63,
+    ));
+}
+
 /// Scene `index` of the suite `planner generate ARGS` writes into `dir`, with the laser of the
 /// defaults (the challenge's) in place of its `[sensor]` table, as `dir/laser.toml`.
 fn generated_on_laser(dir: &std::path::Path, args: &[&str], index: usize) -> std::path::PathBuf {

@@ -16,6 +16,11 @@ use crate::world::{DriveLimits, Environment, Geom, Twist};
 const PREDICTION_STEP: f64 = 0.1;
 /// Clearance the hybrid keeps from a predicted obstacle (m, beyond its disc).
 const PREDICTION_MARGIN: f64 = 0.05;
+/// How fast that margin grows with the time ahead for a differential robot (m/s: 0.4 m at
+/// the 2 s horizon). A mover may turn back (at the end of a patrol, a person changing their
+/// mind) where its velocity says it goes on, and a robot that turns before it goes cannot
+/// step aside late, as a holonomic one does (which keeps the 5 cm).
+const PREDICTION_GROWTH: f64 = 0.2;
 
 /// Where a differential robot at `pose` (position, heading, twist) is [`PREDICTION_STEP`]
 /// later following the world velocity `v` as the tracking law drives it (turning toward it
@@ -79,13 +84,21 @@ impl Follower {
         let preferred = to.normalize_or_zero() * speed;
         out.f_att = to;
         out.f_total = preferred;
+        let growth = if setup.drive.is_some() {
+            PREDICTION_GROWTH
+        } else {
+            0.0
+        };
         // The moving obstacles that can come near within the horizon, with their velocities.
         let movers: Vec<(&Geom, DVec2)> = env
             .sensed_geoms()
             .filter(|(o, _)| o.is_moving())
             .map(|(o, g)| (g, o.velocity))
             .filter(|(g, v)| {
-                let reach = (v.length() + cap) * p.prediction_horizon + r + PREDICTION_MARGIN;
+                let reach = (v.length() + cap) * p.prediction_horizon
+                    + r
+                    + PREDICTION_MARGIN
+                    + growth * p.prediction_horizon;
                 g.aabb().distance_to(x) <= reach
             })
             .collect();
@@ -107,7 +120,9 @@ impl Follower {
                     }
                 };
                 for (m, u) in &movers {
-                    if m.translated(*u * t).separation(at).distance < r + PREDICTION_MARGIN {
+                    if m.translated(*u * t).separation(at).distance
+                        < r + PREDICTION_MARGIN + growth * t
+                    {
                         return Some(t);
                     }
                 }
