@@ -86,6 +86,30 @@ fn the_hybrid_keeps_a_growing_margin_from_a_mover_that_may_turn_back() {
     ));
 }
 
+/// The Jackal on the laser with `fusion`, in front of a post in a BARN-like world (`planner
+/// generate barn-like --robot jackal --seed 7373`, world 17), where the step guard stops every
+/// straight step (the footprint as it stands, swept along it): the tracking law is handed the
+/// way the field wants and turns onto it, where a robot told to stand stayed until
+/// `max_escapes`.
+#[test]
+fn fusion_turns_where_the_step_guard_stops_a_straight_step() {
+    let dir = scratch("laser-guard");
+    let args = ["barn-like", "--robot", "jackal", "--seed", "7373"];
+    let file = generated_on_laser(&dir, &args, 17);
+    let r = report(&planner(&[
+        "plan",
+        "--scenario",
+        &file.display().to_string(),
+        "--algorithm",
+        "fusion",
+        "--params",
+        "launch/params/barn-jackal.toml",
+        "--json",
+    ]));
+    assert_eq!(r["outcome"], "reached", "{r}");
+    assert!(r["min_clearance"].as_f64() > Some(0.0), "{r}");
+}
+
 /// Scene `index` of the suite `planner generate ARGS` writes into `dir`, with the laser of the
 /// defaults (the challenge's) in place of its `[sensor]` table, as `dir/laser.toml`.
 fn generated_on_laser(dir: &std::path::Path, args: &[&str], index: usize) -> std::path::PathBuf {
