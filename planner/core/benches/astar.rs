@@ -22,7 +22,7 @@ use std::time::Instant;
 
 use ordered_float::OrderedFloat;
 use planner::global::{AStar, Grid, SQRT2, octile};
-use planner::world::{GridMap, load_scen};
+use planner::world::{GridMap, SCEN_TOLERANCE, load_scen};
 use rand::{Rng, SeedableRng};
 
 /// The maps to time: each `--map FILE.map` given (its `.scen` beside it), else every `.map`
@@ -378,7 +378,7 @@ fn main() {
         let int_s = started.elapsed().as_secs_f64();
         // Every search against the `.scen` cost: ours, plain A* and both baselines.
         let off = |c: &Option<f64>, p: &planner::world::ScenProblem| {
-            c.is_none_or(|c| (c - p.optimal_length).abs() >= 1e-4)
+            c.is_none_or(|c| (c - p.optimal_length).abs() > SCEN_TOLERANCE)
         };
         let count = |costs: &[Option<f64>]| {
             costs
@@ -389,14 +389,15 @@ fn main() {
         };
         let mismatches = count(&ours);
         for (name, costs) in [
+            ("ours", &ours),
             ("plain A*", &plain),
             ("pathfinding f64", &theirs),
             ("pathfinding u64", &integer),
         ] {
             let n = count(costs);
-            if n > 0 || mismatches > 0 {
+            if n > 0 {
                 eprintln!(
-                    "error: {}: {n} of {} costs of {name} ({mismatches} of ours) differ from the optimal lengths of {}",
+                    "error: {}: {n} of {} costs of {name} differ from the optimal lengths of {}",
                     map_path.display(),
                     problems.len(),
                     scen_of(&map_path).display()

@@ -325,19 +325,7 @@ impl Planner {
         } else {
             let body = self.setup.body(obs.heading);
             let guarded = step_guard(&self.env, x, velocity, body, self.setup.dt);
-            // A differential robot does not step straight: a step the guard stops (the
-            // footprint as it stands, swept along it) may be one the tracking law turns onto,
-            // in place or along an arc, each checked for itself; told to stand, it stands
-            // there for good. (With movers sensed, the guard's stop stands.)
-            let guarded = if self.setup.drive.is_some()
-                && guarded.length() < 1e-9
-                && velocity.length() > 1e-9
-                && !self.env.sensed().any(|o| o.is_moving())
-            {
-                velocity
-            } else {
-                guarded
-            };
+            let guarded = safety::turn_rather_than_stand(&self.setup, &self.env, velocity, guarded);
             // Near a mover, the hybrid's shield as well: the step swept relative to each
             // mover's own motion must stay clear of it (the guard sees it where it is now).
             // With a laser, a step is held against the tracked movers for a quarter second.

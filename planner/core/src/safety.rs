@@ -166,6 +166,29 @@ pub fn speed_cap(
 /// Clearance the hybrid's shield keeps over the next step (m).
 pub const SHIELD_MARGIN: f64 = 0.005;
 
+/// What a differential robot is told when a straight-step check (the hybrid's shield, the
+/// other planners' step guard) stopped the velocity `wanted` altogether (`checked` zero): it
+/// does not step straight but turns onto the way (in place, along an arc, by a manoeuvre),
+/// and the tracking law checks each of those for itself, so with no mover sensed it is
+/// handed `wanted`; told to stand within a centimetre or two of posts, it stood there for
+/// good. Otherwise, and with a mover sensed (where the stop stands), `checked`.
+pub(crate) fn turn_rather_than_stand(
+    setup: &PlannerSetup,
+    env: &Environment,
+    wanted: DVec2,
+    checked: DVec2,
+) -> DVec2 {
+    if checked == DVec2::ZERO
+        && wanted != DVec2::ZERO
+        && setup.drive.is_some()
+        && !env.sensed().any(|o| o.is_moving())
+    {
+        wanted
+    } else {
+        checked
+    }
+}
+
 /// The hybrid's safety shield: the commanded velocity `v` if the robot's disc swept along it
 /// for one step stays [`SHIELD_MARGIN`] clear of everything it knows (walls, the static map,
 /// the sensed obstacles where they are now, and each moving one along its own motion over

@@ -178,24 +178,12 @@ impl Follower {
             _ => {
                 let v = self.hybrid_velocity(setup, env, obs, out);
                 let safe = crate::safety::shield(setup, env, x, obs.heading, v);
-                // No straight step is clear, but a differential robot does not step
-                // straight: it turns toward the way it wants (in place, along an arc, by a
-                // manoeuvre), and the tracking law checks each of those for itself; told to
-                // stand, it would stand there for good. (With movers near, the shield's
-                // stop stands.)
-                let turns = safe == DVec2::ZERO
-                    && v != DVec2::ZERO
-                    && setup.drive.is_some()
-                    && !env.sensed().any(|o| o.is_moving());
-                if turns {
-                    v
-                } else {
-                    if safe != v {
-                        out.f_total = safe;
-                        self.yielding |= env.sensed().any(|o| o.is_moving());
-                    }
-                    safe
+                let safe = crate::safety::turn_rather_than_stand(setup, env, v, safe);
+                if safe != v {
+                    out.f_total = safe;
+                    self.yielding |= env.sensed().any(|o| o.is_moving());
                 }
+                safe
             }
         };
         out.path_segment = Some(self.plan.segment);
