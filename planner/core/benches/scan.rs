@@ -1,7 +1,9 @@
-//! The laser's ray casting (720 beams over 270 degrees, the BARN Jackal's scanner) and the
-//! obstacle layer's update from a scan, per control step, against today's shape-sensor step
-//! measured in the same run: the hybrid's control step handed the obstacles' exact shapes.
-//! (The planners' step on the layer is issue 26's next part.) Two worlds: a generated BARN-like world (a few
+//! The laser's ray casting (720 beams over 270 degrees, the BARN Jackal's scanner), the
+//! obstacle layer's update from a scan, the whole perception (layer, tracker, the obstacles it
+//! passes on) and the hybrid's step on it, per control step, against today's shape-sensor
+//! step measured in the same run: the hybrid's control step handed the obstacles' exact
+//! shapes.
+//! Two worlds: a generated BARN-like world (a few
 //! hundred cylinders) and a generated indoor building (a ROS map: walls and furniture as
 //! rectangles). Prints a table and writes `target/bench/scan.json`.
 //!
@@ -11,10 +13,10 @@ use std::path::Path;
 use std::time::Instant;
 
 use glam::DVec2;
-use planner::global::{LayerParams, ScanLayer, Tracker, TrackerParams};
-use planner::params::Params;
+use planner::global::{LayerParams, Perception, ScanLayer, Tracker, TrackerParams};
+use planner::params::{Params, PerceptionParams};
 use planner::world::laser::{Laser, LaserSpec, Scan};
-use planner::world::{Geom, Scenario, SensedObstacle};
+use planner::world::{Environment, Geom, Scenario, SensedObstacle, Twist};
 use planner::{Algorithm, Observation, Planner, StepOutput};
 use rand::SeedableRng;
 
@@ -22,8 +24,10 @@ use rand::SeedableRng;
 mod bench_json;
 use bench_json::write_json;
 
-/// Scans (and steps) timed per world.
+/// Scans (and steps) timed per world: the first of the hybrid's run.
 const STEPS: usize = 2000;
+/// Times each measure is taken (the median is reported).
+const REPEATS: usize = 5;
 
 fn scenarios() -> Vec<(&'static str, Scenario)> {
     let barn = planner::generate::barn_like(1, 0);
@@ -42,106 +46,69 @@ fn scenarios() -> Vec<(&'static str, Scenario)> {
 
 fn main() {
     println!(
-        "| world | static shapes | ray casting, 720 beams (us/scan) | obstacle layer update (us/scan) | shape step: hybrid on exact shapes (us/step) | laser step: perception and hybrid on the scan (us/step) | ratio of casting and the laser step to the shape step |"
+        "| world | static shapes | ray casting, 720 beams (us/scan) | obstacle layer update (us/scan) | perception: layer, tracker, obstacles out (us/scan) | shape step: hybrid on exact shapes (us/step) | laser step: perception and hybrid on the scan (us/step) | ratio of casting and the laser step to the shape step |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
     let mut json = Vec::new();
     for (name, s) in scenarios() {
         let statics: Vec<Geom> = s.static_obstacles().iter().filter_map(Geom::new).collect();
         let n = statics.len();
-        let mut laser = Laser::new(LaserSpec::jackal(), s.bounds, statics);
+        let spec = LaserSpec::jackal();
+        // The hybrid's own run through the world, once with each sensor: the steps replayed
+        // below are the poses it drove, the scans it took and the shapes it was told.
+        let shapes = recorded(&s, None);
+        let lasered = recorded(&s, Some(spec));
+        let mut laser = Laser::new(spec, s.bounds, statics);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let mut ranges = vec![0f32; LaserSpec::jackal().beams];
-        // Poses along the straight line from start to goal, turning as they go.
-        let pose = |k: usize| {
-            let t = k as f64 / STEPS as f64;
-            (
-                s.robot.start.lerp(s.robot.goal, t),
-                t * std::f64::consts::TAU,
-            )
+        let mut ranges = vec![0f32; spec.beams];
+        let cast = || {
+            let started = Instant::now();
+            let mut sum = 0.0f64;
+            for r in &lasered {
+                laser.scan(r.position, r.heading, &[], &mut rng, &mut ranges);
+                sum += f64::from(ranges[360]);
+            }
+            std::hint::black_box(sum);
+            per_step(started, lasered.len())
         };
-        laser.scan(pose(0).0, 0.0, &[], &mut rng, &mut ranges);
-        let started = Instant::now();
-        let mut sum = 0.0f64;
-        for k in 0..STEPS {
-            let (x, h) = pose(k);
-            laser.scan(x, h, &[], &mut rng, &mut ranges);
-            sum += f64::from(ranges[360]);
-        }
-        let scan_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
-        std::hint::black_box(sum);
         // The obstacle layer's update from each scan (marking and ray-traced clearing).
-        let spec = LaserSpec::jackal();
-        let mut layer = ScanLayer::new(&s.bounds, 0.05, LayerParams::default());
-        let scans: Vec<Vec<f32>> = (0..64)
-            .map(|k| {
-                let (x, h) = pose(k * STEPS / 64);
-                laser.scan(x, h, &[], &mut rng, &mut ranges);
-                ranges.clone()
-            })
-            .collect();
-        let started = Instant::now();
-        for k in 0..STEPS {
-            let (x, h) = pose(k / 64 * 64);
-            layer.update(
-                &Scan::of(&spec, k as f64 * 0.05, x, h, &scans[k % 64]),
-                |_| false,
-            );
-        }
-        let layer_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
-        // Today's step: the hybrid given the static obstacles as exact shapes.
-        let sensed: Vec<SensedObstacle> = s
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(i, o)| SensedObstacle {
-                id: i as u32,
-                shape: o.shape.clone(),
-                velocity: DVec2::ZERO,
-            })
-            .collect();
+        let layer = || {
+            let mut layer = ScanLayer::new(&s.bounds, 0.05, LayerParams::default());
+            let started = Instant::now();
+            for r in &lasered {
+                layer.update(&r.scan(&spec), |_| false);
+            }
+            per_step(started, lasered.len())
+        };
+        // The perception alone, as the planner runs it (the layer, the tracker, the known
+        // map (the grid map's cells; the world's shapes are the laser's to find) watched where
+        // it is a grid, the obstacles it passes on).
         let setup = planner::sim::planner_setup(&s, &Params::default());
-        let mut p = Planner::new(Algorithm::Hybrid, setup);
-        let mut out = StepOutput::default();
-        let started = Instant::now();
-        for k in 0..STEPS {
-            let obs = Observation {
-                step: k as u64,
-                time: k as f64 * s.sim.dt,
-                position: s.robot.start + DVec2::new((k % 7) as f64 * 0.01, 0.0),
-                velocity: DVec2::ZERO,
-                heading: s.robot.heading,
-                twist: Default::default(),
-                obstacles: &sensed,
-                scan: None,
-            };
-            p.step_into(&obs, &mut out);
-        }
-        let step_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
-        // The laser's step: the same hybrid told one of the scans above, its perception (the
-        // layer's update, the tracker, the cells as obstacles) and its step on what it made.
-        let setup = planner::sim::planner_setup(&s, &Params::default());
-        let mut p = Planner::new(Algorithm::Hybrid, setup);
-        let spec = LaserSpec::jackal();
-        let started = Instant::now();
-        for k in 0..STEPS {
-            let x = s.robot.start + DVec2::new((k % 7) as f64 * 0.01, 0.0);
-            let t = k as f64 * s.sim.dt;
-            let obs = Observation {
-                step: k as u64,
-                time: t,
-                position: x,
-                velocity: DVec2::ZERO,
-                heading: s.robot.heading,
-                twist: Default::default(),
-                obstacles: &[],
-                scan: Some(Scan::of(&spec, t, x, s.robot.heading, &scans[0])),
-            };
-            p.step_into(&obs, &mut out);
-        }
-        let laser_step_us = started.elapsed().as_secs_f64() * 1e6 / STEPS as f64;
+        let env = Environment::new(s.bounds, setup.static_map.clone());
+        let perception = || {
+            let mut perception = Perception::new(&env, PerceptionParams::default())
+                .watching_map(&env, setup.map_cell);
+            let mut perceived = Vec::new();
+            let started = Instant::now();
+            for r in &lasered {
+                perception.update(&r.scan(&spec), &env, &mut perceived);
+            }
+            std::hint::black_box(perceived.len());
+            per_step(started, lasered.len())
+        };
+        // Today's step: the hybrid told the exact shapes its run was told; the laser's step:
+        // the hybrid told its run's scans (its perception, then its step on what that made).
+        let step = || replayed(&s, &shapes, None);
+        let laser_step = || replayed(&s, &lasered, Some(spec));
+        let [scan_us, layer_us, perception_us, step_us, laser_step_us] = medians([
+            as_dyn(cast),
+            as_dyn(layer),
+            as_dyn(perception),
+            as_dyn(step),
+            as_dyn(laser_step),
+        ]);
         println!(
-            "| {name} | {n} | {scan_us:.1} | {layer_us:.1} | {step_us:.1} | {laser_step_us:.1} | {:.2} |",
+            "| {name} | {n} | {scan_us:.1} | {layer_us:.1} | {perception_us:.1} | {step_us:.1} | {laser_step_us:.1} | {:.2} |",
             (scan_us + laser_step_us) / step_us
         );
         json.push(serde_json::json!({
@@ -149,6 +116,7 @@ fn main() {
             "static_shapes": n,
             "ray_cast_720_us": scan_us,
             "layer_update_us": layer_us,
+            "perception_us": perception_us,
             "shape_step_us": step_us,
             "laser_step_us": laser_step_us,
             "ratio": (scan_us + laser_step_us) / step_us,
@@ -159,6 +127,100 @@ fn main() {
         "scan",
         &serde_json::json!({ "worlds": json, "tracking": tracking }),
     );
+}
+
+/// Each measure taken [`REPEATS`] times, in turn with the others (a machine's speed
+/// drifts over a run), and the median of each.
+fn medians<const N: usize>(mut measures: [Box<dyn FnMut() -> f64 + '_>; N]) -> [f64; N] {
+    let mut taken = [[0.0; REPEATS]; N];
+    for r in 0..REPEATS {
+        for (row, f) in taken.iter_mut().zip(measures.iter_mut()) {
+            row[r] = f();
+        }
+    }
+    taken.map(|mut t| {
+        t.sort_by(f64::total_cmp);
+        t[REPEATS / 2]
+    })
+}
+
+fn as_dyn<'a>(f: impl FnMut() -> f64 + 'a) -> Box<dyn FnMut() -> f64 + 'a> {
+    Box::new(f)
+}
+
+/// One step of a recorded run: the pose, what the robot was doing, and what it sensed.
+struct Recorded {
+    time: f64,
+    position: DVec2,
+    heading: f64,
+    velocity: DVec2,
+    twist: Twist,
+    ranges: Vec<f32>,
+    sensed: Vec<SensedObstacle>,
+}
+
+impl Recorded {
+    fn scan<'a>(&'a self, spec: &LaserSpec) -> Scan<'a> {
+        Scan::of(spec, self.time, self.position, self.heading, &self.ranges)
+    }
+}
+
+/// The hybrid's run through `s` with the shape sensor (`laser` none) or that laser: each
+/// step's pose, the velocity and twist it drove there with (the step before's command) and
+/// what it sensed, for at most `STEPS` steps.
+fn recorded(s: &Scenario, laser: Option<LaserSpec>) -> Vec<Recorded> {
+    let mut s = s.clone();
+    if laser.is_some() {
+        s.sensor.laser = laser;
+    }
+    let mut out: Vec<Recorded> = Vec::new();
+    let mut last = (DVec2::ZERO, Twist::default());
+    planner::sim::run(&s, Algorithm::Hybrid, &Params::default(), |r| {
+        if out.len() < STEPS {
+            out.push(Recorded {
+                time: r.time,
+                position: r.position,
+                heading: r.heading,
+                velocity: last.0,
+                twist: last.1,
+                ranges: r.scan.map(|s| s.ranges.to_vec()).unwrap_or_default(),
+                sensed: if r.scan.is_some() {
+                    Vec::new()
+                } else {
+                    r.sensed.to_vec()
+                },
+            });
+        }
+        last = (r.output.velocity, r.output.twist.unwrap_or_default());
+    });
+    out
+}
+
+/// A fresh hybrid stepped through a recorded run (its scans with `laser`, else its shapes):
+/// microseconds a step.
+fn replayed(s: &Scenario, run: &[Recorded], laser: Option<LaserSpec>) -> f64 {
+    let setup = planner::sim::planner_setup(s, &Params::default());
+    let mut p = Planner::new(Algorithm::Hybrid, setup);
+    let mut out = StepOutput::default();
+    let started = Instant::now();
+    for (k, r) in run.iter().enumerate() {
+        let obs = Observation {
+            step: k as u64,
+            time: r.time,
+            position: r.position,
+            velocity: r.velocity,
+            heading: r.heading,
+            twist: r.twist,
+            obstacles: &r.sensed,
+            scan: laser.as_ref().map(|spec| r.scan(spec)),
+        };
+        p.step_into(&obs, &mut out);
+    }
+    per_step(started, run.len())
+}
+
+fn per_step(started: Instant, steps: usize) -> f64 {
+    started.elapsed().as_secs_f64() * 1e6 / steps.max(1) as f64
 }
 
 /// The tracker's error on the shipped `movers` scenes: the robot driven straight from start to

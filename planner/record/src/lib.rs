@@ -57,7 +57,7 @@ use re_sdk_types::archetypes::{
 };
 use re_sdk_types::datatypes::Quaternion;
 
-use planner::global::Perception;
+use planner::global::{FreeSpace, Perception};
 use planner::world::laser::Scan;
 use planner::world::{ObstacleRef, SensedObstacle, Shape};
 use planner::{Algorithm, Event, PlannerSetup, StepOutput};
@@ -273,6 +273,9 @@ pub struct Recorder {
     /// Scratch: the scan's hits, the costmap's pixels.
     hits: Vec<[f32; 2]>,
     pixels: Vec<u8>,
+    /// What the beams have seen empty (drawn faint under the marks), made at the first scan
+    /// over the obstacle layer's cells.
+    free: Option<FreeSpace>,
 }
 
 /// Which of the entities with a fixed size have had it logged (see [`Recorder`]).
@@ -469,6 +472,7 @@ impl Recorder {
             rays_at: Vec::new(),
             hits: Vec::new(),
             pixels: Vec::new(),
+            free: None,
         })
     }
 
@@ -539,13 +543,21 @@ impl Recorder {
             ),
         )
         .map_err(write_err)?;
+        let layer = perception.layer();
+        let free = self.free.get_or_insert_with(|| {
+            FreeSpace::new(
+                layer.frame(),
+                layer.resolution(),
+                layer.params().raytrace_range,
+            )
+        });
+        free.update(scan);
         if !step.is_multiple_of(COSTMAP_EVERY) {
             return Ok(());
         }
         // The layer's window around the robot, pixel (u, v) the cell u right and v up of its
         // lower-left corner (the map is drawn +y up): marked cells opaque, cells a beam
         // crossed faint, the rest transparent.
-        let layer = perception.layer();
         let res = layer.resolution();
         let (w, h, lo) = layer.frame();
         let cell = |p: DVec2| ((p - lo) / res).floor();
@@ -565,7 +577,7 @@ impl Recorder {
                 let px = &mut self.pixels[(v * pw + u) * 4..][..4];
                 if layer.is_marked(c, time) {
                     px.copy_from_slice(&[255, 140, 0, 230]);
-                } else if layer.free_seen(c) {
+                } else if free.is_seen(c) {
                     px.copy_from_slice(&[120, 200, 255, 40]);
                 }
             }

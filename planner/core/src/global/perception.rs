@@ -34,7 +34,7 @@ use super::scan_layer::{LayerParams, ScanLayer};
 use super::stale_map::StaleMap;
 use super::tracker::{Track, Tracker, TrackerParams};
 use crate::params::PerceptionParams;
-use crate::world::laser::Scan;
+use crate::world::laser::{Beam, Scan};
 use crate::world::{Environment, SensedObstacle, Shape};
 
 /// Scans a track must have been seen in before it counts as a mover.
@@ -79,6 +79,9 @@ pub struct Perception {
     stale: Option<StaleMap>,
     /// Known cells the last scan cleared.
     cleared_now: u32,
+    /// Scratch: this scan's beams, and whether each one's hit is on the static map.
+    beams: Vec<Beam>,
+    known: Vec<bool>,
 }
 
 impl Perception {
@@ -101,6 +104,8 @@ impl Perception {
             reach: Vec::new(),
             stale: None,
             cleared_now: 0,
+            beams: Vec::new(),
+            known: Vec::new(),
         }
     }
 
@@ -161,9 +166,18 @@ impl Perception {
             Some(stale) => stale.update(scan, self.params.raytrace_range),
             None => 0,
         };
-        let known = |p: DVec2| env.known_within(p, tol);
-        self.layer.update(scan, known);
-        self.tracker.update(scan, |p| !env.known_within(p, tol));
+        // The beams and whether each hit is on the static map, worked out once for the layer
+        // and the tracker.
+        scan.beams_into(&mut self.beams);
+        self.known.clear();
+        self.known.extend(
+            self.beams
+                .iter()
+                .map(|b| b.hit.is_some_and(|p| env.known_within(p, tol))),
+        );
+        let known = &self.known;
+        self.layer.update_with(scan, &self.beams, |k| known[k]);
+        self.tracker.update_with(scan, &self.beams, |k| !known[k]);
         out.clear();
         self.reach.clear();
         let res = self.layer.resolution();

@@ -11,15 +11,15 @@
 //!
 //! The layer is the planners' picture of what the static map does not hold: the static map's
 //! own cells are masked out of it (the map is known), so what it marks is what the laser saw
-//! beyond the map, and a map cell that is empty in truth is cleared from a costmap built with
-//! the layer by the same ray tracing (see [`ScanLayer::free_seen`]).
+//! beyond the map; a map cell that is empty in truth is cleared by the same ray tracing
+//! ([`super::StaleMap`]). What the beams have seen empty, which no planner reads, is kept
+//! apart for those who draw it ([`super::FreeSpace`]).
 
 use glam::DVec2;
 
 use super::costmap::{cell_center, cell_of};
 use crate::world::Bounds;
-use crate::world::laser::Scan;
-use crate::world::walk_cells;
+use crate::world::laser::{Beam, Scan};
 
 /// A mark this close before a beam's own hit is not cleared by it (m): a beam that grazes
 /// a post or a wall at a shallow angle runs along the surface it hits, within the slack of
@@ -58,8 +58,7 @@ impl Default for LayerParams {
     }
 }
 
-/// The obstacle layer: per cell, when a hit last marked it (or never), and whether a beam has
-/// ever passed through it.
+/// The obstacle layer: per cell, when a hit last marked it (or never), and where.
 #[derive(Debug, Clone)]
 pub struct ScanLayer {
     origin: DVec2,
@@ -68,8 +67,6 @@ pub struct ScanLayer {
     height: usize,
     /// When the cell was last marked (s), `f32::NEG_INFINITY` if it is not marked.
     marked: Vec<f32>,
-    /// Whether a beam has passed through the cell (the laser saw it empty at least once).
-    seen_free: Vec<bool>,
     /// The marked cells' indices (each once; some may have been cleared or forgotten since).
     live_cells: Vec<u32>,
     /// Per cell, the hit that last marked it.
@@ -77,9 +74,8 @@ pub struct ScanLayer {
     /// Per marked cell, the box of the hits that marked it since it was last unmarked, in
     /// 255ths of the cell from its lower-left corner (min x, min y, max x, max y).
     extents: Vec<[u8; 4]>,
-    /// The last scan's beam directions and hit points (`None`: no hit), computed once a beam
-    /// (buffers kept from scan to scan).
-    beams: Vec<(DVec2, Option<DVec2>)>,
+    /// The scan's beams when [`ScanLayer::update`] works them out (kept from scan to scan).
+    beams: Vec<Beam>,
     params: LayerParams,
 }
 
@@ -97,13 +93,17 @@ impl ScanLayer {
             width,
             height,
             marked: vec![f32::NEG_INFINITY; width * height],
-            seen_free: vec![false; width * height],
             live_cells: Vec::new(),
             points: vec![[0.0; 2]; width * height],
             extents: vec![[0; 4]; width * height],
             beams: Vec::new(),
             params,
         }
+    }
+
+    /// How it marks, clears and forgets.
+    pub fn params(&self) -> LayerParams {
+        self.params
     }
 
     /// The cell size (m).
@@ -125,12 +125,6 @@ impl ScanLayer {
     pub fn is_marked(&self, p: DVec2, time: f64) -> bool {
         self.cell_of(p)
             .is_some_and(|(x, y)| self.live(self.marked[y * self.width + x], time))
-    }
-
-    /// Whether a beam has passed through the cell at `p`.
-    pub fn free_seen(&self, p: DVec2) -> bool {
-        self.cell_of(p)
-            .is_some_and(|(x, y)| self.seen_free[y * self.width + x])
     }
 
     fn live(&self, t: f32, time: f64) -> bool {
@@ -183,60 +177,31 @@ impl ScanLayer {
     /// as in `costmap_2d`, so that a beam grazing a cell another beam hit does not unmark it.
     /// Allocates nothing once the list of live marks has grown to its size.
     pub fn update(&mut self, scan: &Scan, known: impl Fn(DVec2) -> bool) {
+        let mut beams = std::mem::take(&mut self.beams);
+        scan.beams_into(&mut beams);
+        self.update_with(scan, &beams, |k| beams[k].hit.is_some_and(&known));
+        self.beams = beams;
+    }
+
+    /// The same with the scan's beams worked out already ([`Scan::beams_into`]), and
+    /// `known(k)` saying whether beam `k`'s hit is on the static map.
+    pub fn update_with(&mut self, scan: &Scan, beams: &[Beam], known: impl Fn(usize) -> bool) {
         let origin = scan.origin();
         let p = self.params;
-        let range_max = f64::from(scan.range_max);
         // A beam passes within half the beams' spacing of a point it saw through, plus 3 mm
         // (three standard deviations of the challenge laser's noise).
         let half_gap = 0.5 * f64::from(scan.angle_increment);
         let slack = |t: f64| 0.003 + half_gap * t.max(0.0);
-        let n = scan.ranges.len();
-        let mut beams = std::mem::take(&mut self.beams);
-        beams.clear();
-        beams.extend((0..n).map(|k| {
-            let dir = scan.direction(k);
-            let hit = scan
-                .is_hit(k)
-                .then(|| origin + dir * f64::from(scan.ranges[k]));
-            (dir, hit)
-        }));
-        let res = self.resolution;
-        let increment = f64::from(scan.angle_increment).max(1e-9);
-        for k in 0..n {
-            // A beam at `range_min` saw something nearer than it can measure: it says nothing
-            // of the cells along it (as `costmap_2d` drops such readings), not even that they
-            // are empty.
-            if scan.is_too_near(k) {
-                continue;
-            }
-            let r = f64::from(scan.ranges[k]);
-            let dir = beams[k].0;
-            // Clear up to the hit, or the whole beam where nothing was hit.
-            let clear_to = r.min(p.raytrace_range).min(range_max);
-            // A beam that passes a mark within its slack grazes the surface there (a corner, a
-            // face seen edge-on) if a beam within that slack's angle of it hit within a cell
-            // of the mark, or was too near to measure (it hit something within `range_min`):
-            // it does not see through it. Near the laser the slack spans many beams.
-            let grazes = |q: DVec2, t: f64| {
-                let w = (((slack(t) + res) / t.max(1e-3)) / increment).ceil() as usize;
-                let w = w.clamp(1, GRAZE_BEAMS);
-                (k.saturating_sub(w)..(k + w + 1).min(n)).any(|j| {
-                    j != k
-                        && (scan.is_too_near(j)
-                            || beams[j].1.is_some_and(|h| (h - q).length() < res))
-                })
-            };
-            self.trace(origin, dir, clear_to, slack, grazes);
-        }
+        self.clear(scan, beams, slack);
         let time = scan.time as f32;
-        for (&r, &(_, hit)) in scan.ranges.iter().zip(&beams) {
-            let Some(end) = hit else {
+        for (k, (&r, beam)) in scan.ranges.iter().zip(beams).enumerate() {
+            let Some(end) = beam.hit else {
                 continue;
             };
             if f64::from(r) > p.obstacle_range {
                 continue;
             }
-            if known(end) {
+            if known(k) {
                 continue;
             }
             if let Some((x, y)) = self.cell_of(end) {
@@ -282,55 +247,132 @@ impl ScanLayer {
             .retain(|&i| f64::from(marked[i as usize]) > scan.time - memory);
         self.live_cells.sort_unstable();
         self.live_cells.dedup();
-        self.beams = beams;
     }
 
-    /// Walks the cells the ray from `o` along the unit `dir` crosses up to `len` (each once,
-    /// as Amanatides and Woo do). A marked cell is cleared only when the ray passes through
-    /// the hit that marked it (within `slack(t)` of it, ahead of the laser at `t` along the
-    /// ray and at least [`SURFACE`] before the ray's end, and `grazes(q, t)` false: no beam
-    /// within the slack's angle hit within a cell of it or was too near to measure): a beam
-    /// that grazes a cell of a cylinder another beam hit, or passes a corner its neighbours
-    /// hit, saw past it, not through it, and leaves it marked. A cell whose centre the ray
-    /// passes within a quarter cell of was seen empty.
-    fn trace(
-        &mut self,
-        o: DVec2,
-        dir: DVec2,
-        len: f64,
-        slack: impl Fn(f64) -> f64,
-        grazes: impl Fn(DVec2, f64) -> bool,
-    ) {
-        let Some(start) = self.cell_of(o) else {
+    /// Clears the marks this scan's beams see through. A beam clears the cells it crosses
+    /// before its hit (out to `raytrace_range`; a beam at `range_min` says nothing), but a
+    /// marked cell only when the beam passes through the hit that marked it: within
+    /// `slack(t)` of it, ahead of the laser at `t` along the beam, at least [`SURFACE`]
+    /// before the beam's end, and not grazing there (no beam within the slack's angle hit
+    /// within a cell of it or was too near to measure). A beam that grazes a cell of a
+    /// cylinder another beam hit, or passes a corner its neighbours hit, saw past it, not
+    /// through it, and leaves it marked.
+    ///
+    /// The same as walking every beam's cells (as Amanatides and Woo do) and testing the
+    /// marks met on the way, but from the marks' side: each live mark is tested against the
+    /// few beams whose slack can reach its hit (found from its bearing), and a beam counts
+    /// when it enters the mark's cell before its end. The cost is the marks', not the beams'
+    /// length in cells (about 40,000 cells a scan for the challenge's laser).
+    fn clear(&mut self, scan: &Scan, beams: &[Beam], slack: impl Fn(f64) -> f64) {
+        let o = scan.origin();
+        if self.cell_of(o).is_none() {
             return;
+        }
+        let n = beams.len();
+        if n == 0 {
+            return;
+        }
+        let res = self.resolution;
+        let increment = f64::from(scan.angle_increment).max(1e-9);
+        let first = scan.heading + f64::from(scan.angle_min);
+        let range_max = f64::from(scan.range_max);
+        let reach = self.params.raytrace_range.min(range_max);
+        let reach = reach + slack(reach);
+        // Whether beam `k` grazes the surface at `q` (`t` along it): a beam within the slack's
+        // angle of it hit within a cell of `q`, or was too near to measure.
+        let grazes = |k: usize, q: DVec2, t: f64| {
+            let w = (((slack(t) + res) / t.max(1e-3)) / increment).ceil() as usize;
+            let w = w.clamp(1, GRAZE_BEAMS);
+            (k.saturating_sub(w)..(k + w + 1).min(n)).any(|j| {
+                j != k
+                    && (scan.is_too_near(j) || beams[j].hit.is_some_and(|h| (h - q).length() < res))
+            })
         };
-        let frame = (self.origin, self.resolution, (self.width, self.height));
-        let (width, res, lo) = (self.width, self.resolution, self.origin);
-        let (marked, seen_free, points) = (&mut self.marked, &mut self.seen_free, &self.points);
-        walk_cells(frame, o, dir, start, len, |cx, cy, _| {
-            let i = cy * width + cx;
-            // Along the ray and off it (`dir` is a unit vector: no square root).
-            let off = |q: DVec2| {
-                let rel = q - o;
-                (rel.dot(dir), rel.perp_dot(dir).abs())
+        let (lo, width) = (self.origin, self.width);
+        let (marked, points) = (&mut self.marked, &self.points);
+        for &i in &self.live_cells {
+            let i = i as usize;
+            if marked[i] == f32::NEG_INFINITY {
+                continue;
+            }
+            let q = DVec2::new(f64::from(points[i][0]), f64::from(points[i][1]));
+            let rel = q - o;
+            let r = rel.length();
+            if r >= reach || r <= 0.0 {
+                continue;
+            }
+            // The beams that can pass within the slack of `q`: those within asin(slack / r)
+            // of its bearing (the slack grows along the beam, and `t` is at most `r`).
+            let s = slack(r) / r;
+            let spread = if s >= 1.0 {
+                std::f64::consts::FRAC_PI_2
+            } else {
+                s.asin()
             };
-            if !seen_free[i] {
-                let (t, d) = off(cell_center(lo, res, cx, cy));
-                if d <= 0.25 * res && t < len {
-                    seen_free[i] = true;
+            let bearing = (rel.y.atan2(rel.x) - first).rem_euclid(std::f64::consts::TAU);
+            let cell = (i % width, i / width);
+            let sees_through = |k: usize| {
+                if scan.is_too_near(k) {
+                    return false;
                 }
+                let dir = beams[k].dir;
+                let len = f64::from(scan.ranges[k])
+                    .min(self.params.raytrace_range)
+                    .min(range_max);
+                let t = rel.dot(dir);
+                let d = rel.perp_dot(dir).abs();
+                t > 0.0
+                    && d <= slack(t)
+                    && t < len - SURFACE
+                    && enters_cell(lo, res, cell, o, dir, len)
+                    && !grazes(k, q, t)
+            };
+            let cleared = [-std::f64::consts::TAU, 0.0, std::f64::consts::TAU]
+                .iter()
+                .any(|&turn| {
+                    let a = (bearing + turn - spread) / increment;
+                    let b = (bearing + turn + spread) / increment;
+                    if b < -1.0 || a > n as f64 {
+                        return false;
+                    }
+                    let from = (a.floor() - 1.0).max(0.0) as usize;
+                    let to = ((b.ceil() + 1.0) as usize).min(n - 1);
+                    (from..=to).any(sees_through)
+                });
+            if cleared {
+                marked[i] = f32::NEG_INFINITY;
             }
-            if marked[i] > f32::NEG_INFINITY {
-                let q = DVec2::new(f64::from(points[i][0]), f64::from(points[i][1]));
-                let (t, d) = off(q);
-                let e = slack(t);
-                if t > 0.0 && d <= e && t < len - SURFACE && !grazes(q, t) {
-                    marked[i] = f32::NEG_INFINITY;
-                }
-            }
-            true
-        });
+        }
     }
+}
+
+/// Whether the ray from `o` along the unit `dir` enters the cell `(cx, cy)` of the grid at
+/// `lo` with cells of `res` before `len` (the cell containing `o` is entered at 0): the
+/// cells [`crate::world::walk_cells`] visits up to `len`.
+fn enters_cell(
+    lo: DVec2,
+    res: f64,
+    (cx, cy): (usize, usize),
+    o: DVec2,
+    dir: DVec2,
+    len: f64,
+) -> bool {
+    let min = lo + DVec2::new(cx as f64, cy as f64) * res;
+    let max = min + DVec2::splat(res);
+    let mut enter = f64::NEG_INFINITY;
+    let mut exit = f64::INFINITY;
+    for (o, d, a, b) in [(o.x, dir.x, min.x, max.x), (o.y, dir.y, min.y, max.y)] {
+        if d.abs() <= 1e-15 {
+            if o < a || o >= b {
+                return false;
+            }
+        } else {
+            let (t0, t1) = ((a - o) / d, (b - o) / d);
+            enter = enter.max(t0.min(t1));
+            exit = exit.min(t0.max(t1));
+        }
+    }
+    enter <= exit && exit > 0.0 && enter < len
 }
 
 #[cfg(test)]
@@ -387,7 +429,6 @@ mod tests {
         layer.update(&Scan::of(&spec(), 0.0, x, 0.0, &r), |_| false);
         assert!(layer.is_marked(DVec2::new(4.31, 5.0), 0.0));
         assert!(!layer.is_marked(DVec2::new(4.0, 5.0), 0.0));
-        assert!(layer.free_seen(DVec2::new(4.0, 5.0)));
         // The post is taken away: the next scan's beams pass through its cells and clear them.
         let r = scan(Vec::new(), x, 0.0);
         layer.update(&Scan::of(&spec(), 0.05, x, 0.0, &r), |_| false);

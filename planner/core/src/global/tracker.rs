@@ -25,7 +25,7 @@ use std::f64::consts::{PI, TAU};
 use glam::DVec2;
 
 use crate::world::Bounds;
-use crate::world::laser::Scan;
+use crate::world::laser::{Beam, Scan};
 
 /// How clusters are cut and tracks kept.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -129,6 +129,8 @@ pub struct Tracker {
     /// scan saw through, whether a circle was fitted to it).
     clusters: Vec<(DVec2, f64, bool, bool)>,
     points: Vec<DVec2>,
+    /// The scan's beams when [`Tracker::update`] works them out (kept from scan to scan).
+    beams: Vec<Beam>,
     /// Where this scan was taken from.
     origin: DVec2,
     /// How many of `points` stand where the reference scan saw through.
@@ -229,6 +231,15 @@ impl Tracker {
     /// Takes one scan; `keep(p)` says whether a hit at `p` is to be tracked (e.g. not on the
     /// static map).
     pub fn update(&mut self, scan: &Scan, keep: impl Fn(DVec2) -> bool) {
+        let mut beams = std::mem::take(&mut self.beams);
+        scan.beams_into(&mut beams);
+        self.update_with(scan, &beams, |k| beams[k].hit.is_some_and(&keep));
+        self.beams = beams;
+    }
+
+    /// The same with the scan's beams worked out already ([`Scan::beams_into`]), and
+    /// `keep(k)` saying whether beam `k`'s hit is to be tracked.
+    pub fn update_with(&mut self, scan: &Scan, beams: &[Beam], keep: impl Fn(usize) -> bool) {
         let time = scan.time;
         let dt = (time - self.time).max(0.0);
         self.time = time;
@@ -252,7 +263,7 @@ impl Tracker {
             .iter()
             .rposition(|h| h.time <= time - recent_lag)
             .filter(|&i| Some(i) != reference);
-        self.cluster(scan, keep, [reference, recent]);
+        self.cluster(scan, beams, keep, [reference, recent]);
         let full = spare.is_none() && self.history.len() >= HISTORY;
         let mut slot = match spare {
             Some(s) => s,
@@ -439,7 +450,8 @@ impl Tracker {
     fn cluster(
         &mut self,
         scan: &Scan,
-        keep: impl Fn(DVec2) -> bool,
+        beams: &[Beam],
+        keep: impl Fn(usize) -> bool,
         references: [Option<usize>; 2],
     ) {
         self.clusters.clear();
@@ -457,8 +469,10 @@ impl Tracker {
                 last = None;
                 continue;
             }
-            let p = origin + scan.direction(k) * r;
-            if !keep(p) {
+            let Some(p) = beams[k].hit else {
+                continue;
+            };
+            if !keep(k) {
                 self.flush();
                 last = None;
                 continue;

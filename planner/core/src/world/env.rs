@@ -175,7 +175,7 @@ impl Environment {
         let q = Aabb { min: p, max: p }.inflated(d);
         let mut near = false;
         self.index.for_each_overlapping(&q, |i| {
-            near = near || self.statics[i].separation(p).distance <= d;
+            near = near || self.statics[i].within(p, d);
         });
         near
     }

@@ -287,6 +287,24 @@ impl Geom {
         }
     }
 
+    /// Whether `p` lies within `d` (>= 0) of this shape, inside included: `separation(p)`'s
+    /// distance at most `d`, in closed form for discs and rectangles (no projection, no
+    /// normal, no square root: the static-map test of every laser hit).
+    pub fn within(&self, p: DVec2, d: f64) -> bool {
+        match &self.kind {
+            GeomKind::Ball(b) => {
+                let reach = b.radius + d;
+                (p - self.pose.translation).length_squared() <= reach * reach
+            }
+            GeomKind::Cuboid(c) => {
+                let local = self.pose.inverse_transform_point(p);
+                let outside = (local.abs() - c.half_extents).max(DVec2::ZERO);
+                outside.length_squared() <= d * d
+            }
+            GeomKind::Polygon(_) => self.separation(p).distance <= d,
+        }
+    }
+
     /// The distance between two shapes (0 when they touch or overlap).
     pub fn gap(&self, other: &Geom) -> f64 {
         parry2d::query::distance(&self.pose, self.shape(), &other.pose, other.shape())
@@ -401,6 +419,21 @@ impl Geom {
             let t = ((c - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
             let gap = r + ball.radius + margin.max(0.0);
             return (c - (a + ab * t)).length_squared() > gap * gap;
+        }
+        // The boxes' gap bounds the shapes' distance from below: a shape whose box is more
+        // than `margin` from the capsule's is clear of it, with no query (the cells a laser
+        // marked, checked against a plan's segments every step).
+        let reach = r + margin.max(0.0);
+        let (lo, hi) = (
+            a.min(b) - DVec2::splat(reach),
+            a.max(b) + DVec2::splat(reach),
+        );
+        if self.aabb.min.x > hi.x
+            || self.aabb.min.y > hi.y
+            || self.aabb.max.x < lo.x
+            || self.aabb.max.y < lo.y
+        {
+            return true;
         }
         let capsule = Capsule::new(a, b, r);
         match parry2d::query::distance(&Pose::IDENTITY, &capsule, &self.pose, self.shape()) {
@@ -741,6 +774,45 @@ impl GridIndex {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `within` is `separation`'s distance against `d`, for a disc, a turned rectangle and a
+    /// polygon, on points inside, on and about each shape.
+    #[test]
+    fn within_agrees_with_the_separation() {
+        use rand::{Rng, SeedableRng};
+        let shapes = [
+            Shape::Circle {
+                center: DVec2::new(1.0, 2.0),
+                radius: 0.5,
+            },
+            Shape::Rect {
+                center: DVec2::new(-1.0, 0.5),
+                half_extents: DVec2::new(0.4, 0.2),
+                angle: 0.7,
+            },
+            Shape::Polygon {
+                points: vec![
+                    DVec2::new(0.0, -2.0),
+                    DVec2::new(1.0, -2.0),
+                    DVec2::new(0.5, -1.0),
+                ],
+            },
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for shape in &shapes {
+            let g = Geom::new(shape).expect("a shape");
+            let c = shape.center();
+            for _ in 0..20_000 {
+                let p = c + DVec2::new(rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5));
+                let d = rng.random_range(0.0..0.3);
+                let distance = g.separation(p).distance;
+                // Away from the boundary of the test (rounding aside), both say the same.
+                if (distance - d).abs() > 1e-9 {
+                    assert_eq!(g.within(p, d), distance <= d, "{shape:?} {p} {d}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn circle_separation_is_exact() {

@@ -205,6 +205,30 @@ impl<'a> Scan<'a> {
     pub fn is_too_near(&self, k: usize) -> bool {
         self.ranges[k] <= self.range_min + 1e-6
     }
+
+    /// Every beam's direction and hit in the world, into `out` (cleared first; nothing is
+    /// allocated once it has grown to the scan's size): worked out once a scan for all who
+    /// read it (the obstacle layer, the tracker).
+    pub fn beams_into(&self, out: &mut Vec<Beam>) {
+        let origin = self.origin();
+        out.clear();
+        out.extend((0..self.ranges.len()).map(|k| {
+            let dir = self.direction(k);
+            let hit = self
+                .is_hit(k)
+                .then(|| origin + dir * f64::from(self.ranges[k]));
+            Beam { dir, hit }
+        }));
+    }
+}
+
+/// One beam of a scan in the world ([`Scan::beams_into`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Beam {
+    /// Its unit direction ([`Scan::direction`]).
+    pub dir: DVec2,
+    /// Where it hit, if it hit ([`Scan::is_hit`]).
+    pub hit: Option<DVec2>,
 }
 
 /// A laser over a static world: its walls and shapes indexed once.
