@@ -165,6 +165,12 @@ fn bad_flags_are_bad_input() {
     for (suite, flag, value, says) in [
         ("grid15", "--robot", "jackal", "barn-like"),
         ("movers", "--removed", "2", "stale-map"),
+        (
+            "indoor",
+            "--from",
+            "tests/data/ros-maps/tb3_sandbox.yaml",
+            "stale-map",
+        ),
     ] {
         let out = planner(&[
             "generate", suite, flag, value, "--count", "1", "--out", out_dir,
@@ -177,6 +183,58 @@ fn bad_flags_are_bad_input() {
         );
         assert!(!dir.join(format!("{suite}-000.toml")).exists());
     }
+    // A stale-map suite on a map of one's own: a map that does not load is named, a start in
+    // the map's outer wall is refused for every robot (each instance said, none written), and
+    // a start without a goal is a usage error.
+    let missing = planner(&[
+        "generate",
+        "stale-map",
+        "--from",
+        "no-such-map.yaml",
+        "--count",
+        "1",
+        "--out",
+        out_dir,
+    ]);
+    let err = String::from_utf8_lossy(&missing.stderr);
+    assert_eq!(missing.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("no-such-map.yaml") && err.contains("cannot read"),
+        "{err}"
+    );
+    let walled = planner(&[
+        "generate",
+        "stale-map",
+        "--from",
+        "tests/data/ros-maps/tb3_sandbox.yaml",
+        "--start=-9.95,-9.95",
+        "--goal=0,0",
+        "--count",
+        "2",
+        "--out",
+        out_dir,
+    ]);
+    let err = String::from_utf8_lossy(&walled.stderr);
+    assert_eq!(walled.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("instance 0 not written")
+            && err.contains("instance 1 not written")
+            && err.contains("no room at the start (-9.95, -9.95)"),
+        "{err}"
+    );
+    assert!(!dir.join("stale-map-000.toml").exists());
+    let half = planner(&[
+        "generate",
+        "stale-map",
+        "--from",
+        "tests/data/ros-maps/tb3_sandbox.yaml",
+        "--start=0,0",
+        "--out",
+        out_dir,
+    ]);
+    let err = String::from_utf8_lossy(&half.stderr);
+    assert_eq!(half.status.code(), Some(2), "{err}");
+    assert!(err.contains("--goal"), "{err}");
     // A negative command timeout is refused before anything runs.
     let _ = bin("planner");
     let out = Command::new(bin("sensor-sim"))

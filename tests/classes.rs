@@ -51,6 +51,17 @@ fn bench(suite: &str, extra: &[&str], name: &str) -> Vec<HashMap<String, String>
     rows(&std::fs::read_to_string(out.join("results.csv")).expect("results.csv"))
 }
 
+/// Every row of a bench reached its goal.
+fn all_reached(rows: &[HashMap<String, String>]) {
+    for r in rows {
+        assert_eq!(
+            r["outcome"], "reached",
+            "{} {}: {}",
+            r["scenario"], r["algorithm"], r["reason"]
+        );
+    }
+}
+
 /// `planner generate SUITE --out DIR --count N --seed S`, which must succeed.
 fn generate(suite: &str, dir: &std::path::Path, count: u32, seed: u64) {
     let o = planner(&[
@@ -488,6 +499,39 @@ fn indoor_buildings_are_reached_through_their_doorways_and_never_called_unreacha
 }
 
 #[test]
+fn a_stale_map_drawn_on_nav2_s_sandbox_is_reached_by_the_hybrid_and_fusion_dd() {
+    // `planner generate stale-map --from`: two instances on the TurtleBot3 sandbox (Nav2's
+    // map, shipped), things the map lacks across the way, the laser; the hybrid and
+    // fusion-dd reach both with no collision against the truth.
+    let dir = scratch("stale-map-from-sandbox");
+    let o = planner(&[
+        "generate",
+        "stale-map",
+        "--from",
+        "tests/data/ros-maps/tb3_sandbox.yaml",
+        "--count",
+        "2",
+        "--seed",
+        "1",
+        "--out",
+        &dir.display().to_string(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rows = bench(
+        &dir.display().to_string(),
+        &["--algorithms", "fusion-dd,hybrid"],
+        "stale-map-from-sandbox-bench",
+    );
+    assert_eq!(rows.len(), 4);
+    all_reached(&rows);
+}
+
+#[test]
 fn out_of_date_maps_are_reached_by_the_hybrid_and_fusion_dd() {
     // Three `stale-map` buildings of seed 5 (furniture and closed doors the known map lacks,
     // seen only by the laser): the hybrid and fusion-dd reach all three with no collision
@@ -502,11 +546,5 @@ fn out_of_date_maps_are_reached_by_the_hybrid_and_fusion_dd() {
         "stale-map-5-bench",
     );
     assert_eq!(rows.len(), 6);
-    for r in &rows {
-        assert_eq!(
-            r["outcome"], "reached",
-            "{} {}: {}",
-            r["scenario"], r["algorithm"], r["reason"]
-        );
-    }
+    all_reached(&rows);
 }

@@ -32,6 +32,18 @@ pub struct Args {
     /// default, writes the suite without them, bit for bit.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub removed: u32,
+    /// `stale-map` only: draw the suite on this ROS map (a map_server YAML) instead of
+    /// generated buildings: the known map is it (unknown cells as occupied), the truth it
+    /// with 5-20 things added.
+    #[arg(long, value_name = "MAP.yaml")]
+    pub from: Option<PathBuf>,
+    /// With `--from`: the start of every instance, `X,Y` in the map's frame (m); drawn for
+    /// each instance without it (with `--goal`, both or neither).
+    #[arg(long, value_name = "X,Y", value_parser = super::import::parse_point, requires = "from", requires = "goal")]
+    pub start: Option<glam::DVec2>,
+    /// With `--from`: the goal of every instance, `X,Y` in the map's frame (m).
+    #[arg(long, value_name = "X,Y", value_parser = super::import::parse_point, requires = "from", requires = "start")]
+    pub goal: Option<glam::DVec2>,
 }
 
 /// Runs `planner generate`.
@@ -43,7 +55,22 @@ pub fn run(args: Args) -> Result<ExitCode> {
         seed,
         robot,
         removed,
+        from,
+        start,
+        goal,
     } = args;
+    if let Some(map) = from {
+        if suite != Suite::StaleMap {
+            eprintln!(
+                "error: --from {}: a map of one's own is for a stale-map suite only (`{}` draws its own worlds)",
+                map.display(),
+                suite.name()
+            );
+            return Ok(ExitCode::from(2));
+        }
+        let task = start.zip(goal).map(|(a, b)| ((a.x, a.y), (b.x, b.y)));
+        return write_stale_map_from(&out, &map, task, count, seed, removed);
+    }
     if removed > 0 && suite != Suite::StaleMap {
         eprintln!(
             "error: --removed {removed}: things gone in truth are for a stale-map suite only (`{}` has no known map apart from its truth)",
@@ -95,24 +122,85 @@ fn write_stale_map(out: &std::path::Path, count: u32, seed: u64, removed: u32) -
         .with_context(|| format!("{}: cannot create the folder", out.display()))?;
     for i in 0..count {
         let scene = planner::generate::stale_map_with(seed, i, removed);
-        let stem = format!("stale-map-{i:03}");
-        for (file, bytes) in [
-            (format!("{stem}.pgm"), scene.known_pgm.as_slice()),
-            (format!("{stem}.yaml"), scene.known_yaml.as_bytes()),
-            (format!("{stem}-truth.pgm"), scene.truth_pgm.as_slice()),
-            (format!("{stem}-truth.yaml"), scene.truth_yaml.as_bytes()),
-            (format!("{stem}.toml"), scene.toml.as_bytes()),
-        ] {
-            let path = out.join(file);
-            std::fs::write(&path, bytes)
-                .with_context(|| format!("{}: cannot write", path.display()))?;
-        }
+        write_stale_scene(out, i, &scene)?;
     }
     println!(
         "wrote {count} stale-map scenarios with their known and true ROS maps (seed {seed}) to {}",
         out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes a `stale-map` suite drawn on the ROS map `map`. An instance whose robot does not
+/// fit the given task is said on stderr and not written; none written is an error.
+fn write_stale_map_from(
+    out: &std::path::Path,
+    map: &std::path::Path,
+    task: Option<((f64, f64), (f64, f64))>,
+    count: u32,
+    seed: u64,
+    removed: u32,
+) -> Result<ExitCode> {
+    let grid = match planner::world::rosmap::OccupancyGrid::load(map) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("error: --from: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let label = map.file_name().map_or_else(
+        || map.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let base = planner::generate::BaseMap::new(&grid, &label);
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the folder", out.display()))?;
+    let mut written = 0;
+    for i in 0..count {
+        let scene = match planner::generate::stale_map_from(&base, task, seed, i, removed) {
+            Ok(scene) => scene,
+            Err(e) => {
+                eprintln!("{}: instance {i} not written: {e}", map.display());
+                continue;
+            }
+        };
+        write_stale_scene(out, i, &scene)?;
+        written += 1;
+    }
+    if written == 0 {
+        eprintln!(
+            "error: {}: no instance written (every robot tried was refused above)",
+            map.display()
+        );
+        return Ok(ExitCode::from(1));
+    }
+    println!(
+        "wrote {written} of {count} stale-map scenarios on {} with their known and true ROS maps (seed {seed}) to {}",
+        map.display(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes one `stale-map` instance: its scenario, its known and its true maps.
+fn write_stale_scene(
+    out: &std::path::Path,
+    i: u32,
+    scene: &planner::generate::StaleMapScene,
+) -> Result<()> {
+    let stem = format!("stale-map-{i:03}");
+    for (file, bytes) in [
+        (format!("{stem}.pgm"), scene.known_pgm.as_slice()),
+        (format!("{stem}.yaml"), scene.known_yaml.as_bytes()),
+        (format!("{stem}-truth.pgm"), scene.truth_pgm.as_slice()),
+        (format!("{stem}-truth.yaml"), scene.truth_yaml.as_bytes()),
+        (format!("{stem}.toml"), scene.toml.as_bytes()),
+    ] {
+        let path = out.join(file);
+        std::fs::write(&path, bytes)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
+    Ok(())
 }
 
 /// Writes an `indoor` suite: each scenario with its ROS map (PGM and YAML) beside it.

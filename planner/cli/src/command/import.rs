@@ -105,7 +105,7 @@ impl TaskArgs {
 }
 
 /// `X,Y` as a point.
-fn parse_point(s: &str) -> std::result::Result<glam::DVec2, String> {
+pub(crate) fn parse_point(s: &str) -> std::result::Result<glam::DVec2, String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|p| p.trim().parse::<f64>())

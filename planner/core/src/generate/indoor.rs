@@ -82,6 +82,32 @@ impl Raster {
     /// Whether a disc of radius `r` at `(x, y)` (m) is clear of every occupied cell's square
     /// and inside the map.
     pub(super) fn clear(&self, x: f64, y: f64, r: f64) -> bool {
+        self.clear_in(None, x, y, r)
+    }
+
+    /// The occupied cells' summed-area table: entry `(y, x)` of `(w + 1) x (h + 1)` counts
+    /// the occupied cells below row `y` and left of column `x`.
+    pub(super) fn sums(&self) -> Vec<u32> {
+        let (w, h) = (self.w, self.h);
+        let mut s = vec![0u32; (w + 1) * (h + 1)];
+        for iy in 0..h {
+            let mut row = 0u32;
+            for ix in 0..w {
+                row += u32::from(self.occ[iy * w + ix]);
+                s[(iy + 1) * (w + 1) + ix + 1] = s[iy * (w + 1) + ix + 1] + row;
+            }
+        }
+        s
+    }
+
+    /// [`Raster::clear`], answered at once where the cells it would look at hold nothing
+    /// (`sums` is [`Raster::sums`] of this raster): the same answer, for maps of millions of
+    /// cells.
+    pub(super) fn clear_with(&self, sums: &[u32], x: f64, y: f64, r: f64) -> bool {
+        self.clear_in(Some(sums), x, y, r)
+    }
+
+    fn clear_in(&self, sums: Option<&[u32]>, x: f64, y: f64, r: f64) -> bool {
         let c = self.cell;
         let (wm, hm) = (self.w as f64 * c, self.h as f64 * c);
         if x < r || y < r || x > wm - r || y > hm - r {
@@ -89,8 +115,21 @@ impl Raster {
         }
         let span = (r / c).ceil() as isize + 1;
         let (cx, cy) = ((x / c) as isize, (y / c) as isize);
-        for iy in (cy - span).max(0)..=(cy + span).min(self.h as isize - 1) {
-            for ix in (cx - span).max(0)..=(cx + span).min(self.w as isize - 1) {
+        let (x0, x1) = ((cx - span).max(0), (cx + span).min(self.w as isize - 1));
+        let (y0, y1) = ((cy - span).max(0), (cy + span).min(self.h as isize - 1));
+        if let Some(s) = sums {
+            if x0 > x1 || y0 > y1 {
+                return true;
+            }
+            let w = self.w + 1;
+            let at = |x: isize, y: isize| s[y as usize * w + x as usize];
+            let n = at(x1 + 1, y1 + 1) + at(x0, y0) - at(x0, y1 + 1) - at(x1 + 1, y0);
+            if n == 0 {
+                return true;
+            }
+        }
+        for iy in y0..=y1 {
+            for ix in x0..=x1 {
                 if !self.occ[iy as usize * self.w + ix as usize] {
                     continue;
                 }
@@ -121,9 +160,10 @@ pub(super) fn route(map: &Raster, a: (f64, f64), b: (f64, f64), r: f64) -> Optio
     let at = |p: (f64, f64)| ((p.0 / c) as usize, (p.1 / c) as usize);
     let (s, t) = (at(a), at(b));
     let center = |ix: usize, iy: usize| ((ix as f64 + 0.5) * c, (iy as f64 + 0.5) * c);
+    let sums = map.sums();
     let ok = |ix: usize, iy: usize| {
         let (x, y) = center(ix, iy);
-        map.clear(x, y, r)
+        map.clear_with(&sums, x, y, r)
     };
     if !ok(s.0, s.1) || !ok(t.0, t.1) {
         return None;
@@ -218,16 +258,16 @@ pub fn indoor(seed: u64, index: u32) -> IndoorScene {
         "description = \"{} rooms along a corridor ({} m cells, walls {} m, the narrowest doorway {:.2} m), {} piece(s) of furniture, the {} ({} draw(s) until reachable for its covering disc)\"",
         b.rooms, b.map.cell, b.wall, b.narrowest, b.pieces, b.robot.0, b.draws,
     );
-    robot_and_sim(&mut toml, &b, 60.0, 6.0);
+    robot_and_sim(&mut toml, &b, (0.0, 0.0), 60.0, 6.0);
     let _ = writeln!(toml, "\n[sensor]\nrange = 5.0");
     let _ = writeln!(toml, "\n[map]\nros = \"{name}.yaml\"");
-    let (pgm, yaml) = ros_map(&b.map, &name);
+    let (pgm, yaml) = ros_map(&b.map, &name, (0.0, 0.0));
     IndoorScene { toml, yaml, pgm }
 }
 
 /// The ROS map_server image (binary PGM, row 0 at the top) and YAML of `map`, the YAML naming
 /// `<name>.pgm`.
-pub(super) fn ros_map(map: &Raster, name: &str) -> (Vec<u8>, String) {
+pub(super) fn ros_map(map: &Raster, name: &str, origin: (f64, f64)) -> (Vec<u8>, String) {
     let (w, h, cell) = (map.w, map.h, map.cell);
     let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
     for iy in (0..h).rev() {
@@ -236,15 +276,25 @@ pub(super) fn ros_map(map: &Raster, name: &str) -> (Vec<u8>, String) {
         }
     }
     let yaml = format!(
-        "image: {name}.pgm\nresolution: {cell}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n"
+        "image: {name}.pgm\nresolution: {cell}\norigin: [{:?}, {:?}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",
+        origin.0, origin.1
     );
     (pgm, yaml)
 }
 
 /// The `[robot]` and `[sim]` tables of a building's task: `max_time` is `base` plus `per_m`
 /// seconds a metre of the start-goal Manhattan distance.
-pub(super) fn robot_and_sim(toml: &mut String, b: &Building, base: f64, per_m: f64) {
+pub(super) fn robot_and_sim(
+    toml: &mut String,
+    b: &Building,
+    origin: (f64, f64),
+    base: f64,
+    per_m: f64,
+) {
     let (start, goal) = (b.start, b.goal);
+    // To the millimetre in the world frame (the generators' own points already are).
+    let at = |p: (f64, f64)| (r3(p.0 + origin.0), r3(p.1 + origin.1));
+    let (start, goal) = (at(start), at(goal));
     let (_, half_l, half_w, differential) = b.robot;
     let _ = writeln!(toml, "\n[robot]");
     let _ = writeln!(toml, "start = [{:?}, {:?}]", start.0, start.1);

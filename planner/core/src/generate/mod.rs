@@ -1,5 +1,6 @@
 //! Generators of the shipped benchmark suites, deterministic given their seed, so that anyone
-//! can regenerate the files under `launch/scenarios/`.
+//! can regenerate the files under `launch/scenarios/`; and of out-of-date versions of a ROS
+//! map of one's own ([`stale_map_from`]).
 
 use std::fmt::Write as _;
 
@@ -20,7 +21,7 @@ pub use classes::{
 };
 pub use differential::{DIFFERENTIAL_KINDS, differential};
 pub use indoor::{IndoorScene, indoor};
-pub use stale_map::{StaleMapScene, stale_map, stale_map_with};
+pub use stale_map::{BaseMap, StaleMapScene, TaskError, stale_map, stale_map_from, stale_map_with};
 
 /// The survey's Table 2 set-up: a 15 x 15 world of unit cells, 50 unit-square obstacles on
 /// random cells, start at the centre of cell (1, 1), goal at the centre of cell (11, 11).
