@@ -1195,6 +1195,26 @@ mod tests {
     }
 
     #[test]
+    fn a_footprint_that_cannot_reverse_goes_on_past_a_face_beside_its_way() {
+        // The Jackal, unable to reverse, facing the way it wants all but 0.01 rad toward its
+        // left, where a piece's face begins 15 mm ahead of its front and runs on 12 mm
+        // outside its left side: going on, or turning the 0.01 rad, brings its corner nearer.
+        // It goes on past without touching (a rule that crept along any arc ending no nearer
+        // turned it into the face and wedged it there).
+        let face = 10.0 + 0.165 + 0.012;
+        let piece = Shape::Rect {
+            center: DVec2::new(10.0 + 0.21 + 0.015 + 0.5, face + 0.1),
+            half_extents: DVec2::new(0.5, 0.1),
+            angle: 0.0,
+        };
+        let want = DVec2::from_angle(0.01);
+        let (poses, clear) = drive_footprint_among(vec![piece], 0.0, 0.0, want, 60);
+        assert!(clear, "the footprint touched the piece");
+        let &(x, _) = poses.last().expect("the start at least");
+        assert!(x.x > 10.3, "it stood beside the piece: {x}");
+    }
+
+    #[test]
     fn a_robot_a_mover_will_reach_drives_out_of_its_way() {
         let s = setup();
         let mut env = Environment::new(s.bounds, Vec::new());
