@@ -15,3 +15,4 @@ mod record;
 mod rosmap;
 mod stack;
 mod suite;
+mod verify;

@@ -67,6 +67,8 @@ enum Command {
     Run(command::run::Args),
     /// Check scenario files and report the first error of each.
     Check(command::check::Args),
+    /// Check a trajectory file against its scenario's true world and the robot's limits.
+    Verify(command::verify::Args),
     /// Run algorithms on every scenario of a folder and print a Markdown table.
     Compare(command::compare::Args),
     /// Run every scenario of a suite with every algorithm (and seed) in parallel, and write
@@ -100,6 +102,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Plan(args) => command::plan::run(args),
         Command::Run(args) => command::run::run(args),
         Command::Check(args) => command::check::run(args),
+        Command::Verify(args) => command::verify::run(args),
         Command::Compare(args) => command::compare::run(args),
         Command::Bench(args) => command::bench::run(args),
         Command::Movingai(args) => command::movingai::run(args),

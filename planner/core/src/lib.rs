@@ -28,6 +28,7 @@
 //! | [`dwa`] | the peer: move_base's DWA (`TrajectoryPlannerROS`), its costmap and navfn |
 //! | `machine` | the state machine every algorithm shares: [`Planner`] |
 //! | [`sim`] | the closed loop: true world, sensor, metrics, outcomes |
+//! | [`verify`] | a trajectory file checked against the true world and the robot's limits, from the file alone |
 //! | [`generate`] | the generated suites (`grid15`, `clutter`) |
 //! | [`ids`] | validated names of a stack run and its processes (no dependency on the rest) |
 //!
@@ -54,6 +55,7 @@ pub mod safety;
 pub mod sim;
 pub mod step;
 pub mod track;
+pub mod verify;
 pub mod world;
 
 pub use machine::Planner;

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Each top-level module and its layer.
-const LAYERS: [(&str, u32); 14] = [
+const LAYERS: [(&str, u32); 15] = [
     ("params", 0),
     ("ids", 0),
     ("world", 1),
@@ -23,6 +23,7 @@ const LAYERS: [(&str, u32); 14] = [
     ("machine", 6),
     ("sim", 7),
     ("generate", 7),
+    ("verify", 8),
 ];
 
 /// The crate root's re-exports, by the module they come from.

@@ -32,6 +32,7 @@ pub mod optimal;
 pub mod params;
 pub mod plan;
 pub mod run;
+pub mod verify;
 
 /// The runs `compare` and `bench` make: a suite folder, the algorithms, the parameters.
 #[derive(Debug, clap::Args)]
