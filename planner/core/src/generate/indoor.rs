@@ -319,6 +319,16 @@ pub(super) fn robot_and_sim(
     );
 }
 
+/// The radius of the circle covering a robot of [`ROBOTS`]: a disc's own, a rectangle's
+/// half diagonal.
+pub(super) fn covering((_, half_l, half_w, differential): (&str, f64, f64, bool)) -> f64 {
+    if differential {
+        half_l.hypot(half_w)
+    } else {
+        half_l
+    }
+}
+
 /// A building drawn from `rng`: rooms along a corridor, furniture, a task reachable for the
 /// robot's covering disc.
 pub(super) fn building(
@@ -326,9 +336,7 @@ pub(super) fn building(
     robot: (&'static str, f64, f64, bool),
     label: &str,
 ) -> (Building, ChaCha8Rng) {
-    let (_, half_l, half_w, differential) = robot;
-    let covering = half_l.hypot(if differential { half_w } else { 0.0 });
-    let covering = if differential { covering } else { half_l };
+    let covering = covering(robot);
     let cell = if rng.random_bool(0.5) { 0.05 } else { 0.1 };
     let wall = if cell < 0.075 {
         [0.1, 0.15, 0.2][rng.random_range(0..3)]

@@ -30,7 +30,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::world::rosmap::{OccupancyGrid, Unknown};
 
 use super::indoor::{
-    Building, ROBOTS, Raster, building, r3, reachable, robot_and_sim, ros_map, route,
+    Building, ROBOTS, Raster, building, covering, r3, reachable, robot_and_sim, ros_map, route,
 };
 
 /// One instance: the scenario, the known map and the true map.
@@ -331,12 +331,7 @@ pub fn stale_map_from(
     removed: u32,
 ) -> Result<StaleMapScene, TaskError> {
     let robot = ROBOTS[index as usize % ROBOTS.len()];
-    let (_, half_l, half_w, differential) = robot;
-    let covering = if differential {
-        half_l.hypot(half_w)
-    } else {
-        half_l
-    };
+    let covering = covering(robot);
     let r = covering + 0.02;
     let mut rng = ChaCha8Rng::seed_from_u64(
         seed.wrapping_mul(7_000_003)
