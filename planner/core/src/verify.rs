@@ -22,7 +22,7 @@ use glam::DVec2;
 
 use crate::sim::{Truth, World};
 use crate::world::unicycle::{self, wrap};
-use crate::world::{Scenario, Twist};
+use crate::world::{DriveLimits, Scenario, Twist};
 
 /// One row of a trajectory file: where the robot was at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -194,123 +194,125 @@ const SLACK: f64 = 1e-4;
 pub fn verify(scenario: &Scenario, poses: &[Pose]) -> Verdict {
     let world = World::new(scenario);
     let robot = &scenario.robot;
-    let (mut before, mut after) = (Truth::default(), Truth::default());
     let mut verdict = Verdict {
         poses: poses.len(),
         min_clearance: f64::INFINITY,
         contact: None,
         violations: Vec::new(),
-        final_distance: 0.0,
+        final_distance: f64::INFINITY,
         reached: false,
     };
+    // No pose (which `parse_trajectory` never gives): nothing reached.
+    let (Some(first), Some(last_pose)) = (poses.first(), poses.last()) else {
+        verdict.min_clearance = 0.0;
+        return verdict;
+    };
+    let (mut before, mut after) = (Truth::default(), Truth::default());
+    world.obstacles_at(first.time, &mut before);
     let mut last = Twist::default();
-    let mut violations = Vec::new();
-    let broke = |step: u64, rule: String| Violation { step, rule };
     for pair in poses.windows(2) {
         let (a, b) = (pair[0], pair[1]);
         let dt = b.time - a.time;
-        world.obstacles_at(a.time, &mut before);
         world.obstacles_at(b.time, &mut after);
-        let mut twist = None;
-        let (swept, contact) = match robot.limits {
-            None => {
+        // A differential robot's move is the arc joining the two poses; a disc's, the segment.
+        let twist = robot.limits.map(|_| arc_between(a, b));
+        let broken = match (robot.limits, twist) {
+            (Some(limits), Some((t, sideways))) => {
+                let broken = limits_broken(&limits, t, sideways, last, dt, b.end);
+                last = t;
+                broken
+            }
+            _ => {
                 let speed = (b.position - a.position).length() / dt;
-                if speed > robot.max_speed + SLACK {
-                    violations.push(broke(
-                        a.step,
-                        format!("speed {speed:.6} m/s over max_speed {}", robot.max_speed),
-                    ));
-                }
-                world.sweep(a.position, b.position, &before, &after)
+                (speed > robot.max_speed + SLACK)
+                    .then(|| format!("speed {speed:.6} m/s over max_speed {}", robot.max_speed))
+                    .into_iter()
+                    .collect()
             }
-            Some(limits) => {
-                let (arc, sideways) = arc_between(a, b);
-                twist = Some(arc);
-                let twist = arc;
-                if sideways > 1e-6 {
-                    violations.push(broke(
-                        a.step,
-                        format!(
-                            "moves {sideways:.6} m sideways of the arc its headings allow (a differential drive cannot)"
-                        ),
-                    ));
-                }
-                let checks = [
-                    (
-                        twist.v > limits.max_speed + SLACK,
-                        format!(
-                            "forward speed {:.6} m/s over max_speed {}",
-                            twist.v, limits.max_speed
-                        ),
-                    ),
-                    (
-                        -twist.v > limits.max_reverse_speed + SLACK,
-                        format!(
-                            "reverses at {:.6} m/s, over max_reverse_speed {}",
-                            -twist.v, limits.max_reverse_speed
-                        ),
-                    ),
-                    (
-                        twist.omega.abs() > limits.max_turn_rate + SLACK,
-                        format!(
-                            "turn rate {:.6} rad/s over max_turn_rate {}",
-                            twist.omega.abs(),
-                            limits.max_turn_rate
-                        ),
-                    ),
-                    // Into the run's end the robot may stop short (a contact, or the clock
-                    // stopped): its speed there is no braking.
-                    (
-                        !b.end && (twist.v - last.v).abs() > limits.max_accel * dt + SLACK,
-                        format!(
-                            "speed changes by {:.6} m/s in {dt} s, over max_accel {} m/s^2",
-                            (twist.v - last.v).abs(),
-                            limits.max_accel
-                        ),
-                    ),
-                    (
-                        !b.end
-                            && (twist.omega - last.omega).abs()
-                                > limits.max_turn_accel * dt + SLACK,
-                        format!(
-                            "turn rate changes by {:.6} rad/s in {dt} s, over max_turn_accel {} rad/s^2",
-                            (twist.omega - last.omega).abs(),
-                            limits.max_turn_accel
-                        ),
-                    ),
-                ];
-                for (bad, rule) in checks {
-                    if bad {
-                        violations.push(broke(a.step, rule));
-                    }
-                }
-                last = twist;
-                world.sweep_arc(a.position, a.heading, twist, dt, &before, &after)
-            }
+        };
+        verdict.violations.extend(
+            broken
+                .into_iter()
+                .map(|rule| Violation { step: a.step, rule }),
+        );
+        let (swept, contact) = match twist {
+            Some((t, _)) => world.sweep_arc(a.position, a.heading, t, dt, &before, &after),
+            None => world.sweep(a.position, b.position, &before, &after),
         };
         verdict.min_clearance = verdict.min_clearance.min(swept);
         if let Some(s) = contact {
             verdict.min_clearance = 0.0;
-            if verdict.contact.is_none() {
-                verdict.contact = Some(Contact {
-                    step: a.step,
-                    time: a.time + s * dt,
-                    position: match twist {
-                        Some(t) => unicycle::arc(a.position, a.heading, t, s * dt).0,
-                        None => a.position.lerp(b.position, s),
-                    },
-                });
-            }
+            verdict.contact = verdict.contact.or(Some(Contact {
+                step: a.step,
+                time: a.time + s * dt,
+                position: match twist {
+                    Some((t, _)) => unicycle::arc(a.position, a.heading, t, s * dt).0,
+                    None => a.position.lerp(b.position, s),
+                },
+            }));
         }
+        std::mem::swap(&mut before, &mut after);
     }
-    verdict.violations = violations;
-    let end = poses[poses.len() - 1].position;
+    let end = last_pose.position;
     verdict.final_distance = (end - robot.goal).length();
     verdict.reached = verdict.final_distance <= robot.goal_tolerance;
     if !verdict.min_clearance.is_finite() {
+        // One pose: where it stands.
         verdict.min_clearance = world.clearance(end, &before).max(0.0);
     }
     verdict
+}
+
+/// What a differential robot's move (`twist` over `dt`, `sideways` off its arc, after
+/// `last`) breaks of `limits`. Into the run's end the robot may stop short (a contact, or the
+/// clock stopped), so that move is not held to the accelerations.
+fn limits_broken(
+    limits: &DriveLimits,
+    twist: Twist,
+    sideways: f64,
+    last: Twist,
+    dt: f64,
+    end: bool,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    if sideways > 1e-6 {
+        out.push(format!(
+            "moves {sideways:.6} m sideways of the arc its headings allow (a differential drive cannot)"
+        ));
+    }
+    if twist.v > limits.max_speed + SLACK {
+        out.push(format!(
+            "forward speed {:.6} m/s over max_speed {}",
+            twist.v, limits.max_speed
+        ));
+    }
+    if -twist.v > limits.max_reverse_speed + SLACK {
+        out.push(format!(
+            "reverses at {:.6} m/s, over max_reverse_speed {}",
+            -twist.v, limits.max_reverse_speed
+        ));
+    }
+    if twist.omega.abs() > limits.max_turn_rate + SLACK {
+        out.push(format!(
+            "turn rate {:.6} rad/s over max_turn_rate {}",
+            twist.omega.abs(),
+            limits.max_turn_rate
+        ));
+    }
+    let (dv, dw) = ((twist.v - last.v).abs(), (twist.omega - last.omega).abs());
+    if !end && dv > limits.max_accel * dt + SLACK {
+        out.push(format!(
+            "speed changes by {dv:.6} m/s in {dt} s, over max_accel {} m/s^2",
+            limits.max_accel
+        ));
+    }
+    if !end && dw > limits.max_turn_accel * dt + SLACK {
+        out.push(format!(
+            "turn rate changes by {dw:.6} rad/s in {dt} s, over max_turn_accel {} rad/s^2",
+            limits.max_turn_accel
+        ));
+    }
+    out
 }
 
 /// The unicycle arc from `a` to `b` over their time apart, and how far `b` lies off it
