@@ -64,16 +64,21 @@ fn all_reached(rows: &[HashMap<String, String>]) {
 
 /// `planner generate SUITE --out DIR --count N --seed S`, which must succeed.
 fn generate(suite: &str, dir: &std::path::Path, count: u32, seed: u64) {
-    let o = planner(&[
-        "generate",
-        suite,
-        "--out",
-        &dir.display().to_string(),
-        "--count",
-        &count.to_string(),
-        "--seed",
-        &seed.to_string(),
-    ]);
+    generate_with(suite, dir, count, seed, &[]);
+}
+
+/// [`generate`] with `extra` flags.
+fn generate_with(suite: &str, dir: &std::path::Path, count: u32, seed: u64, extra: &[&str]) {
+    let (out, count, seed) = (
+        dir.display().to_string(),
+        count.to_string(),
+        seed.to_string(),
+    );
+    let mut args = vec![
+        "generate", suite, "--out", &out, "--count", &count, "--seed", &seed,
+    ];
+    args.extend_from_slice(extra);
+    let o = planner(&args);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -504,24 +509,8 @@ fn a_stale_map_drawn_on_nav2_s_sandbox_is_reached_by_the_hybrid_and_fusion_dd() 
     // map, shipped), things the map lacks across the way, the laser; the hybrid and
     // fusion-dd reach both with no collision against the truth.
     let dir = scratch("stale-map-from-sandbox");
-    let o = planner(&[
-        "generate",
-        "stale-map",
-        "--from",
-        "tests/data/ros-maps/tb3_sandbox.yaml",
-        "--count",
-        "2",
-        "--seed",
-        "1",
-        "--out",
-        &dir.display().to_string(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let sandbox = ["--from", "tests/data/ros-maps/tb3_sandbox.yaml"];
+    generate_with("stale-map", &dir, 2, 1, &sandbox);
     let rows = bench(
         &dir.display().to_string(),
         &["--algorithms", "fusion-dd,hybrid"],
