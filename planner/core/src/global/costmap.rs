@@ -270,7 +270,8 @@ pub(crate) fn cell_of(
     size: (usize, usize),
     p: DVec2,
 ) -> Option<(usize, usize)> {
-    let c = ((p - origin) / resolution).floor();
+    // Truncated where not negative: the floor, without its library call.
+    let c = (p - origin) / resolution;
     (c.x >= 0.0 && c.y >= 0.0 && (c.x as usize) < size.0 && (c.y as usize) < size.1)
         .then_some((c.x as usize, c.y as usize))
 }

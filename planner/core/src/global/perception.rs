@@ -162,13 +162,13 @@ impl Perception {
     /// (cleared first): the marked cells, then the movers.
     pub fn update(&mut self, scan: &Scan, env: &Environment, out: &mut Vec<SensedObstacle>) {
         let tol = 0.5 * self.layer.resolution();
+        // The beams and whether each hit is on the static map, worked out once for the
+        // watched map, the layer and the tracker.
+        scan.beams_into(&mut self.beams);
         self.cleared_now = match &mut self.stale {
-            Some(stale) => stale.update(scan, self.params.raytrace_range),
+            Some(stale) => stale.update_with(scan, &self.beams, self.params.raytrace_range),
             None => 0,
         };
-        // The beams and whether each hit is on the static map, worked out once for the layer
-        // and the tracker.
-        scan.beams_into(&mut self.beams);
         self.known.clear();
         self.known.extend(
             self.beams

@@ -19,6 +19,7 @@ use glam::DVec2;
 
 use super::costmap::{cell_center, cell_of};
 use crate::world::Bounds;
+use crate::world::angle;
 use crate::world::laser::{Beam, Scan};
 
 /// A mark this close before a beam's own hit is not cleared by it (m): a beam that grazes
@@ -208,11 +209,15 @@ impl ScanLayer {
                 let i = y * self.width + x;
                 // Where in the cell, in 255ths (rounded outward: the box holds the hit).
                 let rel = (end - self.origin) / self.resolution - DVec2::new(x as f64, y as f64);
-                let lo = (rel * 255.0)
-                    .floor()
-                    .clamp(DVec2::ZERO, DVec2::splat(255.0));
-                let hi = (rel * 255.0).ceil().clamp(DVec2::ZERO, DVec2::splat(255.0));
-                let (lo, hi) = ([lo.x as u8, lo.y as u8], [hi.x as u8, hi.y as u8]);
+                // The floor and the ceiling clamped to [0, 255], by truncation after the clamp
+                // (the library calls' answers, without the calls).
+                let v = (rel * 255.0).clamp(DVec2::ZERO, DVec2::splat(255.0));
+                let floor = |v: f64| v as u8;
+                let ceil = |v: f64| {
+                    let i = v as u8;
+                    if f64::from(i) < v { i + 1 } else { i }
+                };
+                let (lo, hi) = ([floor(v.x), floor(v.y)], [ceil(v.x), ceil(v.y)]);
                 let fresh = !self.live(self.marked[i], scan.time);
                 let e = &mut self.extents[i];
                 if fresh {
@@ -302,14 +307,16 @@ impl ScanLayer {
                 continue;
             }
             // The beams that can pass within the slack of `q`: those within asin(slack / r)
-            // of its bearing (the slack grows along the beam, and `t` is at most `r`).
+            // of its bearing (the slack grows along the beam, and `t` is at most `r`). The
+            // window is wider by a beam each side, so an upper bound of the arcsine (its
+            // tangent) and the fast arctangent (within 5e-8 rad) find the same beams.
             let s = slack(r) / r;
             let spread = if s >= 1.0 {
                 std::f64::consts::FRAC_PI_2
             } else {
-                s.asin()
+                (s / (1.0 - s * s).sqrt()).min(std::f64::consts::FRAC_PI_2)
             };
-            let bearing = (rel.y.atan2(rel.x) - first).rem_euclid(std::f64::consts::TAU);
+            let bearing = angle::rem_tau(angle::atan2(rel.y, rel.x) - first);
             let cell = (i % width, i / width);
             let sees_through = |k: usize| {
                 if scan.is_too_near(k) {
@@ -335,8 +342,9 @@ impl ScanLayer {
                     if b < -1.0 || a > n as f64 {
                         return false;
                     }
-                    let from = (a.floor() - 1.0).max(0.0) as usize;
-                    let to = ((b.ceil() + 1.0) as usize).min(n - 1);
+                    // (Truncations, as wide as the floor less one and the ceiling plus one.)
+                    let from = (a - 2.0).max(0.0) as usize;
+                    let to = ((b + 2.0) as usize).min(n - 1);
                     (from..=to).any(sees_through)
                 });
             if cleared {

@@ -18,7 +18,8 @@
 use glam::DVec2;
 
 use crate::world::Shape;
-use crate::world::laser::Scan;
+use crate::world::angle;
+use crate::world::laser::{Beam, Scan};
 
 /// Scans in which a known cell must be seen through, with no hit in it in between, before it
 /// is cleared.
@@ -51,6 +52,8 @@ pub struct StaleMap {
     /// Scratch of one scan: cells seen through, cells hit.
     through: Vec<u32>,
     hit: Vec<u32>,
+    /// The scan's beams when [`StaleMap::update`] works them out (kept from scan to scan).
+    beams: Vec<Beam>,
 }
 
 /// The side of the tiles the cells are bucketed by (m).
@@ -127,6 +130,7 @@ impl StaleMap {
             cleared: 0,
             through: Vec::new(),
             hit: Vec::new(),
+            beams: Vec::new(),
         })
     }
 
@@ -149,6 +153,15 @@ impl StaleMap {
     /// Takes one scan, `raytrace_range` the reach of its evidence; returns how many cells it
     /// cleared.
     pub fn update(&mut self, scan: &Scan, raytrace_range: f64) -> u32 {
+        let mut beams = std::mem::take(&mut self.beams);
+        scan.beams_into(&mut beams);
+        let cleared = self.update_with(scan, &beams, raytrace_range);
+        self.beams = beams;
+        cleared
+    }
+
+    /// The same with the scan's beams worked out already ([`Scan::beams_into`]).
+    pub fn update_with(&mut self, scan: &Scan, rays: &[Beam], raytrace_range: f64) -> u32 {
         let o = scan.origin();
         let beams = scan.ranges.len();
         if beams == 0 || scan.angle_increment <= 0.0 {
@@ -156,6 +169,7 @@ impl StaleMap {
         }
         let inc = f64::from(scan.angle_increment);
         let start = scan.heading + f64::from(scan.angle_min);
+        let lookup = angle::BeamLookup::new(start, 0.0, inc);
         let half = 0.5 * self.cell;
         self.through.clear();
         self.hit.clear();
@@ -190,12 +204,14 @@ impl StaleMap {
                     continue;
                 }
                 // The beams either side of the centre's bearing, and one more each way.
-                let rel = (v.y.atan2(v.x) - start).rem_euclid(std::f64::consts::TAU);
-                let f = rel / inc;
+                // (Its floor and its order against whole numbers are the standard
+                // arctangent's, mostly without it.)
+                let f = lookup.position(v);
                 if f > (beams - 1) as f64 + 1.0 {
                     continue;
                 }
-                let k0 = f.floor() as isize;
+                // (Not negative: truncated is the floor.)
+                let k0 = f as isize;
                 let (a, b) = ((k0 - 1).max(0) as usize, ((k0 + 2) as usize).min(beams - 1));
                 // Every beam about the bearing stopped two half cells short of the centre:
                 // none reaches the cell (no end inside it, none past its centre). Most cells
@@ -217,7 +233,7 @@ impl StaleMap {
                     if r <= f64::from(scan.range_min) {
                         continue;
                     }
-                    let u = DVec2::from_angle(start + inc * k as f64);
+                    let u = rays[k].dir;
                     let t = u.dot(v);
                     let perp = u.perp_dot(v).abs();
                     // Where the beam ends, a quarter cell on: in the cell the surface it hit

@@ -25,6 +25,7 @@ use std::f64::consts::{PI, TAU};
 use glam::DVec2;
 
 use crate::world::Bounds;
+use crate::world::angle;
 use crate::world::laser::{Beam, Scan};
 
 /// How clusters are cut and tracks kept.
@@ -153,10 +154,14 @@ struct PastScan {
     range_min: f64,
     range_max: f64,
     ranges: Vec<f32>,
+    /// Where each beam hit, if it hit (beyond `range_min`, short of `range_max`).
+    hits: Vec<Option<DVec2>>,
+    /// The beam toward a point.
+    lookup: angle::BeamLookup,
 }
 
 impl PastScan {
-    fn fill(&mut self, scan: &Scan) {
+    fn fill(&mut self, scan: &Scan, beams: &[Beam]) {
         self.time = scan.time;
         self.origin = scan.origin();
         self.heading = scan.heading;
@@ -164,8 +169,17 @@ impl PastScan {
         self.angle_increment = f64::from(scan.angle_increment);
         self.range_min = f64::from(scan.range_min);
         self.range_max = f64::from(scan.range_max);
+        self.lookup = angle::BeamLookup::new(self.heading, self.angle_min, self.angle_increment);
         self.ranges.clear();
         self.ranges.extend_from_slice(scan.ranges);
+        // The beams' directions are this scan's own (the same sums as from its fields).
+        let (origin, lo, hi) = (self.origin, self.range_min, self.range_max);
+        self.hits.clear();
+        self.hits
+            .extend(scan.ranges.iter().zip(beams).map(|(&r, b)| {
+                let r = f64::from(r);
+                (r > lo && r < hi).then(|| origin + b.dir * r)
+            }));
     }
 
     /// Whether this scan saw through `p` by `beyond`: the beam toward it and its two
@@ -177,7 +191,8 @@ impl PastScan {
         if d >= self.range_max || self.angle_increment <= 0.0 {
             return false;
         }
-        let k = (self.bearing(rel) / self.angle_increment).round();
+        // The beam toward it: the standard arctangent's answer, mostly without it.
+        let k = self.lookup.index(rel);
         if k < 1.0 || k + 1.0 >= self.ranges.len() as f64 {
             return false;
         }
@@ -195,11 +210,7 @@ impl PastScan {
 
     /// Where beam `k` hit, if it hit anything.
     fn hit(&self, k: usize) -> Option<DVec2> {
-        let r = f64::from(self.ranges[k]);
-        (r > self.range_min && r < self.range_max).then(|| {
-            let a = self.heading + self.angle_min + self.angle_increment * k as f64;
-            self.origin + DVec2::from_angle(a) * r
-        })
+        self.hits[k]
     }
 }
 
@@ -275,7 +286,7 @@ impl Tracker {
             reference.filter(|_| self.history.front().is_some_and(|h| h.time <= time - lag));
         let recent = recent.and_then(|i| if full { i.checked_sub(1) } else { Some(i) });
         let references = [reference, recent];
-        slot.fill(scan);
+        slot.fill(scan, beams);
         self.history.push_back(slot);
         // Predict.
         let q = self.params.accel_std * self.params.accel_std;

@@ -172,12 +172,11 @@ impl Environment {
         if self.bounds.walls(p).iter().any(|w| w.distance <= d) {
             return true;
         }
+        // Stops at the first shape within `d`.
         let q = Aabb { min: p, max: p }.inflated(d);
-        let mut near = false;
-        self.index.for_each_overlapping(&q, |i| {
-            near = near || self.statics[i].within(p, d);
-        });
-        near
+        !self
+            .index
+            .all_overlapping(&q, |i| !self.statics[i].within(p, d))
     }
 
     /// The nearest obstacle within `radius` of `p` (walls included), if any.

@@ -663,7 +663,8 @@ impl GridIndex {
     }
 
     fn cell_of(&self, p: DVec2) -> (usize, usize) {
-        let q = ((p - self.origin) / self.cell).floor();
+        // Truncated after the clamp at zero: the floor, without its library call.
+        let q = (p - self.origin) / self.cell;
         (
             (q.x.max(0.0) as usize).min(self.nx - 1),
             (q.y.max(0.0) as usize).min(self.ny - 1),

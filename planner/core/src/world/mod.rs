@@ -3,6 +3,7 @@
 //!
 //! | idea | submodule | main items |
 //! |---|---|---|
+//! | bearings at a laser's rate: a fast arctangent, exact beam lookups | [`angle`] | [`angle::atan2`], [`angle::BeamLookup`] |
 //! | shapes, clearances, sweeps, the spatial index (parry2d, `f64`) | `geometry` | [`Shape`], [`Geom`], [`Bounds`], [`GridIndex`] |
 //! | what the planner knows: walls, static map, sensed obstacles | `env` | [`Environment`], [`SensedObstacle`], [`ObstacleRef`] |
 //! | the robot's body as the planners check it: a disc, or a footprint at a heading | `body` | [`Body`] |
@@ -17,6 +18,7 @@
 //!
 //! This is the bottom layer of the crate: it depends on nothing else in it.
 
+pub mod angle;
 pub mod barn;
 mod body;
 mod env;
