@@ -185,73 +185,112 @@ impl StaleMap {
             (hi.x as usize).min(self.tiles.0 - 1),
             (hi.y as usize).min(self.tiles.1 - 1),
         );
+        // Whether every cell of tile (tx, ty) ends at the first test below: the tile out of
+        // reach, out of view, or behind what every beam toward it hit (a nearer surface),
+        // with a beam's margin each side of the bearings of its corners. Far tiles only
+        // (their bearings span less than half a turn); the near ones are tested cell by cell.
+        let ranges = scan.ranges;
+        let per_rad = 1.0 / inc;
+        let hidden = |tx: usize, ty: usize| {
+            let lo = self.min + DVec2::new(tx as f64, ty as f64) * TILE;
+            let nearest = o.clamp(lo, lo + DVec2::splat(TILE));
+            let dmin = (nearest - o).length();
+            if dmin > raytrace_range {
+                return true;
+            }
+            if dmin < 2.0 * TILE {
+                return false;
+            }
+            let (mut first, mut last) = (f64::INFINITY, f64::NEG_INFINITY);
+            for corner in [(0.0, 0.0), (TILE, 0.0), (0.0, TILE), (TILE, TILE)] {
+                let v = lo + DVec2::new(corner.0, corner.1) - o;
+                let k = angle::rem_tau(angle::atan2(v.y, v.x) - start) * per_rad;
+                first = first.min(k);
+                last = last.max(k);
+            }
+            if last - first > std::f64::consts::PI * per_rad {
+                return false;
+            }
+            if first - 2.0 > beams as f64 {
+                return true;
+            }
+            let from = (first - 2.0).max(0.0) as usize;
+            let to = ((last + 3.0) as usize).min(beams - 1);
+            from > to
+                || ranges[from..=to]
+                    .iter()
+                    .all(|&r| f64::from(r) < dmin - 2.0 * half)
+        };
         for ty in y0..=y1.max(y0) {
             if ty >= self.tiles.1 || x0 >= self.tiles.0 {
                 break;
             }
-            let (a, b) = (
-                self.tile_start[ty * self.tiles.0 + x0] as usize,
-                self.tile_start[ty * self.tiles.0 + x1 + 1] as usize,
-            );
-            for &i in &self.order[a..b] {
-                let c = &self.cells[i as usize];
-                if c.cleared {
+            for tx in x0..=x1 {
+                let t = ty * self.tiles.0 + tx;
+                let (a, b) = (self.tile_start[t] as usize, self.tile_start[t + 1] as usize);
+                if a == b || hidden(tx, ty) {
                     continue;
                 }
-                let v = c.centre - o;
-                let d = v.length();
-                if d > raytrace_range || d <= half {
-                    continue;
-                }
-                // The beams either side of the centre's bearing, and one more each way.
-                // (Its floor and its order against whole numbers are the standard
-                // arctangent's, mostly without it.)
-                let f = lookup.position(v);
-                if f > (beams - 1) as f64 + 1.0 {
-                    continue;
-                }
-                // (Not negative: truncated is the floor.)
-                let k0 = f as isize;
-                let (a, b) = ((k0 - 1).max(0) as usize, ((k0 + 2) as usize).min(beams - 1));
-                // Every beam about the bearing stopped two half cells short of the centre:
-                // none reaches the cell (no end inside it, none past its centre). Most cells
-                // of the map (behind a wall's face, inside it) end here, without a sine.
-                if a > b
-                    || scan.ranges[a..=b]
-                        .iter()
-                        .all(|&r| f64::from(r) < d - 2.0 * half)
-                {
-                    continue;
-                }
-                let (mut through, mut hit) = (false, false);
-                for k in k0 - 1..=k0 + 2 {
-                    if k < 0 || k as usize >= beams {
+                for &i in &self.order[a..b] {
+                    let c = &self.cells[i as usize];
+                    if c.cleared {
                         continue;
                     }
-                    let k = k as usize;
-                    let r = f64::from(scan.ranges[k]);
-                    if r <= f64::from(scan.range_min) {
+                    let v = c.centre - o;
+                    let d = v.length();
+                    if d > raytrace_range || d <= half {
                         continue;
                     }
-                    let u = rays[k].dir;
-                    let t = u.dot(v);
-                    let perp = u.perp_dot(v).abs();
-                    // Where the beam ends, a quarter cell on: in the cell the surface it hit
-                    // belongs to (a hit on the cell's far side is the next cell's surface).
-                    let inside =
-                        ((o + u * (r + 0.5 * half)) - c.centre).abs().max_element() <= half;
-                    if scan.is_hit(k) && inside {
-                        hit = true;
+                    // The beams either side of the centre's bearing, and one more each way.
+                    // (Its floor and its order against whole numbers are the standard
+                    // arctangent's, mostly without it.)
+                    let f = lookup.position(v);
+                    if f > (beams - 1) as f64 + 1.0 {
+                        continue;
                     }
-                    // Across the central half, on past the centre, and out of the cell.
-                    if perp <= 0.5 * half && r > t + 0.2 * half && !inside {
-                        through = true;
+                    // (Not negative: truncated is the floor.)
+                    let k0 = f as isize;
+                    let (a, b) = ((k0 - 1).max(0) as usize, ((k0 + 2) as usize).min(beams - 1));
+                    // Every beam about the bearing stopped two half cells short of the centre:
+                    // none reaches the cell (no end inside it, none past its centre). Most cells
+                    // of the map (behind a wall's face, inside it) end here, without a sine.
+                    if a > b
+                        || scan.ranges[a..=b]
+                            .iter()
+                            .all(|&r| f64::from(r) < d - 2.0 * half)
+                    {
+                        continue;
                     }
-                }
-                if hit {
-                    self.hit.push(i);
-                } else if through {
-                    self.through.push(i);
+                    let (mut through, mut hit) = (false, false);
+                    for k in k0 - 1..=k0 + 2 {
+                        if k < 0 || k as usize >= beams {
+                            continue;
+                        }
+                        let k = k as usize;
+                        let r = f64::from(scan.ranges[k]);
+                        if r <= f64::from(scan.range_min) {
+                            continue;
+                        }
+                        let u = rays[k].dir;
+                        let t = u.dot(v);
+                        let perp = u.perp_dot(v).abs();
+                        // Where the beam ends, a quarter cell on: in the cell the surface it hit
+                        // belongs to (a hit on the cell's far side is the next cell's surface).
+                        let inside =
+                            ((o + u * (r + 0.5 * half)) - c.centre).abs().max_element() <= half;
+                        if scan.is_hit(k) && inside {
+                            hit = true;
+                        }
+                        // Across the central half, on past the centre, and out of the cell.
+                        if perp <= 0.5 * half && r > t + 0.2 * half && !inside {
+                            through = true;
+                        }
+                    }
+                    if hit {
+                        self.hit.push(i);
+                    } else if through {
+                        self.through.push(i);
+                    }
                 }
             }
         }
