@@ -723,14 +723,9 @@ fn figure(s: &Scenario, runs: &[&Run]) -> String {
             r##"<path d="{d}" fill="none" stroke="#6060c0" stroke-width="1" stroke-dasharray="1 3"/>"##
         );
     }
-    // The true shortest path of the disc around the static obstacles, dashed.
-    if let Some(best) = planner::world::shortest_path(
-        &s.bounds,
-        &s.static_obstacles(),
-        s.robot.radius,
-        s.robot.start,
-        s.robot.goal,
-    ) {
+    // The true shortest path of the disc (a footprint's inscribed one) around the static
+    // obstacles, dashed.
+    if let Some(best) = s.optimal_path() {
         let mut d = String::new();
         for (k, p) in best.points.iter().enumerate() {
             let (x, y) = px(*p);

@@ -431,16 +431,28 @@ impl Scenario {
 
     /// The true shortest path of the robot's disc from start to goal around the static
     /// obstacles (moving ones ignored), by the exact tangent visibility graph; `None` when
-    /// the goal cannot be reached.
-    pub fn optimal_length(&self) -> Option<f64> {
+    /// the goal cannot be reached. With a footprint, the disc is the footprint's inscribed
+    /// one (about the robot's centre): it goes wherever the footprint goes, so that no
+    /// trajectory of the footprint is shorter (the covering disc's path is not a bound: a
+    /// footprint turned lengthwise passes where that disc does not).
+    pub fn optimal_path(&self) -> Option<crate::world::OptimalPath> {
+        let radius = self
+            .robot
+            .footprint
+            .as_deref()
+            .map_or(self.robot.radius, inscribed_radius);
         crate::world::shortest_path(
             &self.bounds,
             &self.static_obstacles(),
-            self.robot.radius,
+            radius,
             self.robot.start,
             self.robot.goal,
         )
-        .map(|p| p.length)
+    }
+
+    /// The length of [`Scenario::optimal_path`].
+    pub fn optimal_length(&self) -> Option<f64> {
+        self.optimal_path().map(|p| p.length)
     }
 
     /// The shortest length of any trajectory that counts as reached: the true shortest path
@@ -1412,6 +1424,43 @@ loop = true
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// A wall with a 0.4 m gap: the Jackal's footprint (0.42 x 0.33 m) passes it lengthwise,
+    /// its covering disc (0.53 m wide) does not. The optimum is its inscribed disc's, through
+    /// the gap, no longer than any trajectory the footprint drives.
+    #[test]
+    fn a_footprints_optimum_is_its_inscribed_discs() {
+        let text = r#"
+name = "gap"
+[world]
+min = [0.0, 0.0]
+max = [10.0, 20.0]
+[robot]
+start = [2.0, 10.0]
+goal = [8.0, 10.0]
+drive = "differential"
+footprint = [[-0.21, -0.165], [-0.21, 0.165], [0.21, 0.165], [0.21, -0.165]]
+[[obstacle]]
+shape = "rect"
+center = [5.0, 4.9]
+half_extents = [0.1, 4.9]
+[[obstacle]]
+shape = "rect"
+center = [5.0, 15.1]
+half_extents = [0.1, 4.9]
+"#;
+        let s = parse(text).expect("valid");
+        let covering = crate::world::shortest_path(
+            &s.bounds,
+            &s.static_obstacles(),
+            s.robot.radius,
+            s.robot.start,
+            s.robot.goal,
+        );
+        assert!(covering.is_none(), "{covering:?}");
+        let l = s.optimal_length().expect("through the gap");
+        assert!((l - 6.0).abs() < 1e-9, "{l}");
     }
 
     #[test]
