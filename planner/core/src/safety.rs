@@ -322,7 +322,8 @@ pub(crate) fn shield_over(
 /// midpoint leave the most clearance, if that gains on standing still and keeps off the
 /// world's walls (known exactly, unlike what the laser marked). With movers near, each is
 /// judged where it will be (after half a step, a step and [`MOVER_LOOKAHEAD_S`]), and
-/// moves at `max_speed` and 0.6 of it are candidates too, to outrun one. `None` when the body
+/// moves at `max_speed` and 0.6 of it are candidates too, to outrun one, but none that takes
+/// the body nearer what stands than the margin or than it is. `None` when the body
 /// is clear by the margin, or no move gains. Returns the velocity and how far the body is
 /// inside the margin (m).
 pub(crate) fn back_off(
@@ -394,6 +395,13 @@ pub(crate) fn back_off(
             .min(moving(end, dt))
             .min(moving(x + u * hold, hold))
     };
+    // What stands is what the laser saw the surface of (or the map holds); a mover's disc is
+    // a guess at where a body is, its radius fitted and padded. Getting out of a mover's way
+    // must not take the body into what stands (nearer than the margin, or than it is): two
+    // movers taken for one wide disc around the robot had it back out at full speed into a
+    // post (`movers` seed 291, instance 17, with the laser). With no mover near this is the
+    // gain on standing still the move needs anyway.
+    let keep_still = still(x).min(SHIELD_MARGIN);
     // A negative share is of `max_speed`: outrunning a mover.
     let shares: &[f64] = if movers.is_empty() {
         &[1.0, 0.5]
@@ -415,7 +423,11 @@ pub(crate) fn back_off(
             let u = dir * s;
             let end = x + u * dt;
             let c = score(u);
-            if c > stay + 1e-4 && wall(end) >= keep && best.is_none_or(|b| c > b.1) {
+            if c > stay + 1e-4
+                && wall(end) >= keep
+                && still(end).min(still(0.5 * (x + end))) >= keep_still
+                && best.is_none_or(|b| c > b.1)
+            {
                 best = Some((u, c));
             }
         }
@@ -721,5 +733,34 @@ mod tests {
         env.set_sensed(&standing);
         let (v, _) = back_off(&s, &env, x, 0.0).expect("backs off");
         assert!(v.length() < u.length(), "{v} {u}");
+    }
+    #[test]
+    fn backing_out_of_a_movers_disc_never_goes_into_what_stands() {
+        // Two movers taken for one wide disc, its centre 0.15 m behind the robot, which it
+        // overlaps by 0.4 m; a marked cell 3 cm ahead of the body, where getting out of the
+        // disc fastest leads. Backing out must leave the cell as clear as the margin.
+        let mut s = setup(Params::default());
+        s.max_speed = 2.0;
+        let x = DVec2::new(5.0, 10.0);
+        let centre = x - DVec2::new(0.15, 0.0);
+        let cell = SensedObstacle {
+            id: 3,
+            shape: Shape::Rect {
+                center: x + DVec2::new(s.radius + 0.03 + 0.05, 0.0),
+                half_extents: DVec2::new(0.05, 0.5),
+                angle: 0.0,
+            },
+            velocity: DVec2::ZERO,
+        };
+        let sensed = [cell, disc(1 << 31 | 9, centre, 0.5, DVec2::new(0.8, 0.0))];
+        let mut env = Environment::new(s.bounds, Vec::new());
+        env.set_sensed(&sensed);
+        let (u, overlap) = back_off(&s, &env, x, 0.0).expect("backs off");
+        assert!(overlap > 0.3, "{overlap}");
+        let (_, cell) = env.sensed_geoms().next().expect("the cell");
+        for t in [0.5, 1.0] {
+            let c = cell.separation(x + u * (t * s.dt)).distance - s.radius;
+            assert!(c >= SHIELD_MARGIN - 1e-12, "{u}: {c} from the cell");
+        }
     }
 }
