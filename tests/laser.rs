@@ -86,6 +86,36 @@ fn the_hybrid_keeps_a_growing_margin_from_a_mover_that_may_turn_back() {
     ));
 }
 
+/// A holonomic robot on the laser among movers (`planner generate movers --seed 291`, scene
+/// 17), two of which its tracker takes for one wide disc around it: backing out of that disc's
+/// way must not take it into the post beside it (it did, at full speed, and hit the post).
+#[test]
+fn backing_out_of_a_movers_way_keeps_off_what_stands() {
+    let dir = scratch("laser-back-off");
+    hybrid_reaches(&generated_on_laser(&dir, &["movers", "--seed", "291"], 17));
+}
+
+/// A head-on mover that `b-apf` passes in its first 5 s on the laser turns at the world's edge
+/// and comes up behind the robot as it slows at its goal, 20 s later (`planner generate
+/// movers --seed 308`, scene 83): its track, out of view since, is kept and predicted back,
+/// and the robot is not hit from behind (with the track dropped after 10 s it was, and so
+/// were four more planners).
+#[test]
+fn a_mover_passed_long_before_is_expected_from_behind() {
+    let dir = scratch("laser-blind");
+    let file = generated_on_laser(&dir, &["movers", "--seed", "308"], 83);
+    let r = report(&planner(&[
+        "plan",
+        "--scenario",
+        &file.display().to_string(),
+        "--algorithm",
+        "b-apf",
+        "--json",
+    ]));
+    assert_eq!(r["outcome"], "reached", "{r}");
+    assert!(r["min_clearance"].as_f64() > Some(0.0), "{r}");
+}
+
 /// The Jackal on the laser with `fusion`, in front of a post in a BARN-like world (`planner
 /// generate barn-like --robot jackal --seed 7373`, world 17), where the step guard stops every
 /// straight step (the footprint as it stands, swept along it): the tracking law is handed the

@@ -71,7 +71,7 @@ impl Default for TrackerParams {
             cluster_gap: 0.1,
             gate: 0.6,
             max_unseen_s: 0.5,
-            max_blind_s: 10.0,
+            max_blind_s: 25.0,
             revive_s: 2.0,
             accel_std: 2.0,
             measure_std: 0.03,
