@@ -386,14 +386,15 @@ pub(crate) fn back_off(
             .fold(f64::INFINITY, f64::min)
     };
     // A move's clearance: its end and midpoint against what stands, and against the movers
-    // after half a step, a step and the look-ahead.
+    // after half a step, a step and the look-ahead; (what stands, the whole).
     let score = |u: DVec2| {
         let end = x + u * dt;
-        still(end)
-            .min(still(0.5 * (x + end)))
+        let standing = still(end).min(still(0.5 * (x + end)));
+        let all = standing
             .min(moving(x + u * (0.5 * dt), 0.5 * dt))
             .min(moving(end, dt))
-            .min(moving(x + u * hold, hold))
+            .min(moving(x + u * hold, hold));
+        (standing, all)
     };
     // What stands is what the laser saw the surface of (or the map holds); a mover's disc is
     // a guess at where a body is, its radius fitted and padded. Getting out of a mover's way
@@ -410,7 +411,7 @@ pub(crate) fn back_off(
     };
     // Standing still is what a move must gain on (with a mover closing in, less than now;
     // with none near, `c0`).
-    let stay = score(DVec2::ZERO);
+    let (_, stay) = score(DVec2::ZERO);
     let mut best: Option<(DVec2, f64)> = None;
     for k in 0..16 {
         let dir = DVec2::from_angle(heading + f64::from(k) * std::f64::consts::PI / 8.0);
@@ -422,10 +423,10 @@ pub(crate) fn back_off(
             };
             let u = dir * s;
             let end = x + u * dt;
-            let c = score(u);
+            let (standing, c) = score(u);
             if c > stay + 1e-4
                 && wall(end) >= keep
-                && still(end).min(still(0.5 * (x + end))) >= keep_still
+                && standing >= keep_still
                 && best.is_none_or(|b| c > b.1)
             {
                 best = Some((u, c));
@@ -734,6 +735,7 @@ mod tests {
         let (v, _) = back_off(&s, &env, x, 0.0).expect("backs off");
         assert!(v.length() < u.length(), "{v} {u}");
     }
+
     #[test]
     fn backing_out_of_a_movers_disc_never_goes_into_what_stands() {
         // Two movers taken for one wide disc, its centre 0.15 m behind the robot, which it
@@ -752,7 +754,7 @@ mod tests {
             },
             velocity: DVec2::ZERO,
         };
-        let sensed = [cell, disc(1 << 31 | 9, centre, 0.5, DVec2::new(0.8, 0.0))];
+        let sensed = [cell, disc(9, centre, 0.5, DVec2::new(0.8, 0.0))];
         let mut env = Environment::new(s.bounds, Vec::new());
         env.set_sensed(&sensed);
         let (u, overlap) = back_off(&s, &env, x, 0.0).expect("backs off");
